@@ -1,0 +1,21 @@
+#!/usr/bin/env bash
+# Configures (warnings are errors), builds and runs the test suite with CTest.
+#   bash scripts/test.sh                 default suite (excludes label "validation")
+#   SALTUS_VALIDATION=1 bash scripts/test.sh   also the long physics validation runs
+# Installs missing packages first (scripts/setup.sh, idempotent) unless SALTUS_SKIP_SETUP=1.
+set -euo pipefail
+root="$(cd "$(dirname "${BASH_SOURCE[0]}")/.." && pwd)"
+build="${SALTUS_BUILD_DIR:-$root/build}"
+jobs="$(nproc)"
+
+if [ "${SALTUS_SKIP_SETUP:-0}" != "1" ]; then bash "$root/scripts/setup.sh"; fi
+
+start=$(date +%s)
+cmake -S "$root" -B "$build" -G Ninja -DCMAKE_BUILD_TYPE=Release -DSALTUS_WERROR=ON
+cmake --build "$build" -j "$jobs"
+cd "$build"
+ctest --output-on-failure -j "$jobs" -LE validation --timeout 600
+if [ "${SALTUS_VALIDATION:-0}" = "1" ]; then
+  ctest --output-on-failure -j "$jobs" -L validation --timeout 1800
+fi
+echo "scripts/test.sh: passed in $(( $(date +%s) - start )) s"
