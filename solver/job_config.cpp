@@ -1,0 +1,325 @@
+#include "solver/job_config.hpp"
+
+#include <cmath>
+#include <nlohmann/json.hpp>
+#include <set>
+
+#include "solver/errors.hpp"
+#include "solver/time_step.hpp"
+
+namespace saltus::solver {
+
+using nlohmann::json;
+
+const char* scene_name(Scene scene) {
+  switch (scene) {
+    case Scene::kCollision: return "collision";
+    case Scene::kSettling: return "settling";
+    case Scene::kBed: return "bed";
+    case Scene::kSplash: return "splash";
+    case Scene::kSaltation: return "saltation";
+  }
+  return "unknown";
+}
+
+namespace {
+
+const char* closure_name(WindClosure c) { return c == WindClosure::kLinear ? "linear" : "mixing_length"; }
+const char* bed_model_name(BedModel m) { return m == BedModel::kDem ? "dem" : "splash_function"; }
+const char* target_name(CollisionTarget t) { return t == CollisionTarget::kParticle ? "particle" : "wall"; }
+const char* bottom_name(BedBottom b) { return b == BedBottom::kFixedLayer ? "fixed_layer" : "wall"; }
+
+// Reads the fields of one JSON object into typed values, recording every problem with its
+// JSON pointer and rejecting keys that nobody read (a typo must not be silently ignored).
+class ObjectReader {
+ public:
+  ObjectReader(const json& object, std::string path, FieldErrors& errors)
+      : object_(object), path_(std::move(path)), errors_(errors) {
+    if (!object_.is_object()) errors_.add(path_.empty() ? "/" : path_, "must be an object");
+  }
+  ~ObjectReader() {
+    if (!object_.is_object()) return;
+    for (const auto& [key, value] : object_.items()) {
+      if (!known_.count(key)) errors_.add(path_ + "/" + key, "is not a known key");
+    }
+  }
+
+  const json* find(const std::string& key) {
+    known_.insert(key);
+    if (!object_.is_object()) return nullptr;
+    auto it = object_.find(key);
+    return it == object_.end() ? nullptr : &*it;
+  }
+  std::string path(const std::string& key) const { return path_ + "/" + key; }
+
+  void number(const std::string& key, double& out, double min, double max, bool min_exclusive = false) {
+    const json* v = find(key);
+    if (!v) return;
+    if (!v->is_number()) return errors_.add(path(key), "must be a number");
+    const double x = v->get<double>();
+    if (!std::isfinite(x)) return errors_.add(path(key), "must be finite");
+    if (min_exclusive ? !(x > min) : !(x >= min))
+      return errors_.add(path(key), std::string("must be ") + (min_exclusive ? "> " : ">= ") + fmt(min));
+    if (x > max) return errors_.add(path(key), "must be <= " + fmt(max));
+    out = x;
+  }
+  void integer(const std::string& key, int& out, int min, int max) {
+    const json* v = find(key);
+    if (!v) return;
+    if (!v->is_number_integer()) return errors_.add(path(key), "must be an integer");
+    const auto x = v->get<long long>();
+    if (x < min) return errors_.add(path(key), "must be >= " + std::to_string(min));
+    if (x > max) return errors_.add(path(key), "must be <= " + std::to_string(max));
+    out = static_cast<int>(x);
+  }
+  void boolean(const std::string& key, bool& out) {
+    const json* v = find(key);
+    if (!v) return;
+    if (!v->is_boolean()) return errors_.add(path(key), "must be true or false");
+    out = v->get<bool>();
+  }
+  template <class Enum, std::size_t N>
+  void choice(const std::string& key, Enum& out, const std::pair<const char*, Enum> (&options)[N]) {
+    const json* v = find(key);
+    if (!v) return;
+    std::string allowed;
+    for (const auto& [name, value] : options) {
+      allowed += (allowed.empty() ? "" : ", ") + std::string(name);
+      if (v->is_string() && v->get<std::string>() == name) {
+        out = value;
+        return;
+      }
+    }
+    errors_.add(path(key), "must be one of " + allowed);
+  }
+
+  static std::string fmt(double x) {
+    char buf[32];
+    std::snprintf(buf, sizeof buf, "%g", x);
+    return buf;
+  }
+
+ private:
+  const json& object_;
+  std::string path_;
+  FieldErrors& errors_;
+  std::set<std::string> known_;
+};
+
+constexpr double kHuge = 1e30;
+
+void read_material(ObjectReader& r, MaterialConfig& m) {
+  r.number("density", m.density, 0.0, 1e5, true);
+  r.number("diameter_mean", m.diameter_mean, 0.0, 0.1, true);
+  r.number("diameter_std", m.diameter_std, 0.0, 0.1);
+  r.number("youngs_modulus", m.youngs_modulus, 0.0, 1e12, true);
+  r.number("stiffness_ratio", m.stiffness_ratio, 0.0, 100.0, true);
+  r.number("friction", m.friction, 0.0, 10.0);
+  r.number("restitution", m.restitution, 0.0, 1.0, true);
+  r.number("cohesion", m.cohesion, 0.0, 1.0);
+}
+
+}  // namespace
+
+JobConfig default_job_config(Scene scene) {
+  JobConfig c;
+  c.scene = scene;
+  const double d = c.material.diameter_mean;
+  switch (scene) {
+    case Scene::kCollision:
+      c.numerics.duration = 1.0e-3;
+      c.numerics.output_interval = 1.0e-5;
+      c.output.snapshot_interval = 1.0e-5;
+      c.material.diameter_std = 0.0;
+      c.gravity = 0.0;
+      break;
+    case Scene::kSettling:
+      c.numerics.duration = 0.5;
+      c.numerics.output_interval = 1.0e-3;
+      c.material.diameter_std = 0.0;
+      break;
+    case Scene::kBed:
+      c.numerics.duration = 0.5;  // upper bound; the scene stops once the bed has settled
+      c.output.snapshot_interval = 1.0e-2;
+      break;
+    case Scene::kSplash:
+      c.bed = {20 * d, 10 * d, 12 * d, 0.6, BedBottom::kFixedLayer};
+      c.numerics.duration = 0.05;
+      break;
+    case Scene::kSaltation:
+      c.bed = {700 * d, 40 * d, 12 * d, 0.6, BedBottom::kFixedLayer};
+      c.numerics.duration = 2.0;
+      c.output.snapshot_interval = 1.0e-2;
+      break;
+  }
+  return c;
+}
+
+JobConfig job_config_from_json(const json& document) {
+  FieldErrors errors;
+  if (!document.is_object()) {
+    errors.add("/", "a job config must be a JSON object");
+    errors.throw_if_any();
+  }
+  Scene scene = Scene::kSplash;
+  auto scene_it = document.find("scene");
+  if (scene_it == document.end()) {
+    errors.add("/scene", "is required (one of collision, settling, bed, splash, saltation)");
+    errors.throw_if_any();
+  }
+  {
+    bool found = false;
+    for (Scene s : {Scene::kCollision, Scene::kSettling, Scene::kBed, Scene::kSplash, Scene::kSaltation}) {
+      if (scene_it->is_string() && scene_it->get<std::string>() == scene_name(s)) {
+        scene = s;
+        found = true;
+      }
+    }
+    if (!found) {
+      errors.add("/scene", "must be one of collision, settling, bed, splash, saltation");
+      errors.throw_if_any();
+    }
+  }
+
+  JobConfig c = default_job_config(scene);
+  {
+    ObjectReader r(document, "", errors);
+    r.find("scene");
+    if (const json* v = r.find("name")) {
+      if (v->is_string() && v->get<std::string>().size() <= 200) c.name = v->get<std::string>();
+      else errors.add("/name", "must be a string of at most 200 characters");
+    }
+    if (const json* v = r.find("seed")) {
+      if (v->is_number_unsigned() || (v->is_number_integer() && v->get<long long>() >= 0))
+        c.seed = v->get<std::uint64_t>();
+      else errors.add("/seed", "must be a non-negative integer");
+    }
+    r.number("gravity", c.gravity, 0.0, 100.0);
+    r.integer("realizations", c.realizations, 1, 100000);
+    r.choice("bed_model", c.bed_model, {std::pair{"dem", BedModel::kDem}, std::pair{"splash_function", BedModel::kSplashFunction}});
+
+    if (const json* v = r.find("material")) {
+      ObjectReader m(*v, "/material", errors);
+      read_material(m, c.material);
+    }
+    if (const json* v = r.find("bed")) {
+      ObjectReader b(*v, "/bed", errors);
+      b.number("length", c.bed.length, 0.0, 100.0, true);
+      b.number("width", c.bed.width, 0.0, 100.0, true);
+      b.number("height", c.bed.height, 0.0, 10.0, true);
+      b.number("porosity", c.bed.porosity, 0.3, 0.9);
+      b.choice("bottom", c.bed.bottom, {std::pair{"fixed_layer", BedBottom::kFixedLayer}, std::pair{"wall", BedBottom::kWall}});
+    }
+    if (const json* v = r.find("impactor")) {
+      ObjectReader i(*v, "/impactor", errors);
+      i.number("speed", c.impactor.speed, 0.0, 1000.0, true);
+      i.number("angle_deg", c.impactor.angle_deg, 0.0, 90.0, true);
+      i.number("diameter", c.impactor.diameter, 0.0, 0.1, true);
+    }
+    if (const json* v = r.find("collision")) {
+      ObjectReader i(*v, "/collision", errors);
+      i.number("speed", c.collision.speed, 0.0, 1000.0, true);
+      i.number("angle_deg", c.collision.angle_deg, 0.0, 90.0, true);
+      i.choice("target", c.collision.target, {std::pair{"particle", CollisionTarget::kParticle}, std::pair{"wall", CollisionTarget::kWall}});
+    }
+    if (const json* v = r.find("wind")) {
+      ObjectReader w(*v, "/wind", errors);
+      w.number("shear_velocity", c.wind.shear_velocity, 0.0, 10.0);
+      w.number("air_density", c.wind.air_density, 0.0, 100.0, true);
+      w.number("air_viscosity", c.wind.air_viscosity, 0.0, 1.0, true);
+      w.boolean("turbulence", c.wind.turbulence);
+      w.choice("closure", c.wind.closure, {std::pair{"linear", WindClosure::kLinear}, std::pair{"mixing_length", WindClosure::kMixingLength}});
+    }
+    if (const json* v = r.find("numerics")) {
+      ObjectReader n(*v, "/numerics", errors);
+      if (const json* t = n.find("time_step")) {
+        if (t->is_null()) c.numerics.time_step.reset();
+        else if (t->is_number() && t->get<double>() > 0.0 && std::isfinite(t->get<double>())) c.numerics.time_step = t->get<double>();
+        else errors.add("/numerics/time_step", "must be null (automatic) or a number > 0");
+      }
+      n.integer("contact_steps", c.numerics.contact_steps, kMinContactSteps, 10000);
+      n.number("duration", c.numerics.duration, 0.0, 1e5, true);
+      n.number("output_interval", c.numerics.output_interval, 0.0, kHuge, true);
+      n.number("wind_interval", c.numerics.wind_interval, 0.0, 1.0, true);
+      n.number("checkpoint_interval", c.numerics.checkpoint_interval, 0.0, kHuge);
+      n.integer("threads", c.numerics.threads, 0, 1024);
+      n.boolean("active_set", c.numerics.active_set);
+    }
+    if (const json* v = r.find("output")) {
+      ObjectReader o(*v, "/output", errors);
+      o.boolean("snapshots", c.output.snapshots);
+      o.number("snapshot_interval", c.output.snapshot_interval, 0.0, kHuge, true);
+    }
+  }
+  errors.throw_if_any();
+  validate(c);
+  return c;
+}
+
+void validate(const JobConfig& c) {
+  FieldErrors errors;
+  const auto& m = c.material;
+  if (m.diameter_std > m.diameter_mean)
+    errors.add("/material/diameter_std", "must not exceed diameter_mean");
+  if (c.numerics.time_step) {
+    const auto limits = time_step_limits(c);
+    if (*c.numerics.time_step > limits.stability_limit) {
+      errors.add("/numerics/time_step",
+                 "is above the stability limit " + ObjectReader::fmt(limits.stability_limit) +
+                     " s (t_c,min = " + ObjectReader::fmt(limits.min_contact_duration) + " s over " +
+                     std::to_string(kMinContactSteps) +
+                     " steps); use null for the automatic step or a smaller value");
+    }
+  }
+  const bool has_bed = c.scene == Scene::kBed || c.scene == Scene::kSplash || c.scene == Scene::kSaltation;
+  if (has_bed) {
+    const double d_max = 2.0 * m.diameter_mean;
+    if (c.bed.length < 5 * d_max) errors.add("/bed/length", "must be at least 10 mean diameters");
+    if (c.bed.width < 5 * d_max) errors.add("/bed/width", "must be at least 10 mean diameters");
+    if (c.bed.height < 3 * m.diameter_mean) errors.add("/bed/height", "must be at least 3 mean diameters");
+  }
+  if (c.scene == Scene::kSplash && c.impactor.diameter > 0.5 * std::min(c.bed.length, c.bed.width))
+    errors.add("/impactor/diameter", "must be smaller than half the bed's length and width");
+  if (c.output.snapshot_interval < job_time_step(c) && c.output.snapshots)
+    errors.add("/output/snapshot_interval", "must be at least one time step");
+  if (c.numerics.output_interval < job_time_step(c))
+    errors.add("/numerics/output_interval", "must be at least one time step");
+  errors.throw_if_any();
+}
+
+json to_json(const JobConfig& c) {
+  json j;
+  j["scene"] = scene_name(c.scene);
+  j["name"] = c.name;
+  j["seed"] = c.seed;
+  j["gravity"] = c.gravity;
+  const auto& m = c.material;
+  j["material"] = {{"density", m.density},           {"diameter_mean", m.diameter_mean},
+                   {"diameter_std", m.diameter_std}, {"youngs_modulus", m.youngs_modulus},
+                   {"stiffness_ratio", m.stiffness_ratio}, {"friction", m.friction},
+                   {"restitution", m.restitution},   {"cohesion", m.cohesion}};
+  j["bed"] = {{"length", c.bed.length}, {"width", c.bed.width}, {"height", c.bed.height},
+              {"porosity", c.bed.porosity}, {"bottom", bottom_name(c.bed.bottom)}};
+  j["impactor"] = {{"speed", c.impactor.speed}, {"angle_deg", c.impactor.angle_deg},
+                   {"diameter", c.impactor.diameter}};
+  j["collision"] = {{"speed", c.collision.speed}, {"angle_deg", c.collision.angle_deg},
+                    {"target", target_name(c.collision.target)}};
+  j["realizations"] = c.realizations;
+  j["wind"] = {{"shear_velocity", c.wind.shear_velocity}, {"air_density", c.wind.air_density},
+               {"air_viscosity", c.wind.air_viscosity},   {"turbulence", c.wind.turbulence},
+               {"closure", closure_name(c.wind.closure)}};
+  j["bed_model"] = bed_model_name(c.bed_model);
+  const auto& n = c.numerics;
+  j["numerics"] = {{"time_step", n.time_step ? json(*n.time_step) : json(nullptr)},
+                   {"contact_steps", n.contact_steps},
+                   {"duration", n.duration},
+                   {"output_interval", n.output_interval},
+                   {"wind_interval", n.wind_interval},
+                   {"checkpoint_interval", n.checkpoint_interval},
+                   {"threads", n.threads},
+                   {"active_set", n.active_set}};
+  j["output"] = {{"snapshots", c.output.snapshots}, {"snapshot_interval", c.output.snapshot_interval}};
+  return j;
+}
+
+}  // namespace saltus::solver

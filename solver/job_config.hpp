@@ -1,0 +1,113 @@
+// JobConfig: one job's configuration, the typed form of the job-config JSON document of
+// the public contract (shared/contract.md; machine form in api_spec/job_config.schema.json).
+// Every key has a default that depends on the scene, so {"scene": "splash"} is a job.
+//
+// job_config_from_json() fills the defaults, checks types, ranges and unknown keys, and
+// then the semantic rules no schema can express (time step against the stability limit,
+// box larger than a few grains); every problem is reported at once in one ConfigError
+// with JSON-pointer paths. to_json() gives back the document with every default filled in.
+#pragma once
+
+#include <cstdint>
+#include <optional>
+#include <string>
+
+#include <nlohmann/json_fwd.hpp>
+
+namespace saltus::solver {
+
+enum class Scene { kCollision, kSettling, kBed, kSplash, kSaltation };
+const char* scene_name(Scene scene);
+
+struct MaterialConfig {
+  double density = 910.0;           // kg/m^3 (ice)
+  double diameter_mean = 2.0e-4;    // m, lognormal mean
+  double diameter_std = 5.0e-5;     // m, 0 = monodisperse
+  double youngs_modulus = 1.0e7;    // Pa, effective (reduced) modulus, physics.md §2.2
+  double stiffness_ratio = 2.5;     // k* = k_n / k_s
+  double friction = 0.5;            // Coulomb mu
+  double restitution = 0.9;         // binary normal restitution e_n
+  double cohesion = 0.0;            // F_phi (N), bond tensile and shear strength
+};
+
+enum class BedBottom { kFixedLayer, kWall };
+
+struct BedConfig {
+  double length = 4.0e-3;  // m, x (periodic)
+  double width = 2.0e-3;   // m, y (periodic)
+  double height = 2.4e-3;  // m, target bed depth
+  double porosity = 0.6;   // target porosity
+  BedBottom bottom = BedBottom::kFixedLayer;
+};
+
+struct ImpactorConfig {
+  double speed = 3.1;      // m/s (70 sqrt(g<d>))
+  double angle_deg = 30.0; // below horizontal
+  double diameter = 2.0e-4;
+};
+
+enum class CollisionTarget { kParticle, kWall };
+
+struct CollisionConfig {
+  double speed = 1.0;       // m/s, relative normal approach speed
+  double angle_deg = 90.0;  // 90 = head-on
+  CollisionTarget target = CollisionTarget::kParticle;
+};
+
+enum class WindClosure { kLinear, kMixingLength };
+
+struct WindConfig {
+  double shear_velocity = 0.25;  // u* (m/s)
+  double air_density = 1.2;      // kg/m^3
+  double air_viscosity = 1.8e-5; // Pa s
+  bool turbulence = true;
+  WindClosure closure = WindClosure::kLinear;
+};
+
+enum class BedModel { kDem, kSplashFunction };
+
+struct NumericsConfig {
+  std::optional<double> time_step;  // s; empty = t_c,min / contact_steps
+  int contact_steps = 25;
+  double duration = 0.05;           // s of simulated time
+  double output_interval = 1.0e-3;  // s between observable rows
+  double wind_interval = 1.0e-4;    // s between wind-profile updates (Delta t_w)
+  double checkpoint_interval = 0.0; // s of simulated time between checkpoints, 0 = none
+  int threads = 0;                  // OpenMP threads, 0 = all available
+  bool active_set = true;           // resting grains sleep (solver/active_set.hpp)
+};
+
+struct OutputConfig {
+  bool snapshots = true;
+  double snapshot_interval = 1.0e-3;  // s
+};
+
+struct JobConfig {
+  Scene scene = Scene::kSplash;
+  std::string name;
+  std::uint64_t seed = 1;
+  double gravity = 9.81;
+  MaterialConfig material;
+  BedConfig bed;
+  ImpactorConfig impactor;
+  CollisionConfig collision;
+  int realizations = 1;
+  WindConfig wind;
+  BedModel bed_model = BedModel::kDem;
+  NumericsConfig numerics;
+  OutputConfig output;
+};
+
+// The defaults of a scene (the paper's setups; shared/contract.md).
+JobConfig default_job_config(Scene scene);
+
+// Parses, fills defaults, validates. Throws ConfigError listing every invalid field.
+JobConfig job_config_from_json(const nlohmann::json& document);
+// The document with every default filled in (round-trips through job_config_from_json).
+nlohmann::json to_json(const JobConfig& config);
+
+// Semantic checks beyond types and ranges; throws ConfigError. Called by
+// job_config_from_json; exposed for configs built in code.
+void validate(const JobConfig& config);
+
+}  // namespace saltus::solver
