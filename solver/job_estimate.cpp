@@ -1,0 +1,33 @@
+#include "solver/job_estimate.hpp"
+
+#include <cmath>
+#include <numbers>
+
+#include "solver/time_step.hpp"
+
+namespace saltus::solver {
+
+JobEstimate estimate_job(const JobConfig& c) {
+  JobEstimate e;
+  const double d = c.material.diameter_mean;
+  const double s = c.material.diameter_std / d;
+  // <d^3> of a lognormal = <d>^3 (1 + s^2)^3 (physics.md §0.3: <d>^3 e^{3 sigma_ln^2}).
+  const double mean_volume = std::numbers::pi / 6.0 * d * d * d * std::pow(1.0 + s * s, 3);
+  switch (c.scene) {
+    case Scene::kCollision: e.particles = c.collision.target == CollisionTarget::kWall ? 1 : 2; break;
+    case Scene::kSettling: e.particles = 1; break;
+    case Scene::kBed:
+    case Scene::kSplash:
+    case Scene::kSaltation: {
+      const double volume = c.bed.length * c.bed.width * c.bed.height * (1.0 - c.bed.porosity);
+      e.particles = static_cast<std::int64_t>(std::ceil(volume / mean_volume)) + 1;
+      break;
+    }
+  }
+  e.steps = static_cast<std::int64_t>(std::ceil(c.numerics.duration / job_time_step(c)));
+  e.particle_steps = static_cast<double>(e.particles) * static_cast<double>(e.steps) *
+                     (c.scene == Scene::kSplash ? c.realizations : 1);
+  return e;
+}
+
+}  // namespace saltus::solver
