@@ -37,4 +37,17 @@ double peak_overlap(double stiffness, double effective_mass, double zeta, double
 
 double effective_mass(double mass_i, double mass_j);
 
+// The contact as Saltus runs it clamps the normal force at zero (normal_law.hpp), so a
+// binary contact ends when k delta + c d(delta)/dt reaches 0, a little before the overlap
+// closes. Its restitution and geometric overlap duration in closed form:
+//   omega_d t* = pi - atan2(2 zeta s, 1 - 2 zeta^2),  s = sqrt(1 - zeta^2),
+//   e = -exp(-zeta t* omega_0) (cos(omega_d t*) - (zeta/s) sin(omega_d t*)).
+double clamped_restitution(double zeta);
+// Geometric overlap duration of the clamped contact: t* plus the free separation of the
+// overlap left at t* (s).
+double clamped_contact_duration(double stiffness, double effective_mass, double zeta);
+// The damping ratio that gives restitution e for the clamped contact (bisection); this is
+// what the solver uses, so that a binary contact rebounds with exactly material.restitution.
+double clamped_damping_ratio(double restitution);
+
 }  // namespace saltus::solver

@@ -259,6 +259,8 @@ JobConfig job_config_from_json(const json& document) {
 void validate(const JobConfig& c) {
   FieldErrors errors;
   const auto& m = c.material;
+  if (m.restitution < 0.2)
+    errors.add("/material/restitution", "must be >= 0.2 (a clamped linear contact cannot dissipate more)");
   if (m.diameter_std > m.diameter_mean)
     errors.add("/material/diameter_std", "must not exceed diameter_mean");
   if (c.numerics.time_step) {

@@ -18,7 +18,7 @@ TimeStepLimits time_step_limits(const JobConfig& config) {
   StiffnessModel stiffness;
   stiffness.youngs_modulus = mat.youngs_modulus;
   stiffness.stiffness_ratio = mat.stiffness_ratio;
-  const double zeta = damping_ratio_from_restitution(mat.restitution);
+  const double zeta = clamped_damping_ratio(mat.restitution);
 
   double d_small = limits.smallest_diameter;
   double partner_candidates[3] = {d_small, limits.largest_diameter, config.impactor.diameter};

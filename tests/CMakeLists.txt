@@ -13,13 +13,18 @@ function(saltus_test_suite name folder library label)
   target_link_libraries(${name} PRIVATE ${library} GTest::gtest GTest::gtest_main GTest::gmock saltus_warnings)
   target_compile_definitions(${name} PRIVATE
     SALTUS_SOURCE_DIR="${PROJECT_SOURCE_DIR}"
-    SALTUS_BINARY="$<TARGET_FILE:saltus>"
     SALTUS_PYTHON="${SYSTEM_PYTHON}")
-  add_dependencies(${name} saltus)
+  if(TARGET saltus)
+    target_compile_definitions(${name} PRIVATE SALTUS_BINARY="$<TARGET_FILE:saltus>")
+    add_dependencies(${name} saltus)
+  endif()
   gtest_discover_tests(${name} PROPERTIES LABELS ${label} DISCOVERY_TIMEOUT 60)
 endfunction()
 
 saltus_test_suite(saltus_solver_tests solver saltus_solver default)
+if(SALTUS_SOLVER_ONLY)
+  return()
+endif()
 saltus_test_suite(saltus_storage_tests storage saltus_storage default)
 saltus_test_suite(saltus_server_tests server saltus_server default)
 saltus_test_suite(saltus_cli_tests cli saltus_server default)

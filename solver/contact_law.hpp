@@ -1,0 +1,84 @@
+// ContactLaw: the force of one contact, composed from the small laws (normal_law.hpp,
+// tangential_law.hpp, bond_law.hpp). Chosen once per run and inlined into the pair loop:
+// no virtual call per contact. The same evaluation serves grain-grain and grain-wall
+// contacts; the caller supplies the contact normal, overlap and contact-point velocity.
+#pragma once
+
+#include <algorithm>
+
+#include "solver/bond_law.hpp"
+#include "solver/contact_state.hpp"
+#include "solver/normal_law.hpp"
+#include "solver/tangential_law.hpp"
+#include "solver/vec3.hpp"
+
+namespace saltus::solver {
+
+struct ContactLaw {
+  double friction = 0.5;             // Coulomb mu
+  double tangential_stiffness_ratio = 1.0 / 2.5;  // k_s / k_n = 1 / k*
+  double tangential_damping_ratio = 0.0;          // c_s / c_n
+  double bond_strength = 0.0;        // F_phi (N)
+  double time_step = 0.0;            // s
+
+  // Force on the second body of a contact.
+  //   normal: unit vector from the first body to the second
+  //   overlap: R_1 + R_2 - distance (> 0 compressed, < 0 a gap, allowed while bonded)
+  //   contact_velocity: velocity of the second body's contact point relative to the first's
+  //   stiffness, damping: k_n, c_n of this pair
+  // Updates the pair's history; returns the bond break this evaluation caused, if any.
+  BondBreak force(const Vec3& normal, double overlap, const Vec3& contact_velocity, double stiffness,
+                  double damping, ContactState& state, Vec3& force_on_second) const {
+    const double normal_speed = dot(contact_velocity, normal);
+    const Vec3 tangential_velocity = contact_velocity - normal_speed * normal;
+    const bool bonded = (state.flags & kBonded) != 0;
+
+    if (!bonded && overlap <= 0.0) {  // separated: the contact and its history end
+      state = {};
+      force_on_second = {};
+      return BondBreak::kNone;
+    }
+    double onset = 1.0;
+    if (!(state.flags & kTouching)) {
+      state.shear_force = {};  // a new contact starts unstressed
+      // The dashpot force jumps from 0 to c v at first touch, which happened tau before
+      // this step's time. Velocity Verlet applies a force over [t - dt/2, t + dt/2], so
+      // the true dashpot impulse of this step is c v (tau + dt/2): scale by 1/2 + tau/dt.
+      // This removes the O(dt) restitution error of the bare scheme (several per cent at
+      // 25 steps per contact for e = 0.5).
+      const double approach = -normal_speed;
+      if (approach > 0.0 && time_step > 0.0 && overlap > 0.0) onset = 0.5 + std::min(1.0, overlap / (approach * time_step));
+    }
+    state.flags |= kTouching;
+    const NormalLaw normal_law{stiffness, damping * onset};
+    const TangentialLaw tangential{stiffness * tangential_stiffness_ratio, damping * tangential_damping_ratio * onset};
+
+    Vec3 shear = tangential.trial(state.shear_force, normal, tangential_velocity, time_step);
+    if (bonded) {
+      const BondBreak broken = BondLaw{bond_strength}.test(normal_law.elastic(overlap), state.shear_force);
+      if (broken == BondBreak::kNone) {
+        force_on_second = normal_law.total(overlap, normal_speed, true) * normal + shear;
+        return BondBreak::kNone;
+      }
+      state.flags &= static_cast<std::uint8_t>(~kBonded);
+      if (broken == BondBreak::kTension || overlap < 0.0) {
+        // §3.2: forces vanish and the shear history is deleted; a gap ends the contact.
+        state.shear_force = {};
+        if (overlap < 0.0) state.flags = 0;
+        force_on_second = {};
+        return broken;
+      }
+      // Shear break under compression: continue as an unbonded, Coulomb-capped contact.
+      const double fn = normal_law.total(overlap, normal_speed, false);
+      TangentialLaw::coulomb(shear, state.shear_force, tangential_velocity, tangential.damping, friction * fn);
+      force_on_second = fn * normal + shear;
+      return broken;
+    }
+    const double fn = normal_law.total(overlap, normal_speed, false);
+    TangentialLaw::coulomb(shear, state.shear_force, tangential_velocity, tangential.damping, friction * fn);
+    force_on_second = fn * normal + shear;
+    return BondBreak::kNone;
+  }
+};
+
+}  // namespace saltus::solver

@@ -1,0 +1,325 @@
+#include "solver/dem_system.hpp"
+
+#include <omp.h>
+
+#include <algorithm>
+#include <cmath>
+#include <limits>
+#include <string>
+
+#include "solver/errors.hpp"
+
+namespace saltus::solver {
+
+namespace {
+
+double stiffness_callback(const void* context, double ri, double rj) {
+  return static_cast<const DemSystem*>(context)->pair_stiffness(ri, rj);
+}
+double damping_callback(const void* context, double k, double mi, double mj) {
+  return static_cast<const DemSystem*>(context)->pair_damping(k, mi, mj);
+}
+
+// Effective mass of a pair where a fixed grain (infinite mass) takes the other's mass.
+double pair_effective_mass(double mi, double mj, bool fixed_i, bool fixed_j) {
+  if (fixed_i) return mj;
+  if (fixed_j) return mi;
+  return effective_mass(mi, mj);
+}
+
+}  // namespace
+
+DemSystem::DemSystem(Particles particles, const DemSettings& settings)
+    : particles_(std::move(particles)), settings_(settings) {
+  zeta_ = settings_.damping_ratio >= 0.0 ? settings_.damping_ratio : clamped_damping_ratio(settings_.restitution);
+  law_.friction = settings_.friction;
+  law_.tangential_stiffness_ratio = 1.0 / settings_.stiffness.stiffness_ratio;
+  law_.tangential_damping_ratio = settings_.tangential_damping_ratio >= 0.0
+                                      ? settings_.tangential_damping_ratio
+                                      : std::sqrt(law_.tangential_stiffness_ratio);
+  law_.bond_strength = settings_.cohesion;
+  law_.time_step = settings_.time_step;
+  if (settings_.skin <= 0.0) {
+    double mean = 0.0;
+    for (double r : particles_.radius) mean += 2.0 * r;
+    settings_.skin = particles_.empty() ? 0.0 : 0.1 * mean / static_cast<double>(particles_.size());
+  }
+  const std::size_t n = particles_.size();
+  contact_count_.assign(n, 0);
+  wall_state_.assign(n, ContactState{});
+  external_force_.assign(n, Vec3{});
+}
+
+double DemSystem::pair_stiffness(double ri, double rj) const {
+  return pair_normal_stiffness(settings_.stiffness, ri, rj);
+}
+
+double DemSystem::pair_damping(double stiffness, double mi, double mj) const {
+  // Fixed grains are handled as infinitely heavy in compute_forces via their inverse
+  // mass; the list stores the dashpot for the free-free case and fixes it up below.
+  return dashpot_coefficient(zeta_, effective_mass(mi, mj), stiffness);
+}
+
+double DemSystem::wall_stiffness(double radius) const { return wall_normal_stiffness(settings_.stiffness, radius); }
+
+void DemSystem::wrap_positions() {
+  auto& p = particles_;
+  for (std::size_t i = 0; i < p.size(); ++i) {
+    p.image_x[i] += PeriodicBox::wrap(p.position[i].x, settings_.box.length);
+    p.image_y[i] += PeriodicBox::wrap(p.position[i].y, settings_.box.width);
+  }
+}
+
+void DemSystem::rebuild_neighbors() {
+  wrap_positions();
+  NeighborListSettings s;
+  s.skin = settings_.skin;
+  s.pair_stiffness = stiffness_callback;
+  s.pair_damping = damping_callback;
+  s.context = this;
+  const std::size_t lost = builder_.rebuild(particles_, settings_.box, s, list_);
+  broken_tension_ += static_cast<std::int64_t>(lost);
+  // A fixed grain acts as an infinitely heavy partner: m_eff is the free grain's mass.
+  for (std::size_t k = 0; k < list_.size(); ++k) {
+    const std::uint32_t i = list_.first[k], j = list_.second[k];
+    const bool fi = particles_.is_fixed(i), fj = particles_.is_fixed(j);
+    if (fi || fj) {
+      list_.damping[k] = dashpot_coefficient(
+          zeta_, pair_effective_mass(particles_.mass[i], particles_.mass[j], fi, fj), list_.stiffness[k]);
+    }
+  }
+  reference_position_ = particles_.position;
+  max_displacement2_ = 0.0;
+  rebuild_pending_ = false;
+  ++rebuilds_;
+}
+
+void DemSystem::kick_and_drift() {
+  auto& p = particles_;
+  const std::ptrdiff_t n = static_cast<std::ptrdiff_t>(p.size());
+  const double dt = settings_.time_step, half = 0.5 * dt;
+  const double g = settings_.gravity;
+  double max_d2 = 0.0;
+  Vec3* x = p.position.data();
+  Vec3* v = p.velocity.data();
+  Vec3* w = p.angular_velocity.data();
+  const Vec3* f = p.force.data();
+  const Vec3* t = p.torque.data();
+  const double* im = p.inv_mass.data();
+  const double* ii = p.inv_inertia.data();
+  const std::uint8_t* flags = p.flags.data();
+  const Vec3* x0 = reference_position_.data();
+#pragma omp parallel for schedule(static) reduction(max : max_d2) num_threads(settings_.threads > 0 ? settings_.threads : omp_get_max_threads())
+  for (std::ptrdiff_t i = 0; i < n; ++i) {
+    if (flags[i] & (kFixed | kAsleep)) continue;
+    v[i] += (half * im[i]) * f[i];
+    v[i].z -= half * g;
+    w[i] += (half * ii[i]) * t[i];
+    x[i] += dt * v[i];
+    max_d2 = std::max(max_d2, norm2(x[i] - x0[i]));
+  }
+  max_displacement2_ = max_d2;
+}
+
+void DemSystem::step() {
+  kick_and_drift();
+  const double half_skin = 0.5 * settings_.skin;
+  if (rebuild_pending_ || max_displacement2_ > half_skin * half_skin) rebuild_neighbors();
+  compute_forces();
+  ++step_;
+}
+
+void DemSystem::refresh_forces() {
+  if (rebuild_pending_) rebuild_neighbors();
+  // Evaluate forces at the current state with a zero time step so that no history moves.
+  const double dt = law_.time_step;
+  law_.time_step = 0.0;
+  const double saved_dt = settings_.time_step;
+  settings_.time_step = 0.0;
+  compute_forces();
+  settings_.time_step = saved_dt;
+  law_.time_step = dt;
+}
+
+void DemSystem::compute_forces() {
+  auto& p = particles_;
+  auto& L = list_;
+  const std::ptrdiff_t pairs = static_cast<std::ptrdiff_t>(L.size());
+  const std::ptrdiff_t n = static_cast<std::ptrdiff_t>(p.size());
+  const int threads = settings_.threads > 0 ? settings_.threads : omp_get_max_threads();
+  const ContactLaw law = law_;
+  const Vec3* x = p.position.data();
+  const Vec3* v = p.velocity.data();
+  const Vec3* w = p.angular_velocity.data();
+  const double* r = p.radius.data();
+  std::int64_t broken_tension = 0, broken_shear = 0;
+  double worst_ratio = 0.0;
+  const double half = 0.5 * settings_.time_step;
+  const double g = settings_.gravity;
+  const Vec3* fq = p.force.data();
+  const Vec3* tq = p.torque.data();
+  const double* im = p.inv_mass.data();
+  const double* ii = p.inv_inertia.data();
+  auto predicted_velocity = [&](std::uint32_t q) {
+    Vec3 u = v[q] + (half * im[q]) * fq[q];
+    if (im[q] > 0.0) u.z -= half * g;
+    return u;
+  };
+
+#pragma omp parallel for schedule(static) reduction(+ : broken_tension, broken_shear) reduction(max : worst_ratio) num_threads(threads)
+  for (std::ptrdiff_t k = 0; k < pairs; ++k) {
+    ContactState& state = L.state[k];
+    const std::uint32_t i = L.first[k], j = L.second[k];
+    const Vec3 d = x[j] + L.shift[k] - x[i];
+    const double reach = r[i] + r[j];
+    const double dist2 = norm2(d);
+    if (dist2 >= reach * reach && !(state.flags & kBonded)) {
+      state.flags = 0;
+      continue;
+    }
+    const double dist = std::sqrt(dist2);
+    const Vec3 normal = (1.0 / dist) * d;
+    const double overlap = reach - dist;
+    const double arm_i = r[i] - 0.5 * overlap, arm_j = r[j] - 0.5 * overlap;
+    // Dashpots see the full-step velocity predicted from the last acceleration,
+    // v^{n+1} ~ v^{n+1/2} + (dt/2) a^n: second order, where the bare half-step velocity
+    // would bias the restitution by a few per cent at 25 steps per contact.
+    const Vec3 vi = predicted_velocity(i), vj = predicted_velocity(j);
+    const Vec3 wi = w[i] + (half * ii[i]) * tq[i], wj = w[j] + (half * ii[j]) * tq[j];
+    const Vec3 contact_velocity = (vj - arm_j * cross(wj, normal)) - (vi + arm_i * cross(wi, normal));
+    Vec3 f;
+    const BondBreak broken = law.force(normal, overlap, contact_velocity, L.stiffness[k], L.damping[k], state, f);
+    broken_tension += broken == BondBreak::kTension;
+    broken_shear += broken == BondBreak::kShear;
+    const Vec3 nxf = cross(normal, f);
+    L.pair_force[k] = {f, -arm_i * nxf, -arm_j * nxf};
+    worst_ratio = std::max(worst_ratio, overlap / (2.0 * std::min(r[i], r[j])));
+  }
+  broken_tension_ += broken_tension;
+  broken_shear_ += broken_shear;
+  max_overlap_ratio_ = worst_ratio;
+
+  if (external_) {
+    std::fill(external_force_.begin(), external_force_.end(), Vec3{});
+    external_->add(p, contact_count_, settings_.time_step, external_force_);
+  }
+
+  const bool wall = settings_.box.wall_at_bottom;
+  const bool has_external = external_ != nullptr;
+  std::ptrdiff_t first_bad = n;
+  Vec3* f_out = p.force.data();
+  Vec3* t_out = p.torque.data();
+  Vec3* v_out = p.velocity.data();
+  Vec3* w_out = p.angular_velocity.data();
+  const double* mass = p.mass.data();
+  const std::uint8_t* flags = p.flags.data();
+
+#pragma omp parallel for schedule(static) reduction(min : first_bad) reduction(max : worst_ratio) num_threads(threads)
+  for (std::ptrdiff_t i = 0; i < n; ++i) {
+    Vec3 f, t;
+    std::uint16_t contacts = 0;
+    for (std::uint32_t e = L.incident_offset[i]; e < L.incident_offset[i + 1]; ++e) {
+      const std::uint32_t code = L.incident[e];
+      const std::uint32_t k = code >> 1;
+      if (!(L.state[k].flags & kTouching)) continue;
+      const PairForce& pf = L.pair_force[k];
+      ++contacts;
+      if (code & 1u) {
+        f += pf.force_on_second;
+        t += pf.torque_second;
+      } else {
+        f -= pf.force_on_second;
+        t += pf.torque_first;
+      }
+    }
+    if (wall) {
+      ContactState& ws = wall_state_[i];
+      const double overlap = r[i] - x[i].z;
+      if (overlap > 0.0 && !(flags[i] & kFixed)) {
+        const Vec3 normal{0.0, 0.0, 1.0};  // from the wall to the grain
+        const double arm = r[i] - 0.5 * overlap;
+        const Vec3 wi = w[i] + (half * ii[i]) * tq[i];
+        const Vec3 contact_velocity = predicted_velocity(static_cast<std::uint32_t>(i)) - arm * cross(wi, normal);
+        const double k_wall = wall_normal_stiffness(settings_.stiffness, r[i]);
+        const double c_wall = dashpot_coefficient(zeta_, mass[i], k_wall);
+        Vec3 fw;
+        law.force(normal, overlap, contact_velocity, k_wall, c_wall, ws, fw);
+        f += fw;
+        t += -arm * cross(normal, fw);
+        ++contacts;
+        worst_ratio = std::max(worst_ratio, overlap / (2.0 * r[i]));
+      } else {
+        ws = {};
+      }
+    }
+    if (has_external) f += external_force_[i];
+    contact_count_[i] = contacts;
+    f_out[i] = f;
+    t_out[i] = t;
+    if (flags[i] & (kFixed | kAsleep)) continue;
+    v_out[i] += (half * im[i]) * f;
+    v_out[i].z -= half * g;
+    w_out[i] += (half * ii[i]) * t;
+    if (!std::isfinite(v_out[i].x + v_out[i].y + v_out[i].z + w_out[i].x + w_out[i].y + w_out[i].z))
+      first_bad = std::min(first_bad, i);
+  }
+  max_overlap_ratio_ = worst_ratio;
+
+  if (first_bad < n) throw SimulationError(step_ + 1, first_bad, "non-finite velocity");
+  if (max_overlap_ratio_ > settings_.max_overlap_ratio) {
+    // Name the grain: the first one whose contact exceeds the limit.
+    std::int64_t grain = -1;
+    for (std::size_t k = 0; k < L.size() && grain < 0; ++k) {
+      if (!(L.state[k].flags & kTouching)) continue;
+      const Vec3 d = x[L.second[k]] + L.shift[k] - x[L.first[k]];
+      const double overlap = r[L.first[k]] + r[L.second[k]] - norm(d);
+      if (overlap / (2.0 * std::min(r[L.first[k]], r[L.second[k]])) > settings_.max_overlap_ratio) grain = L.first[k];
+    }
+    if (grain < 0) {
+      for (std::size_t i = 0; i < p.size(); ++i) {
+        if (wall && (r[i] - x[i].z) / (2.0 * r[i]) > settings_.max_overlap_ratio) {
+          grain = static_cast<std::int64_t>(i);
+          break;
+        }
+      }
+    }
+    char ratio[32];
+    std::snprintf(ratio, sizeof ratio, "%.3g", max_overlap_ratio_);
+    throw SimulationError(step_ + 1, grain,
+                          std::string("overlap of ") + ratio + " diameters exceeds the limit of " +
+                              std::to_string(settings_.max_overlap_ratio) +
+                              " (time step too large or impact too fast for the stiffness)");
+  }
+}
+
+std::int64_t DemSystem::install_bonds(double gap_tolerance) {
+  if (rebuild_pending_) rebuild_neighbors();
+  std::int64_t bonds = 0;
+  for (std::size_t k = 0; k < list_.size(); ++k) {
+    const std::uint32_t i = list_.first[k], j = list_.second[k];
+    if ((particles_.flags[i] | particles_.flags[j]) & kImpactor) continue;
+    const Vec3 d = particles_.position[j] + list_.shift[k] - particles_.position[i];
+    const double gap = norm(d) - particles_.radius[i] - particles_.radius[j];
+    if (gap <= gap_tolerance) {
+      list_.state[k].flags |= kBonded | kTouching;
+      ++bonds;
+    }
+  }
+  return bonds;
+}
+
+BondCounts DemSystem::bonds() const {
+  BondCounts c;
+  for (const auto& s : list_.state) c.intact += (s.flags & kBonded) != 0;
+  c.broken_tension = broken_tension_;
+  c.broken_shear = broken_shear_;
+  return c;
+}
+
+std::int64_t DemSystem::touching_pairs() const {
+  std::int64_t n = 0;
+  for (const auto& s : list_.state) n += (s.flags & kTouching) != 0;
+  return n;
+}
+
+}  // namespace saltus::solver

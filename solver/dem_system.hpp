@@ -1,0 +1,135 @@
+// DemSystem: the soft-sphere DEM of the paper (physics.md §1-3): grains in a box periodic
+// in x and y under gravity, on a fixed bottom layer or a flat wall, with linear
+// spring-dashpot contacts, Coulomb friction and breakable bonds, advanced by velocity
+// Verlet (translation and rotation, J = m d^2 / 10).
+//
+// One step: half kick and drift (skipping fixed and sleeping grains) -> neighbour rebuild
+// when any grain has moved more than half the skin -> pair forces (OpenMP over pairs) ->
+// external forces (air, when a scene has wind) -> per-grain gather of pair and wall
+// forces in a fixed order, gravity, second half kick (OpenMP over grains). Results are
+// bit-identical for a given build and input whatever the thread count. No allocation in
+// a step except on neighbour rebuilds, no logging, no exceptions inside parallel loops:
+// a non-finite state or an overlap above max_overlap_ratio of the smaller diameter stops
+// the run with SimulationError naming the step, the grain and the cause.
+#pragma once
+
+#include <cstdint>
+#include <vector>
+
+#include "solver/box.hpp"
+#include "solver/contact_law.hpp"
+#include "solver/contact_parameters.hpp"
+#include "solver/neighbor_list.hpp"
+#include "solver/particles.hpp"
+
+namespace saltus::solver {
+
+struct DemSettings {
+  PeriodicBox box;
+  StiffnessModel stiffness;
+  double restitution = 0.9;     // normal restitution of a binary contact
+  // Normal damping ratio zeta_n; < 0: chosen so that a binary contact of the clamped law
+  // rebounds with exactly `restitution` (contact_parameters.hpp clamped_damping_ratio).
+  double damping_ratio = -1.0;
+  double friction = 0.5;
+  double tangential_damping_ratio = -1.0;  // c_s / c_n; < 0: zeta_s = zeta_n, i.e. sqrt(k_s/k_n)
+  double cohesion = 0.0;        // bond strength F_phi (N)
+  double gravity = 9.81;        // m/s^2, along -z
+  double time_step = 0.0;       // s
+  double skin = 0.0;            // m; 0 = 0.1 x the mean diameter
+  double max_overlap_ratio = 0.1;
+  int threads = 0;              // 0 = OpenMP default
+};
+
+// Forces other than contacts and gravity, added once per step after the pair forces.
+class ExternalForces {
+ public:
+  virtual ~ExternalForces() = default;
+  // Adds forces (N) into `force` (one entry per grain, zeroed by the caller each step).
+  // contact_count[i] is the number of contacts grain i had at this step.
+  virtual void add(const Particles& particles, const std::vector<std::uint16_t>& contact_count,
+                   double time_step, std::vector<Vec3>& force) = 0;
+};
+
+struct BondCounts {
+  std::int64_t intact = 0;
+  std::int64_t broken_tension = 0;  // cumulative
+  std::int64_t broken_shear = 0;    // cumulative
+};
+
+class DemSystem {
+ public:
+  DemSystem(Particles particles, const DemSettings& settings);
+
+  void step();
+  void run(std::int64_t steps) {
+    for (std::int64_t s = 0; s < steps; ++s) step();
+  }
+
+  Particles& particles() { return particles_; }
+  const Particles& particles() const { return particles_; }
+  const DemSettings& settings() const { return settings_; }
+  const ContactLaw& contact_law() const { return law_; }
+  const NeighborList& neighbors() const { return list_; }
+  NeighborList& neighbors() { return list_; }
+  std::int64_t step_count() const { return step_; }
+  double time() const { return static_cast<double>(step_) * settings_.time_step; }
+  double time_step() const { return settings_.time_step; }
+  // Sets the step counter (resume from a checkpoint).
+  void set_step_count(std::int64_t step) { step_ = step; }
+
+  void set_external_forces(ExternalForces* external) { external_ = external; }
+
+  // Installs a bond at every touching grain pair whose gap is at most gap_tolerance (m);
+  // the impactor and pairs of two fixed grains are never bonded. Returns the bond count.
+  std::int64_t install_bonds(double gap_tolerance = 0.0);
+  BondCounts bonds() const;
+  // Contacts of grain i at the last step (grain-grain and grain-wall).
+  const std::vector<std::uint16_t>& contact_count() const { return contact_count_; }
+  std::int64_t touching_pairs() const;
+  double max_overlap_ratio_last_step() const { return max_overlap_ratio_; }
+  std::int64_t neighbor_rebuilds() const { return rebuilds_; }
+
+  // Normal stiffness and dashpot of a grain pair or of a grain on the wall.
+  double pair_stiffness(double radius_i, double radius_j) const;
+  double pair_damping(double stiffness, double mass_i, double mass_j) const;
+  double damping_ratio() const { return zeta_; }
+  double wall_stiffness(double radius) const;
+
+  // Forces a neighbour rebuild at the next step (after grains were moved by hand).
+  void invalidate_neighbors() { rebuild_pending_ = true; }
+  // Rebuilds now (wraps positions into the box).
+  void rebuild_neighbors();
+  // Recomputes forces for the current state without moving grains (after a resume or
+  // after grains were placed), so that the next step's first half kick is consistent.
+  void refresh_forces();
+
+  // Wall contact history (one entry per grain; flags 0 when not touching).
+  std::vector<ContactState>& wall_contacts() { return wall_state_; }
+
+ private:
+  void kick_and_drift();
+  void compute_forces();
+  void wrap_positions();
+
+  Particles particles_;
+  DemSettings settings_;
+  ContactLaw law_;
+  double zeta_ = 0.0;
+  NeighborList list_;
+  CellListBuilder builder_;
+  std::vector<Vec3> reference_position_;  // positions at the last rebuild
+  std::vector<std::uint16_t> contact_count_;
+  std::vector<ContactState> wall_state_;
+  std::vector<Vec3> external_force_;
+  ExternalForces* external_ = nullptr;
+  std::int64_t step_ = 0;
+  std::int64_t rebuilds_ = 0;
+  std::int64_t broken_tension_ = 0;
+  std::int64_t broken_shear_ = 0;
+  double max_displacement2_ = 0.0;
+  double max_overlap_ratio_ = 0.0;
+  bool rebuild_pending_ = true;
+};
+
+}  // namespace saltus::solver

@@ -1,0 +1,129 @@
+#include "solver/neighbor_list.hpp"
+
+#include <algorithm>
+#include <array>
+#include <cmath>
+
+namespace saltus::solver {
+
+std::size_t CellListBuilder::rebuild(const Particles& p, const PeriodicBox& box,
+                                     const NeighborListSettings& settings, NeighborList& list) {
+  const std::size_t n = p.size();
+  std::swap(previous_, list);
+
+  double max_radius = 0.0, z_min = 0.0, z_max = 0.0;
+  for (std::size_t i = 0; i < n; ++i) {
+    max_radius = std::max(max_radius, p.radius[i]);
+    z_min = i == 0 ? p.position[i].z : std::min(z_min, p.position[i].z);
+    z_max = i == 0 ? p.position[i].z : std::max(z_max, p.position[i].z);
+  }
+  const double reach = 2.0 * max_radius + settings.skin;
+  const int nx = std::max(1, static_cast<int>(box.length / reach));
+  const int ny = std::max(1, static_cast<int>(box.width / reach));
+  const int nz = std::max(1, static_cast<int>((z_max - z_min) / reach) + 1);
+  const double cx = box.length / nx, cy = box.width / ny;
+  const std::size_t cells = static_cast<std::size_t>(nx) * ny * nz;
+
+  // Counting sort of grains into cells.
+  cell_start_.assign(cells + 1, 0);
+  grain_cell_.resize(n);
+  for (std::size_t i = 0; i < n; ++i) {
+    const Vec3& x = p.position[i];
+    const int ix = std::min(nx - 1, std::max(0, static_cast<int>(x.x / cx)));
+    const int iy = std::min(ny - 1, std::max(0, static_cast<int>(x.y / cy)));
+    const int iz = std::min(nz - 1, std::max(0, static_cast<int>((x.z - z_min) / reach)));
+    grain_cell_[i] = static_cast<std::uint32_t>((static_cast<std::size_t>(iz) * ny + iy) * nx + ix);
+    ++cell_start_[grain_cell_[i] + 1];
+  }
+  for (std::size_t c = 0; c < cells; ++c) cell_start_[c + 1] += cell_start_[c];
+  cell_grains_.resize(n);
+  scratch_.assign(cell_start_.begin(), cell_start_.end() - 1);
+  for (std::size_t i = 0; i < n; ++i) cell_grains_[scratch_[grain_cell_[i]]++] = static_cast<std::uint32_t>(i);
+
+  list.offset.assign(n + 1, 0);
+  list.first.clear();
+  list.second.clear();
+  list.shift.clear();
+
+  for (std::size_t i = 0; i < n; ++i) {
+    const std::uint32_t c = grain_cell_[i];
+    const int ix = static_cast<int>(c % nx), iy = static_cast<int>((c / nx) % ny), iz = static_cast<int>(c / (nx * ny));
+    // Stencil cells, each visited once even when the box is only one or two cells wide.
+    std::array<int, 3> xs{}, ys{};
+    int n_xs = 0, n_ys = 0;
+    for (int d = -1; d <= 1; ++d) {
+      const int wx = ((ix + d) % nx + nx) % nx;
+      if (std::find(xs.begin(), xs.begin() + n_xs, wx) == xs.begin() + n_xs) xs[n_xs++] = wx;
+      const int wy = ((iy + d) % ny + ny) % ny;
+      if (std::find(ys.begin(), ys.begin() + n_ys, wy) == ys.begin() + n_ys) ys[n_ys++] = wy;
+    }
+    const std::size_t begin = list.second.size();
+    const Vec3& xi = p.position[i];
+    const bool i_fixed = p.is_fixed(i);
+    for (int z = std::max(0, iz - 1); z <= std::min(nz - 1, iz + 1); ++z) {
+      for (int a = 0; a < n_ys; ++a) {
+        for (int b = 0; b < n_xs; ++b) {
+          const std::size_t cell = (static_cast<std::size_t>(z) * ny + ys[a]) * nx + xs[b];
+          for (std::uint32_t k = cell_start_[cell]; k < cell_start_[cell + 1]; ++k) {
+            const std::uint32_t j = cell_grains_[k];
+            if (j <= i) continue;
+            if (i_fixed && p.is_fixed(j)) continue;
+            const Vec3 d = box.separation(xi, p.position[j]);
+            const double cutoff = p.radius[i] + p.radius[j] + settings.skin;
+            if (norm2(d) < cutoff * cutoff) list.second.push_back(j);
+          }
+        }
+      }
+    }
+    std::sort(list.second.begin() + static_cast<std::ptrdiff_t>(begin), list.second.end());
+    list.offset[i + 1] = static_cast<std::uint32_t>(list.second.size());
+  }
+
+  const std::size_t pairs = list.second.size();
+  list.first.resize(pairs);
+  list.shift.resize(pairs);
+  list.state.assign(pairs, ContactState{});
+  list.stiffness.resize(pairs);
+  list.damping.resize(pairs);
+  list.pair_force.resize(pairs);
+  std::size_t bonds_lost = 0;
+  const bool had_previous = previous_.offset.size() == n + 1;
+  for (std::size_t i = 0; i < n; ++i) {
+    std::uint32_t old_k = had_previous ? previous_.offset[i] : 0;
+    const std::uint32_t old_end = had_previous ? previous_.offset[i + 1] : 0;
+    for (std::uint32_t k = list.offset[i]; k < list.offset[i + 1]; ++k) {
+      const std::uint32_t j = list.second[k];
+      list.first[k] = static_cast<std::uint32_t>(i);
+      const Vec3 direct = p.position[j] - p.position[i];
+      const Vec3 image = box.separation(p.position[i], p.position[j]);
+      list.shift[k] = image - direct;
+      list.stiffness[k] = settings.pair_stiffness(settings.context, p.radius[i], p.radius[j]);
+      list.damping[k] = settings.pair_damping(settings.context, list.stiffness[k], p.mass[i], p.mass[j]);
+      while (old_k < old_end && previous_.second[old_k] < j) {
+        if (previous_.state[old_k].flags & kBonded) ++bonds_lost;
+        ++old_k;
+      }
+      if (old_k < old_end && previous_.second[old_k] == j) list.state[k] = previous_.state[old_k++];
+    }
+    for (; old_k < old_end; ++old_k) {
+      if (previous_.state[old_k].flags & kBonded) ++bonds_lost;
+    }
+  }
+
+  // Incidence lists for the fixed-order gather.
+  list.incident_offset.assign(n + 1, 0);
+  for (std::size_t k = 0; k < pairs; ++k) {
+    ++list.incident_offset[list.first[k] + 1];
+    ++list.incident_offset[list.second[k] + 1];
+  }
+  for (std::size_t i = 0; i < n; ++i) list.incident_offset[i + 1] += list.incident_offset[i];
+  list.incident.resize(2 * pairs);
+  scratch_.assign(list.incident_offset.begin(), list.incident_offset.end() - 1);
+  for (std::size_t k = 0; k < pairs; ++k) {
+    list.incident[scratch_[list.first[k]]++] = static_cast<std::uint32_t>(2 * k);
+    list.incident[scratch_[list.second[k]]++] = static_cast<std::uint32_t>(2 * k + 1);
+  }
+  return bonds_lost;
+}
+
+}  // namespace saltus::solver

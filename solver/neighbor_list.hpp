@@ -1,0 +1,70 @@
+// NeighborList: every grain pair closer than R_i + R_j + skin, found with a cell list over
+// the periodic box (cells at least one largest diameter plus the skin wide, periodic
+// images by the minimum-image rule), with the per-pair contact history.
+//
+// Pairs are grouped by their first grain i < j (CSR, sorted by j within i); a rebuild
+// carries every pair's ContactState over from the previous list by merging the two sorted
+// lists, so tangential springs and bonds survive rebuilds. The incidence lists give each
+// grain the pairs it belongs to, which lets the force gather run in a fixed order per
+// grain: results are bit-identical for any thread count.
+//
+// Not thread-safe: rebuild() from one thread between steps.
+#pragma once
+
+#include <cstdint>
+#include <vector>
+
+#include "solver/box.hpp"
+#include "solver/contact_state.hpp"
+#include "solver/particles.hpp"
+
+namespace saltus::solver {
+
+struct PairForce {
+  Vec3 force_on_second;  // N
+  Vec3 torque_first;     // N m
+  Vec3 torque_second;    // N m
+};
+
+struct NeighborList {
+  std::vector<std::uint32_t> offset;  // size N + 1: pairs of grain i are [offset[i], offset[i+1])
+  std::vector<std::uint32_t> first;   // i of each pair
+  std::vector<std::uint32_t> second;  // j of each pair (> i)
+  std::vector<Vec3> shift;            // periodic image offset: x_j + shift is j's image near i
+  std::vector<ContactState> state;
+  std::vector<double> stiffness;      // k_n of the pair (N/m)
+  std::vector<double> damping;        // c_n of the pair (N s/m)
+  std::vector<PairForce> pair_force;  // filled by the pair loop for touching pairs
+  std::vector<std::uint32_t> incident_offset;  // size N + 1
+  std::vector<std::uint32_t> incident;         // pair index * 2 + (0 if first, 1 if second)
+
+  std::size_t size() const { return first.size(); }
+};
+
+// Decides which grain pairs the list holds and their contact parameters.
+struct NeighborListSettings {
+  double skin = 0.0;  // m
+  // k_n and c_n of a pair from the two grains' radii and masses.
+  double (*pair_stiffness)(const void* context, double radius_i, double radius_j) = nullptr;
+  double (*pair_damping)(const void* context, double stiffness, double mass_i, double mass_j) = nullptr;
+  const void* context = nullptr;
+};
+
+class CellListBuilder {
+ public:
+  // Rebuilds `list` for the current positions (which must already be wrapped into the box),
+  // carrying over the history of pairs present before. Pairs of two fixed grains are
+  // omitted. Returns the number of bonded pairs that were lost (farther apart than the
+  // list reaches); the caller counts them as tensile breaks.
+  std::size_t rebuild(const Particles& particles, const PeriodicBox& box, const NeighborListSettings& settings,
+                      NeighborList& list);
+
+ private:
+  std::vector<std::uint32_t> cell_start_;
+  std::vector<std::uint32_t> cell_grains_;
+  std::vector<std::uint32_t> grain_cell_;
+  std::vector<std::uint32_t> scratch_;
+  NeighborList previous_;
+};
+
+}  // namespace saltus::solver

@@ -1,0 +1,19 @@
+#include "solver/scene_runner.hpp"
+
+#include <omp.h>
+
+#include "solver/collision_scene.hpp"
+#include "solver/errors.hpp"
+
+namespace saltus::solver {
+
+nlohmann::json run_scene(const JobConfig& config, RunContext& context) {
+  if (context.threads <= 0) context.threads = config.numerics.threads > 0 ? config.numerics.threads : omp_get_max_threads();
+  switch (config.scene) {
+    case Scene::kCollision: return run_collision_scene(config, context);
+    default:
+      throw ConfigError({{"/scene", std::string("scene ") + scene_name(config.scene) + " is not available in this build yet"}});
+  }
+}
+
+}  // namespace saltus::solver
