@@ -300,7 +300,8 @@ std::int64_t DemSystem::install_bonds(double gap_tolerance) {
     if ((particles_.flags[i] | particles_.flags[j]) & kImpactor) continue;
     const Vec3 d = particles_.position[j] + list_.shift[k] - particles_.position[i];
     const double gap = norm(d) - particles_.radius[i] - particles_.radius[j];
-    if (gap <= gap_tolerance) {
+    // Grains placed exactly touching may differ from zero gap by rounding.
+    if (gap <= std::max(gap_tolerance, 1e-9 * (particles_.radius[i] + particles_.radius[j]))) {
       list_.state[k].flags |= kBonded | kTouching;
       ++bonds;
     }

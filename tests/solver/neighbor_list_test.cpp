@@ -1,0 +1,171 @@
+// The cell list finds exactly the pairs an O(N^2) search finds; forces do not depend on
+// the order of the grains; results are bit-identical across runs and thread counts.
+#include <gtest/gtest.h>
+
+#include <algorithm>
+#include <cstring>
+#include <random>
+#include <set>
+
+#include "solver/dem_system.hpp"
+#include "solver/neighbor_list.hpp"
+
+namespace saltus::solver {
+namespace {
+
+// Random polydisperse grains (0.5 .. 2 <d>); with max_overlap >= 0 a grain is placed only
+// where it overlaps no other by more than max_overlap of the pair's smaller diameter.
+Particles random_grains(std::size_t n, const PeriodicBox& box, double height, std::uint64_t seed, double d_mean,
+                        double max_overlap = -1.0) {
+  std::mt19937_64 rng(seed);
+  std::uniform_real_distribution<double> u(0.0, 1.0);
+  Particles p;
+  for (std::size_t attempt = 0; p.size() < n && attempt < 200 * n; ++attempt) {
+    const double r = 0.5 * d_mean * (0.5 + 1.5 * u(rng));
+    const Vec3 at{box.length * u(rng), box.width * u(rng), r + (height - 2 * r) * u(rng)};
+    bool ok = true;
+    for (std::size_t j = 0; ok && max_overlap >= 0.0 && j < p.size(); ++j) {
+      const double overlap = r + p.radius[j] - norm(box.separation(at, p.position[j]));
+      ok = overlap <= max_overlap * 2.0 * std::min(r, p.radius[j]);
+    }
+    if (ok) p.add(at, r, 910.0);
+  }
+  return p;
+}
+
+double constant_stiffness(const void*, double, double) { return 1000.0; }
+double constant_damping(const void*, double, double, double) { return 1e-4; }
+
+std::set<std::pair<std::uint32_t, std::uint32_t>> brute_force(const Particles& p, const PeriodicBox& box, double skin) {
+  std::set<std::pair<std::uint32_t, std::uint32_t>> pairs;
+  for (std::uint32_t i = 0; i < p.size(); ++i)
+    for (std::uint32_t j = i + 1; j < p.size(); ++j) {
+      const double cutoff = p.radius[i] + p.radius[j] + skin;
+      if (norm2(box.separation(p.position[i], p.position[j])) < cutoff * cutoff) pairs.insert({i, j});
+    }
+  return pairs;
+}
+
+TEST(CellList, FindsExactlyTheBruteForcePairs) {
+  const double d = 200e-6, skin = 0.1 * d;
+  for (auto [lx, ly, n] : {std::tuple{20 * d, 10 * d, 600}, std::tuple{10 * d, 10 * d, 300}, std::tuple{41.3 * d, 7.7 * d, 900}}) {
+    const PeriodicBox box{lx, ly, false};
+    Particles p = random_grains(static_cast<std::size_t>(n), box, 8 * d, 7 + n, d);
+    NeighborList list;
+    CellListBuilder builder;
+    NeighborListSettings s{skin, constant_stiffness, constant_damping, nullptr};
+    builder.rebuild(p, box, s, list);
+    std::set<std::pair<std::uint32_t, std::uint32_t>> found;
+    for (std::size_t k = 0; k < list.size(); ++k) {
+      EXPECT_TRUE(found.insert({list.first[k], list.second[k]}).second) << "duplicate pair";
+      // The stored periodic shift must give the minimum image.
+      const Vec3 image = p.position[list.second[k]] + list.shift[k] - p.position[list.first[k]];
+      const Vec3 expected = box.separation(p.position[list.first[k]], p.position[list.second[k]]);
+      EXPECT_NEAR(norm(image - expected), 0.0, 1e-15);
+    }
+    EXPECT_EQ(found, brute_force(p, box, skin)) << "box " << lx / d << " x " << ly / d;
+    EXPECT_GT(found.size(), 100u);
+  }
+}
+
+TEST(CellList, KeepsContactHistoryAcrossRebuilds) {
+  const double d = 200e-6;
+  const PeriodicBox box{10 * d, 10 * d, false};
+  Particles p = random_grains(200, box, 5 * d, 3, d);
+  NeighborList list;
+  CellListBuilder builder;
+  NeighborListSettings s{0.1 * d, constant_stiffness, constant_damping, nullptr};
+  builder.rebuild(p, box, s, list);
+  for (std::size_t k = 0; k < list.size(); ++k) {
+    list.state[k].shear_force = {static_cast<double>(list.first[k]), static_cast<double>(list.second[k]), 1.0};
+    list.state[k].flags = kTouching;
+  }
+  const std::size_t pairs = list.size();
+  builder.rebuild(p, box, s, list);  // same positions: every pair and its history survives
+  ASSERT_EQ(list.size(), pairs);
+  for (std::size_t k = 0; k < list.size(); ++k) {
+    EXPECT_EQ(list.state[k].shear_force.x, list.first[k]);
+    EXPECT_EQ(list.state[k].shear_force.y, list.second[k]);
+  }
+}
+
+DemSettings dense_settings(const PeriodicBox& box, int threads) {
+  DemSettings s;
+  s.box = box;
+  s.stiffness.youngs_modulus = 1e7;
+  s.restitution = 0.7;
+  s.cohesion = 1e-6;
+  s.time_step = 2e-8;
+  s.threads = threads;
+  return s;
+}
+
+TEST(DemSystem, ForcesAreInvariantUnderPermutationOfGrains) {
+  const double d = 200e-6;
+  const PeriodicBox box{12 * d, 12 * d, true};
+  Particles p = random_grains(1500, box, 6 * d, 11, d, 0.05);
+  std::mt19937_64 rng(5);
+  std::normal_distribution<double> normal(0.0, 0.05);
+  for (auto& v : p.velocity) v = {normal(rng), normal(rng), normal(rng)};
+  for (auto& w : p.angular_velocity) w = {100 * normal(rng), 100 * normal(rng), 100 * normal(rng)};
+
+  std::vector<std::size_t> order(p.size());
+  for (std::size_t i = 0; i < order.size(); ++i) order[i] = i;
+  std::shuffle(order.begin(), order.end(), rng);
+  Particles q;
+  for (std::size_t i : order) {
+    const std::size_t k = q.add(p.position[i], p.radius[i], 910.0);
+    q.velocity[k] = p.velocity[i];
+    q.angular_velocity[k] = p.angular_velocity[i];
+  }
+  DemSystem a(std::move(p), dense_settings(box, 1));
+  DemSystem b(std::move(q), dense_settings(box, 1));
+  a.refresh_forces();
+  b.refresh_forces();
+  ASSERT_GT(a.touching_pairs(), 200);
+  EXPECT_EQ(a.touching_pairs(), b.touching_pairs());
+  double worst = 0.0, scale = 0.0;
+  for (std::size_t k = 0; k < order.size(); ++k) {
+    worst = std::max(worst, norm(a.particles().force[order[k]] - b.particles().force[k]));
+    worst = std::max(worst, 1e4 * norm(a.particles().torque[order[k]] - b.particles().torque[k]));
+    scale = std::max(scale, norm(a.particles().force[order[k]]));
+  }
+  EXPECT_LT(worst, 1e-12 * scale);
+}
+
+std::uint64_t state_hash(const Particles& p) {
+  std::uint64_t h = 1469598103934665603ull;  // FNV-1a over the raw bits of the state
+  auto mix = [&](const void* data, std::size_t bytes) {
+    const auto* c = static_cast<const unsigned char*>(data);
+    for (std::size_t i = 0; i < bytes; ++i) h = (h ^ c[i]) * 1099511628211ull;
+  };
+  mix(p.position.data(), p.position.size() * sizeof(Vec3));
+  mix(p.velocity.data(), p.velocity.size() * sizeof(Vec3));
+  mix(p.angular_velocity.data(), p.angular_velocity.size() * sizeof(Vec3));
+  return h;
+}
+
+std::uint64_t run_dense(int threads) {
+  const double d = 200e-6;
+  const PeriodicBox box{12 * d, 12 * d, true};
+  static const Particles initial = random_grains(1200, box, 10 * d, 21, d, 0.0);
+  Particles p = initial;
+  std::mt19937_64 rng(9);
+  std::normal_distribution<double> normal(0.0, 0.5);
+  for (auto& v : p.velocity) v = {normal(rng), normal(rng), normal(rng)};
+  DemSystem system(std::move(p), dense_settings(box, threads));
+  system.install_bonds(0.0);
+  system.run(2000);
+  EXPECT_GT(system.neighbor_rebuilds(), 1);
+  return state_hash(system.particles());
+}
+
+TEST(DemSystem, DeterminismHashIsIdenticalAcrossRunsAndThreadCounts) {
+  const std::uint64_t one = run_dense(1);
+  EXPECT_EQ(one, run_dense(1));
+  EXPECT_EQ(one, run_dense(2));
+  EXPECT_EQ(one, run_dense(3));
+}
+
+}  // namespace
+}  // namespace saltus::solver
