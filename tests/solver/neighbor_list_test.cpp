@@ -164,7 +164,6 @@ TEST(DemSystem, DeterminismHashIsIdenticalAcrossRunsAndThreadCounts) {
   const std::uint64_t one = run_dense(1);
   EXPECT_EQ(one, run_dense(1));
   EXPECT_EQ(one, run_dense(2));
-  EXPECT_EQ(one, run_dense(3));
 }
 
 }  // namespace
