@@ -1,0 +1,574 @@
+#include "storage/hdf5_result_writer.hpp"
+
+#include <algorithm>
+#include <map>
+#include <stdexcept>
+#include <type_traits>
+
+#include "solver/version.hpp"
+#include "storage/atomic_file.hpp"
+#include "storage/hdf5_handle.hpp"
+#include "storage/xdmf_sidecar.hpp"
+
+namespace saltus::storage {
+
+static_assert(sizeof(solver::Vec3) == 3 * sizeof(double) && std::is_standard_layout_v<solver::Vec3>,
+              "Vec3 arrays are written to HDF5 as double[N][3]");
+
+namespace {
+
+constexpr const char* kGrains = "/particles/grains";
+// Per-grain chunks are one frame of at most this many grains: 32768 x 3 x 8 B = 768 KiB,
+// inside HDF5's default 1 MiB chunk cache per dataset (service-notes §2.5).
+constexpr hsize_t kMaxChunkGrains = 32768;
+constexpr hsize_t kSeriesChunkRows = 1024;  // step, time, scalar observables: 8 KiB chunks
+
+// SI units (H5MD units module) of the observables the solver is known to emit; other
+// names get no unit attribute rather than a wrong one.
+const std::map<std::string, std::string>& observable_units() {
+  static const std::map<std::string, std::string> units = {
+      {"kinetic_energy", "J"},
+      {"mass_flux", "kg m-1 s-1"},
+      {"mass_flux_airborne", "kg m-1 s-1"},
+      {"surface_shear_velocity", "m s-1"},
+      {"bed_height", "m"},
+      {"cloud_velocity", "m s-1"},
+      {"wind_profile", "m s-1"},
+  };
+  return units;
+}
+
+// One extendible dataset whose first dimension grows by appends.
+struct Series {
+  std::string path;
+  hid_t memory_type = H5I_INVALID_HID;  // a predefined native type (never closed)
+  std::vector<hsize_t> row_shape;       // the dimensions after the first
+  hsize_t rows = 0;
+  Hid id;
+
+  std::size_t row_elements() const {
+    std::size_t n = 1;
+    for (hsize_t d : row_shape) n *= static_cast<std::size_t>(d);
+    return n;
+  }
+};
+
+Hid file_access_latest() {
+  Hid fapl(H5Pcreate(H5P_FILE_ACCESS), "create file access list");
+  // SWMR needs the 1.10 file format (service-notes §2.6).
+  check_status(H5Pset_libver_bounds(fapl.get(), H5F_LIBVER_LATEST, H5F_LIBVER_LATEST),
+               "set libver bounds");
+  // H5Fclose fails while an object is still open instead of silently keeping the file open.
+  check_status(H5Pset_fclose_degree(fapl.get(), H5F_CLOSE_SEMI), "set close degree");
+  return fapl;
+}
+
+Hid create_group(hid_t file, const std::string& path) {
+  Hid lcpl(H5Pcreate(H5P_LINK_CREATE), "create link creation list");
+  check_status(H5Pset_create_intermediate_group(lcpl.get(), 1), "set intermediate groups");
+  return Hid(H5Gcreate2(file, path.c_str(), lcpl.get(), H5P_DEFAULT, H5P_DEFAULT),
+             "create group " + path);
+}
+
+void write_fixed_dataset(hid_t file, const std::string& path, hid_t file_type, hid_t memory_type,
+                         const std::vector<hsize_t>& dims, const void* data, const char* unit) {
+  Hid space(H5Screate_simple(static_cast<int>(dims.size()), dims.data(), nullptr),
+            "create dataspace " + path);
+  Hid dataset(
+      H5Dcreate2(file, path.c_str(), file_type, space.get(), H5P_DEFAULT, H5P_DEFAULT, H5P_DEFAULT),
+      "create dataset " + path);
+  check_status(H5Dwrite(dataset.get(), memory_type, H5S_ALL, H5S_ALL, H5P_DEFAULT, data),
+               "write " + path);
+  if (unit != nullptr) write_fixed_string_attribute(dataset.get(), "unit", unit);
+}
+
+void check_name(const std::string& name) {
+  if (name.empty() || name.find('/') != std::string::npos || name == "." || name == "wind_z") {
+    throw std::invalid_argument("observable name '" + name + "' is not a valid HDF5 element name");
+  }
+}
+
+}  // namespace
+
+struct Hdf5ResultWriter::State {
+  std::filesystem::path partial;
+  int deflate_level = 4;
+  Hid file;
+  bool swmr = false;
+  bool finished = false;
+  std::size_t particles = 0;
+  std::size_t wind_levels = 0;
+
+  // Every extendible dataset, by path; the structure flags below say which exist.
+  std::map<std::string, Series> series;
+  bool frame_structure = false;
+  bool bonds_structure = false;
+  bool splash_structure = false;
+  std::map<std::string, std::int64_t> last_step;  // per element, for monotonic steps
+  std::vector<double> frame_times;
+
+  Series& at(const std::string& path) { return series.at(path); }
+
+  void create_series(const std::string& path, hid_t file_type, hid_t memory_type,
+                     std::vector<hsize_t> row_shape, hsize_t chunk_rows, const void* fill,
+                     const char* unit) {
+    std::vector<hsize_t> dims{0}, max_dims{H5S_UNLIMITED}, chunk{chunk_rows};
+    for (hsize_t d : row_shape) {
+      dims.push_back(d);
+      max_dims.push_back(d);
+      chunk.push_back(std::max<hsize_t>(1, std::min(d, chunk.size() == 1 ? kMaxChunkGrains : d)));
+    }
+    Hid space(H5Screate_simple(static_cast<int>(dims.size()), dims.data(), max_dims.data()),
+              "create dataspace " + path);
+    Hid dcpl(H5Pcreate(H5P_DATASET_CREATE), "create dataset creation list");
+    check_status(H5Pset_chunk(dcpl.get(), static_cast<int>(chunk.size()), chunk.data()),
+                 "set chunk " + path);
+    check_status(H5Pset_shuffle(dcpl.get()), "set shuffle " + path);
+    check_status(H5Pset_deflate(dcpl.get(), static_cast<unsigned>(deflate_level)),
+                 "set deflate " + path);
+    if (fill != nullptr)
+      check_status(H5Pset_fill_value(dcpl.get(), memory_type, fill), "set fill " + path);
+    Hid dataset(H5Dcreate2(file.get(), path.c_str(), file_type, space.get(), H5P_DEFAULT,
+                           dcpl.get(), H5P_DEFAULT),
+                "create dataset " + path);
+    if (unit != nullptr) write_fixed_string_attribute(dataset.get(), "unit", unit);
+    Series s;
+    s.path = path;
+    s.memory_type = memory_type;
+    s.row_shape = std::move(row_shape);
+    s.id = std::move(dataset);
+    series.emplace(path, std::move(s));
+  }
+
+  // step i8 [T] and time f8 [T] of an element.
+  void create_step_time(const std::string& group) {
+    create_series(group + "/step", H5T_STD_I64LE, H5T_NATIVE_INT64, {}, kSeriesChunkRows, nullptr,
+                  nullptr);
+    create_series(group + "/time", H5T_IEEE_F64LE, H5T_NATIVE_DOUBLE, {}, kSeriesChunkRows, nullptr,
+                  "s");
+  }
+
+  void hard_link(const std::string& from, const std::string& to) {
+    check_status(
+        H5Lcreate_hard(file.get(), from.c_str(), file.get(), to.c_str(), H5P_DEFAULT, H5P_DEFAULT),
+        "hard link " + to);
+  }
+
+  void append(Series& s, const void* data, hsize_t rows) {
+    std::vector<hsize_t> dims{s.rows + rows}, start{s.rows}, count{rows};
+    for (hsize_t d : s.row_shape) {
+      dims.push_back(d);
+      start.push_back(0);
+      count.push_back(d);
+    }
+    check_status(H5Dset_extent(s.id.get(), dims.data()), "extend " + s.path);
+    if (rows == 0) return;
+    Hid file_space(H5Dget_space(s.id.get()), "get dataspace " + s.path);
+    check_status(H5Sselect_hyperslab(file_space.get(), H5S_SELECT_SET, start.data(), nullptr,
+                                     count.data(), nullptr),
+                 "select rows of " + s.path);
+    Hid memory_space(H5Screate_simple(static_cast<int>(count.size()), count.data(), nullptr),
+                     "create memory dataspace");
+    check_status(H5Dwrite(s.id.get(), s.memory_type, memory_space.get(), file_space.get(),
+                          H5P_DEFAULT, data),
+                 "write " + s.path);
+    s.rows += rows;
+  }
+
+  // Grows a dataset without writing: the new rows read as its fill value.
+  void extend_to(Series& s, hsize_t rows) {
+    std::vector<hsize_t> dims{rows};
+    for (hsize_t d : s.row_shape) dims.push_back(d);
+    check_status(H5Dset_extent(s.id.get(), dims.data()), "extend " + s.path);
+    s.rows = rows;
+  }
+
+  void close_datasets() {
+    for (auto& [path, s] : series) s.id.reset();
+  }
+  void open_datasets() {
+    for (auto& [path, s] : series) {
+      s.id = Hid(H5Dopen2(file.get(), path.c_str(), H5P_DEFAULT), "reopen " + path);
+    }
+  }
+
+  void close_file() {
+    close_datasets();
+    if (file.valid()) {
+      const hid_t id = file.get();
+      // Release our reference through H5Fclose so that a failure to write the file is seen.
+      H5Iinc_ref(id);
+      file.reset();
+      check_status(H5Fclose(id), "close " + partial.string());
+    }
+    swmr = false;
+  }
+
+  void open_file_read_write() {
+    Hid fapl = file_access_latest();
+    file = Hid(H5Fopen(partial.c_str(), H5F_ACC_RDWR, fapl.get()), "reopen " + partial.string());
+    open_datasets();
+  }
+
+  void start_swmr() {
+    check_status(H5Fflush(file.get(), H5F_SCOPE_LOCAL), "flush " + partial.string());
+    // No open objects while switching: H5Fstart_swmr_write refreshes open datasets
+    // itself, but nothing else may be open, so keep the moment simple.
+    close_datasets();
+    check_status(H5Fstart_swmr_write(file.get()), "start SWMR write on " + partial.string());
+    open_datasets();
+    swmr = true;
+  }
+
+  // Runs `create` with SWMR off (objects and attributes cannot be created under SWMR in
+  // HDF5 1.10); if SWMR was on, the file is closed, reopened, changed, and SWMR restarted.
+  template <class Create>
+  void change_structure(Create&& create) {
+    const bool was_swmr = swmr;
+    if (was_swmr) {
+      close_file();
+      open_file_read_write();
+    }
+    create();
+    if (was_swmr) start_swmr();
+  }
+
+  void create_frame_structure() {
+    const std::string g = kGrains;
+    create_group(file.get(), g + "/position");
+    create_step_time(g + "/position");
+    const std::vector<hsize_t> row{particles, 3};
+    create_series(g + "/position/value", H5T_IEEE_F64LE, H5T_NATIVE_DOUBLE, row, 1, nullptr, "m");
+    for (const char* element : {"velocity", "angular_velocity"}) {
+      create_group(file.get(), g + "/" + element);
+      hard_link(g + "/position/step", g + "/" + element + "/step");
+      hard_link(g + "/position/time", g + "/" + element + "/time");
+    }
+    create_series(g + "/velocity/value", H5T_IEEE_F64LE, H5T_NATIVE_DOUBLE, row, 1, nullptr,
+                  "m s-1");
+    create_series(g + "/angular_velocity/value", H5T_IEEE_F64LE, H5T_NATIVE_DOUBLE, row, 1, nullptr,
+                  "s-1");
+    frame_structure = true;
+  }
+
+  void create_bonds_structure() {
+    const std::string g = std::string(kGrains) + "/bonds_intact";
+    create_group(file.get(), g);
+    hard_link(std::string(kGrains) + "/position/step", g + "/step");
+    hard_link(std::string(kGrains) + "/position/time", g + "/time");
+    const std::int32_t fill = -1;  // "no count recorded for this frame"
+    create_series(g + "/value", H5T_STD_I32LE, H5T_NATIVE_INT32, {particles}, 1, &fill, nullptr);
+    extend_to(at(g + "/value"), frame_times.size());
+    bonds_structure = true;
+  }
+
+  void create_splash_structure() {
+    create_group(file.get(), "/splash/rebound");
+    create_series("/splash/realization", H5T_STD_I32LE, H5T_NATIVE_INT32, {}, kSeriesChunkRows,
+                  nullptr, nullptr);
+    create_series("/splash/diameter", H5T_IEEE_F64LE, H5T_NATIVE_DOUBLE, {}, kSeriesChunkRows,
+                  nullptr, "m");
+    create_series("/splash/speed", H5T_IEEE_F64LE, H5T_NATIVE_DOUBLE, {}, kSeriesChunkRows, nullptr,
+                  "m s-1");
+    create_series("/splash/angle_deg", H5T_IEEE_F64LE, H5T_NATIVE_DOUBLE, {}, kSeriesChunkRows,
+                  nullptr, nullptr);
+    create_series("/splash/time", H5T_IEEE_F64LE, H5T_NATIVE_DOUBLE, {}, kSeriesChunkRows, nullptr,
+                  "s");
+    const std::string r = "/splash/rebound/";
+    create_series(r + "realization", H5T_STD_I32LE, H5T_NATIVE_INT32, {}, kSeriesChunkRows, nullptr,
+                  nullptr);
+    create_series(r + "rebounded", H5T_STD_U8LE, H5T_NATIVE_UINT8, {}, kSeriesChunkRows, nullptr,
+                  nullptr);
+    create_series(r + "speed", H5T_IEEE_F64LE, H5T_NATIVE_DOUBLE, {}, kSeriesChunkRows, nullptr,
+                  "m s-1");
+    create_series(r + "angle_deg", H5T_IEEE_F64LE, H5T_NATIVE_DOUBLE, {}, kSeriesChunkRows, nullptr,
+                  nullptr);
+    create_series(r + "vertical_restitution", H5T_IEEE_F64LE, H5T_NATIVE_DOUBLE, {},
+                  kSeriesChunkRows, nullptr, nullptr);
+    splash_structure = true;
+  }
+
+  void create_observable(const std::string& name) {
+    const std::string g = "/observables/" + name;
+    create_group(file.get(), g);
+    create_step_time(g);
+    const auto unit = observable_units().find(name);
+    const char* unit_text = unit == observable_units().end() ? nullptr : unit->second.c_str();
+    if (name == "wind_profile") {
+      create_series(g + "/value", H5T_IEEE_F64LE, H5T_NATIVE_DOUBLE, {wind_levels},
+                    std::max<hsize_t>(1, 8192 / std::max<std::size_t>(1, wind_levels)), nullptr,
+                    unit_text);
+    } else {
+      create_series(g + "/value", H5T_IEEE_F64LE, H5T_NATIVE_DOUBLE, {}, kSeriesChunkRows, nullptr,
+                    unit_text);
+    }
+  }
+
+  void check_step(const std::string& element, std::int64_t step) {
+    auto it = last_step.find(element);
+    if (it != last_step.end() && step <= it->second) {
+      throw std::invalid_argument("step " + std::to_string(step) + " of '" + element +
+                                  "' does not follow step " + std::to_string(it->second) +
+                                  " (H5MD steps increase monotonically)");
+    }
+    last_step[element] = step;
+  }
+
+  // Writes value rows first, then time, then step: a reader sizing by `step` never sees
+  // a step whose value is missing.
+  void append_sample(const std::string& group, std::int64_t step, double time, const void* value) {
+    append(at(group + "/value"), value, 1);
+    append(at(group + "/time"), &time, 1);
+    append(at(group + "/step"), &step, 1);
+  }
+};
+
+Hdf5ResultWriter::Hdf5ResultWriter(std::filesystem::path folder, Hdf5ResultWriterOptions options)
+    : folder_(std::move(folder)), options_(std::move(options)) {
+  if (options_.deflate_level < 0 || options_.deflate_level > 9) {
+    throw std::invalid_argument("deflate_level must be in 0..9");
+  }
+}
+
+Hdf5ResultWriter::~Hdf5ResultWriter() {
+  if (!state_) return;
+  Hdf5QuietErrors quiet;
+  try {
+    state_->close_file();
+  } catch (const std::exception&) {
+    // Destructors must not throw; the .partial file is left as after a crash.
+  }
+}
+
+std::size_t Hdf5ResultWriter::frames_written() const {
+  return state_ ? state_->frame_times.size() : 0;
+}
+
+void Hdf5ResultWriter::begin(const solver::RunDescription& run) {
+  if (state_) throw std::logic_error("Hdf5ResultWriter::begin called twice");
+  const std::size_t n = run.diameter.size();
+  if (n == 0) throw std::invalid_argument("RunDescription has no grains");
+  if (run.mass.size() != n)
+    throw std::invalid_argument("RunDescription mass and diameter differ in length");
+  if (!run.flags.empty() && run.flags.size() != n) {
+    throw std::invalid_argument("RunDescription flags and diameter differ in length");
+  }
+  Hdf5QuietErrors quiet;
+  std::filesystem::create_directories(folder_);
+  auto state = std::make_unique<State>();
+  state->partial = partial_path();
+  state->deflate_level = options_.deflate_level;
+  state->particles = n;
+  state->wind_levels = run.wind_z.size();
+  {
+    Hid fapl = file_access_latest();
+    state->file = Hid(H5Fcreate(state->partial.c_str(), H5F_ACC_TRUNC, H5P_DEFAULT, fapl.get()),
+                      "create " + state->partial.string());
+  }
+  const hid_t file = state->file.get();
+
+  {  // H5MD 1.1 metadata (service-notes §2.1)
+    Hid h5md = create_group(file, "/h5md");
+    write_int_array_attribute(h5md.get(), "version", {1, 1});
+    Hid author = create_group(file, "/h5md/author");
+    write_fixed_string_attribute(author.get(), "name", options_.author);
+    Hid creator = create_group(file, "/h5md/creator");
+    write_fixed_string_attribute(creator.get(), "name", "saltus");
+    write_fixed_string_attribute(creator.get(), "version", solver::saltus_version());
+    Hid units = create_group(file, "/h5md/modules/units");
+    write_int_array_attribute(units.get(), "version", {1, 0});
+    write_fixed_string_attribute(units.get(), "system", "SI");
+  }
+  {
+    Hid parameters = create_group(file, "/parameters");
+    write_utf8_string_attribute(parameters.get(), "config_json", run.config.dump());
+    write_fixed_string_attribute(parameters.get(), "saltus_version", solver::saltus_version());
+    write_double_attribute(parameters.get(), "time_step", run.time_step);
+  }
+  {
+    const std::string g = kGrains;
+    Hid box = create_group(file, g + "/box");
+    write_int_attribute(box.get(), "dimension", 3);
+    write_fixed_string_array_attribute(box.get(), "boundary", {"periodic", "periodic", "none"});
+    const double edges[3] = {run.box.x, run.box.y, run.box.z};
+    write_fixed_dataset(file, g + "/box/edges", H5T_IEEE_F64LE, H5T_NATIVE_DOUBLE, {3}, edges, "m");
+    write_fixed_dataset(file, g + "/diameter", H5T_IEEE_F64LE, H5T_NATIVE_DOUBLE, {n},
+                        run.diameter.data(), "m");
+    write_fixed_dataset(file, g + "/mass", H5T_IEEE_F64LE, H5T_NATIVE_DOUBLE, {n}, run.mass.data(),
+                        "kg");
+    const std::vector<std::uint8_t> flags =
+        run.flags.empty() ? std::vector<std::uint8_t>(n, 0) : run.flags;
+    write_fixed_dataset(file, g + "/flags", H5T_STD_U8LE, H5T_NATIVE_UINT8, {n}, flags.data(),
+                        nullptr);
+  }
+  {
+    Hid observables = create_group(file, "/observables");
+    if (!run.wind_z.empty()) {
+      write_fixed_dataset(file, "/observables/wind_z", H5T_IEEE_F64LE, H5T_NATIVE_DOUBLE,
+                          {run.wind_z.size()}, run.wind_z.data(), "m");
+    }
+    Hid summary = create_group(file, "/summary");
+  }
+  const auto output = run.config.find("output");
+  const bool snapshots =
+      output == run.config.end() || !output->is_object() || output->value("snapshots", true);
+  if (snapshots) state->create_frame_structure();
+  if (run.config.value("scene", std::string()) == "splash") state->create_splash_structure();
+  state_ = std::move(state);
+}
+
+void Hdf5ResultWriter::frame(std::int64_t step, double time, const solver::Particles& particles,
+                             const std::vector<std::int32_t>& bonds_intact) {
+  if (!state_ || state_->finished)
+    throw std::logic_error("Hdf5ResultWriter::frame outside begin..finish");
+  State& s = *state_;
+  if (particles.size() != s.particles || particles.position.size() != s.particles ||
+      particles.velocity.size() != s.particles ||
+      particles.angular_velocity.size() != s.particles) {
+    throw std::invalid_argument("frame has " + std::to_string(particles.size()) +
+                                " grains, the run " + std::to_string(s.particles));
+  }
+  if (!bonds_intact.empty() && bonds_intact.size() != s.particles) {
+    throw std::invalid_argument("bonds_intact has " + std::to_string(bonds_intact.size()) +
+                                " entries, the run " + std::to_string(s.particles) + " grains");
+  }
+  Hdf5QuietErrors quiet;
+  s.check_step("/particles/grains", step);  // no observable name holds a slash
+  if (!s.frame_structure) s.change_structure([&] { s.create_frame_structure(); });
+  if (!bonds_intact.empty() && !s.bonds_structure)
+    s.change_structure([&] { s.create_bonds_structure(); });
+
+  const std::string g = kGrains;
+  s.append(s.at(g + "/position/value"), particles.position.data(), 1);
+  s.append(s.at(g + "/velocity/value"), particles.velocity.data(), 1);
+  s.append(s.at(g + "/angular_velocity/value"), particles.angular_velocity.data(), 1);
+  if (s.bonds_structure) {
+    Series& bonds = s.at(g + "/bonds_intact/value");
+    if (bonds_intact.empty()) {
+      s.extend_to(bonds, bonds.rows + 1);
+    } else {
+      s.append(bonds, bonds_intact.data(), 1);
+    }
+  }
+  s.append(s.at(g + "/position/time"), &time, 1);
+  s.append(s.at(g + "/position/step"), &step, 1);
+  s.frame_times.push_back(time);
+}
+
+void Hdf5ResultWriter::observables(const solver::ObservableRow& row) {
+  if (!state_ || state_->finished)
+    throw std::logic_error("Hdf5ResultWriter::observables outside begin..finish");
+  State& s = *state_;
+  std::vector<std::string> missing;
+  for (const auto& [name, value] : row.values) {
+    check_name(name);
+    if (name == "wind_profile")
+      throw std::invalid_argument("wind_profile is a vector: use ObservableRow::wind_profile");
+    if (!s.series.contains("/observables/" + name + "/value")) missing.push_back(name);
+  }
+  if (!row.wind_profile.empty()) {
+    if (row.wind_profile.size() != s.wind_levels) {
+      throw std::invalid_argument("wind_profile has " + std::to_string(row.wind_profile.size()) +
+                                  " levels, RunDescription::wind_z " +
+                                  std::to_string(s.wind_levels));
+    }
+    if (!s.series.contains("/observables/wind_profile/value")) missing.push_back("wind_profile");
+  }
+  Hdf5QuietErrors quiet;
+  for (const auto& [name, value] : row.values) s.check_step(name, row.step);
+  if (!row.wind_profile.empty()) s.check_step("wind_profile", row.step);
+  if (!missing.empty()) {
+    s.change_structure([&] {
+      for (const auto& name : missing) s.create_observable(name);
+    });
+  }
+  for (const auto& [name, value] : row.values)
+    s.append_sample("/observables/" + name, row.step, row.time, &value);
+  if (!row.wind_profile.empty()) {
+    s.append_sample("/observables/wind_profile", row.step, row.time, row.wind_profile.data());
+  }
+}
+
+void Hdf5ResultWriter::splash(const std::vector<solver::SplashGrainRow>& grains,
+                              const std::vector<solver::ReboundRow>& rebounds) {
+  if (!state_ || state_->finished)
+    throw std::logic_error("Hdf5ResultWriter::splash outside begin..finish");
+  State& s = *state_;
+  Hdf5QuietErrors quiet;
+  if (!s.splash_structure) s.change_structure([&] { s.create_splash_structure(); });
+  const hsize_t g_rows = grains.size();
+  std::vector<std::int32_t> realization;
+  std::vector<double> diameter, speed, angle, time;
+  for (const auto& g : grains) {
+    realization.push_back(g.realization);
+    diameter.push_back(g.diameter);
+    speed.push_back(g.speed);
+    angle.push_back(g.angle_deg);
+    time.push_back(g.time);
+  }
+  // realization last, in both tables: readers size a table by it (see the reader).
+  s.append(s.at("/splash/diameter"), diameter.data(), g_rows);
+  s.append(s.at("/splash/speed"), speed.data(), g_rows);
+  s.append(s.at("/splash/angle_deg"), angle.data(), g_rows);
+  s.append(s.at("/splash/time"), time.data(), g_rows);
+  s.append(s.at("/splash/realization"), realization.data(), g_rows);
+
+  const hsize_t r_rows = rebounds.size();
+  std::vector<std::int32_t> r_realization;
+  std::vector<std::uint8_t> rebounded;
+  std::vector<double> r_speed, r_angle, restitution;
+  for (const auto& r : rebounds) {
+    r_realization.push_back(r.realization);
+    rebounded.push_back(r.rebounded ? 1 : 0);
+    r_speed.push_back(r.speed);
+    r_angle.push_back(r.angle_deg);
+    restitution.push_back(r.vertical_restitution);
+  }
+  s.append(s.at("/splash/rebound/rebounded"), rebounded.data(), r_rows);
+  s.append(s.at("/splash/rebound/speed"), r_speed.data(), r_rows);
+  s.append(s.at("/splash/rebound/angle_deg"), r_angle.data(), r_rows);
+  s.append(s.at("/splash/rebound/vertical_restitution"), restitution.data(), r_rows);
+  s.append(s.at("/splash/rebound/realization"), r_realization.data(), r_rows);
+}
+
+void Hdf5ResultWriter::flush() {
+  if (!state_ || state_->finished)
+    throw std::logic_error("Hdf5ResultWriter::flush outside begin..finish");
+  Hdf5QuietErrors quiet;
+  State& s = *state_;
+  if (!s.swmr) {
+    s.start_swmr();  // flushes everything, then keeps the file readable from here on
+  } else {
+    check_status(H5Fflush(s.file.get(), H5F_SCOPE_LOCAL), "flush " + s.partial.string());
+  }
+}
+
+void Hdf5ResultWriter::finish(const nlohmann::json& summary) {
+  if (!state_ || state_->finished)
+    throw std::logic_error("Hdf5ResultWriter::finish outside begin..finish");
+  Hdf5QuietErrors quiet;
+  State& s = *state_;
+  // The summary attribute needs SWMR off: close, reopen, write, close.
+  s.close_file();
+  s.open_file_read_write();
+  {
+    Hid group(H5Gopen2(s.file.get(), "/summary", H5P_DEFAULT), "open /summary");
+    write_utf8_string_attribute(group.get(), "json", summary.dump());
+  }
+  s.close_file();
+  s.series.clear();
+  s.finished = true;
+
+  // Finalize protocol (service-notes §2.6): fsync the closed file, rename, fsync the folder,
+  // then the sidecars by temp file + fsync + rename.
+  sync_path(s.partial);
+  rename_durably(s.partial, result_path());
+  XdmfGrainsLayout layout;
+  layout.h5_file_name = result_path().filename().string();
+  layout.particles = s.particles;
+  layout.frame_times = s.frame_times;
+  write_file_atomically(xdmf_path(), grains_xdmf(layout));
+  if (options_.write_summary_json) write_file_atomically(summary_path(), summary.dump(2) + "\n");
+}
+
+}  // namespace saltus::storage

@@ -1,0 +1,116 @@
+// Crash safety of the result file (service-notes §2.6): a writer process killed with
+// SIGKILL mid-run leaves a result.h5.partial whose flushed frames and observables read
+// back, both in SWMR-read mode and, after `h5clear -s --increment`, with a plain open.
+#include <cstdlib>
+
+#include "tests/storage/synthetic_run.hpp"
+#include <gtest/gtest.h>
+#include <signal.h>
+#include <sys/wait.h>
+#include <unistd.h>
+
+#include "storage/hdf5_result_reader.hpp"
+#include "storage/hdf5_result_writer.hpp"
+
+namespace saltus::storage {
+namespace {
+
+using namespace saltus::storage::testing;
+
+constexpr std::size_t kFlushedBeforeSignal = 6;  // past frame 4, where mass_flux appears
+constexpr std::size_t kChildFrameLimit = 400;    // the child stops by itself if never killed
+
+// Runs in the forked child: writes and flushes frames, reporting each flushed frame count
+// on `report`, until killed. Never returns.
+[[noreturn]] void writer_child(const std::filesystem::path& folder, int report) {
+  try {
+    Hdf5ResultWriter writer(folder);
+    writer.begin(synthetic_run());
+    for (std::size_t f = 0; f < kChildFrameLimit; ++f) {
+      write_frame(writer, f);
+      const auto flushed = static_cast<std::uint32_t>(f + 1);
+      if (::write(report, &flushed, sizeof flushed) != sizeof flushed) ::_exit(4);
+      // Unflushed writes in flight when the signal lands: the next frame, not flushed yet.
+      ::usleep(2000);
+    }
+    ::_exit(0);
+  } catch (...) {
+    ::_exit(3);
+  }
+}
+
+// Every frame the reader reports must hold exactly what the writer wrote.
+void expect_frames_intact(const Hdf5ResultReader& reader, std::size_t at_least) {
+  // Read the steps first: with a live writer the file only grows, so every frame they
+  // list stays readable.
+  const auto steps = reader.frame_steps();
+  const std::size_t frames = steps.size();
+  ASSERT_GE(frames, at_least);
+  ASSERT_LE(frames, reader.frame_count());
+  for (std::size_t f = 0; f < frames; ++f) {
+    EXPECT_EQ(steps[f], step_of(f));
+    const auto positions = reader.positions(f);
+    ASSERT_EQ(positions.size(), kGrains);
+    EXPECT_EQ(positions[kGrains - 1].x, position_of(kGrains - 1, f).x) << "frame " << f;
+    EXPECT_EQ(positions[17].z, position_of(17, f).z) << "frame " << f;
+  }
+  const auto energy = reader.observable("kinetic_energy");
+  ASSERT_GE(energy.size(), at_least);
+  EXPECT_EQ(energy.value[at_least - 1], kinetic_energy_of(at_least - 1));
+  const auto flux = reader.observable("mass_flux");  // created after SWMR had started
+  ASSERT_GE(flux.size(), at_least - 4);
+  EXPECT_EQ(flux.step.front(), step_of(4));
+  EXPECT_FALSE(reader.summary().has_value());
+}
+
+TEST(Hdf5ResultWriter, SurvivesSigkillWithFlushedFramesReadable) {
+  const auto folder = fresh_folder("crash");
+  int pipe_fds[2];
+  ASSERT_EQ(::pipe(pipe_fds), 0);
+  const pid_t child = ::fork();
+  ASSERT_GE(child, 0);
+  if (child == 0) {
+    ::close(pipe_fds[0]);
+    writer_child(folder, pipe_fds[1]);
+  }
+  ::close(pipe_fds[1]);
+  std::uint32_t flushed = 0;
+  while (flushed < kFlushedBeforeSignal) {
+    if (::read(pipe_fds[0], &flushed, sizeof flushed) != sizeof flushed) break;
+  }
+  ASSERT_GE(flushed, kFlushedBeforeSignal) << "the writer child stopped early";
+
+  {  // While the writer is alive: SWMR read sees the flushed frames (live progress).
+    Hdf5ResultReader live(folder / "result.h5.partial");
+    EXPECT_TRUE(live.swmr());
+    expect_frames_intact(live, kFlushedBeforeSignal);
+  }
+
+  ASSERT_EQ(::kill(child, SIGKILL), 0);
+  int status = 0;
+  ASSERT_EQ(::waitpid(child, &status, 0), child);
+  ASSERT_TRUE(WIFSIGNALED(status) && WTERMSIG(status) == SIGKILL) << "child status " << status;
+  ::close(pipe_fds[0]);
+
+  const auto partial = folder / "result.h5.partial";
+  ASSERT_TRUE(std::filesystem::exists(partial));
+  EXPECT_FALSE(std::filesystem::exists(folder / "result.h5"));
+  {
+    Hdf5ResultReader after_crash(partial);
+    EXPECT_TRUE(after_crash.swmr());
+    expect_frames_intact(after_crash, kFlushedBeforeSignal);
+  }
+
+  // The other recovery path: clear the "open for writing" marks, then open normally.
+  const auto cleared = folder / "cleared.h5";
+  std::filesystem::copy_file(partial, cleared);
+  const std::string command = "h5clear -s --increment " + cleared.string() + " > /dev/null 2>&1";
+  ASSERT_EQ(std::system(command.c_str()), 0);
+  Hdf5ResultReader after_clear(cleared);
+  EXPECT_FALSE(after_clear.swmr());
+  expect_frames_intact(after_clear, kFlushedBeforeSignal);
+  std::filesystem::remove_all(folder);
+}
+
+}  // namespace
+}  // namespace saltus::storage
