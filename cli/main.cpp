@@ -28,11 +28,42 @@ int main(int argc, char** argv) {
   serve_cmd->add_option("--data", serve.data_dir, "data folder (job store and results)");
   serve_cmd->add_option("--workers", serve.workers, "concurrent jobs");
   serve_cmd->add_option("--token-file", serve.token_file, "bearer tokens, one per line (enables auth)");
+  serve_cmd->add_option("--log-format", serve.log_format, "text or json (JSON lines)");
+  serve_cmd->add_option("--log-level", serve.log_level, "trace, debug, info, warn, error");
+  serve_cmd->add_option("--max-particles", serve.max_particles, "limit: particles per job");
+  serve_cmd->add_option("--max-particle-steps", serve.max_particle_steps, "limit: particle-steps per job");
+  serve_cmd->add_option("--max-queued", serve.max_queued_jobs, "limit: queued jobs (beyond: 429)");
+  serve_cmd->add_option("--cancel-grace", serve.cancel_grace_seconds, "seconds between SIGTERM and SIGKILL");
+
+  saltus::cli::ClientOptions client;
+  auto add_client = [&](const char* name, const char* help) {
+    auto* cmd = app.add_subcommand(name, help);
+    cmd->add_option("--server", client.server, "daemon URL")->envname("SALTUS_SERVER");
+    cmd->add_option("--token", client.token, "bearer token (or SALTUS_TOKEN)");
+    return cmd;
+  };
+  auto* submit_cmd = add_client("submit", "queue a job on a daemon; prints its id");
+  submit_cmd->add_option("config", client.config_path, "job config (JSON)")->required();
+  submit_cmd->add_option("--idempotency-key", client.idempotency_key, "retry-safe key");
+  submit_cmd->add_flag("--wait", client.wait, "then wait for it, with a progress bar");
+  auto* status_cmd = add_client("status", "print a job");
+  status_cmd->add_option("id", client.job_id, "job id")->required();
+  auto* wait_cmd = add_client("wait", "wait for a job to finish, with a progress bar");
+  wait_cmd->add_option("id", client.job_id, "job id")->required();
+  wait_cmd->add_option("--timeout", client.timeout_seconds, "give up after this many seconds");
+  wait_cmd->add_flag("--quiet", client.quiet, "no progress bar");
+  auto* fetch_cmd = add_client("fetch", "download a job's summary and result.h5");
+  fetch_cmd->add_option("id", client.job_id, "job id")->required();
+  fetch_cmd->add_option("--out", client.out_dir, "folder for ID.summary.json and ID.h5");
 
   CLI11_PARSE(app, argc, argv);
   try {
     if (*run_cmd) return saltus::cli::run_command(run);
     if (*serve_cmd) return saltus::cli::serve_command(serve);
+    if (*submit_cmd) return saltus::cli::submit_command(client);
+    if (*status_cmd) return saltus::cli::status_command(client);
+    if (*wait_cmd) return saltus::cli::wait_command(client);
+    if (*fetch_cmd) return saltus::cli::fetch_command(client);
   } catch (const std::exception& e) {
     spdlog::error("{}", e.what());
     return 1;

@@ -1,18 +1,73 @@
+// `saltus serve`: runs the daemon until SIGTERM or SIGINT, then stops gracefully (running
+// jobs checkpoint and continue at the next start). The signals are blocked in every
+// thread and taken by sigwait() here, so no handler runs inside a library call.
+#include <signal.h>
+#include <spdlog/pattern_formatter.h>
 #include <spdlog/spdlog.h>
 
-#include <csignal>
 #include <iostream>
+#include <nlohmann/json.hpp>
 
 #include "cli/commands.hpp"
-#include "server/http_server.hpp"
+#include "server/daemon.hpp"
 
 namespace saltus::cli {
+namespace {
+
+// %* in a pattern: the message as a JSON string, for JSON-lines logs.
+class JsonMessageFlag : public spdlog::custom_flag_formatter {
+ public:
+  void format(const spdlog::details::log_msg& msg, const std::tm&, spdlog::memory_buf_t& dest) override {
+    const std::string text = nlohmann::json(std::string(msg.payload.data(), msg.payload.size())).dump();
+    dest.append(text.data(), text.data() + text.size());
+  }
+  std::unique_ptr<custom_flag_formatter> clone() const override { return std::make_unique<JsonMessageFlag>(); }
+};
+
+void configure_logging(const ServeOptions& options) {
+  if (options.log_format == "json") {
+    auto formatter = std::make_unique<spdlog::pattern_formatter>(spdlog::pattern_time_type::utc);
+    formatter->add_flag<JsonMessageFlag>('*').set_pattern(
+        R"({"time":"%Y-%m-%dT%H:%M:%S.%eZ","level":"%l","message":%*})");
+    spdlog::set_formatter(std::move(formatter));
+  }
+  spdlog::set_level(spdlog::level::from_str(options.log_level));
+}
+
+}  // namespace
 
 int serve_command(const ServeOptions& options) {
-  server::HttpServer http({options.host, options.port, 8});
-  const int port = http.bind();
+  if (options.log_format != "text" && options.log_format != "json") {
+    std::cerr << "saltus serve: --log-format must be text or json\n";
+    return 2;
+  }
+  configure_logging(options);
+  sigset_t signals;
+  sigemptyset(&signals);
+  sigaddset(&signals, SIGTERM);
+  sigaddset(&signals, SIGINT);
+  pthread_sigmask(SIG_BLOCK, &signals, nullptr);  // before any thread starts
+  ::signal(SIGPIPE, SIG_IGN);
+
+  server::DaemonOptions daemon_options;
+  daemon_options.host = options.host;
+  daemon_options.port = options.port;
+  daemon_options.data_dir = options.data_dir;
+  daemon_options.workers = options.workers;
+  daemon_options.token_file = options.token_file;
+  if (options.max_particles > 0) daemon_options.limits.max_particles = options.max_particles;
+  if (options.max_particle_steps > 0) daemon_options.limits.max_particle_steps = options.max_particle_steps;
+  if (options.max_queued_jobs > 0) daemon_options.limits.max_queued_jobs = options.max_queued_jobs;
+  if (options.cancel_grace_seconds >= 0)
+    daemon_options.cancel_grace = std::chrono::milliseconds(static_cast<long>(options.cancel_grace_seconds * 1000));
+
+  server::Daemon daemon(daemon_options);
+  const int port = daemon.start();
   std::cout << "saltus serve: listening on http://" << options.host << ":" << port << std::endl;
-  http.serve();
+  int received = 0;
+  sigwait(&signals, &received);
+  spdlog::info("signal {}: stopping (running jobs checkpoint and resume at the next start)", received);
+  daemon.stop();
   return 0;
 }
 

@@ -1,0 +1,63 @@
+// Daemon: `saltus serve` as an object, so tests run it in-process on 127.0.0.1 port 0. It
+// owns the job store (data_dir/jobs.sqlite), the worker pool and the HTTP API.
+//
+// Start-up: opens the store, then reconciles jobs a previous daemon left running or
+// cancelling (its children got SIGTERM when it died and checkpointed): a running job is
+// queued again (resumed with --resume when its folder holds a checkpoint) until it has had
+// max_attempts attempts, then failed with the reason `daemon_restart`; a cancelling one
+// becomes cancelled. stop(): stops accepting requests, lets running jobs checkpoint, and
+// returns once every worker has ended; the next start continues them.
+#pragma once
+
+#include <chrono>
+#include <cstdint>
+#include <filesystem>
+#include <memory>
+#include <string>
+#include <vector>
+
+namespace saltus::server {
+
+struct Limits {
+  std::int64_t max_particles = 2'000'000;
+  double max_particle_steps = 1.0e12;          // particles x steps x realizations
+  std::size_t max_body_bytes = 1024 * 1024;    // POST /v1/jobs body
+  std::int64_t max_queued_jobs = 1000;         // beyond: 429
+};
+
+struct DaemonOptions {
+  std::string host = "127.0.0.1";
+  int port = 8080;  // 0 picks a free port
+  std::filesystem::path data_dir = "./saltus-data";
+  int workers = 1;
+  std::string token_file;  // non-empty: bearer-token auth on
+  int http_threads = 16;   // long polls hold a thread each
+  Limits limits;
+  // Program and first arguments of a worker; empty = {/proc/self/exe, "run"}. The
+  // environment variable SALTUS_WORKER_COMMAND (a /bin/sh command line; tests only)
+  // overrides it.
+  std::vector<std::string> worker_command;
+  std::chrono::milliseconds cancel_grace{10000};
+  int max_attempts = 3;
+};
+
+class Daemon {
+ public:
+  // Opens the store, reads the token file and reconciles interrupted jobs. Throws.
+  explicit Daemon(DaemonOptions options);
+  ~Daemon();
+  Daemon(const Daemon&) = delete;
+  Daemon& operator=(const Daemon&) = delete;
+
+  // Binds, starts the workers and the HTTP thread; returns the bound port. Throws.
+  int start();
+  // Graceful stop (idempotent): see the file comment.
+  void stop();
+  int port() const;
+
+ private:
+  struct Impl;
+  std::unique_ptr<Impl> impl_;
+};
+
+}  // namespace saltus::server

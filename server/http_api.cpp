@@ -1,0 +1,653 @@
+#include "server/http_api.hpp"
+
+#include <openssl/evp.h>
+#include <spdlog/spdlog.h>
+#include <sys/statvfs.h>
+
+#include <fstream>
+#include <random>
+#include <regex>
+
+#include "server/config_validation.hpp"
+#include "server/embedded_spec.hpp"
+#include "server/file_download.hpp"
+#include "server/problem.hpp"
+#include "solver/job_config.hpp"
+#include "solver/job_estimate.hpp"
+#include "solver/version.hpp"
+#include "storage/atomic_file.hpp"
+
+namespace saltus::server {
+
+namespace fs = std::filesystem;
+using nlohmann::json;
+using storage::JobRecord;
+using storage::JobState;
+
+// ---------------------------------------------------------------- helpers
+
+void ChangeNotifier::notify() {
+  std::lock_guard lock(mutex_);
+  ++generation_;
+  cv_.notify_all();
+}
+
+std::uint64_t ChangeNotifier::wait(std::uint64_t seen, std::chrono::steady_clock::time_point deadline) {
+  std::unique_lock lock(mutex_);
+  cv_.wait_until(lock, deadline, [&] { return closed_ || generation_ != seen; });
+  return generation_;
+}
+
+std::uint64_t ChangeNotifier::generation() {
+  std::lock_guard lock(mutex_);
+  return generation_;
+}
+
+void ChangeNotifier::close() {
+  std::lock_guard lock(mutex_);
+  closed_ = true;
+  cv_.notify_all();
+}
+
+void RequestCounter::count(const std::string& method, const std::string& route, int status) {
+  std::lock_guard lock(mutex_);
+  ++counts_[{method, route, status}];
+}
+
+std::string RequestCounter::prometheus_text() {
+  std::lock_guard lock(mutex_);
+  std::string out =
+      "# HELP saltus_http_requests_total HTTP requests answered, by method, route and status.\n"
+      "# TYPE saltus_http_requests_total counter\n";
+  for (const auto& [key, n] : counts_) {
+    const auto& [method, route, status] = key;
+    out += "saltus_http_requests_total{method=\"" + method + "\",route=\"" + route + "\",code=\"" +
+           std::to_string(status) + "\"} " + std::to_string(n) + "\n";
+  }
+  return out;
+}
+
+bool valid_job_id(const std::string& id) {
+  if (id.size() != 18 || id.compare(0, 2, "j_") != 0) return false;
+  for (size_t i = 2; i < id.size(); ++i) {
+    const char c = id[i];
+    if (!((c >= '0' && c <= '9') || (c >= 'a' && c <= 'f'))) return false;
+  }
+  return true;
+}
+
+std::string route_template(const std::string& path) {
+  static const std::regex job_path(R"(^/v1/jobs/[^/]+(/[A-Za-z0-9_.]+)?$)");
+  std::smatch m;
+  if (std::regex_match(path, m, job_path)) return "/v1/jobs/{id}" + m[1].str();
+  static const std::set<std::string> fixed = {"/v1/jobs",   "/v1/scenes", "/v1/limits", "/v1/openapi.json",
+                                              "/healthz",   "/readyz",    "/metrics",   "/v1/job_config.schema.json"};
+  return fixed.count(path) ? path : "other";
+}
+
+namespace {
+
+std::string new_job_id() {
+  static std::mutex mutex;
+  static std::random_device device;  // getrandom(2)
+  std::lock_guard lock(mutex);
+  std::uniform_int_distribution<unsigned> hex(0, 15);
+  std::string id = "j_";
+  for (int i = 0; i < 16; ++i) id += "0123456789abcdef"[hex(device)];
+  return id;
+}
+
+std::string sha256_hex(const std::string& data) {
+  unsigned char digest[EVP_MAX_MD_SIZE];
+  unsigned int length = 0;
+  EVP_Digest(data.data(), data.size(), digest, &length, EVP_sha256(), nullptr);
+  static const char* hex = "0123456789abcdef";
+  std::string out;
+  for (unsigned int i = 0; i < length; ++i) {
+    out += hex[digest[i] >> 4];
+    out += hex[digest[i] & 15];
+  }
+  return out;
+}
+
+json nullable_time(const std::string& t) { return t.empty() ? json(nullptr) : json(t); }
+
+std::string weak_etag(const JobRecord& job) {
+  return "W/\"" + job.id + "." + std::to_string(job.version) + "\"";
+}
+
+// If-None-Match holds the job's current weak ETag (weak comparison, RFC 9110 §8.8.3.2).
+bool etag_matches(const httplib::Request& req, const std::string& etag) {
+  if (!req.has_header("If-None-Match")) return false;
+  const std::string inm = req.get_header_value("If-None-Match");
+  if (inm == "*") return true;
+  const std::string opaque = etag.substr(2);  // without W/
+  return inm.find(opaque) != std::string::npos;
+}
+
+void send_json(httplib::Response& res, int status, const json& body) {
+  res.status = status;
+  res.set_content(body.dump(), "application/json");
+}
+
+void not_found(httplib::Response& res, const std::string& id) {
+  send_problem(res, 404, "job-not-found", "Not Found", "no job with id " + id);
+}
+
+// Validates the id of a /v1/jobs/{id} route and loads the job, answering 400/404 itself.
+std::optional<JobRecord> load_job(ApiContext& ctx, const httplib::Request& req, httplib::Response& res) {
+  const std::string id = req.matches[1];
+  if (!valid_job_id(id)) {
+    send_problem(res, 400, "invalid-job-id", "Bad Request",
+                 "a job id is j_ followed by 16 lowercase hex digits");
+    return std::nullopt;
+  }
+  auto job = ctx.store.get(id);
+  if (!job) not_found(res, id);
+  return job;
+}
+
+std::optional<long> int_param(const httplib::Request& req, const std::string& name, long min, long max,
+                              httplib::Response& res, bool& bad) {
+  if (!req.has_param(name.c_str())) return std::nullopt;
+  const std::string text = req.get_param_value(name.c_str());
+  long value = 0;
+  bool ok = !text.empty() && text.size() < 12;
+  for (char c : text) ok = ok && c >= '0' && c <= '9';
+  if (ok) value = std::stol(text);
+  if (!ok || value < min || value > max) {
+    bad = true;
+    send_problem(res, 400, "invalid-parameter", "Bad Request",
+                 name + " must be an integer from " + std::to_string(min) + " to " + std::to_string(max),
+                 {{"errors", json::array({{{"path", "?" + name}, {"message", "out of range or not an integer"}}})}});
+    return std::nullopt;
+  }
+  return value;
+}
+
+std::string fmt_number(double x) {
+  char buf[32];
+  std::snprintf(buf, sizeof buf, "%g", x);
+  return buf;
+}
+
+// ---------------------------------------------------------------- job submission
+
+// An Idempotency-Key is an RFC 8941 sf-string ("..."); a bare token is accepted too.
+std::optional<std::string> parse_idempotency_key(const std::string& header) {
+  std::string key = header;
+  if (key.size() >= 2 && key.front() == '"' && key.back() == '"') key = key.substr(1, key.size() - 2);
+  if (key.empty() || key.size() > 255) return std::nullopt;
+  for (char c : key)
+    if (c < 0x20 || c > 0x7e || c == '"' || c == '\\') return std::nullopt;
+  return key;
+}
+
+struct Answer {
+  int status = 0;
+  std::string body;
+  std::string content_type;
+  std::string location;
+};
+
+void send_answer(httplib::Response& res, const Answer& a) {
+  res.status = a.status;
+  res.set_content(a.body, a.content_type);
+  if (!a.location.empty()) res.set_header("Location", a.location);
+}
+
+Answer problem_answer(int status, const std::string& slug, const std::string& title, const std::string& detail,
+                      const json& extensions = json::object()) {
+  json body = problem_document(status, slug, title, detail);
+  for (const auto& [k, v] : extensions.items()) body[k] = v;
+  return {status, body.dump(), "application/problem+json", {}};
+}
+
+// Validates and queues one job. `replayable` is set for answers worth storing under an
+// Idempotency-Key (not the 429, whose retry should be tried afresh).
+Answer submit_job(ApiContext& ctx, const std::string& body, const std::string& owner,
+                  const std::string& idempotency_scope, bool& replayable) {
+  replayable = true;
+  json doc;
+  try {
+    doc = json::parse(body);
+  } catch (const json::parse_error& e) {
+    return problem_answer(400, "invalid-json", "Bad Request", std::string("the body is not JSON: ") + e.what());
+  }
+  const auto errors = validate_job_document(doc);
+  if (!errors.empty()) {
+    return problem_answer(422, "invalid-config", "Invalid job config",
+                          std::to_string(errors.size()) + " field(s) of the config are invalid",
+                          {{"errors", field_errors_json(errors)}});
+  }
+  const solver::JobConfig config = solver::job_config_from_json(doc);
+  const solver::JobEstimate estimate = solver::estimate_job(config);
+  const auto& limits = ctx.options.limits;
+  const bool has_bed = config.scene == solver::Scene::kBed || config.scene == solver::Scene::kSplash ||
+                       config.scene == solver::Scene::kSaltation;
+  if (estimate.particles > limits.max_particles) {
+    const std::string message = "needs about " + std::to_string(estimate.particles) +
+                                " particles, over the limit max_particles = " + std::to_string(limits.max_particles) +
+                                " by " + std::to_string(estimate.particles - limits.max_particles);
+    return problem_answer(422, "limit-exceeded", "Job over a limit", message,
+                          {{"limit", {{"name", "max_particles"}, {"value", limits.max_particles}, {"requested", estimate.particles}}},
+                           {"errors", json::array({{{"path", has_bed ? "/bed" : "/scene"}, {"message", message}}})}});
+  }
+  if (estimate.particle_steps > limits.max_particle_steps) {
+    const std::string message = "needs about " + fmt_number(estimate.particle_steps) +
+                                " particle-steps, over the limit max_particle_steps = " +
+                                fmt_number(limits.max_particle_steps) + " by " +
+                                fmt_number(estimate.particle_steps - limits.max_particle_steps);
+    return problem_answer(422, "limit-exceeded", "Job over a limit", message,
+                          {{"limit", {{"name", "max_particle_steps"}, {"value", limits.max_particle_steps}, {"requested", estimate.particle_steps}}},
+                           {"errors", json::array({{{"path", "/numerics/duration"}, {"message", message}}})}});
+  }
+  const auto counts = ctx.store.count_by_state();
+  if (counts.at(JobState::kQueued) >= limits.max_queued_jobs) {
+    replayable = false;
+    Answer a = problem_answer(429, "queue-full", "Too Many Requests",
+                              "the queue holds " + std::to_string(counts.at(JobState::kQueued)) +
+                                  " jobs, the limit max_queued_jobs = " + std::to_string(limits.max_queued_jobs),
+                              {{"limit", {{"name", "max_queued_jobs"}, {"value", limits.max_queued_jobs}}}});
+    return a;
+  }
+
+  JobRecord job;
+  job.id = new_job_id();
+  job.name = config.name;
+  job.scene = solver::scene_name(config.scene);
+  job.created_at = storage::JobStore::now();
+  job.config_json = solver::to_json(config).dump();
+  job.particles = estimate.particles;
+  job.particle_steps = estimate.particle_steps;
+  job.owner = owner;
+  // The folder and its config exist before the row that lets a worker take the job.
+  const JobPaths paths = job_paths(ctx.jobs_dir, job.id);
+  fs::create_directories(paths.dir);
+  storage::write_file_atomically(paths.config, solver::to_json(config).dump(2) + "\n");
+  const std::string response = job_to_json(job).dump();
+  ctx.store.create(job, idempotency_scope, 202, response);
+  spdlog::info("job {}: queued ({} scene, ~{} particles)", job.id, job.scene, job.particles);
+  ctx.pool.wake();
+  ctx.changes.notify();
+  return {202, response, "application/json", "/v1/jobs/" + job.id};
+}
+
+void handle_submit(ApiContext& ctx, const httplib::Request& req, httplib::Response& res) {
+  if (req.body.size() > ctx.options.limits.max_body_bytes) {
+    send_problem(res, 413, "body-too-large", "Content Too Large",
+                 "the body has " + std::to_string(req.body.size()) + " bytes, the limit max_body_bytes = " +
+                     std::to_string(ctx.options.limits.max_body_bytes),
+                 {{"limit", {{"name", "max_body_bytes"}, {"value", ctx.options.limits.max_body_bytes}}}});
+    return;
+  }
+  const std::string owner = req.get_header_value("X-Saltus-Owner");  // set by the auth pre-routing
+  const size_t key_count = req.get_header_value_count("Idempotency-Key");
+  if (key_count == 0) {
+    bool replayable = true;
+    send_answer(res, submit_job(ctx, req.body, owner, {}, replayable));
+    return;
+  }
+  const auto key = key_count == 1 ? parse_idempotency_key(req.get_header_value("Idempotency-Key")) : std::nullopt;
+  if (!key) {
+    send_problem(res, 400, "invalid-idempotency-key", "Bad Request",
+                 "Idempotency-Key must be one quoted string of 1 to 255 printable characters");
+    return;
+  }
+  const std::string scope = owner + "\nPOST /v1/jobs\n" + *key;
+  const auto lookup = ctx.store.begin_idempotent(scope, sha256_hex(req.body));
+  using Kind = storage::IdempotencyLookup::Kind;
+  if (lookup.kind == Kind::kMismatch) {
+    send_problem(res, 422, "idempotency-key-reused", "Unprocessable Content",
+                 "this Idempotency-Key was used with a different body");
+    return;
+  }
+  if (lookup.kind == Kind::kInFlight) {
+    res.set_header("Retry-After", "1");
+    send_problem(res, 409, "idempotency-key-in-flight", "Conflict",
+                 "a request with this Idempotency-Key is still being processed");
+    return;
+  }
+  if (lookup.kind == Kind::kReplay) {
+    const bool is_problem = lookup.status >= 400;
+    send_answer(res, {lookup.status, lookup.response, is_problem ? "application/problem+json" : "application/json",
+                      lookup.job_id.empty() ? "" : "/v1/jobs/" + lookup.job_id});
+    res.set_header("Idempotent-Replayed", "true");
+    return;
+  }
+  bool replayable = true;
+  Answer answer;
+  try {
+    answer = submit_job(ctx, req.body, owner, scope, replayable);
+  } catch (...) {
+    ctx.store.abandon_idempotent(scope);
+    throw;
+  }
+  if (answer.status != 202) {  // 202 was stored with the job, in its transaction
+    if (replayable) ctx.store.complete_idempotent(scope, answer.status, answer.body);
+    else ctx.store.abandon_idempotent(scope);
+  }
+  send_answer(res, answer);
+}
+
+// ---------------------------------------------------------------- job status
+
+void handle_get_job(ApiContext& ctx, const httplib::Request& req, httplib::Response& res) {
+  auto job = load_job(ctx, req, res);
+  if (!job) return;
+  bool bad = false;
+  const auto wait = int_param(req, "wait", 0, 30, res, bad);
+  if (bad) return;
+  if (wait && *wait > 0 && !storage::is_terminal(job->state)) {
+    // Long poll: until the job differs from the version the client has (If-None-Match) or,
+    // without one, from the version at the time of the request.
+    const std::int64_t known = job->version;
+    const auto deadline = std::chrono::steady_clock::now() + std::chrono::seconds(*wait);
+    std::uint64_t generation = ctx.changes.generation();
+    while (!ctx.stopping.load() && std::chrono::steady_clock::now() < deadline) {
+      const bool client_current = !req.has_header("If-None-Match") || etag_matches(req, weak_etag(*job));
+      if (!client_current || job->version != known) break;
+      generation = ctx.changes.wait(generation, deadline);
+      auto again = ctx.store.get(job->id);
+      if (!again) return not_found(res, job->id);
+      job = std::move(again);
+      if (job->version != known) break;
+    }
+  }
+  const std::string etag = weak_etag(*job);
+  res.set_header("ETag", etag);
+  res.set_header("Cache-Control", "no-cache");
+  if (etag_matches(req, etag)) {
+    res.status = 304;
+    return;
+  }
+  send_json(res, 200, job_to_json(*job));
+}
+
+void handle_list(ApiContext& ctx, const httplib::Request& req, httplib::Response& res) {
+  storage::JobFilter filter;
+  if (req.has_param("state")) {
+    filter.state = storage::parse_job_state(req.get_param_value("state"));
+    if (!filter.state) {
+      send_problem(res, 400, "invalid-parameter", "Bad Request",
+                   "state must be one of queued, running, cancelling, succeeded, failed, cancelled");
+      return;
+    }
+  }
+  if (req.has_param("scene")) filter.scene = req.get_param_value("scene");
+  bool bad = false;
+  const auto limit = int_param(req, "limit", 1, 500, res, bad);
+  if (bad) return;
+  filter.limit = static_cast<int>(limit.value_or(50)) + 1;  // one more tells if a next page exists
+  if (req.has_param("cursor")) {
+    const auto cursor = int_param(req, "cursor", 1, 999999999999L / 10, res, bad);
+    if (bad) return;
+    filter.before_seq = *cursor;
+  }
+  auto jobs = ctx.store.list(filter);
+  json out = {{"jobs", json::array()}, {"next_cursor", nullptr}};
+  const size_t page = static_cast<size_t>(filter.limit - 1);
+  if (jobs.size() > page) {
+    jobs.resize(page);
+    out["next_cursor"] = std::to_string(jobs.back().seq);
+  }
+  for (const auto& j : jobs) out["jobs"].push_back(job_to_json(j));
+  send_json(res, 200, out);
+}
+
+void handle_cancel(ApiContext& ctx, const httplib::Request& req, httplib::Response& res) {
+  auto job = load_job(ctx, req, res);
+  if (!job) return;
+  const JobState before = job->state;
+  auto after = ctx.store.request_cancel(job->id);
+  if (!after) return not_found(res, job->id);
+  if (after->state == JobState::kCancelling) ctx.pool.cancel(job->id);
+  if (after->version != job->version) {
+    spdlog::info("job {}: cancel requested ({} -> {})", job->id, storage::job_state_name(before),
+                 storage::job_state_name(after->state));
+    ctx.changes.notify();
+  }
+  // 202 while the cancel is in effect or done by this request; 200 for a job that had
+  // already ended (the call is idempotent).
+  send_json(res, storage::is_terminal(before) ? 200 : 202, job_to_json(*after));
+}
+
+void handle_delete(ApiContext& ctx, const httplib::Request& req, httplib::Response& res) {
+  auto job = load_job(ctx, req, res);
+  if (!job) return;
+  switch (ctx.store.remove(job->id)) {
+    case storage::RemoveResult::kNotFound: return not_found(res, job->id);
+    case storage::RemoveResult::kNotTerminal:
+      send_problem(res, 409, "job-not-finished", "Conflict",
+                   "a " + std::string(storage::job_state_name(job->state)) +
+                       " job cannot be deleted; cancel it first",
+                   {{"state", storage::job_state_name(job->state)}});
+      return;
+    case storage::RemoveResult::kRemoved: break;
+  }
+  std::error_code ec;
+  fs::remove_all(job_paths(ctx.jobs_dir, job->id).dir, ec);
+  if (ec) spdlog::warn("job {}: deleted, but its folder stays: {}", job->id, ec.message());
+  ctx.changes.notify();
+  res.status = 204;
+}
+
+void handle_summary(ApiContext& ctx, const httplib::Request& req, httplib::Response& res) {
+  auto job = load_job(ctx, req, res);
+  if (!job) return;
+  const JobPaths paths = job_paths(ctx.jobs_dir, job->id);
+  if (job->state != JobState::kSucceeded || !fs::exists(paths.summary)) {
+    send_problem(res, 409, "summary-not-available", "Conflict",
+                 storage::is_terminal(job->state) ? "the job ended without a summary"
+                                                  : "the job has not finished",
+                 {{"state", storage::job_state_name(job->state)}});
+    return;
+  }
+  std::ifstream in(paths.summary);
+  json summary;
+  try {
+    summary = json::parse(in);
+  } catch (const json::parse_error&) {
+    send_problem(res, 500, "summary-unreadable", "Internal Server Error", "the summary file is not JSON");
+    return;
+  }
+  if (!summary.is_object()) summary = {{"value", summary}};
+  summary["job_id"] = job->id;
+  send_json(res, 200, summary);
+}
+
+void handle_artifact(ApiContext& ctx, const httplib::Request& req, httplib::Response& res, bool hdf5) {
+  auto job = load_job(ctx, req, res);
+  if (!job) return;
+  const JobPaths paths = job_paths(ctx.jobs_dir, job->id);
+  const fs::path& file = hdf5 ? paths.result : paths.xmf;
+  if (!storage::is_terminal(job->state)) {
+    send_problem(res, 409, "artifact-not-final", "Conflict", "the job has not finished; its result is still being written",
+                 {{"state", storage::job_state_name(job->state)}});
+    return;
+  }
+  if (!fs::exists(file)) {
+    if (hdf5 && fs::exists(paths.result_partial)) {
+      send_problem(res, 409, "artifact-not-final", "Conflict",
+                   "the job ended before its result was finalized; only a partial file exists",
+                   {{"state", storage::job_state_name(job->state)}});
+    } else {
+      send_problem(res, 404, "artifact-not-found", "Not Found", "the job has no " + file.filename().string());
+    }
+    return;
+  }
+  send_file(req, res, file, hdf5 ? "application/x-hdf5" : "application/xml",
+            job->id + (hdf5 ? ".h5" : ".xmf"));
+}
+
+void handle_log(ApiContext& ctx, const httplib::Request& req, httplib::Response& res) {
+  auto job = load_job(ctx, req, res);
+  if (!job) return;
+  const JobPaths paths = job_paths(ctx.jobs_dir, job->id);
+  if (!fs::exists(paths.log)) {
+    res.status = 200;
+    res.set_content("", "text/plain; charset=utf-8");
+    return;
+  }
+  send_file(req, res, paths.log, "text/plain; charset=utf-8", "");
+}
+
+// ---------------------------------------------------------------- service routes
+
+std::string metrics_text(ApiContext& ctx) {
+  const auto counts = ctx.store.count_by_state();
+  std::string out = "# HELP saltus_jobs Jobs in the store, by state.\n# TYPE saltus_jobs gauge\n";
+  for (const auto& [state, n] : counts)
+    out += "saltus_jobs{state=\"" + std::string(storage::job_state_name(state)) + "\"} " + std::to_string(n) + "\n";
+  out += "# HELP saltus_queue_depth Jobs waiting for a worker.\n# TYPE saltus_queue_depth gauge\n";
+  out += "saltus_queue_depth " + std::to_string(counts.at(JobState::kQueued)) + "\n";
+  out += "# HELP saltus_workers Worker slots.\n# TYPE saltus_workers gauge\n";
+  out += "saltus_workers " + std::to_string(ctx.options.workers) + "\n";
+  out += "# HELP saltus_workers_busy Workers running a job.\n# TYPE saltus_workers_busy gauge\n";
+  out += "saltus_workers_busy " + std::to_string(ctx.pool.busy()) + "\n";
+  out += "# HELP saltus_particle_steps_per_second Estimated particle-steps per wall second of the running jobs.\n"
+         "# TYPE saltus_particle_steps_per_second gauge\n";
+  out += "saltus_particle_steps_per_second " + fmt_number(ctx.store.running_particle_steps_per_second()) + "\n";
+  out += "# HELP saltus_build_info The daemon's version.\n# TYPE saltus_build_info gauge\n";
+  out += "saltus_build_info{version=\"" + std::string(solver::saltus_version()) + "\"} 1\n";
+  out += ctx.requests.prometheus_text();
+  return out;
+}
+
+json scenes_json() {
+  json scenes = json::array();
+  for (auto scene : {solver::Scene::kCollision, solver::Scene::kSettling, solver::Scene::kBed, solver::Scene::kSplash,
+                     solver::Scene::kSaltation}) {
+    scenes.push_back({{"name", solver::scene_name(scene)}, {"defaults", solver::to_json(solver::default_job_config(scene))}});
+  }
+  return {{"scenes", scenes}};
+}
+
+json limits_json(const Limits& l) {
+  return {{"max_particles", l.max_particles},
+          {"max_particle_steps", l.max_particle_steps},
+          {"max_body_bytes", l.max_body_bytes},
+          {"max_queued_jobs", l.max_queued_jobs},
+          {"max_wait_seconds", 30}};
+}
+
+bool disk_has_room(const fs::path& dir) {
+  struct statvfs st {};
+  if (::statvfs(dir.c_str(), &st) != 0) return false;
+  return static_cast<double>(st.f_bavail) * static_cast<double>(st.f_frsize) > 64.0 * 1024 * 1024;
+}
+
+}  // namespace
+
+json job_to_json(const JobRecord& job) {
+  json config = json::object();
+  try {
+    config = json::parse(job.config_json);
+  } catch (const json::parse_error&) {
+  }
+  const std::string self = "/v1/jobs/" + job.id;
+  json j = {{"id", job.id},
+            {"name", job.name},
+            {"scene", job.scene},
+            {"state", storage::job_state_name(job.state)},
+            {"progress", job.progress},
+            {"simulated_time", job.simulated_time},
+            {"step", job.step},
+            {"created_at", job.created_at},
+            {"started_at", nullable_time(job.started_at)},
+            {"finished_at", nullable_time(job.finished_at)},
+            {"eta_seconds", job.eta_seconds ? json(*job.eta_seconds) : json(nullptr)},
+            {"attempt", job.attempt},
+            {"error", job.error_code.empty() ? json(nullptr)
+                                             : json{{"code", job.error_code}, {"message", job.error_message}}},
+            {"config", config},
+            {"links",
+             {{"self", self}, {"summary", self + "/summary"}, {"result", self + "/result.h5"}, {"log", self + "/log"}}}};
+  return j;
+}
+
+void install_routes(httplib::Server& http, ApiContext& ctx) {
+  using Req = const httplib::Request&;
+  using Res = httplib::Response&;
+  http.set_payload_max_length(ctx.options.limits.max_body_bytes);
+
+  // Before routing: cpp-httplib 0.11.4 would apply Range to every body (slicing JSON);
+  // downloads do their own Range handling (file_download.hpp). Then authentication.
+  http.set_pre_routing_handler([&ctx](Req req, Res res) {
+    const_cast<httplib::Request&>(req).ranges.clear();
+    const_cast<httplib::Request&>(req).headers.erase("X-Saltus-Owner");  // only we set it
+    if (!ctx.tokens.enabled() || req.path == "/healthz" || req.path == "/readyz")
+      return httplib::Server::HandlerResponse::Unhandled;
+    const auto who = ctx.tokens.authenticate(req.get_header_value("Authorization"));
+    if (!who) {
+      res.set_header("WWW-Authenticate", "Bearer realm=\"saltus\"");
+      send_problem(res, 401, "unauthorized", "Unauthorized", "this path needs Authorization: Bearer <token>");
+      return httplib::Server::HandlerResponse::Handled;
+    }
+    const_cast<httplib::Request&>(req).headers.emplace("X-Saltus-Owner", *who);
+    return httplib::Server::HandlerResponse::Unhandled;
+  });
+  // Never let e.what() reach a header (0.11.4 puts it in EXCEPTION_WHAT).
+  http.set_exception_handler([](Req req, Res res, std::exception_ptr ep) {
+    std::string what = "unknown";
+    try {
+      if (ep) std::rethrow_exception(ep);
+    } catch (const storage::StoreError& e) {
+      spdlog::error("{} {}: job store: {}", req.method, req.path, e.what());
+      res.headers.clear();
+      res.set_header("Retry-After", "5");
+      send_problem(res, 503, "store-unavailable", "Service Unavailable", "the job store is not available");
+      return;
+    } catch (const std::exception& e) {
+      what = e.what();
+    } catch (...) {
+    }
+    spdlog::error("{} {}: {}", req.method, req.path, what);
+    res.headers.clear();
+    send_problem(res, 500, "internal-error", "Internal Server Error", "the daemon failed to answer; see its log");
+  });
+  // Bodies of errors that cpp-httplib makes itself (404 of no route, 413, 400 of a bad request).
+  http.set_error_handler(httplib::Server::HandlerWithResponse([](Req, Res res) {
+    if (!res.body.empty()) return httplib::Server::HandlerResponse::Unhandled;
+    const std::string detail = res.status == 404 ? "no such resource" : status_title(res.status);
+    send_problem(res, res.status, res.status == 404 ? "not-found" : "http-" + std::to_string(res.status),
+                 status_title(res.status), detail);
+    return httplib::Server::HandlerResponse::Handled;
+  }));
+  http.set_logger([&ctx](Req req, const httplib::Response& res) {
+    const std::string route = route_template(req.path);
+    ctx.requests.count(req.method, route, res.status);
+    spdlog::debug("{} {} -> {}", req.method, req.path, res.status);
+  });
+
+  http.Get("/healthz", [](Req, Res res) { send_json(res, 200, {{"status", "ok"}}); });
+  http.Get("/readyz", [&ctx](Req, Res res) {
+    const bool store_ok = ctx.store.writable();
+    const bool disk_ok = disk_has_room(ctx.jobs_dir);
+    const bool ready = store_ok && disk_ok && !ctx.stopping.load();
+    send_json(res, ready ? 200 : 503,
+              {{"status", ready ? "ready" : "not_ready"},
+               {"checks", {{"store", store_ok}, {"disk", disk_ok}, {"accepting", !ctx.stopping.load()}}}});
+  });
+  http.Get("/metrics", [&ctx](Req, Res res) { res.set_content(metrics_text(ctx), "text/plain; version=0.0.4"); });
+  http.Get("/v1/openapi.json", [](Req, Res res) {
+    res.set_content(std::string(openapi_text()), "application/json");
+  });
+  http.Get("/v1/job_config.schema.json", [](Req, Res res) {
+    res.set_content(std::string(job_config_schema_text()), "application/schema+json");
+  });
+  http.Get("/v1/scenes", [](Req, Res res) { send_json(res, 200, scenes_json()); });
+  http.Get("/v1/limits", [&ctx](Req, Res res) { send_json(res, 200, limits_json(ctx.options.limits)); });
+
+  http.Post("/v1/jobs", [&ctx](Req req, Res res) { handle_submit(ctx, req, res); });
+  http.Get("/v1/jobs", [&ctx](Req req, Res res) { handle_list(ctx, req, res); });
+  http.Get(R"(/v1/jobs/([^/]+))", [&ctx](Req req, Res res) { handle_get_job(ctx, req, res); });
+  http.Delete(R"(/v1/jobs/([^/]+))", [&ctx](Req req, Res res) { handle_delete(ctx, req, res); });
+  http.Post(R"(/v1/jobs/([^/]+)/cancel)", [&ctx](Req req, Res res) { handle_cancel(ctx, req, res); });
+  http.Get(R"(/v1/jobs/([^/]+)/summary)", [&ctx](Req req, Res res) { handle_summary(ctx, req, res); });
+  http.Get(R"(/v1/jobs/([^/]+)/result\.h5)", [&ctx](Req req, Res res) { handle_artifact(ctx, req, res, true); });
+  http.Get(R"(/v1/jobs/([^/]+)/result\.xmf)", [&ctx](Req req, Res res) { handle_artifact(ctx, req, res, false); });
+  http.Get(R"(/v1/jobs/([^/]+)/log)", [&ctx](Req req, Res res) { handle_log(ctx, req, res); });
+}
+
+}  // namespace saltus::server

@@ -1,0 +1,280 @@
+#include "server/worker_pool.hpp"
+
+#include <fcntl.h>
+#include <signal.h>
+#include <spdlog/spdlog.h>
+#include <sys/prctl.h>
+#include <sys/stat.h>
+#include <sys/syscall.h>
+#include <sys/wait.h>
+#include <unistd.h>
+
+#include <cstring>
+#include <fstream>
+#include <nlohmann/json.hpp>
+#include <sstream>
+
+namespace saltus::server {
+
+namespace fs = std::filesystem;
+using storage::JobState;
+
+JobPaths job_paths(const fs::path& jobs_dir, const std::string& id) {
+  JobPaths p;
+  p.dir = jobs_dir / id;
+  p.config = p.dir / "config.json";
+  p.log = p.dir / "job.log";
+  p.progress = p.dir / "progress.json";
+  p.result = p.dir / "result.h5";
+  p.result_partial = p.dir / "result.h5.partial";
+  p.xmf = p.dir / "result.xmf";
+  p.summary = p.dir / "summary.json";
+  return p;
+}
+
+void append_job_log(const fs::path& log, const std::string& line) {
+  std::ofstream out(log, std::ios::app);
+  out << "[saltus serve " << storage::JobStore::now() << "] " << line << "\n";
+}
+
+namespace {
+
+// The last non-empty line of a log, from its final 8 KiB (the child's reason for failing).
+std::string last_log_line(const fs::path& log) {
+  std::ifstream in(log, std::ios::binary);
+  if (!in) return {};
+  in.seekg(0, std::ios::end);
+  const auto size = static_cast<std::streamoff>(in.tellg());
+  const std::streamoff start = std::max<std::streamoff>(0, size - 8192);
+  in.seekg(start);
+  std::string tail((std::istreambuf_iterator<char>(in)), std::istreambuf_iterator<char>());
+  std::istringstream lines(tail);
+  std::string line, last;
+  while (std::getline(lines, line)) {
+    if (line.rfind("[saltus serve ", 0) == 0) continue;  // our own notes
+    if (line.find_first_not_of(" \t\r") != std::string::npos) last = line;
+  }
+  if (last.size() > 500) last = last.substr(0, 500);
+  return last;
+}
+
+std::optional<storage::JobProgress> read_progress(const fs::path& file) {
+  std::ifstream in(file);
+  if (!in) return std::nullopt;
+  try {
+    const auto j = nlohmann::json::parse(in);
+    storage::JobProgress p;
+    p.fraction = std::clamp(j.value("fraction", 0.0), 0.0, 1.0);
+    p.simulated_time = j.value("simulated_time", 0.0);
+    p.step = j.value("step", std::int64_t{0});
+    p.wall_seconds = j.value("wall_seconds", 0.0);
+    if (j.contains("eta_seconds") && j["eta_seconds"].is_number()) p.eta_seconds = j["eta_seconds"].get<double>();
+    return p;
+  } catch (const std::exception&) {
+    return std::nullopt;  // a torn or foreign file: keep the last good progress
+  }
+}
+
+// Starts the child in its own process group with stdout and stderr on the log. Everything
+// the child needs is prepared before fork(): between fork and exec a multi-threaded
+// process may only make async-signal-safe calls.
+pid_t spawn_child(const std::vector<std::string>& args, const fs::path& log) {
+  std::vector<char*> argv;
+  for (const auto& a : args) argv.push_back(const_cast<char*>(a.c_str()));
+  argv.push_back(nullptr);
+  const int log_fd = ::open(log.c_str(), O_WRONLY | O_APPEND | O_CREAT | O_CLOEXEC, 0644);
+  if (log_fd < 0) throw std::runtime_error("cannot open job log " + log.string() + ": " + std::strerror(errno));
+  const pid_t parent = ::getpid();
+  const pid_t pid = ::fork();
+  if (pid < 0) {
+    ::close(log_fd);
+    throw std::runtime_error(std::string("fork: ") + std::strerror(errno));
+  }
+  if (pid == 0) {
+    ::setpgid(0, 0);
+    // SIGTERM when the daemon's worker thread dies (kill -9 of the daemon): the run
+    // checkpoints and exits 3, and the next daemon resumes it.
+    ::prctl(PR_SET_PDEATHSIG, SIGTERM);
+    if (::getppid() != parent) ::_exit(127);
+    const int null_fd = ::open("/dev/null", O_RDONLY);
+    if (null_fd >= 0) ::dup2(null_fd, 0);
+    ::dup2(log_fd, 1);
+    ::dup2(log_fd, 2);
+    // The daemon's sockets and database must not leak into the child (a listening socket
+    // held by an orphaned child would keep the port busy after a daemon crash).
+    ::syscall(SYS_close_range, 3U, ~0U, 0U);
+    sigset_t none;
+    sigemptyset(&none);
+    ::sigprocmask(SIG_SETMASK, &none, nullptr);  // the daemon blocks SIGTERM in its threads
+    ::signal(SIGPIPE, SIG_DFL);
+    ::execv(argv[0], argv.data());
+    ::_exit(127);
+  }
+  ::close(log_fd);
+  ::setpgid(pid, pid);  // also here, so kill(-pid) works before the child ran setpgid
+  return pid;
+}
+
+std::string signal_text(int sig) {
+  const char* name = ::strsignal(sig);
+  return "signal " + std::to_string(sig) + (name ? std::string(" (") + name + ")" : std::string());
+}
+
+}  // namespace
+
+WorkerPool::WorkerPool(storage::JobStore& store, WorkerOptions options, std::function<void()> on_change)
+    : store_(store), options_(std::move(options)), on_change_(std::move(on_change)) {}
+
+WorkerPool::~WorkerPool() { shutdown(); }
+
+void WorkerPool::start() {
+  for (int i = 0; i < options_.workers; ++i) threads_.emplace_back([this] { worker_loop(); });
+}
+
+void WorkerPool::wake() {
+  std::lock_guard lock(mutex_);
+  cv_.notify_all();
+}
+
+void WorkerPool::cancel(const std::string& id) {
+  std::lock_guard lock(mutex_);
+  cancel_requests_.insert(id);
+  cv_.notify_all();
+}
+
+void WorkerPool::shutdown() {
+  {
+    std::lock_guard lock(mutex_);
+    stopping_ = true;
+    cv_.notify_all();
+  }
+  for (auto& t : threads_)
+    if (t.joinable()) t.join();
+  threads_.clear();
+}
+
+void WorkerPool::worker_loop() {
+  for (;;) {
+    {
+      std::unique_lock lock(mutex_);
+      if (stopping_) return;
+    }
+    std::optional<storage::JobRecord> job;
+    try {
+      job = store_.claim_next();
+    } catch (const std::exception& e) {
+      spdlog::error("worker: cannot claim a job: {}", e.what());
+    }
+    if (!job) {
+      std::unique_lock lock(mutex_);
+      // Woken by wake(); the timeout also picks up jobs queued by recovery.
+      cv_.wait_for(lock, std::chrono::seconds(2), [this] { return stopping_; });
+      continue;
+    }
+    on_change_();
+    ++busy_;
+    const std::string id = job->id;
+    try {
+      run_job(*job);
+    } catch (const std::exception& e) {
+      spdlog::error("worker: job {} failed in the daemon: {}", id, e.what());
+      try {
+        store_.finish(id, JobState::kFailed, "worker_error", e.what());
+      } catch (...) {
+      }
+      on_change_();
+    }
+    --busy_;
+  }
+}
+
+void WorkerPool::run_job(storage::JobRecord job) {
+  const JobPaths paths = job_paths(options_.jobs_dir, job.id);
+  std::error_code ec;
+  fs::remove(paths.progress, ec);
+  std::vector<std::string> args = options_.command;
+  args.insert(args.end(), {paths.config.string(), "--out", paths.dir.string(), "--progress",
+                           paths.progress.string(), "--quiet"});
+  if (job.resume) args.push_back("--resume");
+  append_job_log(paths.log, "attempt " + std::to_string(job.attempt) + (job.resume ? " (resuming)" : "") +
+                                " started");
+  const pid_t pid = spawn_child(args, paths.log);
+  store_.set_pid(job.id, pid);
+  spdlog::info("job {}: attempt {} started as process {}", job.id, job.attempt, pid);
+
+  using clock = std::chrono::steady_clock;
+  std::optional<clock::time_point> term_sent;
+  bool kill_sent = false;
+  bool cancel_requested = job.state == JobState::kCancelling;
+  bool shutdown_requested = false;
+  int status = 0;
+  auto publish_progress = [&] {
+    if (auto p = read_progress(paths.progress)) {
+      if (store_.update_progress(job.id, *p)) on_change_();
+    }
+  };
+  for (;;) {
+    const pid_t done = ::waitpid(pid, &status, WNOHANG);
+    if (done == pid) break;
+    publish_progress();
+    {
+      std::unique_lock lock(mutex_);
+      if (cancel_requests_.erase(job.id)) cancel_requested = true;
+      if (stopping_) shutdown_requested = true;
+    }
+    if ((cancel_requested || shutdown_requested) && !term_sent) {
+      ::kill(-pid, SIGTERM);
+      term_sent = clock::now();
+      append_job_log(paths.log, cancel_requested ? "cancel: SIGTERM sent" : "daemon stopping: SIGTERM sent");
+    }
+    if (term_sent && !kill_sent && clock::now() - *term_sent > options_.cancel_grace) {
+      ::kill(-pid, SIGKILL);
+      kill_sent = true;
+      append_job_log(paths.log, "no exit within the grace period: SIGKILL sent");
+    }
+    std::unique_lock lock(mutex_);
+    cv_.wait_for(lock, options_.poll_interval, [&] { return cancel_requests_.count(job.id) > 0 || (stopping_ && !term_sent); });
+  }
+  publish_progress();
+  {
+    std::lock_guard lock(mutex_);
+    cancel_requests_.erase(job.id);
+  }
+  // A cancel may have been committed after our last look at the queue of requests.
+  if (auto now = store_.get(job.id); now && now->state == JobState::kCancelling) cancel_requested = true;
+
+  const bool exited = WIFEXITED(status);
+  const int code = exited ? WEXITSTATUS(status) : -1;
+  const std::string how = exited ? "exit status " + std::to_string(code) : signal_text(WTERMSIG(status));
+  append_job_log(paths.log, "attempt " + std::to_string(job.attempt) + " ended: " + how);
+  spdlog::info("job {}: process {} ended: {}", job.id, pid, how);
+
+  if (exited && code == 0) {
+    if (fs::exists(paths.result)) store_.finish(job.id, JobState::kSucceeded, "", "");
+    else store_.finish(job.id, JobState::kFailed, "missing_result", "the run exited 0 but wrote no result.h5");
+  } else if (cancel_requested) {
+    store_.finish(job.id, JobState::kCancelled, "cancelled",
+                  "cancelled while running (" + how + "); partial results are kept");
+  } else if (shutdown_requested) {
+    // Stopped for the daemon's shutdown: continue at the next start.
+    const bool checkpointed = exited && code == 3;
+    store_.requeue(job.id, checkpointed || job.resume,
+                   checkpointed ? "daemon_shutdown: checkpointed, will resume" : "daemon_shutdown: " + how);
+  } else if (exited && code == 1) {
+    const std::string why = last_log_line(paths.log);
+    store_.finish(job.id, JobState::kFailed, "simulation_failed", why.empty() ? "the run failed" : why);
+  } else if (exited && code == 2) {
+    const std::string why = last_log_line(paths.log);
+    store_.finish(job.id, JobState::kFailed, "invalid_config", why.empty() ? "the run refused its config" : why);
+  } else if (exited && code == 3) {
+    store_.finish(job.id, JobState::kFailed, "interrupted", "the run was stopped by a signal from outside the daemon");
+  } else if (!exited) {
+    store_.finish(job.id, JobState::kFailed, "crashed", "the run process was killed by " + how);
+  } else {
+    const std::string why = last_log_line(paths.log);
+    store_.finish(job.id, JobState::kFailed, "worker_error", how + (why.empty() ? "" : ": " + why));
+  }
+  on_change_();
+}
+
+}  // namespace saltus::server

@@ -1,0 +1,80 @@
+// WorkerPool: N threads, each taking the oldest queued job from the JobStore and running it
+// as a child process `saltus run CONFIG --out DIR --progress FILE [--resume]`, so a crash, a
+// NaN or a runaway job ends only that job (issue 6 §3). The child's stdout and stderr go to
+// the job's log file; its progress file (rewritten atomically about once a second) is read
+// back into the store. Cancel sends SIGTERM to the child's process group, then SIGKILL
+// after a grace period; partial results stay in the job folder.
+//
+// Child exit status (cli/run_command.cpp): 0 success, 1 failed run (the last stderr line says
+// why), 2 invalid config, 3 stopped by SIGTERM after a checkpoint (resume with --resume).
+// The child asks the kernel for SIGTERM when the daemon dies (PR_SET_PDEATHSIG), so after
+// a kill -9 of the daemon it checkpoints and stops, and the next daemon resumes it.
+//
+// Thread-safety: wake(), cancel() and shutdown() may be called from any thread.
+#pragma once
+
+#include <atomic>
+#include <chrono>
+#include <condition_variable>
+#include <filesystem>
+#include <functional>
+#include <mutex>
+#include <set>
+#include <string>
+#include <thread>
+#include <vector>
+
+#include "storage/job_store.hpp"
+
+namespace saltus::server {
+
+struct WorkerOptions {
+  int workers = 1;
+  // The program and its first arguments; the pool appends CONFIG --out DIR --progress FILE.
+  std::vector<std::string> command;
+  std::filesystem::path jobs_dir;  // one folder per job: jobs_dir/<id>/
+  std::chrono::milliseconds cancel_grace{10000};
+  std::chrono::milliseconds poll_interval{250};
+};
+
+// The files of one job, all inside jobs_dir/<id>/.
+struct JobPaths {
+  std::filesystem::path dir, config, log, progress, result, result_partial, xmf, summary;
+};
+JobPaths job_paths(const std::filesystem::path& jobs_dir, const std::string& id);
+
+// Appends one line, prefixed with the time, to a job's log (the daemon's own notes).
+void append_job_log(const std::filesystem::path& log, const std::string& line);
+
+class WorkerPool {
+ public:
+  // on_change is called after every state or progress change a worker commits.
+  WorkerPool(storage::JobStore& store, WorkerOptions options, std::function<void()> on_change);
+  ~WorkerPool();
+  WorkerPool(const WorkerPool&) = delete;
+  WorkerPool& operator=(const WorkerPool&) = delete;
+
+  void start();
+  void wake();                          // a job was queued
+  void cancel(const std::string& id);   // the store already says cancelling
+  // Stops taking jobs; running children get SIGTERM (then SIGKILL after the grace period);
+  // jobs that stopped with a checkpoint go back to the queue with resume set. Joins.
+  void shutdown();
+  int busy() const { return busy_.load(); }
+
+ private:
+  void worker_loop();
+  void run_job(storage::JobRecord job);
+
+  storage::JobStore& store_;
+  WorkerOptions options_;
+  std::function<void()> on_change_;
+  std::vector<std::thread> threads_;
+  std::mutex mutex_;
+  std::condition_variable cv_;
+  bool stopping_ = false;
+  std::set<std::string> cancel_requests_;
+  std::atomic<int> busy_{0};
+};
+
+}  // namespace saltus::server
