@@ -1,0 +1,213 @@
+// A statistical splash function for the `splash_function` bed model of the saltation scene
+// (issue 7 item 3; physics.md §10.4): each impact of an airborne grain on the bed draws a
+// rebound and a set of ejecta instead of simulating the bed grains.
+//
+// Two sources:
+//  * SplashFunction::from_calibration: resampled from a table of Saltus's own DEM splash
+//    runs (SplashCalibration, one row per DEM impact), produced by a calibration job and
+//    referenced or embedded by the saltation job (JSON below);
+//  * SplashFunction::kok_renno_2009: the COMSALT parameterisation (Kok & Renno 2009) for
+//    loose beds, the fallback when no calibration exists.
+//
+// Geometry. Outgoing grains move in the x–z plane: a grain of speed V and angle α leaves
+// with velocity V (cos α, 0, sin α); α in (0°, 180°), α > 90° moving upwind. Calibration
+// rows are read the same way; a DEM scene that records the elevation atan2(v_z, |v_h|)
+// attributes all horizontal motion to the streamwise direction, which can only overstate
+// streamwise momentum and so keeps the bound below conservative.
+//
+// What a draw conserves (bounds enforced on every draw, for every source):
+//  * streamwise momentum, as an upper bound: Σ_out m |V cos α| <= m_i V_i cos θ_i over the
+//    rebound and all ejecta. The bound is on magnitudes, so it holds for the signed
+//    streamwise momentum too, whatever the signs;
+//  * kinetic energy, as an upper bound: Σ_out ½ m V² <= ½ m_i V_i².
+//  Masses are m = ρ (π/6) d³ with one grain density for impactor and bed, so only d³
+//  enters. Enforcement (after Kok & Renno 2009, "ejecta are resampled until…"): a rebound
+//  that alone exceeds a bound has its speed reduced to the bound; then ejecta speeds and
+//  angles are redrawn (up to kMaxEjectaResamples times) and, if still over, all ejecta
+//  speeds are scaled by one common factor that meets both bounds. Ejecta counts are never
+//  changed by enforcement.
+// What it does not conserve:
+//  * the rest of the impactor's momentum and energy (vertical momentum, and the deficit
+//    below the bounds) goes to the bed, which is not modelled;
+//  * mass is conserved by construction, not by a check: a non-rebounding impactor is
+//    deposited into the bed and ejecta are taken from the bed; the caller must do that
+//    bookkeeping (bed height, if modelled);
+//  * angular momentum and spin are not modelled.
+//
+// Determinism: given the std::mt19937_64 state a draw is a fixed function of it; the
+// distributions are implemented here from raw 64-bit draws (no std:: distributions, whose
+// algorithms differ between standard libraries), so results are the same on every build.
+// Thread safety: a SplashFunction is immutable after construction; draw() is const and
+// may be called concurrently with distinct generators.
+#pragma once
+
+#include <cstddef>
+#include <nlohmann/json.hpp>
+#include <random>
+#include <string>
+#include <vector>
+
+namespace saltus::solver {
+
+struct SplashEjectum {
+  double speed = 0.0;      // V_s at lift-off (m/s)
+  double angle_deg = 0.0;  // α, see the header's geometry paragraph
+  double diameter = 0.0;   // m
+  bool operator==(const SplashEjectum&) const = default;
+};
+
+// One DEM impact (physics.md §7.2).
+struct SplashImpactRecord {
+  double impact_speed = 0.0;       // V_i (m/s)
+  double impact_angle_deg = 0.0;   // θ_i below the horizontal (deg)
+  double impactor_diameter = 0.0;  // d_i (m)
+  double mean_diameter = 0.0;      // <d> of the bed (m)
+  // η_f (eq. 5) of the bed at this impact; +infinity for a loose bed (written as null).
+  double fragmentation_number = 0.0;
+  bool rebounded = false;
+  double rebound_speed = 0.0;      // V_r (m/s); ignored unless rebounded
+  double rebound_angle_deg = 0.0;  // ignored unless rebounded
+  std::vector<SplashEjectum> ejecta;
+  bool operator==(const SplashImpactRecord&) const = default;
+};
+
+// A table of DEM impacts on one bed (one material and cohesion): the caller selects the
+// rows of one bed before building a SplashFunction.
+struct SplashCalibration {
+  std::string source;     // provenance, e.g. the calibration job's id; may be empty
+  double gravity = 9.81;  // m/s² of the DEM runs
+  std::vector<SplashImpactRecord> impacts;
+  bool operator==(const SplashCalibration&) const = default;
+};
+
+// JSON form, the document a calibration job writes and a saltation job embeds:
+//   {"format": "saltus.splash_calibration", "version": 1, "source": "...", "gravity": 9.81,
+//    "impacts": [{"impact_speed": 3.1, "impact_angle_deg": 30, "impactor_diameter": 2e-4,
+//                 "mean_diameter": 2e-4, "fragmentation_number": null,
+//                 "rebounded": true, "rebound_speed": 1.6, "rebound_angle_deg": 25,
+//                 "ejecta": [{"speed": 0.2, "angle_deg": 60, "diameter": 1.9e-4}]}]}
+// Doubles are written with round-trip precision, so to_json → dump → parse → from_json is
+// exact. from_json validates every field (required, type, finite, range; unknown keys are
+// an error, as for job configs) and throws one ConfigError listing each bad field with its
+// JSON pointer, prefixed by `path` (e.g. "/wind/splash_calibration").
+nlohmann::json splash_calibration_to_json(const SplashCalibration& calibration);
+SplashCalibration splash_calibration_from_json(const nlohmann::json& document,
+                                               const std::string& path = "");
+
+struct SplashImpact {
+  double speed = 0.0;      // V_i (m/s)
+  double angle_deg = 0.0;  // θ_i below the horizontal, in (0, 90]
+  double diameter = 0.0;   // d_i (m)
+};
+
+struct SplashOutcome {
+  bool rebounded = false;
+  double rebound_speed = 0.0;  // 0 unless rebounded
+  double rebound_angle_deg = 0.0;
+  std::vector<SplashEjectum> ejecta;
+};
+
+class SplashFunction {
+ public:
+  static constexpr int kMaxEjectaResamples = 10;
+
+  // From DEM impacts (rows with impact_speed, impactor_diameter > 0). Rows are grouped into
+  // calibration points by equal (V_i, θ_i, d_i); points with equal (θ_i, d_i) form a line
+  // ordered by V_i. A draw for (V, θ, d):
+  //  1. picks the line nearest in ((θ - θ_line)/30°)² + ln²(d/d_line);
+  //  2. between two calibrated speeds V_lo <= V <= V_hi, picks the point V_hi with
+  //     probability w = (V - V_lo)/(V_hi - V_lo), else V_lo, so every mean below is
+  //     interpolated linearly in V; outside the calibrated range it takes the nearest point;
+  //  3. resamples one DEM impact (row) of that point, uniformly, keeping its rebound and its
+  //     ejecta together (their correlation is kept);
+  //  4. scales it to the actual impact: rebound speed V_r = (V_r/V_i)_row V; the ejecta
+  //     count by the Froude ratio s = (V d³)/(V_point d_point³) (N_s ∝ Fr_i, the paper's
+  //     normalisation; s = 1 on a calibrated point), rounded stochastically (floor(s n) +
+  //     Bernoulli of the remainder), extra ejecta drawn from all ejecta of the point, a
+  //     smaller count taken as a random subset of the row's; ejecta speeds, only outside
+  //     the calibrated speed range, by the Kok & Renno saturation f(V)/f(V_point),
+  //     f(V) = 1 - exp(-V/(40 sqrt(g<d>))); angles and diameters as recorded;
+  //  5. enforces the bounds (header).
+  // Throws ConfigError ("/impacts") when no usable row exists.
+  static SplashFunction from_calibration(const SplashCalibration& calibration);
+
+  // COMSALT (Kok & Renno 2009; physics.md §10.4) for a bed of grains of diameter
+  // `mean_diameter` (m):
+  //  * P_reb = 0.96 (1 - exp(-V_i / (1 m/s)));
+  //  * V_r = α_R V_i, α_R² ~ Normal(0.45, 0.22) clipped to [0.01, 0.999];
+  //  * rebound angle exponential, mean 40° (redrawn while >= 180°) [ASSUMPTION on the tail];
+  //  * ejecta count Poisson with mean 0.020 (d_i/D) V_i/sqrt(g D) [count distribution:
+  //    ASSUMPTION], diameter D;
+  //  * ejecta speed exponential with mean (0.15/0.02) sqrt(gD) (1 - exp(-V_i/(40 sqrt(gD))))
+  //    (Kok & Renno 2009 eqs. 17, 24);
+  //  * ejection angle exponential, mean 50° (redrawn while >= 180°).
+  static SplashFunction kok_renno_2009(double mean_diameter, double gravity = 9.81);
+
+  // One impact. The second form reuses `outcome`'s storage (no allocation once its ejecta
+  // vector has grown), for the saltation loop.
+  SplashOutcome draw(const SplashImpact& impact, std::mt19937_64& rng) const;
+  void draw(const SplashImpact& impact, std::mt19937_64& rng, SplashOutcome& outcome) const;
+
+  // Expectations of the model before enforcement (which never changes counts or rebound
+  // probability): rebound probability, mean ejecta count, mean V_r/V_i over rebounds.
+  double rebound_probability(const SplashImpact& impact) const;
+  double mean_ejecta_count(const SplashImpact& impact) const;
+  double mean_rebound_ratio(const SplashImpact& impact) const;
+
+  bool calibrated() const { return !points_.empty(); }
+  double mean_diameter() const { return mean_diameter_; }
+  double gravity() const { return gravity_; }
+
+  // A calibration point: the DEM impacts at one (V_i, θ_i, d_i).
+  struct Point {
+    double impact_speed = 0.0;
+    double impact_angle_deg = 0.0;
+    double impactor_diameter = 0.0;
+    std::vector<SplashImpactRecord> impacts;
+    std::vector<SplashEjectum> all_ejecta;  // pooled over the point's impacts
+    double rebound_fraction = 0.0;
+    double mean_ejecta_count = 0.0;
+    double mean_rebound_ratio = 0.0;  // over rebounding impacts; 0 if none
+  };
+  const std::vector<Point>& points() const { return points_; }
+
+ private:
+  struct Line {
+    double impact_angle_deg = 0.0;
+    double impactor_diameter = 0.0;
+    std::vector<std::size_t> points;  // indices into points_, ascending impact speed
+  };
+  // The calibration points a draw mixes: `low` with weight 1 - w and `high` with weight w.
+  struct Bracket {
+    std::size_t low = 0;
+    std::size_t high = 0;
+    double high_weight = 0.0;
+  };
+  Bracket bracket(const SplashImpact& impact) const;
+  double froude_scale(const SplashImpact& impact, const Point& point,
+                      const Bracket& bracket) const;
+  double ejecta_speed_scale(const SplashImpact& impact, const Point& point,
+                            const Bracket& bracket) const;
+  // Where enforcement redraws ejecta from: a calibration point's pooled ejecta with their
+  // speed scale, or (point == nullptr) the Kok & Renno distributions.
+  struct RedrawSource {
+    const Point* point = nullptr;
+    double speed_scale = 1.0;
+  };
+  void redraw_ejectum(const SplashImpact& impact, const RedrawSource& source,
+                      std::mt19937_64& rng, SplashEjectum& ejectum) const;
+  void enforce_bounds(const SplashImpact& impact, const RedrawSource& source,
+                      std::mt19937_64& rng, SplashOutcome& outcome) const;
+  RedrawSource draw_calibrated(const SplashImpact& impact, std::mt19937_64& rng,
+                               SplashOutcome& outcome) const;
+  RedrawSource draw_kok_renno(const SplashImpact& impact, std::mt19937_64& rng,
+                              SplashOutcome& outcome) const;
+
+  double mean_diameter_ = 0.0;
+  double gravity_ = 9.81;
+  std::vector<Point> points_;  // empty: Kok & Renno 2009
+  std::vector<Line> lines_;
+  double kok_renno_mean_rebound_ratio_ = 0.0;  // E[α_R], by quadrature at construction
+};
+
+}  // namespace saltus::solver

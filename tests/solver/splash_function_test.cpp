@@ -1,0 +1,312 @@
+#include "solver/splash_function.hpp"
+
+#include <gtest/gtest.h>
+
+#include <cmath>
+#include <limits>
+#include <numbers>
+#include <random>
+#include <vector>
+
+#include "solver/errors.hpp"
+#include "solver/statistics.hpp"
+
+namespace saltus::solver {
+namespace {
+
+constexpr double kDiameter = 200e-6;
+constexpr double kGravity = 9.81;
+constexpr double kDegree = std::numbers::pi / 180.0;
+const double kSpeedUnit = std::sqrt(kGravity * kDiameter);  // sqrt(g<d>) = 0.04429 m/s
+
+// A stand-in for a DEM calibration: `rows` impacts per speed drawn from the Kok & Renno
+// function (which already respects the bounds), at θ_i = 30°, d_i = <d>.
+SplashCalibration synthetic_calibration(const std::vector<double>& speeds, int rows,
+                                        std::uint64_t seed) {
+  const SplashFunction source = SplashFunction::kok_renno_2009(kDiameter, kGravity);
+  std::mt19937_64 rng(seed);
+  SplashCalibration calibration;
+  calibration.source = "synthetic";
+  calibration.gravity = kGravity;
+  for (double speed : speeds) {
+    for (int r = 0; r < rows; ++r) {
+      const SplashOutcome outcome = source.draw({speed, 30.0, kDiameter}, rng);
+      SplashImpactRecord row;
+      row.impact_speed = speed;
+      row.impact_angle_deg = 30.0;
+      row.impactor_diameter = kDiameter;
+      row.mean_diameter = kDiameter;
+      row.fragmentation_number = std::numeric_limits<double>::infinity();
+      row.rebounded = outcome.rebounded;
+      row.rebound_speed = outcome.rebound_speed;
+      row.rebound_angle_deg = outcome.rebound_angle_deg;
+      row.ejecta = outcome.ejecta;
+      calibration.impacts.push_back(row);
+    }
+  }
+  return calibration;
+}
+
+struct RowMeans {
+  MeanAndError count, rebound_ratio, ejecta_speed;
+  double rebound_fraction = 0.0;
+};
+RowMeans row_means(const SplashCalibration& calibration, double speed) {
+  std::vector<double> counts, ratios, ejecta_speeds;
+  double rebounds = 0.0;
+  for (const SplashImpactRecord& row : calibration.impacts) {
+    if (row.impact_speed != speed) continue;
+    counts.push_back(static_cast<double>(row.ejecta.size()));
+    if (row.rebounded) {
+      ratios.push_back(row.rebound_speed / row.impact_speed);
+      rebounds += 1.0;
+    }
+    for (const SplashEjectum& e : row.ejecta) ejecta_speeds.push_back(e.speed);
+  }
+  return {mean_and_standard_error(counts), mean_and_standard_error(ratios),
+          mean_and_standard_error(ejecta_speeds), rebounds / static_cast<double>(counts.size())};
+}
+
+struct DrawMeans {
+  MeanAndError count, rebound_ratio, ejecta_speed;
+  double rebound_fraction = 0.0;
+};
+DrawMeans draw_means(const SplashFunction& function, const SplashImpact& impact, int draws,
+                     std::uint64_t seed) {
+  std::mt19937_64 rng(seed);
+  std::vector<double> counts, ratios, ejecta_speeds;
+  SplashOutcome outcome;
+  double rebounds = 0.0;
+  for (int k = 0; k < draws; ++k) {
+    function.draw(impact, rng, outcome);
+    counts.push_back(static_cast<double>(outcome.ejecta.size()));
+    if (outcome.rebounded) {
+      ratios.push_back(outcome.rebound_speed / impact.speed);
+      rebounds += 1.0;
+    }
+    for (const SplashEjectum& e : outcome.ejecta) ejecta_speeds.push_back(e.speed);
+  }
+  return {mean_and_standard_error(counts), mean_and_standard_error(ratios),
+          mean_and_standard_error(ejecta_speeds), rebounds / draws};
+}
+
+// Σ_out m |V cos α| <= m_i V_i cos θ_i and Σ_out m V² <= m_i V_i² with m ∝ d³.
+void expect_within_bounds(const SplashImpact& impact, const SplashOutcome& outcome) {
+  const double mass_i = impact.diameter * impact.diameter * impact.diameter;
+  const double momentum_in = mass_i * impact.speed * std::cos(impact.angle_deg * kDegree);
+  const double energy_in = mass_i * impact.speed * impact.speed;
+  double momentum = 0.0, energy = 0.0;
+  if (outcome.rebounded) {
+    momentum += mass_i * outcome.rebound_speed * std::abs(std::cos(outcome.rebound_angle_deg * kDegree));
+    energy += mass_i * outcome.rebound_speed * outcome.rebound_speed;
+  }
+  for (const SplashEjectum& e : outcome.ejecta) {
+    const double mass = e.diameter * e.diameter * e.diameter;
+    momentum += mass * e.speed * std::abs(std::cos(e.angle_deg * kDegree));
+    energy += mass * e.speed * e.speed;
+    ASSERT_GE(e.speed, 0.0);
+    ASSERT_TRUE(std::isfinite(e.speed));
+  }
+  ASSERT_LE(momentum, momentum_in) << "V_i = " << impact.speed << ", θ_i = " << impact.angle_deg;
+  ASSERT_LE(energy, energy_in) << "V_i = " << impact.speed << ", θ_i = " << impact.angle_deg;
+}
+
+const std::vector<double> kCalibratedSpeeds{35.0 * kSpeedUnit, 70.0 * kSpeedUnit,
+                                            140.0 * kSpeedUnit};
+
+TEST(SplashFunction, CalibratedImpactReproducesCalibrationMeans) {
+  const SplashCalibration calibration = synthetic_calibration(kCalibratedSpeeds, 400, 11);
+  const SplashFunction function = SplashFunction::from_calibration(calibration);
+  ASSERT_TRUE(function.calibrated());
+  ASSERT_EQ(function.points().size(), 3u);
+  const double speed = kCalibratedSpeeds[1];
+  const RowMeans rows = row_means(calibration, speed);
+  const DrawMeans draws = draw_means(function, {speed, 30.0, kDiameter}, 100000, 5);
+  // Resampling the rows: the draw means differ from the rows' only by sampling error of
+  // the draws (sd/sqrt(draws), i.e. the rows' standard error × sqrt(400/100000)).
+  const double draw_factor = std::sqrt(400.0 / 100000.0);
+  EXPECT_NEAR(draws.count.mean, rows.count.mean, 4.0 * rows.count.standard_error * draw_factor + 1e-12);
+  EXPECT_NEAR(draws.rebound_ratio.mean, rows.rebound_ratio.mean,
+              4.0 * rows.rebound_ratio.standard_error * draw_factor);
+  EXPECT_NEAR(draws.rebound_fraction, rows.rebound_fraction, 4.0 * std::sqrt(0.25 / 100000.0));
+  EXPECT_NEAR(draws.ejecta_speed.mean, rows.ejecta_speed.mean, 4.0 * draws.ejecta_speed.standard_error);
+  // The model's own expectations are the calibration's.
+  EXPECT_NEAR(function.mean_ejecta_count({speed, 30.0, kDiameter}), rows.count.mean, 1e-12);
+  EXPECT_NEAR(function.mean_rebound_ratio({speed, 30.0, kDiameter}), rows.rebound_ratio.mean, 1e-12);
+  EXPECT_NEAR(function.rebound_probability({speed, 30.0, kDiameter}), rows.rebound_fraction, 1e-12);
+}
+
+TEST(SplashFunction, InterpolatesBetweenAndScalesBeyondCalibratedSpeeds) {
+  const SplashCalibration calibration = synthetic_calibration(kCalibratedSpeeds, 400, 12);
+  const SplashFunction function = SplashFunction::from_calibration(calibration);
+  const RowMeans slow = row_means(calibration, kCalibratedSpeeds[1]);
+  const RowMeans fast = row_means(calibration, kCalibratedSpeeds[2]);
+  ASSERT_LT(slow.count.mean, fast.count.mean);
+
+  // A quarter of the way from 70 to 140 sqrt(g<d>): linear interpolation of the means.
+  const double between = 0.75 * kCalibratedSpeeds[1] + 0.25 * kCalibratedSpeeds[2];
+  const double expected_count = 0.75 * slow.count.mean + 0.25 * fast.count.mean;
+  EXPECT_NEAR(function.mean_ejecta_count({between, 30.0, kDiameter}), expected_count, 1e-12);
+  const DrawMeans mid = draw_means(function, {between, 30.0, kDiameter}, 100000, 6);
+  EXPECT_NEAR(mid.count.mean, expected_count, 4.0 * mid.count.standard_error);
+  EXPECT_GT(mid.count.mean, slow.count.mean);
+  EXPECT_LT(mid.count.mean, fast.count.mean);
+  EXPECT_NEAR(mid.rebound_fraction, 0.75 * slow.rebound_fraction + 0.25 * fast.rebound_fraction,
+              4.0 * std::sqrt(0.25 / 100000.0));
+
+  // Twice the fastest calibrated speed: N_s ∝ Fr_i doubles the count; the restitution
+  // ratio is kept (bounds permitting).
+  const double beyond = 2.0 * kCalibratedSpeeds[2];
+  const DrawMeans far = draw_means(function, {beyond, 30.0, kDiameter}, 100000, 7);
+  EXPECT_NEAR(far.count.mean, 2.0 * fast.count.mean, 4.0 * far.count.standard_error);
+  EXPECT_NEAR(far.rebound_ratio.mean, fast.rebound_ratio.mean, 0.03);
+  // A twice larger impactor at a calibrated speed carries 8 times the momentum.
+  EXPECT_NEAR(function.mean_ejecta_count({kCalibratedSpeeds[1], 30.0, 2.0 * kDiameter}),
+              8.0 * slow.count.mean, 1e-9);
+  // Below the slowest calibrated speed the count falls in proportion.
+  const double slowest = kCalibratedSpeeds[0];
+  EXPECT_NEAR(function.mean_ejecta_count({0.5 * slowest, 30.0, kDiameter}),
+              0.5 * row_means(calibration, slowest).count.mean, 1e-12);
+}
+
+TEST(SplashFunction, NeverExceedsImpactorMomentumOrEnergy) {
+  const SplashFunction calibrated =
+      SplashFunction::from_calibration(synthetic_calibration(kCalibratedSpeeds, 100, 13));
+  const SplashFunction kok_renno = SplashFunction::kok_renno_2009(kDiameter, kGravity);
+  // A calibration whose ejecta are far too fast (speed 3 V_i): enforcement must scale them.
+  SplashCalibration violent = synthetic_calibration({kCalibratedSpeeds[1]}, 50, 14);
+  for (SplashImpactRecord& row : violent.impacts) {
+    row.ejecta.push_back({3.0 * row.impact_speed, 10.0, 1.5 * kDiameter});
+    row.rebounded = true;
+    row.rebound_speed = 1.2 * row.impact_speed;  // more than the impactor's energy
+    row.rebound_angle_deg = 5.0;
+  }
+  const SplashFunction violent_function = SplashFunction::from_calibration(violent);
+
+  std::mt19937_64 rng(99);
+  std::uniform_real_distribution<double> log_speed(std::log(0.05), std::log(30.0));
+  std::uniform_real_distribution<double> angle(2.0, 90.0);
+  std::uniform_real_distribution<double> size(0.5, 2.0);
+  SplashOutcome outcome;
+  for (const SplashFunction* function : {&calibrated, &kok_renno, &violent_function}) {
+    for (int k = 0; k < 100000; ++k) {
+      const SplashImpact impact{std::exp(log_speed(rng)), angle(rng), size(rng) * kDiameter};
+      function->draw(impact, rng, outcome);
+      expect_within_bounds(impact, outcome);
+      if (testing::Test::HasFatalFailure()) return;
+    }
+  }
+  // Enforcement keeps counts: each violent row has its extra ejectum.
+  const SplashImpact reference{kCalibratedSpeeds[1], 30.0, kDiameter};
+  EXPECT_NEAR(violent_function.mean_ejecta_count(reference),
+              row_means(violent, kCalibratedSpeeds[1]).count.mean, 1e-12);
+  const DrawMeans violent_draws = draw_means(violent_function, reference, 20000, 15);
+  EXPECT_NEAR(violent_draws.count.mean, row_means(violent, kCalibratedSpeeds[1]).count.mean,
+              4.0 * violent_draws.count.standard_error);
+}
+
+TEST(SplashFunction, CalibrationJsonRoundTripIsExact) {
+  SplashCalibration calibration = synthetic_calibration(kCalibratedSpeeds, 20, 21);
+  calibration.source = "job 01HZ-calibration";
+  calibration.impacts[0].fragmentation_number = 1.0 / 3.0;  // not representable in decimal
+  calibration.impacts[1].impact_speed = 0.1 + 0.2;
+  calibration.impacts[1].rebound_angle_deg = -0.0;
+  const nlohmann::json document = splash_calibration_to_json(calibration);
+  EXPECT_TRUE(document["impacts"][2]["fragmentation_number"].is_null());  // +inf: loose bed
+  const SplashCalibration back = splash_calibration_from_json(nlohmann::json::parse(document.dump()));
+  EXPECT_EQ(back, calibration);
+  EXPECT_TRUE(std::isinf(back.impacts[2].fragmentation_number));
+  EXPECT_EQ(back.impacts[0].fragmentation_number, 1.0 / 3.0);
+  // And the function built from it draws the same sequence.
+  const SplashFunction a = SplashFunction::from_calibration(calibration);
+  const SplashFunction b = SplashFunction::from_calibration(back);
+  std::mt19937_64 rng_a(3), rng_b(3);
+  for (int k = 0; k < 100; ++k) {
+    const SplashOutcome oa = a.draw({2.5, 25.0, kDiameter}, rng_a);
+    const SplashOutcome ob = b.draw({2.5, 25.0, kDiameter}, rng_b);
+    ASSERT_EQ(oa.ejecta, ob.ejecta);
+    ASSERT_EQ(oa.rebound_speed, ob.rebound_speed);
+  }
+}
+
+TEST(SplashFunction, CalibrationJsonValidationNamesFields) {
+  nlohmann::json document = splash_calibration_to_json(synthetic_calibration({3.1}, 2, 22));
+  document["impacts"][1]["impact_speed"] = -1.0;
+  document["impacts"][0]["colour"] = "red";
+  document["impacts"][0].erase("rebounded");
+  try {
+    splash_calibration_from_json(document, "/splash_calibration");
+    FAIL() << "expected ConfigError";
+  } catch (const ConfigError& error) {
+    std::vector<std::string> paths;
+    for (const FieldError& field : error.errors()) paths.push_back(field.path);
+    EXPECT_NE(std::find(paths.begin(), paths.end(), "/splash_calibration/impacts/1/impact_speed"),
+              paths.end());
+    EXPECT_NE(std::find(paths.begin(), paths.end(), "/splash_calibration/impacts/0/colour"),
+              paths.end());
+    EXPECT_NE(std::find(paths.begin(), paths.end(), "/splash_calibration/impacts/0/rebounded"),
+              paths.end());
+  }
+  EXPECT_THROW(splash_calibration_from_json(nlohmann::json::array()), ConfigError);
+  EXPECT_THROW(splash_calibration_from_json({{"format", "other"}, {"impacts", nlohmann::json::array()}}),
+               ConfigError);
+  EXPECT_THROW(SplashFunction::from_calibration(SplashCalibration{}), ConfigError);
+}
+
+TEST(SplashFunction, KokRennoFallbackFollowsComsaltParameters) {
+  const SplashFunction function = SplashFunction::kok_renno_2009(kDiameter, kGravity);
+  EXPECT_FALSE(function.calibrated());
+  for (double speed : {1.0, 3.1, 6.0}) {
+    const SplashImpact impact{speed, 10.0, kDiameter};
+    const double expected_count = 0.02 * speed / kSpeedUnit;
+    EXPECT_NEAR(function.mean_ejecta_count(impact), expected_count, 1e-12);
+    const DrawMeans draws = draw_means(function, impact, 100000, 31);
+    EXPECT_NEAR(draws.count.mean, expected_count, 4.0 * draws.count.standard_error);
+    EXPECT_NEAR(draws.rebound_fraction, 0.96 * (1.0 - std::exp(-speed)),
+                4.0 * std::sqrt(0.25 / 100000.0));
+    // Grazing impacts (10°) seldom meet the momentum bound: V_r/V_i keeps its mean.
+    EXPECT_NEAR(draws.rebound_ratio.mean, function.mean_rebound_ratio(impact), 0.01);
+    // Ejecta speed mean (0.15/0.02) sqrt(gD)(1 - e^{-V_i/(40 sqrt(gD))}), Kok & Renno eqs.
+    // 17, 24, before enforcement. The rebound carries most of the horizontal momentum, so
+    // resampling against the momentum bound removes fast, flat ejecta and lowers the mean
+    // by 5–10 % at these speeds; never raises it.
+    const double nominal_speed =
+        7.5 * kSpeedUnit * (1.0 - std::exp(-speed / (40.0 * kSpeedUnit)));
+    EXPECT_LT(draws.ejecta_speed.mean, nominal_speed);
+    EXPECT_GT(draws.ejecta_speed.mean, 0.85 * nominal_speed);
+  }
+  // E[sqrt(clip(N(0.45, 0.22), 0.01, 0.999))] ≈ 0.65.
+  EXPECT_NEAR(function.mean_rebound_ratio({3.1, 30.0, kDiameter}), 0.65, 0.02);
+}
+
+TEST(SplashFunction, DrawsAreDeterministicGivenTheGenerator) {
+  const SplashFunction function = SplashFunction::kok_renno_2009(kDiameter, kGravity);
+  std::mt19937_64 first(123), second(123), other(124);
+  bool differs = false;
+  for (int k = 0; k < 1000; ++k) {
+    const SplashImpact impact{3.1, 30.0, kDiameter};
+    const SplashOutcome a = function.draw(impact, first);
+    const SplashOutcome b = function.draw(impact, second);
+    const SplashOutcome c = function.draw(impact, other);
+    ASSERT_EQ(a.ejecta, b.ejecta);
+    ASSERT_EQ(a.rebounded, b.rebounded);
+    ASSERT_EQ(a.rebound_speed, b.rebound_speed);
+    ASSERT_EQ(a.rebound_angle_deg, b.rebound_angle_deg);
+    differs = differs || a.ejecta != c.ejecta || a.rebound_speed != c.rebound_speed;
+  }
+  EXPECT_TRUE(differs);
+}
+
+TEST(SplashFunction, NonPhysicalImpactDepositsTheGrain) {
+  const SplashFunction function = SplashFunction::kok_renno_2009(kDiameter, kGravity);
+  std::mt19937_64 rng(1);
+  for (const SplashImpact impact : {SplashImpact{0.0, 30.0, kDiameter}, SplashImpact{-1.0, 30.0, kDiameter},
+                                    SplashImpact{std::numeric_limits<double>::quiet_NaN(), 30.0, kDiameter}}) {
+    const SplashOutcome outcome = function.draw(impact, rng);
+    EXPECT_FALSE(outcome.rebounded);
+    EXPECT_TRUE(outcome.ejecta.empty());
+  }
+}
+
+}  // namespace
+}  // namespace saltus::solver
