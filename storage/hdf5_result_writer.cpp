@@ -88,6 +88,40 @@ void check_name(const std::string& name) {
   }
 }
 
+// Copies every top-level object of a (possibly crashed, SWMR-marked) result file into a
+// fresh file: H5Ocopy keeps the hard links inside each copied group, the filters and the
+// chunking; the copy carries no "open for writing" marks, so it opens read-write.
+void copy_into_fresh_file(const std::filesystem::path& from, const std::filesystem::path& to) {
+  hid_t old_id = H5Fopen(from.c_str(), H5F_ACC_RDONLY, H5P_DEFAULT);
+  if (old_id < 0) {
+    H5Eclear2(H5E_DEFAULT);
+    Hid fapl = file_access_latest();
+    old_id = H5Fopen(from.c_str(), H5F_ACC_RDONLY | H5F_ACC_SWMR_READ, fapl.get());
+  }
+  Hid old_file(old_id, "open " + from.string() + " to resume");
+  Hid fapl = file_access_latest();
+  Hid new_file(H5Fcreate(to.c_str(), H5F_ACC_TRUNC, H5P_DEFAULT, fapl.get()),
+               "create " + to.string());
+  std::vector<std::string> names;
+  check_status(H5Literate(
+                   old_file.get(), H5_INDEX_NAME, H5_ITER_INC, nullptr,
+                   [](hid_t, const char* name, const H5L_info_t*, void* data) -> herr_t {
+                     static_cast<std::vector<std::string>*>(data)->emplace_back(name);
+                     return 0;
+                   },
+                   &names),
+               "list " + from.string());
+  for (const auto& name : names) {
+    check_status(H5Ocopy(old_file.get(), name.c_str(), new_file.get(), name.c_str(), H5P_DEFAULT,
+                         H5P_DEFAULT),
+                 "copy /" + name + " to resume");
+  }
+  const hid_t id = new_file.get();
+  H5Iinc_ref(id);
+  new_file.reset();
+  check_status(H5Fclose(id), "close " + to.string());
+}
+
 }  // namespace
 
 struct Hdf5ResultWriter::State {
@@ -321,6 +355,119 @@ struct Hdf5ResultWriter::State {
     append(at(group + "/time"), &time, 1);
     append(at(group + "/step"), &step, 1);
   }
+
+  // --- resume ---------------------------------------------------------------------------
+
+  // Registers an extendible dataset that an earlier attempt created.
+  void adopt(const std::string& path, hid_t memory_type) {
+    Hid dataset(H5Dopen2(file.get(), path.c_str(), H5P_DEFAULT), "open " + path);
+    Hid space(H5Dget_space(dataset.get()), "get dataspace " + path);
+    const int rank = H5Sget_simple_extent_ndims(space.get());
+    if (rank < 1) throw Hdf5Error("HDF5: " + path + " is not an extendible series");
+    std::vector<hsize_t> dims(static_cast<std::size_t>(rank));
+    check_status(H5Sget_simple_extent_dims(space.get(), dims.data(), nullptr), "dims of " + path);
+    Series series_entry;
+    series_entry.path = path;
+    series_entry.memory_type = memory_type;
+    series_entry.row_shape.assign(dims.begin() + 1, dims.end());
+    series_entry.rows = dims[0];
+    series_entry.id = std::move(dataset);
+    series.insert_or_assign(path, std::move(series_entry));
+  }
+
+  template <class T>
+  std::vector<T> read_all(const std::string& path) {
+    Series& entry = at(path);
+    std::vector<T> values(static_cast<std::size_t>(entry.rows) * entry.row_elements());
+    if (!values.empty()) {
+      check_status(
+          H5Dread(entry.id.get(), entry.memory_type, H5S_ALL, H5S_ALL, H5P_DEFAULT, values.data()),
+          "read " + path);
+    }
+    return values;
+  }
+
+  // Keeps the samples of an element up to and including `last_kept`; its step and time
+  // are those of `step_group`, shared by every dataset in `values`.
+  void truncate_element(const std::string& element, const std::string& step_group,
+                        const std::vector<std::string>& values, std::int64_t last_kept) {
+    const auto steps = read_all<std::int64_t>(step_group + "/step");
+    hsize_t keep = 0;
+    while (keep < steps.size() && steps[keep] <= last_kept) ++keep;
+    keep = std::min(keep, at(step_group + "/time").rows);
+    for (const auto& v : values) keep = std::min(keep, at(v).rows);
+    for (const auto& v : values) extend_to(at(v), keep);
+    extend_to(at(step_group + "/time"), keep);
+    extend_to(at(step_group + "/step"), keep);
+    if (keep > 0) last_step[element] = steps[keep - 1];
+  }
+
+  void adopt_and_truncate(const Hdf5ResultWriterOptions& options) {
+    const std::int64_t last = *options.resume_after_step;
+    const std::string g = kGrains;
+    if (link_exists(file.get(), g + "/position/value")) {
+      adopt(g + "/position/step", H5T_NATIVE_INT64);
+      adopt(g + "/position/time", H5T_NATIVE_DOUBLE);
+      std::vector<std::string> values;
+      for (const char* element : {"position", "velocity", "angular_velocity"}) {
+        adopt(g + "/" + element + "/value", H5T_NATIVE_DOUBLE);
+        values.push_back(g + "/" + element + "/value");
+      }
+      if (link_exists(file.get(), g + "/bonds_intact/value")) {
+        adopt(g + "/bonds_intact/value", H5T_NATIVE_INT32);
+        values.push_back(g + "/bonds_intact/value");
+        bonds_structure = true;
+      }
+      truncate_element(g, g + "/position", values, last);
+      frame_times = read_all<double>(g + "/position/time");
+      frame_structure = true;
+    }
+    Hid observables(H5Gopen2(file.get(), "/observables", H5P_DEFAULT), "open /observables");
+    std::vector<std::string> names;
+    check_status(H5Literate(
+                     observables.get(), H5_INDEX_NAME, H5_ITER_INC, nullptr,
+                     [](hid_t, const char* name, const H5L_info_t*, void* data) -> herr_t {
+                       static_cast<std::vector<std::string>*>(data)->emplace_back(name);
+                       return 0;
+                     },
+                     &names),
+                 "list /observables");
+    for (const auto& name : names) {
+      const std::string o = "/observables/" + name;
+      if (!link_exists(file.get(), o + "/value")) continue;  // wind_z, time-independent
+      adopt(o + "/step", H5T_NATIVE_INT64);
+      adopt(o + "/time", H5T_NATIVE_DOUBLE);
+      adopt(o + "/value", H5T_NATIVE_DOUBLE);
+      truncate_element(name, o, {o + "/value"}, last);
+    }
+    if (link_exists(file.get(), "/splash/realization")) {
+      // Rows are appended realization by realization: keep the leading rows of the
+      // realizations the checkpoint had completed.
+      for (const std::string table : {"/splash/", "/splash/rebound/"}) {
+        adopt(table + "realization", H5T_NATIVE_INT32);
+        const auto realization = read_all<std::int32_t>(table + "realization");
+        hsize_t keep = 0;
+        while (keep < realization.size() && realization[keep] < options.resume_splash_realizations)
+          ++keep;
+        std::vector<std::pair<std::string, hid_t>> columns = {{"speed", H5T_NATIVE_DOUBLE},
+                                                              {"angle_deg", H5T_NATIVE_DOUBLE}};
+        if (table == "/splash/") {
+          columns.push_back({"diameter", H5T_NATIVE_DOUBLE});
+          columns.push_back({"time", H5T_NATIVE_DOUBLE});
+        } else {
+          columns.push_back({"rebounded", H5T_NATIVE_UINT8});
+          columns.push_back({"vertical_restitution", H5T_NATIVE_DOUBLE});
+        }
+        for (const auto& [column, type] : columns) {
+          adopt(table + column, type);
+          keep = std::min(keep, at(table + column).rows);
+        }
+        for (const auto& [column, type] : columns) extend_to(at(table + column), keep);
+        extend_to(at(table + "realization"), keep);
+      }
+      splash_structure = true;
+    }
+  }
 };
 
 Hdf5ResultWriter::Hdf5ResultWriter(std::filesystem::path folder, Hdf5ResultWriterOptions options)
@@ -360,6 +507,35 @@ void Hdf5ResultWriter::begin(const solver::RunDescription& run) {
   state->deflate_level = options_.deflate_level;
   state->particles = n;
   state->wind_levels = run.wind_z.size();
+  if (options_.resume_after_step && std::filesystem::exists(state->partial)) {
+    const std::filesystem::path recovering = state->partial.string() + ".recovering";
+    copy_into_fresh_file(state->partial, recovering);
+    rename_durably(recovering, state->partial);
+    state->open_file_read_write();
+    const hid_t file = state->file.get();
+    if (!link_exists(file, std::string(kGrains) + "/diameter")) {
+      throw Hdf5Error("HDF5: " + state->partial.string() + " is not a Saltus result");
+    }
+    {
+      Hid diameter(H5Dopen2(file, (std::string(kGrains) + "/diameter").c_str(), H5P_DEFAULT),
+                   "open diameter");
+      Hid space(H5Dget_space(diameter.get()), "get dataspace of diameter");
+      if (H5Sget_simple_extent_npoints(space.get()) != static_cast<hssize_t>(n)) {
+        throw std::invalid_argument("cannot resume " + state->partial.string() +
+                                    ": it holds a different grain count");
+      }
+    }
+    {
+      Hid parameters(H5Gopen2(file, "/parameters", H5P_DEFAULT), "open /parameters");
+      write_utf8_string_attribute(parameters.get(), "config_json", run.config.dump());
+      Hid summary(H5Gopen2(file, "/summary", H5P_DEFAULT), "open /summary");
+      if (attribute_exists(summary.get(), "json"))
+        check_status(H5Adelete(summary.get(), "json"), "drop summary");
+    }
+    state->adopt_and_truncate(options_);
+    state_ = std::move(state);
+    return;
+  }
   {
     Hid fapl = file_access_latest();
     state->file = Hid(H5Fcreate(state->partial.c_str(), H5F_ACC_TRUNC, H5P_DEFAULT, fapl.get()),

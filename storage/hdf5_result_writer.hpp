@@ -35,6 +35,11 @@
 // survives SIGKILL: Hdf5ResultReader opens the .partial in SWMR-read mode. Within a frame the
 // values are written before time and step, so a reader never sees a step without its frame.
 //
+// Resume: with Hdf5ResultWriterOptions::resume_after_step set, begin() recovers the
+// .partial an interrupted attempt left (opened SWMR-read if it was killed, copied object by
+// object into a fresh file, which also drops the crash marks), truncates every series to
+// the checkpoint step and continues; the finished file then reads as one uninterrupted run.
+//
 // Without frames (output.snapshots false) box, diameter, mass are still written, no
 // position/velocity groups exist, and result.xmf holds an empty Temporal collection.
 //
@@ -44,6 +49,7 @@
 #include <cstdint>
 #include <filesystem>
 #include <memory>
+#include <optional>
 #include <string>
 #include <vector>
 
@@ -57,6 +63,13 @@ struct Hdf5ResultWriterOptions {
   std::string author = "saltus";   // /h5md/author/name
   int deflate_level = 4;           // 1..9; shuffle + deflate 4 gave 30:1 on bed frames (§2.5)
   bool write_summary_json = true;  // finish() also writes <folder>/summary.json durably
+  // Resume (`saltus run --resume` from a checkpoint taken at this step): when a
+  // result.h5.partial exists, begin() keeps what it holds up to and including this step
+  // (frames, observables) and the splash rows of realizations below
+  // resume_splash_realizations, drops the rest, and appends after it. Without a .partial,
+  // begin() starts a fresh file.
+  std::optional<std::int64_t> resume_after_step;
+  int resume_splash_realizations = 0;
 };
 
 class Hdf5ResultWriter final : public solver::OutputSink {

@@ -1,6 +1,7 @@
 // Crash safety of the result file (service-notes §2.6): a writer process killed with
 // SIGKILL mid-run leaves a result.h5.partial whose flushed frames and observables read
 // back, both in SWMR-read mode and, after `h5clear -s --increment`, with a plain open.
+#include <cstdio>
 #include <cstdlib>
 
 #include "tests/storage/synthetic_run.hpp"
@@ -34,7 +35,8 @@ constexpr std::size_t kChildFrameLimit = 400;    // the child stops by itself if
       ::usleep(2000);
     }
     ::_exit(0);
-  } catch (...) {
+  } catch (const std::exception& e) {
+    std::fprintf(stderr, "writer child: %s\n", e.what());
     ::_exit(3);
   }
 }
@@ -78,7 +80,12 @@ TEST(Hdf5ResultWriter, SurvivesSigkillWithFlushedFramesReadable) {
   while (flushed < kFlushedBeforeSignal) {
     if (::read(pipe_fds[0], &flushed, sizeof flushed) != sizeof flushed) break;
   }
-  ASSERT_GE(flushed, kFlushedBeforeSignal) << "the writer child stopped early";
+  if (flushed < kFlushedBeforeSignal) {
+    int early = 0;
+    ::waitpid(child, &early, 0);
+    FAIL() << "the writer child stopped early, exit status "
+           << (WIFEXITED(early) ? WEXITSTATUS(early) : -1);
+  }
 
   {  // While the writer is alive: SWMR read sees the flushed frames (live progress).
     Hdf5ResultReader live(folder / "result.h5.partial");

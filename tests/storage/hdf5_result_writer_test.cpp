@@ -9,7 +9,9 @@
 
 #include "tests/storage/synthetic_run.hpp"
 #include <gtest/gtest.h>
+#include <signal.h>
 #include <sys/wait.h>
+#include <unistd.h>
 
 #include "solver/version.hpp"
 #include "storage/hdf5_handle.hpp"
@@ -239,6 +241,81 @@ TEST(Hdf5ResultWriter, LayoutCheckCatchesAWrongValue) {
   std::string output;
   EXPECT_NE(run_layout_check(folder, expected, output), 0) << output;
   EXPECT_NE(output.find("position"), std::string::npos) << output;
+  std::filesystem::remove_all(folder);
+}
+
+TEST(Hdf5ResultWriter, ResumesAKilledRunFromItsCheckpointStep) {
+  // A child writes the synthetic run and is killed after frame 7; the checkpoint is taken
+  // to be at frame 5 (after the first splash realization). The resumed writer must end with
+  // exactly the file of an uninterrupted run: frames 6 and 7 of the killed attempt dropped
+  // and written again, nothing twice.
+  const auto folder = fresh_folder("resume");
+  constexpr std::size_t kCheckpointFrame = 5;
+  int pipe_fds[2];
+  ASSERT_EQ(::pipe(pipe_fds), 0);
+  const pid_t child = ::fork();
+  ASSERT_GE(child, 0);
+  if (child == 0) {
+    ::close(pipe_fds[0]);
+    try {
+      Hdf5ResultWriter writer(folder);
+      writer.begin(synthetic_run());
+      for (std::size_t f = 0; f < 400; ++f) {
+        write_frame(writer, f);
+        if (f == kCheckpointFrame) {
+          writer.splash(splash_rows(0, 5), {{0, true, 1.5, 25.0, 0.6}});
+          writer.flush();
+        }
+        const auto flushed = static_cast<std::uint32_t>(f + 1);
+        if (::write(pipe_fds[1], &flushed, sizeof flushed) != sizeof flushed) ::_exit(4);
+        ::usleep(2000);
+      }
+      ::_exit(0);
+    } catch (...) {
+      ::_exit(3);
+    }
+  }
+  ::close(pipe_fds[1]);
+  std::uint32_t flushed = 0;
+  while (flushed < kCheckpointFrame + 3) {
+    if (::read(pipe_fds[0], &flushed, sizeof flushed) != sizeof flushed) break;
+  }
+  ::kill(child, SIGKILL);
+  int status = 0;
+  ::waitpid(child, &status, 0);
+  ::close(pipe_fds[0]);
+  ASSERT_GE(flushed, kCheckpointFrame + 3) << "the writer child stopped early";
+
+  {
+    Hdf5ResultWriterOptions options;
+    options.resume_after_step = step_of(kCheckpointFrame);
+    options.resume_splash_realizations = 1;
+    Hdf5ResultWriter writer(folder, options);
+    writer.begin(synthetic_run());
+    EXPECT_EQ(writer.frames_written(), kCheckpointFrame + 1);
+    for (std::size_t f = kCheckpointFrame + 1; f < kFrames; ++f) write_frame(writer, f);
+    writer.splash(splash_rows(1, 3), {{1, false, 0.0, 0.0, 0.0}});
+    writer.finish(synthetic_summary());
+  }
+  EXPECT_FALSE(std::filesystem::exists(folder / "result.h5.partial"));
+  EXPECT_FALSE(std::filesystem::exists(folder / "result.h5.partial.recovering"));
+  const auto expected = folder / "expected.json";
+  std::ofstream(expected) << expected_document().dump();
+  std::string output;
+  EXPECT_EQ(run_layout_check(folder, expected, output), 0) << output;
+  std::filesystem::remove_all(folder);
+}
+
+TEST(Hdf5ResultWriter, ResumeWithoutAPartialStartsAFreshFile) {
+  const auto folder = fresh_folder("resume_fresh");
+  Hdf5ResultWriterOptions options;
+  options.resume_after_step = 100;
+  Hdf5ResultWriter writer(folder, options);
+  writer.begin(synthetic_run());
+  EXPECT_EQ(writer.frames_written(), 0u);
+  write_frame(writer, 0);
+  writer.finish({});
+  EXPECT_EQ(Hdf5ResultReader(folder / "result.h5").frame_count(), 1u);
   std::filesystem::remove_all(folder);
 }
 
