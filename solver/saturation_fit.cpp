@@ -1,10 +1,11 @@
 #include "solver/saturation_fit.hpp"
 
-#include <Eigen/Dense>
 #include <algorithm>
 #include <cmath>
 #include <limits>
 #include <stdexcept>
+
+#include <Eigen/Dense>
 
 namespace saltus::solver {
 
@@ -124,7 +125,8 @@ SaturationFit fit_saturation(std::span<const double> distance, std::span<const d
   const double window_first = window.distance.front();
   const double window_last = window.distance.back();
   const double window_span = window_last - window_first;
-  if (!(window_span > 0.0)) return failed(fit, "transport distance does not increase over the window");
+  if (!(window_span > 0.0))
+    return failed(fit, "transport distance does not increase over the window");
 
   double flux_mean = 0.0;
   for (double q : window.flux) flux_mean += q;
@@ -150,7 +152,8 @@ SaturationFit fit_saturation(std::span<const double> distance, std::span<const d
 
   // Initial guesses (physics.md §7.4 step 2).
   const std::size_t tail_count = std::max<std::size_t>(
-      1, static_cast<std::size_t>(std::ceil(options.tail_fraction * static_cast<double>(flux.size()))));
+      1, static_cast<std::size_t>(
+             std::ceil(options.tail_fraction * static_cast<double>(flux.size()))));
   double flux_guess = 0.0;
   for (std::size_t k = flux.size() - tail_count; k < flux.size(); ++k) flux_guess += flux[k];
   flux_guess /= static_cast<double>(tail_count);
@@ -202,8 +205,8 @@ SaturationFit fit_saturation(std::span<const double> distance, std::span<const d
           step.allFinite() ? residual_sum_of_squares(window, trial) : kInfinity;
       if (std::isfinite(trial_cost) && trial_cost < cost) {
         const double decrease = (cost - trial_cost) / cost;
-        const Eigen::Vector3d scale(std::abs(trial[0]) + 1e-300,
-                                    std::abs(trial[1]) + window_span, 1.0);
+        const Eigen::Vector3d scale(std::abs(trial[0]) + 1e-300, std::abs(trial[1]) + window_span,
+                                    1.0);
         const double relative_step = ((trial - p).array() / scale.array()).abs().maxCoeff();
         p = trial;
         cost = trial_cost;
@@ -249,7 +252,8 @@ SaturationFit fit_saturation(std::span<const double> distance, std::span<const d
   // the singularity test does not depend on the parameters' units.
   normal_equations(window, p, false, jtj, jtr);
   const Eigen::Vector3d diagonal = jtj.diagonal();
-  if (!(diagonal.minCoeff() > 0.0)) return failed(fit, "parameters not identifiable (JᵀJ singular)");
+  if (!(diagonal.minCoeff() > 0.0))
+    return failed(fit, "parameters not identifiable (JᵀJ singular)");
   const Eigen::Vector3d inverse_sqrt = diagonal.cwiseSqrt().cwiseInverse();
   const Eigen::Matrix3d scaled = inverse_sqrt.asDiagonal() * jtj * inverse_sqrt.asDiagonal();
   const Eigen::SelfAdjointEigenSolver<Eigen::Matrix3d> eigen(scaled);
@@ -257,9 +261,9 @@ SaturationFit fit_saturation(std::span<const double> distance, std::span<const d
     return failed(fit, "parameters not identifiable (JᵀJ singular)");
   }
   const double residual_variance = cost / static_cast<double>(fit.points - 3);
-  const Eigen::Matrix3d covariance = residual_variance * (inverse_sqrt.asDiagonal() *
-                                                          scaled.inverse() *
-                                                          inverse_sqrt.asDiagonal());
+  const Eigen::Matrix3d covariance =
+      residual_variance *
+      (inverse_sqrt.asDiagonal() * scaled.inverse() * inverse_sqrt.asDiagonal());
   fit.saturated_mass_flux_error = std::sqrt(std::max(covariance(0, 0), 0.0));
   fit.offset_error = std::sqrt(std::max(covariance(1, 1), 0.0));
   fit.saturation_length_error = std::sqrt(std::max(covariance(2, 2), 0.0));

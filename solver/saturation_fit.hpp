@@ -20,8 +20,8 @@ std::vector<double> transport_distance(std::span<const double> times,
                                        std::span<const double> cloud_velocity);
 
 // Eq. (6) evaluated at transport distance X (m).
-double saturation_relaxation(double transport_distance, double saturated_mass_flux,
-                             double offset, double saturation_length);
+double saturation_relaxation(double transport_distance, double saturated_mass_flux, double offset,
+                             double saturation_length);
 
 struct SaturationFitOptions {
   // Window start: first sample with Q > window_start_fraction · max Q (physics.md §7.4).

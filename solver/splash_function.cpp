@@ -21,8 +21,8 @@ constexpr double kDegree = std::numbers::pi / 180.0;
 constexpr double kBoundMargin = 1.0 - 1e-9;
 
 // Kok & Renno 2009 / COMSALT constants (physics.md §10.4).
-constexpr double kReboundProbabilityMax = 0.96;   // B
-constexpr double kReboundProbabilityRate = 1.0;   // γ (s/m)
+constexpr double kReboundProbabilityMax = 0.96;  // B
+constexpr double kReboundProbabilityRate = 1.0;  // γ (s/m)
 constexpr double kReboundRatioSquaredMean = 0.45;
 constexpr double kReboundRatioSquaredStd = 0.22;
 constexpr double kReboundRatioSquaredMin = 0.01;
@@ -41,7 +41,9 @@ std::size_t uniform_index(std::mt19937_64& rng, std::size_t count) {
   const auto index = static_cast<std::size_t>(uniform01(rng) * static_cast<double>(count));
   return std::min(index, count - 1);
 }
-double exponential(std::mt19937_64& rng, double mean) { return -mean * std::log1p(-uniform01(rng)); }
+double exponential(std::mt19937_64& rng, double mean) {
+  return -mean * std::log1p(-uniform01(rng));
+}
 double standard_normal(std::mt19937_64& rng) {
   // Box–Muller, one variate per call (determinism over speed).
   const double u1 = 1.0 - uniform01(rng);  // (0, 1]
@@ -78,7 +80,9 @@ double exponential_angle_deg(std::mt19937_64& rng, double mean_deg) {
   }
 }
 
-double cube(double x) { return x * x * x; }
+double cube(double x) {
+  return x * x * x;
+}
 
 // ---- JSON validation helpers. ----
 class JsonReader {
@@ -216,8 +220,8 @@ SplashCalibration splash_calibration_from_json(const nlohmann::json& document,
       SplashImpactRecord row;
       if (!read.object(item, row_path,
                        {"impact_speed", "impact_angle_deg", "impactor_diameter", "mean_diameter",
-                        "fragmentation_number", "rebounded", "rebound_speed",
-                        "rebound_angle_deg", "ejecta"})) {
+                        "fragmentation_number", "rebounded", "rebound_speed", "rebound_angle_deg",
+                        "ejecta"})) {
         continue;
       }
       row.impact_speed = read.number(item, "impact_speed", row_path, kPositive, "must be > 0");

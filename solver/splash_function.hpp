@@ -42,10 +42,11 @@
 #pragma once
 
 #include <cstddef>
-#include <nlohmann/json.hpp>
 #include <random>
 #include <string>
 #include <vector>
+
+#include <nlohmann/json.hpp>
 
 namespace saltus::solver {
 
@@ -184,8 +185,7 @@ class SplashFunction {
     double high_weight = 0.0;
   };
   Bracket bracket(const SplashImpact& impact) const;
-  double froude_scale(const SplashImpact& impact, const Point& point,
-                      const Bracket& bracket) const;
+  double froude_scale(const SplashImpact& impact, const Point& point, const Bracket& bracket) const;
   double ejecta_speed_scale(const SplashImpact& impact, const Point& point,
                             const Bracket& bracket) const;
   // Where enforcement redraws ejecta from: a calibration point's pooled ejecta with their
@@ -194,10 +194,10 @@ class SplashFunction {
     const Point* point = nullptr;
     double speed_scale = 1.0;
   };
-  void redraw_ejectum(const SplashImpact& impact, const RedrawSource& source,
-                      std::mt19937_64& rng, SplashEjectum& ejectum) const;
-  void enforce_bounds(const SplashImpact& impact, const RedrawSource& source,
-                      std::mt19937_64& rng, SplashOutcome& outcome) const;
+  void redraw_ejectum(const SplashImpact& impact, const RedrawSource& source, std::mt19937_64& rng,
+                      SplashEjectum& ejectum) const;
+  void enforce_bounds(const SplashImpact& impact, const RedrawSource& source, std::mt19937_64& rng,
+                      SplashOutcome& outcome) const;
   RedrawSource draw_calibrated(const SplashImpact& impact, std::mt19937_64& rng,
                                SplashOutcome& outcome) const;
   RedrawSource draw_kok_renno(const SplashImpact& impact, std::mt19937_64& rng,

@@ -18,8 +18,8 @@ double shao_lu_effective_gamma(double cohesion_force, double diameter) {
 }
 
 double shao_lu_fluid_threshold(const GrainInAir& grain, double cohesion_force) {
-  return shao_lu_fluid_threshold_with_gamma(grain,
-                                            shao_lu_effective_gamma(cohesion_force, grain.diameter));
+  return shao_lu_fluid_threshold_with_gamma(
+      grain, shao_lu_effective_gamma(cohesion_force, grain.diameter));
 }
 
 double buoyant_weight(const GrainInAir& grain) {
@@ -30,8 +30,8 @@ double buoyant_weight(const GrainInAir& grain) {
 double clifton_fluid_threshold(const GrainInAir& grain, double cohesion_force) {
   const double reduced_gravity =
       (grain.particle_density - grain.air_density) / grain.air_density * grain.gravity;
-  return kCliftonBagnoldParameter *
-         std::sqrt(reduced_gravity * grain.diameter * (1.0 + cohesion_force / buoyant_weight(grain)));
+  return kCliftonBagnoldParameter * std::sqrt(reduced_gravity * grain.diameter *
+                                              (1.0 + cohesion_force / buoyant_weight(grain)));
 }
 
 FluidThresholds fluid_thresholds(const GrainInAir& grain, double cohesion_force) {
@@ -73,9 +73,8 @@ ImpactThreshold impact_threshold(std::span<const double> times,
     return result;
   }
   std::size_t begin = 0;
-  while (begin < n &&
-         !(std::abs(mass_flux[begin] - saturated_mass_flux) <
-           options.flux_tolerance * saturated_mass_flux)) {
+  while (begin < n && !(std::abs(mass_flux[begin] - saturated_mass_flux) <
+                        options.flux_tolerance * saturated_mass_flux)) {
     ++begin;
   }
   if (begin >= n) {

@@ -1,11 +1,11 @@
 #include "solver/saturation_fit.hpp"
 
-#include <gtest/gtest.h>
-
 #include <cmath>
 #include <limits>
 #include <random>
 #include <vector>
+
+#include <gtest/gtest.h>
 
 #include "solver/statistics.hpp"
 
@@ -202,8 +202,7 @@ TEST(SaturationFit, TooShortRunIsNotSaturated) {
 
 TEST(SaturationFit, ScaledSaturationLength) {
   // s = 910/1.2 = 758.3; L_s = 758.3 × 200 µm × 2 = 0.3033 m is 2 s<d>.
-  EXPECT_NEAR(scaled_saturation_length(2.0 * 910.0 / 1.2 * 200e-6, 910.0, 1.2, 200e-6), 2.0,
-              1e-12);
+  EXPECT_NEAR(scaled_saturation_length(2.0 * 910.0 / 1.2 * 200e-6, 910.0, 1.2, 200e-6), 2.0, 1e-12);
 }
 
 }  // namespace

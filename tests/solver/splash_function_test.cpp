@@ -1,12 +1,13 @@
 #include "solver/splash_function.hpp"
 
-#include <gtest/gtest.h>
-
+#include <algorithm>
 #include <cmath>
 #include <limits>
 #include <numbers>
 #include <random>
 #include <vector>
+
+#include <gtest/gtest.h>
 
 #include "solver/errors.hpp"
 #include "solver/statistics.hpp"
@@ -97,7 +98,8 @@ void expect_within_bounds(const SplashImpact& impact, const SplashOutcome& outco
   const double energy_in = mass_i * impact.speed * impact.speed;
   double momentum = 0.0, energy = 0.0;
   if (outcome.rebounded) {
-    momentum += mass_i * outcome.rebound_speed * std::abs(std::cos(outcome.rebound_angle_deg * kDegree));
+    momentum +=
+        mass_i * outcome.rebound_speed * std::abs(std::cos(outcome.rebound_angle_deg * kDegree));
     energy += mass_i * outcome.rebound_speed * outcome.rebound_speed;
   }
   for (const SplashEjectum& e : outcome.ejecta) {
@@ -125,14 +127,17 @@ TEST(SplashFunction, CalibratedImpactReproducesCalibrationMeans) {
   // Resampling the rows: the draw means differ from the rows' only by sampling error of
   // the draws (sd/sqrt(draws), i.e. the rows' standard error × sqrt(400/100000)).
   const double draw_factor = std::sqrt(400.0 / 100000.0);
-  EXPECT_NEAR(draws.count.mean, rows.count.mean, 4.0 * rows.count.standard_error * draw_factor + 1e-12);
+  EXPECT_NEAR(draws.count.mean, rows.count.mean,
+              4.0 * rows.count.standard_error * draw_factor + 1e-12);
   EXPECT_NEAR(draws.rebound_ratio.mean, rows.rebound_ratio.mean,
               4.0 * rows.rebound_ratio.standard_error * draw_factor);
   EXPECT_NEAR(draws.rebound_fraction, rows.rebound_fraction, 4.0 * std::sqrt(0.25 / 100000.0));
-  EXPECT_NEAR(draws.ejecta_speed.mean, rows.ejecta_speed.mean, 4.0 * draws.ejecta_speed.standard_error);
+  EXPECT_NEAR(draws.ejecta_speed.mean, rows.ejecta_speed.mean,
+              4.0 * draws.ejecta_speed.standard_error);
   // The model's own expectations are the calibration's.
   EXPECT_NEAR(function.mean_ejecta_count({speed, 30.0, kDiameter}), rows.count.mean, 1e-12);
-  EXPECT_NEAR(function.mean_rebound_ratio({speed, 30.0, kDiameter}), rows.rebound_ratio.mean, 1e-12);
+  EXPECT_NEAR(function.mean_rebound_ratio({speed, 30.0, kDiameter}), rows.rebound_ratio.mean,
+              1e-12);
   EXPECT_NEAR(function.rebound_probability({speed, 30.0, kDiameter}), rows.rebound_fraction, 1e-12);
 }
 
@@ -213,7 +218,8 @@ TEST(SplashFunction, CalibrationJsonRoundTripIsExact) {
   calibration.impacts[1].rebound_angle_deg = -0.0;
   const nlohmann::json document = splash_calibration_to_json(calibration);
   EXPECT_TRUE(document["impacts"][2]["fragmentation_number"].is_null());  // +inf: loose bed
-  const SplashCalibration back = splash_calibration_from_json(nlohmann::json::parse(document.dump()));
+  const SplashCalibration back =
+      splash_calibration_from_json(nlohmann::json::parse(document.dump()));
   EXPECT_EQ(back, calibration);
   EXPECT_TRUE(std::isinf(back.impacts[2].fragmentation_number));
   EXPECT_EQ(back.impacts[0].fragmentation_number, 1.0 / 3.0);
@@ -248,8 +254,9 @@ TEST(SplashFunction, CalibrationJsonValidationNamesFields) {
               paths.end());
   }
   EXPECT_THROW(splash_calibration_from_json(nlohmann::json::array()), ConfigError);
-  EXPECT_THROW(splash_calibration_from_json({{"format", "other"}, {"impacts", nlohmann::json::array()}}),
-               ConfigError);
+  EXPECT_THROW(
+      splash_calibration_from_json({{"format", "other"}, {"impacts", nlohmann::json::array()}}),
+      ConfigError);
   EXPECT_THROW(SplashFunction::from_calibration(SplashCalibration{}), ConfigError);
 }
 
@@ -270,8 +277,7 @@ TEST(SplashFunction, KokRennoFallbackFollowsComsaltParameters) {
     // 17, 24, before enforcement. The rebound carries most of the horizontal momentum, so
     // resampling against the momentum bound removes fast, flat ejecta and lowers the mean
     // by 5–10 % at these speeds; never raises it.
-    const double nominal_speed =
-        7.5 * kSpeedUnit * (1.0 - std::exp(-speed / (40.0 * kSpeedUnit)));
+    const double nominal_speed = 7.5 * kSpeedUnit * (1.0 - std::exp(-speed / (40.0 * kSpeedUnit)));
     EXPECT_LT(draws.ejecta_speed.mean, nominal_speed);
     EXPECT_GT(draws.ejecta_speed.mean, 0.85 * nominal_speed);
   }
@@ -300,8 +306,9 @@ TEST(SplashFunction, DrawsAreDeterministicGivenTheGenerator) {
 TEST(SplashFunction, NonPhysicalImpactDepositsTheGrain) {
   const SplashFunction function = SplashFunction::kok_renno_2009(kDiameter, kGravity);
   std::mt19937_64 rng(1);
-  for (const SplashImpact impact : {SplashImpact{0.0, 30.0, kDiameter}, SplashImpact{-1.0, 30.0, kDiameter},
-                                    SplashImpact{std::numeric_limits<double>::quiet_NaN(), 30.0, kDiameter}}) {
+  for (const SplashImpact impact :
+       {SplashImpact{0.0, 30.0, kDiameter}, SplashImpact{-1.0, 30.0, kDiameter},
+        SplashImpact{std::numeric_limits<double>::quiet_NaN(), 30.0, kDiameter}}) {
     const SplashOutcome outcome = function.draw(impact, rng);
     EXPECT_FALSE(outcome.rebounded);
     EXPECT_TRUE(outcome.ejecta.empty());

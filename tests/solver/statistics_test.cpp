@@ -1,11 +1,11 @@
 #include "solver/statistics.hpp"
 
-#include <gtest/gtest.h>
-
 #include <cmath>
 #include <limits>
 #include <stdexcept>
 #include <vector>
+
+#include <gtest/gtest.h>
 
 namespace saltus::solver {
 namespace {
@@ -36,8 +36,8 @@ TEST(Statistics, MeanSkipsNonFiniteAndHandlesTinySamples) {
 }
 
 TEST(Statistics, HistogramBinsHalfOpenWithClosedLastBin) {
-  const std::vector<double> values{0.5, 1.0, 1.5, 2.0, 2.5, 3.0, -1.0, 4.0,
-                                   std::numeric_limits<double>::quiet_NaN()};
+  const std::vector<double> values{
+      0.5, 1.0, 1.5, 2.0, 2.5, 3.0, -1.0, 4.0, std::numeric_limits<double>::quiet_NaN()};
   const std::vector<double> edges{0.0, 1.0, 2.0, 3.0};
   const Histogram h = histogram(values, edges);
   EXPECT_EQ(h.counts, (std::vector<std::size_t>{1, 2, 3}));

@@ -1,10 +1,10 @@
 #include "solver/thresholds.hpp"
 
-#include <gtest/gtest.h>
-
 #include <cmath>
 #include <numbers>
 #include <vector>
+
+#include <gtest/gtest.h>
 
 namespace saltus::solver {
 namespace {
@@ -65,7 +65,8 @@ TEST(Thresholds, FragmentationNumberIsEquationFive) {
   const double expected = std::sqrt(mass * stiffness) * speed / 1e-5;
   EXPECT_DOUBLE_EQ(fragmentation_number(mass, stiffness, speed, 1e-5), expected);
   // Inversely proportional to the bond strength.
-  EXPECT_NEAR(fragmentation_number(mass, stiffness, speed, 1e-4), expected / 10.0, 1e-12 * expected);
+  EXPECT_NEAR(fragmentation_number(mass, stiffness, speed, 1e-4), expected / 10.0,
+              1e-12 * expected);
   EXPECT_TRUE(std::isinf(fragmentation_number(mass, stiffness, speed, 0.0)));
 }
 
