@@ -1,0 +1,142 @@
+// AirModel: the coupling between the grains and the air (physics.md §4–6) that the DEM step
+// loop calls. It owns the wind profile U_x(ζ) with the grains' feedback (wind_profile.hpp),
+// the bed height h (bed_surface.hpp), the per-grain vertical air velocity u_z
+// (lagrangian_turbulence.hpp), and the momentum bookkeeping between air and grains.
+// A scene without wind never constructs one (issue 4 item 7).
+//
+// How the DEM loop calls it, per step n → n+1 (physics.md §1 item 5):
+//   (1) half-kick and drift; (2) contacts, which set `airborne`;
+//   (3) air.maybe_update_wind(time, particles, airborne);   // every Δt_w; first call initialises
+//   (4)+(5) air.add_forces(particles, airborne, time_step); // u_z update, then drag + lift,
+//                                                            // ADDED to particles.force
+//   (6) second half-kick with the total force; (7) diagnostics (accessors below).
+// The forces are evaluated with the velocities the contact forces see (V^{n+1/2}).
+//
+// `airborne[i]` (1/0, size N) must mean [§6.4]: the grain's bottom z_c − R is above the bed
+// surface and it has no contact. Only non-fixed airborne grains get drag and lift; grains in
+// the bed get nothing (§4.4: they see U ≈ 0), their u_z is reset to 0, and a grain draws a
+// fresh u_z ~ N(0, σ_w²) on the step it becomes airborne. Non-airborne grains (fixed ones
+// included) form the bed whose solid fraction gives h.
+//
+// Drag uses the overshoot-free effective force of drag.hpp (exact relaxation over Δt), so the
+// impulse per step is F Δt; that same F_x enters τ_p and the momentum budget.
+//
+// τ_p(ζ) [§5.3] = (1/(L_x L_y)) Σ_{k: ζ_k > ζ} F_d,x,k, time-averaged over the Δt_w window
+// (impulse-weighted: Σ F_x Δt / window duration), evaluated at the wind nodes and fed to the
+// profile at the next update; the drag used in a window is that of the previous profile (a lag
+// of Δt_w, §1 item 5).
+//
+// Cost: add_forces is one OpenMP-parallel pass over the grains (per airborne grain: three
+// profile lookups, one drag law, one OU step) and a serial fixed-order pass that sums the
+// per-grain drag into the τ_p bins, so results are identical for any thread count. No
+// allocation once the grain count is stable.
+//
+// Thread-safety: none; one AirModel per run, driven by the thread that runs the step loop.
+#pragma once
+
+#include <cstdint>
+#include <vector>
+
+#include "solver/bed_surface.hpp"
+#include "solver/checkpoint.hpp"
+#include "solver/drag.hpp"
+#include "solver/job_config.hpp"
+#include "solver/lagrangian_turbulence.hpp"
+#include "solver/particles.hpp"
+#include "solver/wind_profile.hpp"
+
+namespace saltus::solver {
+
+struct AirModelOptions {
+  double initial_bed_height = 0.0;       // h (m, absolute) until a bed is found
+  int profile_nodes = 200;               // [§5.6]
+  double minimum_top_height = 0.1;       // ζ_top ≥ this (m) [§5.6]
+  double bed_height_averaging_time = 1e-2;  // h relaxes toward the measurement over this (s) [§5.4 item 4]
+  bool measure_bed_height = true;        // false: h stays at initial_bed_height (synthetic tests)
+};
+
+// x-momentum exchanged between air and grains since the start, per unit bed area (kg m⁻¹ s⁻¹ · s = N s/m²).
+struct MomentumBudget {
+  double air_loss_per_area = 0.0;    // Σ over windows of τ_p(h) × duration (+ drag of grains below h+z0)
+  double grain_gain_per_area = 0.0;  // Σ over steps and grains of F_d,x Δt / (L_x L_y)
+};
+
+class AirModel {
+ public:
+  // `box_length`, `box_width` = L_x, L_y (m). z0 = material.diameter_mean / 30 [§5.2].
+  AirModel(const JobConfig& config, double box_length, double box_width, std::uint64_t seed,
+           AirModelOptions options = {});
+
+  // Measures h and starts from the clear-air log law. Called by the first maybe_update_wind
+  // if not called before.
+  void initialize(double time, const Particles& particles, const std::vector<std::uint8_t>& airborne);
+
+  // Every Δt_w (numerics.wind_interval) since the last update: τ_p from the window's drag, h,
+  // the grid top (2 × the highest airborne grain), U_x(ζ), u_τ,0. Returns true if it updated.
+  bool maybe_update_wind(double time, const Particles& particles, const std::vector<std::uint8_t>& airborne);
+
+  // Updates u_z and adds drag + lift to particles.force of every non-fixed airborne grain.
+  void add_forces(Particles& particles, const std::vector<std::uint8_t>& airborne, double time_step);
+
+  double bed_height() const { return bed_height_; }  // h (m, absolute z)
+  // u_τ,0 = sqrt(max(0, u*² − τ_p(h)/ρ_f)) [§5.5].
+  double surface_shear_velocity() const { return surface_shear_velocity_; }
+  // u_τ,0' = κ ζ dU_x/dζ at ζ = z0 [§5.5]; equals u_τ,0²/u* for the linear closure.
+  double surface_shear_velocity_from_slope() const;
+  const WindProfile& profile() const { return profile_; }
+  // Heights of the wind nodes above the bed (m) and U_x there (m/s); for the wind_profile output.
+  const std::vector<double>& profile_heights() const { return profile_.heights(); }
+  const std::vector<double>& profile_velocity() const { return profile_.velocity(); }
+  // U_x at absolute height z (m/s).
+  double wind_at(double z) const { return profile_.velocity_at(z - bed_height_); }
+  const std::vector<double>& vertical_air_velocity() const { return vertical_velocity_; }  // u_z per grain
+  const LagrangianTurbulence& turbulence() const { return turbulence_; }
+  bool turbulence_enabled() const { return turbulence_on_; }
+  MomentumBudget momentum() const;
+  // F_d,x of grain i in the last add_forces (N); 0 for grains that got no force.
+  double last_drag_x(std::size_t i) const { return drag_x_[i]; }
+  double last_update_time() const { return window_start_; }
+  std::int64_t wind_updates() const { return wind_updates_; }
+  const AirProperties& air() const { return air_; }
+
+  // Checkpoint: the state that a bit-for-bit resume needs, under keys "air/...".
+  void save(SolverState& state) const;
+  void load(const SolverState& state);
+
+ private:
+  void resize_for(const Particles& particles);
+  void update_wind(double time, const Particles& particles, const std::vector<std::uint8_t>& airborne);
+
+  AirProperties air_;
+  double shear_velocity_;
+  double wind_interval_;
+  double area_;
+  AirModelOptions options_;
+  WindProfile profile_;
+  BedSurface bed_surface_;
+  LagrangianTurbulence turbulence_;
+  bool turbulence_on_;
+
+  bool initialized_ = false;
+  double bed_height_;
+  double surface_shear_velocity_;
+  double window_start_ = 0.0;
+  double window_duration_ = 0.0;
+  std::int64_t wind_updates_ = 0;
+  std::uint64_t step_counter_ = 0;
+
+  // Per grain.
+  std::vector<double> vertical_velocity_;  // u_z (m/s)
+  std::vector<std::uint8_t> was_airborne_;
+  std::vector<DragGrain> drag_grain_;
+  std::vector<double> drag_x_;             // F_d,x of the last step (N)
+  std::vector<std::int32_t> cell_;         // wind cell of the grain centre, kNoCell if no force
+
+  // τ_p accumulation over the window: bin 0 = below z0, bin j+1 = cell j (N s).
+  std::vector<double> impulse_bins_;
+  std::vector<double> stress_scratch_;
+  double grain_impulse_ = 0.0;        // Σ F_x Δt since the start (N s)
+  double air_impulse_closed_ = 0.0;   // Σ of the bins over completed windows (N s)
+};
+
+}  // namespace saltus::solver
