@@ -36,7 +36,8 @@
 //
 // Determinism: given the std::mt19937_64 state a draw is a fixed function of it; the
 // distributions are implemented here from raw 64-bit draws (no std:: distributions, whose
-// algorithms differ between standard libraries), so results are the same on every build.
+// algorithms differ between standard libraries), so results agree across standard
+// libraries up to the last-bit accuracy of the math library's log, exp and cos.
 // Thread safety: a SplashFunction is immutable after construction; draw() is const and
 // may be called concurrently with distinct generators.
 #pragma once
@@ -122,8 +123,9 @@ class SplashFunction {
   //  3. resamples one DEM impact (row) of that point, uniformly, keeping its rebound and its
   //     ejecta together (their correlation is kept);
   //  4. scales it to the actual impact: rebound speed V_r = (V_r/V_i)_row V; the ejecta
-  //     count by the Froude ratio s = (V d³)/(V_point d_point³) (N_s ∝ Fr_i, the paper's
-  //     normalisation; s = 1 on a calibrated point), rounded stochastically (floor(s n) +
+  //     count by the Froude ratio (N_s ∝ Fr_i, the paper's normalisation)
+  //     s = (d/d_point)³ inside the calibrated speed range (step 2 covers V), times
+  //     V/V_point outside it (s = 1 on a calibrated point), rounded stochastically (floor(s n) +
   //     Bernoulli of the remainder), extra ejecta drawn from all ejecta of the point, a
   //     smaller count taken as a random subset of the row's; ejecta speeds, only outside
   //     the calibrated speed range, by the Kok & Renno saturation f(V)/f(V_point),
@@ -145,7 +147,8 @@ class SplashFunction {
   static SplashFunction kok_renno_2009(double mean_diameter, double gravity = 9.81);
 
   // One impact. The second form reuses `outcome`'s storage (no allocation once its ejecta
-  // vector has grown), for the saltation loop.
+  // vector has grown), for the saltation loop. A non-positive or non-finite speed or
+  // diameter deposits the grain: no rebound, no ejecta.
   SplashOutcome draw(const SplashImpact& impact, std::mt19937_64& rng) const;
   void draw(const SplashImpact& impact, std::mt19937_64& rng, SplashOutcome& outcome) const;
 
