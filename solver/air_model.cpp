@@ -144,10 +144,12 @@ void AirModel::add_forces(Particles& particles, const std::vector<std::uint8_t>&
   for (std::int64_t k = 0; k < n; ++k) {
     const auto i = static_cast<std::size_t>(k);
     if (!airborne[i] || particles.is_fixed(i)) {
-      vertical_velocity_[i] = 0.0;  // in the bed: u_z = 0 [§6.4]
-      was_airborne_[i] = 0;
-      drag_x_[i] = 0.0;
-      cell_[i] = kNoCell;
+      if (was_airborne_[i]) {  // landed: in the bed u_z = 0 [§6.4]; untouched otherwise (cheap)
+        vertical_velocity_[i] = 0.0;
+        was_airborne_[i] = 0;
+        drag_x_[i] = 0.0;
+        cell_[i] = kNoCell;
+      }
       continue;
     }
     const Vec3 v = particles.velocity[i];
@@ -171,10 +173,11 @@ void AirModel::add_forces(Particles& particles, const std::vector<std::uint8_t>&
 
     const DragGrain& grain = drag_grain_[i];
     const Vec3 air_velocity{centre.velocity, 0.0, uz};
-    const Vec3 drag = drag_force_over_step(grain, particles.mass[i], air_velocity, v, time_step);
-    const double slip = norm(air_velocity - v);
-    const double lift = lift_force(grain, slip, profile.velocity_at(height + radius),
-                                   profile.velocity_at(height - radius), v.x);  // [§4.3]
+    const StepDrag step_drag = drag_over_step(grain, particles.mass[i], air_velocity, v, time_step);
+    const Vec3& drag = step_drag.force;
+    const double lift = lift_force(grain, step_drag.slip_speed, step_drag.drag_per_slip,
+                                   profile.velocity_at(height + radius), profile.velocity_at(height - radius),
+                                   v.x);  // [§4.3]
     Vec3& f = particles.force[i];
     f.x += drag.x;
     f.y += drag.y;
@@ -186,13 +189,18 @@ void AirModel::add_forces(Particles& particles, const std::vector<std::uint8_t>&
   // Fixed-order reduction into the τ_p bins: independent of the thread count.
   double impulse = 0.0;
   for (std::size_t i = 0; i < particles.size(); ++i) {
-    if (cell_[i] == kNoCell) continue;
+    if (!airborne[i] || cell_[i] == kNoCell) continue;
     const double dp = drag_x_[i] * time_step;
     impulse_bins_[static_cast<std::size_t>(cell_[i] + 1)] += dp;
     impulse += dp;
   }
   grain_impulse_ += impulse;
   window_duration_ += time_step;
+}
+
+void AirModel::sample_wind(const std::vector<double>& heights_above_bed, std::vector<double>& velocity) const {
+  velocity.resize(heights_above_bed.size());
+  for (std::size_t k = 0; k < heights_above_bed.size(); ++k) velocity[k] = profile_.velocity_at(heights_above_bed[k]);
 }
 
 double AirModel::surface_shear_velocity_from_slope() const {

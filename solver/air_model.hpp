@@ -87,6 +87,10 @@ class AirModel {
   // Heights of the wind nodes above the bed (m) and U_x there (m/s); for the wind_profile output.
   const std::vector<double>& profile_heights() const { return profile_.heights(); }
   const std::vector<double>& profile_velocity() const { return profile_.velocity(); }
+  // U_x at the given heights above the bed (m/s) into `velocity` (resized). For the contract's
+  // wind_profile observable use a fixed grid, e.g. profile_heights() copied once after the
+  // first update into RunDescription::wind_z: the node grid itself grows with the highest grain.
+  void sample_wind(const std::vector<double>& heights_above_bed, std::vector<double>& velocity) const;
   // U_x at absolute height z (m/s).
   double wind_at(double z) const { return profile_.velocity_at(z - bed_height_); }
   const std::vector<double>& vertical_air_velocity() const { return vertical_velocity_; }  // u_z per grain

@@ -77,16 +77,31 @@ inline double drag_response_time(const DragGrain& g, double mass, double slip_sp
   return mass / drag_per_slip(g, slip_speed);
 }
 
-// The overshoot-free effective drag over a step Δt (see the file comment):
-// F_eff = m (U − V) (1 − exp(−Δt/τ_p)) / Δt, with τ_p from the current slip.
-inline Vec3 drag_force_over_step(const DragGrain& g, double mass, const Vec3& air_velocity,
-                                 const Vec3& grain_velocity, double time_step) {
+// The overshoot-free effective drag over a step Δt (see the file comment), with the slip and
+// β(slip) it used (the lift reuses them).
+struct StepDrag {
+  Vec3 force;                 // F_eff (N)
+  double slip_speed = 0.0;    // |U − V| (m/s)
+  double drag_per_slip = 0.0; // β(|U − V|) (kg/s)
+};
+
+// F_eff = m (U − V) (1 − exp(−Δt/τ_p)) / Δt, with τ_p = m/β from the current slip.
+inline StepDrag drag_over_step(const DragGrain& g, double mass, const Vec3& air_velocity,
+                               const Vec3& grain_velocity, double time_step) {
+  StepDrag out;
   const Vec3 slip = air_velocity - grain_velocity;
-  const double beta = drag_per_slip(g, norm(slip));
-  const double x = time_step * beta / mass;  // Δt / τ_p
+  out.slip_speed = norm(slip);
+  out.drag_per_slip = drag_per_slip(g, out.slip_speed);
+  const double x = time_step * out.drag_per_slip / mass;  // Δt / τ_p
   // −expm1(−x)/x → 1 for x → 0: the explicit force, without cancellation.
   const double factor = x > 1e-12 ? -std::expm1(-x) / x : 1.0;
-  return (beta * factor) * slip;
+  out.force = (out.drag_per_slip * factor) * slip;
+  return out;
+}
+
+inline Vec3 drag_force_over_step(const DragGrain& g, double mass, const Vec3& air_velocity,
+                                 const Vec3& grain_velocity, double time_step) {
+  return drag_over_step(g, mass, air_velocity, grain_velocity, time_step).force;
 }
 
 }  // namespace saltus::solver

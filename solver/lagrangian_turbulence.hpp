@@ -69,9 +69,10 @@ class LagrangianTurbulence {
   // One exact OU step of length Δt with time scale T (T_L,p) [§6.2].
   double step(double vertical_velocity, double time_scale, double time_step, std::uint64_t grain,
               std::uint64_t counter) const {
-    const double a = std::exp(-time_step / time_scale);
-    // sqrt(1 − a²) = sqrt(−expm1(−2Δt/T)), accurate for Δt ≪ T.
-    const double spread = std::sqrt(-std::expm1(-2.0 * time_step / time_scale));
+    // a = 1 + e with e = expm1(−Δt/T); 1 − a² = −e (2 + e), accurate for Δt ≪ T.
+    const double e = std::expm1(-time_step / time_scale);
+    const double a = 1.0 + e;
+    const double spread = std::sqrt(-e * (2.0 + e));
     return a * vertical_velocity + sigma_ * spread * counter_normal(seed_, grain, counter);
   }
 

@@ -20,25 +20,31 @@ namespace saltus::solver {
 
 inline constexpr double kLiftToDragRatio = 0.4;  // C_l / C_d [physics.md §4.3, Chepil 1958]
 
-// F_l (N, positive = up). `slip_speed` = |U − V| at the centre; `air_top`, `air_bottom` =
-// U_x at z_c ± d/2; `grain_velocity_x` = V_x. The prefactor (π d²/8) ρ_f equals ½ ρ_f A,
-// i.e. DragGrain::half_rho_area, and C_d = β(s) / (½ ρ_f A s).
-inline double lift_force(const DragGrain& g, double slip_speed, double air_top, double air_bottom,
-                         double grain_velocity_x) {
+// F_l (N, positive = up). `slip_speed` = |U − V| at the centre and `drag_at_slip` = β(slip)
+// (drag.hpp; pass a negative value to have it computed); `air_top`, `air_bottom` = U_x at
+// z_c ± d/2; `grain_velocity_x` = V_x. The prefactor (π d²/8) ρ_f equals ½ ρ_f A, so
+// (π d²/8) ρ_f C_l = 0.4 β(s)/s.
+inline double lift_force(const DragGrain& g, double slip_speed, double drag_at_slip, double air_top,
+                         double air_bottom, double grain_velocity_x) {
   const double top = air_top - grain_velocity_x;
   const double bottom = air_bottom - grain_velocity_x;
   const double bracket = top * top - bottom * bottom;
   if (bracket == 0.0) return 0.0;
-  const double s = std::max(slip_speed, std::abs(air_top - air_bottom));
+  const double shear = std::abs(air_top - air_bottom);
+  double s = slip_speed;
+  double beta = drag_at_slip;
+  if (shear > s || beta < 0.0) {
+    s = std::max(s, shear);
+    beta = drag_per_slip(g, s);
+  }
   if (s <= 0.0) return 0.0;
-  const double drag_coefficient = drag_per_slip(g, s) / (g.half_rho_area * s);
-  return g.half_rho_area * kLiftToDragRatio * drag_coefficient * bracket;
+  return kLiftToDragRatio * beta / s * bracket;
 }
 
 // The same law from plain values (tests, diagnostics): C_l from Cheng's C_d at Re_p(s).
 inline double lift_force(double diameter, const AirProperties& air, double slip_speed,
                          double air_top, double air_bottom, double grain_velocity_x) {
-  return lift_force(drag_grain(diameter, air), slip_speed, air_top, air_bottom, grain_velocity_x);
+  return lift_force(drag_grain(diameter, air), slip_speed, -1.0, air_top, air_bottom, grain_velocity_x);
 }
 
 }  // namespace saltus::solver

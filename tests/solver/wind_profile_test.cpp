@@ -85,6 +85,9 @@ TEST(WindProfile, HeldGrainGivesStepStressAndReducedGradientBelowIt) {
   }
   EXPECT_GT(below, 50);
   EXPECT_GT(above, 50);
+  std::vector<double> sampled;
+  air.sample_wind(zeta, sampled);
+  for (std::size_t j = 0; j < zeta.size(); ++j) EXPECT_NEAR(sampled[j], u[j], 1e-12);
   EXPECT_NEAR(air.surface_shear_velocity(), kUStar * std::sqrt(1.0 - fraction), 1e-12);
   EXPECT_NEAR(air.surface_shear_velocity_from_slope(), kUStar * (1.0 - fraction), 1e-12);
 }
