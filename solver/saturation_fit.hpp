@@ -37,8 +37,9 @@ struct SaturationFitOptions {
   // bounded model.
   double min_saturation_lengths = 3.0;
   // A fit whose R² is below this does not count as converged: the model does not describe
-  // the data (pure noise gives R² ≈ 0).
-  double min_r_squared = 0.5;
+  // the data. Pure noise gives R² ≈ 0; a relaxation under autocorrelated fluctuations of
+  // ±30 % of Q_s (DEM-like) still gives R² ≈ 0.3–0.4 with L_s within a factor 1.5, hence 0.2.
+  double min_r_squared = 0.2;
   int max_iterations = 500;
   // Convergence when the relative decrease of the residual sum of squares and the
   // relative parameter step both fall below this.
@@ -52,7 +53,10 @@ struct SaturationFit {
   double offset = 0.0;               // x0 (m)
   double saturation_length = 0.0;    // L_s (m)
   // Standard errors from the covariance s² (JᵀJ)⁻¹ at the solution, s² = SS_res/(n - 3).
-  // +infinity when the parameters are not identifiable (singular JᵀJ) or not computed.
+  // They assume independent residuals: the fluctuations of a DEM flux are autocorrelated
+  // over many 1 ms samples, which makes these errors too small (by an order of magnitude in
+  // a synthetic test with a 0.1 s correlation time); use the spread over seeds (physics.md §7.4
+  // step 3) as the uncertainty. +infinity when not identifiable (singular JᵀJ) or not computed.
   double saturated_mass_flux_error = 0.0;
   double offset_error = 0.0;
   double saturation_length_error = 0.0;

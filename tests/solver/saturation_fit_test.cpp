@@ -118,6 +118,26 @@ TEST(SaturationFit, ReportedErrorsMatchScatterOverSeeds) {
   EXPECT_LT(length_scatter / mean_length_error, 1.5);
 }
 
+TEST(SaturationFit, DemLikeCorrelatedFluctuationsStillFit) {
+  // Q = eq. (6) × (1 + 0.3 a(t)), a an AR(1) process of unit variance and 0.1 s correlation
+  // time: R² drops to ~0.4 but the fit stands (min_r_squared = 0.2) and Q_s is within 5 %.
+  for (std::uint64_t seed : {1u, 2u}) {
+    std::mt19937_64 rng(seed);
+    std::normal_distribution<double> gaussian(0.0, 1.0);
+    Series run = relaxing_run(30.0, 0.01, 0.5, 5.0, 0.0, seed);
+    double fluctuation = 0.0;
+    for (double& q : run.flux) {
+      fluctuation = 0.99 * fluctuation + std::sqrt(1.0 - 0.99 * 0.99) * gaussian(rng);
+      q *= 1.0 + 0.3 * fluctuation;
+    }
+    const SaturationFit fit = fit_saturation(run.distance, run.flux);
+    ASSERT_TRUE(fit.converged) << fit.failure_reason;
+    EXPECT_LT(fit.r_squared, 0.6);
+    EXPECT_NEAR(fit.saturated_mass_flux, 0.01, 0.05 * 0.01);
+    EXPECT_NEAR(fit.saturation_length, 5.0, 0.5 * 5.0);
+  }
+}
+
 TEST(SaturationFit, LinearRampDoesNotRelaxAndReportsPoorFit) {
   // Q grows linearly over the whole run: no plateau, so no saturation length can be claimed.
   std::vector<double> distance, flux;
