@@ -8,6 +8,9 @@
 // not reached its first flush() cannot be opened (the writer holds the file lock) and
 // throws Hdf5Error. In SWMR mode every read refreshes the dataset first and sizes a series
 // by min(len(step), len(time), len(value)), so a half-appended sample is never returned.
+// While the writer changes the file's structure (a new observable, finish()) it briefly
+// leaves SWMR mode: opens and reads then may throw Hdf5Error; callers polling a live run
+// should retry on the next poll.
 //
 // Not thread-safe (one reader per thread); HDF5 itself serializes calls process-wide, so
 // keep reads out of latency-sensitive request paths or small (service-notes §2.7).

@@ -240,6 +240,11 @@ struct Hdf5ResultWriter::State {
 
   void open_file_read_write() {
     Hid fapl = file_access_latest();
+    // A live SWMR reader (the daemon polling progress) holds a shared flock on the file,
+    // and a locking reopen would fail with EAGAIN and kill the run. The file is this
+    // writer's own; other openers are still kept out by the superblock's "open for
+    // writing" mark, so the lock is skipped here (H5Pset_file_locking, HDF5 >= 1.10.7).
+    check_status(H5Pset_file_locking(fapl.get(), false, true), "disable file locking");
     file = Hid(H5Fopen(partial.c_str(), H5F_ACC_RDWR, fapl.get()), "reopen " + partial.string());
     open_datasets();
   }
@@ -537,6 +542,8 @@ void Hdf5ResultWriter::begin(const solver::RunDescription& run) {
     return;
   }
   {
+    // A new inode, not a truncation: a reader may still hold the old .partial open.
+    std::filesystem::remove(state->partial);
     Hid fapl = file_access_latest();
     state->file = Hid(H5Fcreate(state->partial.c_str(), H5F_ACC_TRUNC, H5P_DEFAULT, fapl.get()),
                       "create " + state->partial.string());

@@ -31,7 +31,10 @@
 // have created the structure. A structure change later (an observable name seen for the
 // first time, the first bond counts, the first splash rows) closes the file (consistent on
 // disk), reopens it, creates the objects and restarts SWMR; for that short moment a crash
-// may need `h5clear -s --increment`. After flush() returns, everything written so far
+// may need `h5clear -s --increment`. The reopen skips HDF5's flock (H5Pset_file_locking),
+// so a live SWMR reader holding the file does not make it fail (HDF5_USE_FILE_LOCKING=TRUE
+// in the environment would override that); such a reader may see errors for that moment
+// and should retry. After flush() returns, everything written so far
 // survives SIGKILL: Hdf5ResultReader opens the .partial in SWMR-read mode. Within a frame the
 // values are written before time and step, so a reader never sees a step without its frame.
 //

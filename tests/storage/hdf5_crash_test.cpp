@@ -119,5 +119,52 @@ TEST(Hdf5ResultWriter, SurvivesSigkillWithFlushedFramesReadable) {
   std::filesystem::remove_all(folder);
 }
 
+TEST(Hdf5ResultWriter, KeepsWritingWhileALiveReaderHoldsThePartialOpen) {
+  // The daemon may hold the .partial open in SWMR-read mode at any time. Structure changes
+  // (bonds at frame 3, mass_flux at frame 4) and finish() reopen the file; a reader's
+  // shared lock must not make them fail. The reader is a child forked before any file is
+  // open here, so that the two processes share no HDF5 state.
+  const auto folder = fresh_folder("live_reader");
+  int to_reader[2], from_reader[2];
+  ASSERT_EQ(::pipe(to_reader), 0);
+  ASSERT_EQ(::pipe(from_reader), 0);
+  const pid_t child = ::fork();
+  ASSERT_GE(child, 0);
+  if (child == 0) {
+    char go = 0;
+    if (::read(to_reader[0], &go, 1) != 1) ::_exit(4);
+    try {
+      Hdf5ResultReader reader(folder / "result.h5.partial");
+      const char opened = reader.frame_count() >= 1 ? 'y' : 'n';
+      if (::write(from_reader[1], &opened, 1) != 1) ::_exit(4);
+      if (::read(to_reader[0], &go, 1) != 1) ::_exit(4);  // hold the file until told
+      ::_exit(0);
+    } catch (const std::exception& e) {
+      std::fprintf(stderr, "reader child: %s\n", e.what());
+      ::_exit(3);
+    }
+  }
+  {
+    Hdf5ResultWriter writer(folder);
+    writer.begin(synthetic_run());
+    write_frame(writer, 0);  // SWMR on from here
+    ASSERT_EQ(::write(to_reader[1], "g", 1), 1);
+    char opened = 0;
+    ASSERT_EQ(::read(from_reader[0], &opened, 1), 1);
+    EXPECT_EQ(opened, 'y');
+    for (std::size_t f = 1; f < 10; ++f) EXPECT_NO_THROW(write_frame(writer, f)) << "frame " << f;
+    EXPECT_NO_THROW(writer.finish({{"scene", "splash"}}));
+  }
+  ASSERT_EQ(::write(to_reader[1], "q", 1), 1);
+  int status = 0;
+  ASSERT_EQ(::waitpid(child, &status, 0), child);
+  EXPECT_TRUE(WIFEXITED(status) && WEXITSTATUS(status) == 0) << "reader child status " << status;
+  for (int fd : {to_reader[0], to_reader[1], from_reader[0], from_reader[1]}) ::close(fd);
+  Hdf5ResultReader result(folder / "result.h5");
+  EXPECT_EQ(result.frame_count(), 10u);
+  EXPECT_EQ(result.observable("mass_flux").size(), 6u);
+  std::filesystem::remove_all(folder);
+}
+
 }  // namespace
 }  // namespace saltus::storage
