@@ -1,8 +1,10 @@
 // Crash safety of the result file (service-notes §2.6): a writer process killed with
 // SIGKILL mid-run leaves a result.h5.partial whose flushed frames and observables read
 // back, both in SWMR-read mode and, after `h5clear -s --increment`, with a plain open.
+#include <algorithm>
 #include <cstdio>
 #include <cstdlib>
+#include <fstream>
 
 #include "tests/storage/synthetic_run.hpp"
 #include <gtest/gtest.h>
@@ -106,6 +108,21 @@ TEST(Hdf5ResultWriter, SurvivesSigkillWithFlushedFramesReadable) {
     Hdf5ResultReader after_crash(partial);
     EXPECT_TRUE(after_crash.swmr());
     expect_frames_intact(after_crash, kFlushedBeforeSignal);
+  }
+
+  {  // h5py, as an external tool would, in SWMR-read mode straight after the crash.
+    const auto log = folder / "h5py.log";
+    const std::string command =
+        std::string(SALTUS_PYTHON) +
+        " -c \"import sys, h5py; f = h5py.File(sys.argv[1], 'r', libver='latest', "
+        "swmr=True); print(f['particles/grains/position/value'].shape[0], "
+        "f['particles/grains/position/step'].shape[0])\" " +
+        partial.string() + " > " + log.string() + " 2>&1";
+    ASSERT_EQ(std::system(command.c_str()), 0);
+    std::ifstream in(log);
+    std::size_t values = 0, steps = 0;
+    in >> values >> steps;
+    EXPECT_GE(std::min(values, steps), kFlushedBeforeSignal);
   }
 
   // The other recovery path: clear the "open for writing" marks, then open normally.
