@@ -129,8 +129,25 @@ void AirModel::update_wind(double time, const Particles& particles, const std::v
   ++wind_updates_;
 }
 
+void AirModel::classify_airborne(const Particles& particles, const std::vector<std::uint16_t>& contact_count,
+                                 std::vector<std::uint8_t>& airborne) const {
+  const std::size_t n = particles.size();
+  airborne.resize(n);
+  const double h = bed_height_;
+  for (std::size_t i = 0; i < n; ++i) {
+    const bool free = (particles.flags[i] & (kFixed | kAsleep)) == 0;
+    const bool touching = i < contact_count.size() && contact_count[i] > 0;
+    airborne[i] = free && !touching && particles.position[i].z - particles.radius[i] > h ? 1 : 0;
+  }
+}
+
 void AirModel::add_forces(Particles& particles, const std::vector<std::uint8_t>& airborne, double time_step) {
-  assert(initialized_ && airborne.size() == particles.size());
+  add_forces(particles, airborne, time_step, particles.force);
+}
+
+void AirModel::add_forces(const Particles& particles, const std::vector<std::uint8_t>& airborne, double time_step,
+                          std::vector<Vec3>& force) {
+  assert(initialized_ && airborne.size() == particles.size() && force.size() == particles.size());
   resize_for(particles);
   ++step_counter_;
   const std::uint64_t counter = step_counter_;
@@ -178,7 +195,7 @@ void AirModel::add_forces(Particles& particles, const std::vector<std::uint8_t>&
     const double lift = lift_force(grain, step_drag.slip_speed, step_drag.drag_per_slip,
                                    profile.velocity_at(height + radius), profile.velocity_at(height - radius),
                                    v.x);  // [§4.3]
-    Vec3& f = particles.force[i];
+    Vec3& f = force[i];
     f.x += drag.x;
     f.y += drag.y;
     f.z += drag.z + lift;

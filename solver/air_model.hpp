@@ -39,6 +39,7 @@
 
 #include "solver/bed_surface.hpp"
 #include "solver/checkpoint.hpp"
+#include "solver/dem_system.hpp"
 #include "solver/drag.hpp"
 #include "solver/job_config.hpp"
 #include "solver/lagrangian_turbulence.hpp"
@@ -77,6 +78,14 @@ class AirModel {
 
   // Updates u_z and adds drag + lift to particles.force of every non-fixed airborne grain.
   void add_forces(Particles& particles, const std::vector<std::uint8_t>& airborne, double time_step);
+  // The same, adding into `force` (size N) instead, e.g. DemSystem's external-force array.
+  void add_forces(const Particles& particles, const std::vector<std::uint8_t>& airborne, double time_step,
+                  std::vector<Vec3>& force);
+
+  // airborne[i] = 1 for a grain that is not fixed or asleep, has no contact, and whose bottom
+  // z_c − R is above the current bed height h [§6.4]; resized to N.
+  void classify_airborne(const Particles& particles, const std::vector<std::uint16_t>& contact_count,
+                         std::vector<std::uint8_t>& airborne) const;
 
   double bed_height() const { return bed_height_; }  // h (m, absolute z)
   // u_τ,0 = sqrt(max(0, u*² − τ_p(h)/ρ_f)) [§5.5].
@@ -141,6 +150,29 @@ class AirModel {
   std::vector<double> stress_scratch_;
   double grain_impulse_ = 0.0;        // Σ F_x Δt since the start (N s)
   double air_impulse_closed_ = 0.0;   // Σ of the bins over completed windows (N s)
+};
+
+// The AirModel as DemSystem's ExternalForces (dem_system.hpp): per step it classifies the
+// airborne grains from the contact counts DemSystem passes (those of the previous step, a lag
+// of one Δt), updates the wind when Δt_w has elapsed and adds drag + lift. DemSystem calls it
+// after the pair forces with positions x^{n+1} and velocities V^{n+1/2}, i.e. at time
+// dem.time() + Δt. Usage: AirExternalForces air_forces(air, dem); dem.set_external_forces(&air_forces);
+class AirExternalForces final : public ExternalForces {
+ public:
+  AirExternalForces(AirModel& air, const DemSystem& dem) : air_(air), dem_(dem) {}
+  void add(const Particles& particles, const std::vector<std::uint16_t>& contact_count, double time_step,
+           std::vector<Vec3>& force) override {
+    air_.classify_airborne(particles, contact_count, airborne_);
+    air_.maybe_update_wind(dem_.time() + time_step, particles, airborne_);
+    air_.add_forces(particles, airborne_, time_step, force);
+  }
+  // The last classification (1 = airborne), e.g. for the airborne_count observable.
+  const std::vector<std::uint8_t>& airborne() const { return airborne_; }
+
+ private:
+  AirModel& air_;
+  const DemSystem& dem_;
+  std::vector<std::uint8_t> airborne_;
 };
 
 }  // namespace saltus::solver

@@ -189,6 +189,33 @@ TEST(AirModel, CheckpointResumesBitForBit) {
   EXPECT_EQ(original.momentum().air_loss_per_area, resumed.momentum().air_loss_per_area);
 }
 
+// The adapter in DemSystem's step: a grain in flight is blown downwind (and the budget
+// matches its momentum to within the half kick still owed); a grain resting on the wall is not.
+TEST(AirModel, DrivesDemSystemThroughExternalForces) {
+  const double box = 4e-3, d = 200e-6;
+  Particles particles;
+  particles.add({1e-3, 1e-3, 0.01}, d / 2, 910.0);      // in flight
+  particles.add({3e-3, 3e-3, d / 2}, d / 2, 910.0);       // resting on the wall
+  DemSettings settings;
+  settings.box = {box, box, true};
+  settings.stiffness.youngs_modulus = 1e7;
+  settings.time_step = 1e-6;
+  settings.threads = 1;
+  DemSystem dem(particles, settings);
+  AirModel air(wind_config(false), box, box, 1, fixed_bed(0.0));
+  AirExternalForces air_forces(air, dem);
+  dem.set_external_forces(&air_forces);
+  dem.refresh_forces();  // DemSystem needs its first neighbour build before step()
+  dem.run(300);
+  EXPECT_GT(air.wind_updates(), 1);
+  EXPECT_GT(dem.particles().velocity[0].x, 0.0);
+  EXPECT_EQ(air_forces.airborne()[0], 1);
+  EXPECT_EQ(air_forces.airborne()[1], 0);
+  EXPECT_EQ(dem.particles().velocity[1].x, 0.0);
+  const double gained = dem.particles().mass[0] * dem.particles().velocity[0].x / (box * box);
+  EXPECT_NEAR(air.momentum().grain_gain_per_area, gained, 0.01 * gained);
+}
+
 TEST(BedSurface, SphereSlabVolumesSumToTheSphere) {
   const double r = 1e-4;
   double sum = 0.0;
