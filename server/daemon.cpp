@@ -20,7 +20,7 @@ namespace {
 
 std::vector<std::string> worker_command(const DaemonOptions& o) {
   if (const char* shell = std::getenv("SALTUS_WORKER_COMMAND"); shell && *shell)
-    return {"/bin/sh", "-c", std::string(shell) + " \"$@\"", "saltus-worker"};
+    return {"/bin/sh", "-c", "exec " + std::string(shell) + " \"$@\"", "saltus-worker"};
   if (!o.worker_command.empty()) return o.worker_command;
   std::error_code ec;
   const fs::path self = fs::read_symlink("/proc/self/exe", ec);
@@ -121,6 +121,7 @@ Daemon::Daemon(DaemonOptions options) : impl_(std::make_unique<Impl>()) {
   const int threads = d.options.http_threads;
   d.http.new_task_queue = [threads] { return new httplib::ThreadPool(static_cast<size_t>(threads)); };
   d.http.set_keep_alive_timeout(5);
+  d.http.set_keep_alive_max_count(1000);  // pollers reuse their connection
   install_routes(d.http, *d.context);
 }
 

@@ -1,0 +1,40 @@
+#!/usr/bin/env bash
+# Status-poll throughput and latency of `saltus serve` with wrk, while two jobs run.
+#
+#   bash bench/service_bench.sh [BUILD_DIR] [DURATION_S]
+#
+# Starts a daemon on a free port with a fresh data folder and two workers, submits two jobs
+# that keep both workers busy (the real solver by default; SALTUS_BENCH_FAKE=1 uses a child
+# that only sleeps, to measure the HTTP path alone), then runs
+#   wrk -t2 -c16 -d${DURATION}s --latency http://127.0.0.1:PORT/v1/jobs/ID
+# on one job's status. Prints wrk's report and the command; nothing is left behind.
+set -euo pipefail
+build=${1:-build-server}
+duration=${2:-10}
+saltus=$(cd "$build" && pwd)/cli/saltus
+[ -x "$saltus" ] || { echo "no saltus executable in $build/cli" >&2; exit 2; }
+command -v wrk > /dev/null || { echo "wrk is not installed" >&2; exit 2; }
+work=$(mktemp -d)
+trap 'kill "$daemon" 2> /dev/null || true; wait "$daemon" 2> /dev/null || true; rm -rf "$work"' EXIT
+
+if [ "${SALTUS_BENCH_FAKE:-0}" = 1 ]; then
+  printf '#!/bin/sh\ntrap "exit 3" TERM\nwhile :; do sleep 0.2 & wait $!; done\n' > "$work/fake.sh"
+  export SALTUS_WORKER_COMMAND="/bin/sh $work/fake.sh"
+  config='{"scene":"collision"}'
+else
+  # A job long enough to run during the whole measurement.
+  config='{"scene":"collision","numerics":{"duration":10.0}}'
+fi
+"$saltus" serve --port 0 --data "$work/data" --workers 2 --log-level warn > "$work/serve.log" 2>&1 &
+daemon=$!
+for _ in $(seq 100); do grep -q "listening on" "$work/serve.log" && break; sleep 0.1; done
+port=$(sed -n 's/.*listening on http:\/\/127.0.0.1:\([0-9]*\).*/\1/p' "$work/serve.log" | head -n 1)
+[ -n "$port" ] || { cat "$work/serve.log"; exit 1; }
+url=http://127.0.0.1:$port
+id1=$(curl -sf -X POST "$url/v1/jobs" -d "$config" | sed -n 's/.*"id":"\(j_[0-9a-f]*\)".*/\1/p')
+id2=$(curl -sf -X POST "$url/v1/jobs" -d "$config" | sed -n 's/.*"id":"\(j_[0-9a-f]*\)".*/\1/p')
+sleep 1
+echo "jobs: $id1 $(curl -s "$url/v1/jobs/$id1" | sed -n 's/.*"state":"\([a-z]*\)".*/\1/p'), $id2 $(curl -s "$url/v1/jobs/$id2" | sed -n 's/.*"state":"\([a-z]*\)".*/\1/p')"
+echo "command: wrk -t2 -c16 -d${duration}s --latency $url/v1/jobs/$id1"
+wrk -t2 -c16 -d"${duration}s" --latency "$url/v1/jobs/$id1"
+echo "jobs after: $(curl -s "$url/v1/jobs/$id1" | sed -n 's/.*"state":"\([a-z]*\)".*/\1/p'), $(curl -s "$url/v1/jobs/$id2" | sed -n 's/.*"state":"\([a-z]*\)".*/\1/p')"

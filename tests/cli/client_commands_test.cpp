@@ -1,0 +1,90 @@
+// `saltus submit | status | wait | fetch` against a real daemon (in-process, port 0, with
+// the stand-in run of tests/server/test_support.hpp).
+#include <sys/wait.h>
+
+#include <cstdio>
+
+#include "server/http_api.hpp"
+#include "tests/server/test_support.hpp"
+
+namespace saltus::testing {
+namespace {
+
+struct Output {
+  int status = -1;
+  std::string text;
+};
+
+Output run_saltus(const std::string& args) {
+  const std::string command = std::string(SALTUS_BINARY) + " " + args + " 2>&1";
+  Output out;
+  FILE* pipe = ::popen(command.c_str(), "r");
+  if (!pipe) return out;
+  char buffer[4096];
+  size_t n = 0;
+  while ((n = std::fread(buffer, 1, sizeof buffer, pipe)) > 0) out.text.append(buffer, n);
+  const int status = ::pclose(pipe);
+  out.status = WIFEXITED(status) ? WEXITSTATUS(status) : -1;
+  return out;
+}
+
+TEST(ClientCommands, SubmitWaitStatusAndFetch) {
+  TestServer s;
+  const std::string server = " --server http://127.0.0.1:" + std::to_string(s.port);
+  write_text(s.dir.path() / "job.json", R"({"scene": "collision", "name": "fast"})");
+  const Output submitted = run_saltus("submit " + (s.dir.path() / "job.json").string() + server);
+  ASSERT_EQ(submitted.status, 0) << submitted.text;
+  const std::string id = submitted.text.substr(0, submitted.text.find('\n'));
+  ASSERT_TRUE(server::valid_job_id(id)) << submitted.text;
+
+  const Output waited = run_saltus("wait " + id + server);
+  EXPECT_EQ(waited.status, 0) << waited.text;
+  EXPECT_NE(waited.text.find(id + " succeeded"), std::string::npos) << waited.text;
+
+  const Output status = run_saltus("status " + id + server);
+  EXPECT_EQ(status.status, 0);
+  EXPECT_EQ(json::parse(status.text)["state"], "succeeded");
+
+  const fs::path out = s.dir.path() / "fetched";
+  const Output fetched = run_saltus("fetch " + id + " --out " + out.string() + server);
+  ASSERT_EQ(fetched.status, 0) << fetched.text;
+  EXPECT_EQ(read_text(out / (id + ".h5")), read_text(s.job_dir(id) / "result.h5"));
+  EXPECT_EQ(json::parse(read_text(out / (id + ".summary.json")))["job_id"], id);
+}
+
+TEST(ClientCommands, FetchResumesAPartialDownload) {
+  TestServer s;
+  const std::string id = s.submit_ok({{"scene", "collision"}});
+  s.wait_for_state(id, "succeeded");
+  const std::string file = read_text(s.job_dir(id) / "result.h5");
+  const fs::path out = s.dir.path() / "fetched";
+  fs::create_directories(out);
+  // A download broken off after 1000 bytes, with the ETag it was started under.
+  write_text(out / (id + ".h5.part"), file.substr(0, 1000));
+  write_text(out / (id + ".h5.part.etag"), s.client->Get(("/v1/jobs/" + id + "/result.h5").c_str())->get_header_value("ETag"));
+  const Output fetched = run_saltus("fetch " + id + " --out " + out.string() + " --server http://127.0.0.1:" +
+                                    std::to_string(s.port));
+  ASSERT_EQ(fetched.status, 0) << fetched.text;
+  EXPECT_EQ(read_text(out / (id + ".h5")), file);
+}
+
+TEST(ClientCommands, InvalidConfigAndFailedJobSetTheExitStatus) {
+  TestServer s;
+  const std::string server = " --server http://127.0.0.1:" + std::to_string(s.port);
+  write_text(s.dir.path() / "bad.json", R"({"scene": "collision", "material": {"cohesion": -1}})");
+  const Output refused = run_saltus("submit " + (s.dir.path() / "bad.json").string() + server);
+  EXPECT_EQ(refused.status, 2) << refused.text;
+  EXPECT_NE(refused.text.find("/material/cohesion: must be >= 0"), std::string::npos) << refused.text;
+
+  write_text(s.dir.path() / "fail.json", R"({"scene": "collision", "name": "fail"})");
+  const Output failed = run_saltus("submit --wait " + (s.dir.path() / "fail.json").string() + server);
+  EXPECT_EQ(failed.status, 1) << failed.text;
+  EXPECT_NE(failed.text.find("simulation_failed"), std::string::npos) << failed.text;
+
+  const Output unknown = run_saltus("status j_0123456789abcdef" + server);
+  EXPECT_EQ(unknown.status, 1);
+  EXPECT_NE(unknown.text.find("404"), std::string::npos);
+}
+
+}  // namespace
+}  // namespace saltus::testing
