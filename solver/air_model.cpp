@@ -6,6 +6,8 @@
 #include <limits>
 #include <string>
 
+#include <omp.h>
+
 #include "solver/lift.hpp"
 
 namespace saltus::solver {
@@ -56,7 +58,8 @@ void AirModel::resize_for(const Particles& particles) {
   for (std::size_t i = 0; i < n; ++i) drag_grain_[i] = drag_grain(2.0 * particles.radius[i], air_);
 }
 
-void AirModel::initialize(double time, const Particles& particles, const std::vector<std::uint8_t>& airborne) {
+void AirModel::initialize(double time, const Particles& particles,
+                          const std::vector<std::uint8_t>& airborne) {
   resize_for(particles);
   if (options_.measure_bed_height) {
     const BedSurfaceMeasurement m = bed_surface_.measure(particles, airborne);
@@ -88,7 +91,8 @@ bool AirModel::maybe_update_wind(double time, const Particles& particles,
   return true;
 }
 
-void AirModel::update_wind(double time, const Particles& particles, const std::vector<std::uint8_t>& airborne) {
+void AirModel::update_wind(double time, const Particles& particles,
+                           const std::vector<std::uint8_t>& airborne) {
   const int nodes = profile_.node_count();
   // τ_p at the nodes from the window: node j sees every grain above it [§5.3].
   if (window_duration_ > 0.0) {
@@ -109,7 +113,8 @@ void AirModel::update_wind(double time, const Particles& particles, const std::v
   if (options_.measure_bed_height) {
     const BedSurfaceMeasurement m = bed_surface_.measure(particles, airborne);
     if (m.found) {
-      const double weight = -std::expm1(-(time - window_start_) / options_.bed_height_averaging_time);
+      const double weight =
+          -std::expm1(-(time - window_start_) / options_.bed_height_averaging_time);
       bed_height_ += weight * (m.height - bed_height_);
     }
   }
@@ -124,12 +129,14 @@ void AirModel::update_wind(double time, const Particles& particles, const std::v
 
   // u_τ,0 = sqrt(max(0, u*² − τ_p(h)/ρ_f)) [§5.5], τ_p(h) taken at the lowest node ζ = z0.
   const double tau_surface = profile_.particle_stress().front();
-  surface_shear_velocity_ = std::sqrt(std::max(0.0, shear_velocity_ * shear_velocity_ - tau_surface / air_.density));
+  surface_shear_velocity_ =
+      std::sqrt(std::max(0.0, shear_velocity_ * shear_velocity_ - tau_surface / air_.density));
   window_start_ = time;
   ++wind_updates_;
 }
 
-void AirModel::classify_airborne(const Particles& particles, const std::vector<std::uint16_t>& contact_count,
+void AirModel::classify_airborne(const Particles& particles,
+                                 const std::vector<std::uint16_t>& contact_count,
                                  std::vector<std::uint8_t>& airborne) const {
   const std::size_t n = particles.size();
   airborne.resize(n);
@@ -141,12 +148,13 @@ void AirModel::classify_airborne(const Particles& particles, const std::vector<s
   }
 }
 
-void AirModel::add_forces(Particles& particles, const std::vector<std::uint8_t>& airborne, double time_step) {
+void AirModel::add_forces(Particles& particles, const std::vector<std::uint8_t>& airborne,
+                          double time_step) {
   add_forces(particles, airborne, time_step, particles.force);
 }
 
-void AirModel::add_forces(const Particles& particles, const std::vector<std::uint8_t>& airborne, double time_step,
-                          std::vector<Vec3>& force) {
+void AirModel::add_forces(const Particles& particles, const std::vector<std::uint8_t>& airborne,
+                          double time_step, std::vector<Vec3>& force) {
   assert(initialized_ && airborne.size() == particles.size() && force.size() == particles.size());
   resize_for(particles);
   ++step_counter_;
@@ -157,7 +165,8 @@ void AirModel::add_forces(const Particles& particles, const std::vector<std::uin
   const WindProfile& profile = profile_;
   const LagrangianTurbulence& turbulence = turbulence_;
 
-#pragma omp parallel for schedule(static) if (n >= kParallelGrainThreshold)
+  const int threads = options_.threads > 0 ? options_.threads : omp_get_max_threads();
+#pragma omp parallel for schedule(static) if (n >= kParallelGrainThreshold) num_threads(threads)
   for (std::int64_t k = 0; k < n; ++k) {
     const auto i = static_cast<std::size_t>(k);
     if (!airborne[i] || particles.is_fixed(i)) {
@@ -181,7 +190,8 @@ void AirModel::add_forces(const Particles& particles, const std::vector<std::uin
       } else {
         uz = vertical_velocity_[i];
         const double slip = norm(Vec3{centre.velocity, 0.0, uz} - v);
-        const double time_scale = turbulence.particle_time(turbulence.lagrangian_time(height, radius), slip);
+        const double time_scale =
+            turbulence.particle_time(turbulence.lagrangian_time(height, radius), slip);
         uz = turbulence.step(uz, time_scale, time_step, i, counter);
       }
     }
@@ -192,9 +202,10 @@ void AirModel::add_forces(const Particles& particles, const std::vector<std::uin
     const Vec3 air_velocity{centre.velocity, 0.0, uz};
     const StepDrag step_drag = drag_over_step(grain, particles.mass[i], air_velocity, v, time_step);
     const Vec3& drag = step_drag.force;
-    const double lift = lift_force(grain, step_drag.slip_speed, step_drag.drag_per_slip,
-                                   profile.velocity_at(height + radius), profile.velocity_at(height - radius),
-                                   v.x);  // [§4.3]
+    const double lift =
+        lift_force(grain, step_drag.slip_speed, step_drag.drag_per_slip,
+                   profile.velocity_at(height + radius), profile.velocity_at(height - radius),
+                   v.x);  // [§4.3]
     Vec3& f = force[i];
     f.x += drag.x;
     f.y += drag.y;
@@ -215,9 +226,11 @@ void AirModel::add_forces(const Particles& particles, const std::vector<std::uin
   window_duration_ += time_step;
 }
 
-void AirModel::sample_wind(const std::vector<double>& heights_above_bed, std::vector<double>& velocity) const {
+void AirModel::sample_wind(const std::vector<double>& heights_above_bed,
+                           std::vector<double>& velocity) const {
   velocity.resize(heights_above_bed.size());
-  for (std::size_t k = 0; k < heights_above_bed.size(); ++k) velocity[k] = profile_.velocity_at(heights_above_bed[k]);
+  for (std::size_t k = 0; k < heights_above_bed.size(); ++k)
+    velocity[k] = profile_.velocity_at(heights_above_bed[k]);
 }
 
 double AirModel::surface_shear_velocity_from_slope() const {

@@ -49,16 +49,19 @@
 namespace saltus::solver {
 
 struct AirModelOptions {
-  double initial_bed_height = 0.0;       // h (m, absolute) until a bed is found
-  int profile_nodes = 200;               // [§5.6]
-  double minimum_top_height = 0.1;       // ζ_top ≥ this (m) [§5.6]
-  double bed_height_averaging_time = 1e-2;  // h relaxes toward the measurement over this (s) [§5.4 item 4]
-  bool measure_bed_height = true;        // false: h stays at initial_bed_height (synthetic tests)
+  double initial_bed_height = 0.0;  // h (m, absolute) until a bed is found
+  int profile_nodes = 200;          // [§5.6]
+  double minimum_top_height = 0.1;  // ζ_top ≥ this (m) [§5.6]
+  // h relaxes toward the measurement over this time (s) [§5.4 item 4].
+  double bed_height_averaging_time = 1e-2;
+  bool measure_bed_height = true;  // false: h stays at initial_bed_height (synthetic tests)
+  int threads = 0;                 // OpenMP threads of the per-grain loop, 0 = OpenMP default
 };
 
-// x-momentum exchanged between air and grains since the start, per unit bed area (kg m⁻¹ s⁻¹ · s = N s/m²).
+// x-momentum exchanged between air and grains since the start, per unit bed area (N s/m²).
 struct MomentumBudget {
-  double air_loss_per_area = 0.0;    // Σ over windows of τ_p(h) × duration (+ drag of grains below h+z0)
+  // Σ over windows of τ_p(h) × duration (+ the drag of airborne grains below h + z0).
+  double air_loss_per_area = 0.0;
   double grain_gain_per_area = 0.0;  // Σ over steps and grains of F_d,x Δt / (L_x L_y)
 };
 
@@ -70,23 +73,28 @@ class AirModel {
 
   // Measures h and starts from the clear-air log law. Called by the first maybe_update_wind
   // if not called before.
-  void initialize(double time, const Particles& particles, const std::vector<std::uint8_t>& airborne);
+  void initialize(double time, const Particles& particles,
+                  const std::vector<std::uint8_t>& airborne);
 
   // Every Δt_w (numerics.wind_interval) since the last update: τ_p from the window's drag, h,
   // the grid top (2 × the highest airborne grain), U_x(ζ), u_τ,0. Returns true if it updated.
-  bool maybe_update_wind(double time, const Particles& particles, const std::vector<std::uint8_t>& airborne);
+  bool maybe_update_wind(double time, const Particles& particles,
+                         const std::vector<std::uint8_t>& airborne);
 
   // Updates u_z and adds drag + lift to particles.force of every non-fixed airborne grain.
-  void add_forces(Particles& particles, const std::vector<std::uint8_t>& airborne, double time_step);
+  void add_forces(Particles& particles, const std::vector<std::uint8_t>& airborne,
+                  double time_step);
   // The same, adding into `force` (size N) instead, e.g. DemSystem's external-force array.
-  void add_forces(const Particles& particles, const std::vector<std::uint8_t>& airborne, double time_step,
-                  std::vector<Vec3>& force);
+  void add_forces(const Particles& particles, const std::vector<std::uint8_t>& airborne,
+                  double time_step, std::vector<Vec3>& force);
 
   // airborne[i] = 1 for a grain that is not fixed or asleep, has no contact, and whose bottom
   // z_c − R is above the current bed height h [§6.4]; resized to N.
-  void classify_airborne(const Particles& particles, const std::vector<std::uint16_t>& contact_count,
+  void classify_airborne(const Particles& particles,
+                         const std::vector<std::uint16_t>& contact_count,
                          std::vector<std::uint8_t>& airborne) const;
 
+  bool initialized() const { return initialized_; }
   double bed_height() const { return bed_height_; }  // h (m, absolute z)
   // u_τ,0 = sqrt(max(0, u*² − τ_p(h)/ρ_f)) [§5.5].
   double surface_shear_velocity() const { return surface_shear_velocity_; }
@@ -99,10 +107,12 @@ class AirModel {
   // U_x at the given heights above the bed (m/s) into `velocity` (resized). For the contract's
   // wind_profile observable use a fixed grid, e.g. profile_heights() copied once after the
   // first update into RunDescription::wind_z: the node grid itself grows with the highest grain.
-  void sample_wind(const std::vector<double>& heights_above_bed, std::vector<double>& velocity) const;
+  void sample_wind(const std::vector<double>& heights_above_bed,
+                   std::vector<double>& velocity) const;
   // U_x at absolute height z (m/s).
   double wind_at(double z) const { return profile_.velocity_at(z - bed_height_); }
-  const std::vector<double>& vertical_air_velocity() const { return vertical_velocity_; }  // u_z per grain
+  // u_z per grain (m/s).
+  const std::vector<double>& vertical_air_velocity() const { return vertical_velocity_; }
   const LagrangianTurbulence& turbulence() const { return turbulence_; }
   bool turbulence_enabled() const { return turbulence_on_; }
   MomentumBudget momentum() const;
@@ -118,7 +128,8 @@ class AirModel {
 
  private:
   void resize_for(const Particles& particles);
-  void update_wind(double time, const Particles& particles, const std::vector<std::uint8_t>& airborne);
+  void update_wind(double time, const Particles& particles,
+                   const std::vector<std::uint8_t>& airborne);
 
   AirProperties air_;
   double shear_velocity_;
@@ -142,28 +153,31 @@ class AirModel {
   std::vector<double> vertical_velocity_;  // u_z (m/s)
   std::vector<std::uint8_t> was_airborne_;
   std::vector<DragGrain> drag_grain_;
-  std::vector<double> drag_x_;             // F_d,x of the last step (N)
-  std::vector<std::int32_t> cell_;         // wind cell of the grain centre, kNoCell if no force
+  std::vector<double> drag_x_;      // F_d,x of the last step (N)
+  std::vector<std::int32_t> cell_;  // wind cell of the grain centre, kNoCell if no force
 
   // τ_p accumulation over the window: bin 0 = below z0, bin j+1 = cell j (N s).
   std::vector<double> impulse_bins_;
   std::vector<double> stress_scratch_;
-  double grain_impulse_ = 0.0;        // Σ F_x Δt since the start (N s)
-  double air_impulse_closed_ = 0.0;   // Σ of the bins over completed windows (N s)
+  double grain_impulse_ = 0.0;       // Σ F_x Δt since the start (N s)
+  double air_impulse_closed_ = 0.0;  // Σ of the bins over completed windows (N s)
 };
 
 // The AirModel as DemSystem's ExternalForces (dem_system.hpp): per step it classifies the
 // airborne grains from the contact counts DemSystem passes (those of the previous step, a lag
 // of one Δt), updates the wind when Δt_w has elapsed and adds drag + lift. DemSystem calls it
 // after the pair forces with positions x^{n+1} and velocities V^{n+1/2}, i.e. at time
-// dem.time() + Δt. Usage: AirExternalForces air_forces(air, dem); dem.set_external_forces(&air_forces);
+// dem.time() + Δt. Usage: AirExternalForces air_forces(air, dem);
+// dem.set_external_forces(&air_forces);
 class AirExternalForces final : public ExternalForces {
  public:
   AirExternalForces(AirModel& air, const DemSystem& dem) : air_(air), dem_(dem) {}
-  void add(const Particles& particles, const std::vector<std::uint16_t>& contact_count, double time_step,
-           std::vector<Vec3>& force) override {
+  void add(const Particles& particles, const std::vector<std::uint16_t>& contact_count,
+           double time_step, std::vector<Vec3>& force) override {
+    const bool first = !air_.initialized();
     air_.classify_airborne(particles, contact_count, airborne_);
     air_.maybe_update_wind(dem_.time() + time_step, particles, airborne_);
+    if (first) air_.classify_airborne(particles, contact_count, airborne_);  // with the measured h
     air_.add_forces(particles, airborne_, time_step, force);
   }
   // The last classification (1 = airborne), e.g. for the airborne_count observable.

@@ -23,8 +23,8 @@ namespace saltus::solver {
 double sphere_slab_volume(double radius, double lower, double upper);
 
 struct BedSurfaceMeasurement {
-  bool found = false;              // false when no grain was selected
-  double height = 0.0;             // h (m, absolute z)
+  bool found = false;                // false when no grain was selected
+  double height = 0.0;               // h (m, absolute z)
   double bulk_solid_fraction = 0.0;  // φ_b
 };
 
@@ -34,7 +34,8 @@ class BedSurface {
   BedSurface(double mean_diameter, double area);
 
   // φ(z) from the grains with exclude[i] == 0 (exclude may be empty: every grain).
-  BedSurfaceMeasurement measure(const Particles& particles, const std::vector<std::uint8_t>& exclude);
+  BedSurfaceMeasurement measure(const Particles& particles,
+                                const std::vector<std::uint8_t>& exclude);
 
   // The last φ(z): slab i spans [bottom() + i Δz, bottom() + (i+1) Δz].
   const std::vector<double>& solid_fraction() const { return solid_fraction_; }

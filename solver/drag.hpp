@@ -31,8 +31,8 @@
 namespace saltus::solver {
 
 struct AirProperties {
-  double density = 1.2;      // ρ_f (kg/m³)
-  double viscosity = 1.8e-5; // μ_f (Pa s)
+  double density = 1.2;       // ρ_f (kg/m³)
+  double viscosity = 1.8e-5;  // μ_f (Pa s)
 };
 
 // Re_p = ρ_f s d / μ_f [physics.md §4.2].
@@ -80,9 +80,9 @@ inline double drag_response_time(const DragGrain& g, double mass, double slip_sp
 // The overshoot-free effective drag over a step Δt (see the file comment), with the slip and
 // β(slip) it used (the lift reuses them).
 struct StepDrag {
-  Vec3 force;                 // F_eff (N)
-  double slip_speed = 0.0;    // |U − V| (m/s)
-  double drag_per_slip = 0.0; // β(|U − V|) (kg/s)
+  Vec3 force;                  // F_eff (N)
+  double slip_speed = 0.0;     // |U − V| (m/s)
+  double drag_per_slip = 0.0;  // β(|U − V|) (kg/s)
 };
 
 // F_eff = m (U − V) (1 − exp(−Δt/τ_p)) / Δt, with τ_p = m/β from the current slip.

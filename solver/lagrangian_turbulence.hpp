@@ -1,11 +1,11 @@
 // LagrangianTurbulence: the vertical air velocity u_z carried by each airborne grain, from the
 // 1-D Gaussian Lagrangian stochastic model of Wilson & Sawford (1996) (physics.md §6,
 // "Text S1.3" reconstructed), with σ_w constant in z so that the drift correction vanishes:
-//   exact Ornstein–Uhlenbeck step  u_z ← a u_z + σ_w sqrt(1 − a²) ξ,  a = exp(−Δt/T_L,p)  [§6.2]
-//   σ_w = 1.3 u*                                                     [§6.3, ASSUMPTION]
-//   T_L = 0.5 max(ζ, max(z0, R)) / σ_w,  ζ = z − h                    [§6.3 Wilson 1981; §6.4 floor]
-//   T_L,p = T_L / sqrt(1 + (β |U − V| / σ_w)²),  β = 1                [§6.3 crossing trajectories,
-//                                                                     Sawford & Guest 1991]
+//   u_z ← a u_z + σ_w sqrt(1 − a²) ξ, a = exp(−Δt/T_L,p)  [§6.2, exact Ornstein–Uhlenbeck step]
+//   σ_w = 1.3 u*                                          [§6.3, ASSUMPTION]
+//   T_L = 0.5 max(ζ, max(z0, R)) / σ_w, ζ = z − h         [§6.3 Wilson 1981; floor §6.4]
+//   T_L,p = T_L / sqrt(1 + (β |U − V| / σ_w)²), β = 1     [§6.3 crossing trajectories,
+//                                                          Sawford & Guest 1991]
 // The exact step keeps ⟨u_z²⟩ = σ_w² for any Δt, and, with σ_w constant, leaves a well-mixed
 // tracer distribution well mixed for any T_L(z) (Thomson 1987 criterion).
 //
@@ -22,7 +22,7 @@
 
 namespace saltus::solver {
 
-inline constexpr double kVerticalTurbulenceRatio = 1.3;  // σ_w / u* [§6.3]
+inline constexpr double kVerticalTurbulenceRatio = 1.3;   // σ_w / u* [§6.3]
 inline constexpr double kLagrangianTimeFactor = 0.5;      // T_L σ_w / ζ [§6.3, Wilson 1981]
 inline constexpr double kCrossingTrajectoriesBeta = 1.0;  // β [§6.3, COMSALT beta_time]
 

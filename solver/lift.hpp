@@ -44,7 +44,8 @@ inline double lift_force(const DragGrain& g, double slip_speed, double drag_at_s
 // The same law from plain values (tests, diagnostics): C_l from Cheng's C_d at Re_p(s).
 inline double lift_force(double diameter, const AirProperties& air, double slip_speed,
                          double air_top, double air_bottom, double grain_velocity_x) {
-  return lift_force(drag_grain(diameter, air), slip_speed, -1.0, air_top, air_bottom, grain_velocity_x);
+  return lift_force(drag_grain(diameter, air), slip_speed, -1.0, air_top, air_bottom,
+                    grain_velocity_x);
 }
 
 }  // namespace saltus::solver

@@ -19,7 +19,8 @@ AirProperties settling_air(const JobConfig& config) {
 
 }  // namespace
 
-SettlingPrediction expected_settling(double diameter, double density, double gravity, const AirProperties& air) {
+SettlingPrediction expected_settling(double diameter, double density, double gravity,
+                                     const AirProperties& air) {
   SettlingPrediction p;
   const DragGrain grain = drag_grain(diameter, air);
   const double mass = sphere_mass(diameter, density);
@@ -45,8 +46,8 @@ SettlingPrediction expected_settling(double diameter, double density, double gra
 
 double settling_time_step(const JobConfig& config) {
   if (config.numerics.time_step) return *config.numerics.time_step;
-  const SettlingPrediction p = expected_settling(config.material.diameter_mean, config.material.density,
-                                                 config.gravity, settling_air(config));
+  const SettlingPrediction p = expected_settling(
+      config.material.diameter_mean, config.material.density, config.gravity, settling_air(config));
   const double ideal = p.response_time / kStepsPerResponseTime;
   const double steps = std::max(1.0, std::ceil(config.numerics.duration / ideal));
   return config.numerics.duration / steps;
@@ -55,13 +56,16 @@ double settling_time_step(const JobConfig& config) {
 nlohmann::json run_settling_scene(const JobConfig& config, RunContext& context) {
   const AirProperties air = settling_air(config);
   const double diameter = config.material.diameter_mean;
-  const SettlingPrediction expected = expected_settling(diameter, config.material.density, config.gravity, air);
+  const SettlingPrediction expected =
+      expected_settling(diameter, config.material.density, config.gravity, air);
   const double time_step = settling_time_step(config);
-  const auto total_steps = static_cast<std::int64_t>(std::llround(config.numerics.duration / time_step));
+  const auto total_steps =
+      static_cast<std::int64_t>(std::llround(config.numerics.duration / time_step));
 
   Particles particles;
   // Released high enough that it never reaches z = 0 within the duration.
-  const double start_height = expected.terminal_velocity * config.numerics.duration + 10.0 * diameter;
+  const double start_height =
+      expected.terminal_velocity * config.numerics.duration + 10.0 * diameter;
   particles.add({0.0, 0.0, start_height}, 0.5 * diameter, config.material.density);
   const double mass = particles.mass[0];
   const DragGrain grain = drag_grain(diameter, air);
@@ -78,7 +82,9 @@ nlohmann::json run_settling_scene(const JobConfig& config, RunContext& context) 
       particles.velocity[0] = {v[0], v[1], v[2]};
     }
   }
-  Vec3 acceleration = gravity + drag_force_over_step(grain, mass, still_air, particles.velocity[0], time_step) * (1.0 / mass);
+  Vec3 acceleration =
+      gravity +
+      drag_force_over_step(grain, mass, still_air, particles.velocity[0], time_step) * (1.0 / mass);
 
   // Step k is an output step when it is the first at or past a multiple of the interval.
   const auto crosses = [time_step](std::int64_t k, double interval) {
@@ -103,7 +109,8 @@ nlohmann::json run_settling_scene(const JobConfig& config, RunContext& context) 
     const double time = static_cast<double>(at) * time_step;
     const bool output_step = crosses(at, config.numerics.output_interval) || at == total_steps;
     if (context.sink) {
-      if (config.output.snapshots && crosses(at, config.output.snapshot_interval)) context.sink->frame(at, time, particles, no_bonds);
+      if (config.output.snapshots && crosses(at, config.output.snapshot_interval))
+        context.sink->frame(at, time, particles, no_bonds);
       if (output_step) {
         ObservableRow row;
         row.step = at;
@@ -119,14 +126,16 @@ nlohmann::json run_settling_scene(const JobConfig& config, RunContext& context) 
     }
     if (output_step) {
       if (context.on_progress) {
-        context.on_progress({static_cast<double>(at) / static_cast<double>(std::max<std::int64_t>(1, total_steps)),
-                             time, at});
+        context.on_progress(
+            {static_cast<double>(at) / static_cast<double>(std::max<std::int64_t>(1, total_steps)),
+             time, at});
       }
       if (context.stop_requested && context.stop_requested->load() && at < total_steps) {
         if (context.sink) context.sink->flush();
         if (context.checkpoints) {
           SolverState state;
-          state.header = {{"scene", "settling"}, {"step", at}, {"time", time}, {"config", to_json(config)}};
+          state.header = {
+              {"scene", "settling"}, {"step", at}, {"time", time}, {"config", to_json(config)}};
           const Vec3 x = particles.position[0];
           const Vec3 v = particles.velocity[0];
           state.reals["position"] = {x.x, x.y, x.z};
@@ -147,11 +156,13 @@ nlohmann::json run_settling_scene(const JobConfig& config, RunContext& context) 
     // Velocity Verlet, half-step form [physics.md §1 item 4]; drag at V^{n+1/2}.
     const Vec3 half = v + (0.5 * time_step) * acceleration;
     x += time_step * half;
-    particles.force[0] = mass * gravity + drag_force_over_step(grain, mass, still_air, half, time_step);
+    particles.force[0] =
+        mass * gravity + drag_force_over_step(grain, mass, still_air, half, time_step);
     acceleration = particles.force[0] * (1.0 / mass);
     v = half + (0.5 * time_step) * acceleration;
     ++step;
-    if (!is_finite(x) || !is_finite(v)) throw SimulationError(step, 0, "non-finite position or velocity");
+    if (!is_finite(x) || !is_finite(v))
+      throw SimulationError(step, 0, "non-finite position or velocity");
     record(step);
   }
   const double wall_seconds =

@@ -36,7 +36,8 @@ struct SettlingPrediction {
 };
 
 // Terminal velocity from m g = β(w) w (Cheng 1997 drag, no buoyancy).
-SettlingPrediction expected_settling(double diameter, double density, double gravity, const AirProperties& air);
+SettlingPrediction expected_settling(double diameter, double density, double gravity,
+                                     const AirProperties& air);
 
 // The time step the scene runs with (see the file comment).
 double settling_time_step(const JobConfig& config);

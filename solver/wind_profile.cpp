@@ -11,7 +11,8 @@ WindProfile::WindProfile(const WindProfileParams& params)
       z0_(params.roughness_length),
       log_z0_(std::log(params.roughness_length)),
       log_slope_(params.shear_velocity / kVonKarman) {
-  assert(params.nodes >= 2 && params.roughness_length > 0.0 && params.top_height > params.roughness_length);
+  assert(params.nodes >= 2 && params.roughness_length > 0.0 &&
+         params.top_height > params.roughness_length);
   build_grid(params.top_height);
   reset_to_log_law();
 }
@@ -21,13 +22,16 @@ void WindProfile::build_grid(double top_height) {
   height_.resize(static_cast<std::size_t>(n));
   log_step_ = (std::log(top_height) - log_z0_) / (n - 1);
   inv_log_step_ = 1.0 / log_step_;
-  for (int j = 0; j < n; ++j) height_[static_cast<std::size_t>(j)] = std::exp(log_z0_ + j * log_step_);
+  for (int j = 0; j < n; ++j)
+    height_[static_cast<std::size_t>(j)] = std::exp(log_z0_ + j * log_step_);
   height_.front() = z0_;
   height_.back() = top_height;
   log_top_ = std::log(top_height);
 }
 
-void WindProfile::reset_to_log_law() { solve(std::vector<double>(height_.size(), 0.0)); }
+void WindProfile::reset_to_log_law() {
+  solve(std::vector<double>(height_.size(), 0.0));
+}
 
 double WindProfile::integrand(double stress) const {
   const double tau = params_.air_density * params_.shear_velocity * params_.shear_velocity;
@@ -71,7 +75,8 @@ void WindProfile::extend_top(double top_height) {
     }
     const int i = std::max(0, static_cast<int>(x));
     const double f = x - i;
-    stress[j] = (1.0 - f) * scratch_[static_cast<std::size_t>(i)] + f * scratch_[static_cast<std::size_t>(i + 1)];
+    stress[j] = (1.0 - f) * scratch_[static_cast<std::size_t>(i)] +
+                f * scratch_[static_cast<std::size_t>(i + 1)];
   }
   solve(stress);
 }
@@ -90,7 +95,8 @@ WindProfile::Lookup WindProfile::lookup(double height_above_bed) const {
   const int j = std::min(static_cast<int>(x), last - 1);
   const double f = x - j;
   out.cell = j;
-  out.velocity = (1.0 - f) * velocity_[static_cast<std::size_t>(j)] + f * velocity_[static_cast<std::size_t>(j + 1)];
+  out.velocity = (1.0 - f) * velocity_[static_cast<std::size_t>(j)] +
+                 f * velocity_[static_cast<std::size_t>(j + 1)];
   return out;
 }
 

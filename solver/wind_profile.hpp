@@ -30,12 +30,12 @@ namespace saltus::solver {
 inline constexpr double kVonKarman = 0.4;  // κ [PAPER]
 
 struct WindProfileParams {
-  double shear_velocity = 0.25;      // u* (m/s), outer shear velocity
-  double air_density = 1.2;          // ρ_f (kg/m³)
+  double shear_velocity = 0.25;             // u* (m/s), outer shear velocity
+  double air_density = 1.2;                 // ρ_f (kg/m³)
   double roughness_length = 2.0e-4 / 30.0;  // z0 = <d>/30 (m) [§5.2]
   WindClosure closure = WindClosure::kLinear;
-  int nodes = 200;                   // [§5.6 "about 200 nodes"]
-  double top_height = 0.1;           // ζ_top (m above the bed)
+  int nodes = 200;          // [§5.6 "about 200 nodes"]
+  double top_height = 0.1;  // ζ_top (m above the bed)
 };
 
 class WindProfile {
@@ -64,8 +64,8 @@ class WindProfile {
   double roughness_length() const { return z0_; }
   double top_height() const { return height_.back(); }
   double log_spacing() const { return log_step_; }
-  const std::vector<double>& heights() const { return height_; }          // ζ_j (m above the bed)
-  const std::vector<double>& velocity() const { return velocity_; }       // U_x at the nodes (m/s, ≥ 0)
+  const std::vector<double>& heights() const { return height_; }     // ζ_j (m above the bed)
+  const std::vector<double>& velocity() const { return velocity_; }  // U_x at the nodes (m/s, ≥ 0)
   const std::vector<double>& particle_stress() const { return stress_; }  // τ_p at the nodes (Pa)
   // dU_x/dζ at node j from the closure (s⁻¹), before clipping.
   double gradient_at_node(int j) const;

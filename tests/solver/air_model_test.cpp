@@ -1,12 +1,12 @@
 // The air–grain coupling: physics.md §4–6; issue 4 items 2, 3, 5, 7.
 #include "solver/air_model.hpp"
 
-#include <gtest/gtest.h>
-#include <omp.h>
-
 #include <cmath>
 #include <numbers>
 #include <vector>
+
+#include <gtest/gtest.h>
+#include <omp.h>
 
 #include "solver/bed_surface.hpp"
 #include "solver/lift.hpp"
@@ -34,7 +34,8 @@ Particles cloud(std::size_t n, double box) {
     const double f = static_cast<double>(i) / static_cast<double>(n);
     const std::size_t k = p.add({box * f, box * (1.0 - f), 2e-4 + 0.03 * std::fmod(7.3 * f, 1.0)},
                                 60e-6 + 80e-6 * std::fmod(3.1 * f, 1.0), 910.0);
-    p.velocity[k] = {4.0 * std::fmod(5.7 * f, 1.0) - 0.5, 0.2 * f, 1.5 - 3.0 * std::fmod(2.3 * f, 1.0)};
+    p.velocity[k] = {4.0 * std::fmod(5.7 * f, 1.0) - 0.5, 0.2 * f,
+                     1.5 - 3.0 * std::fmod(2.3 * f, 1.0)};
   }
   return p;
 }
@@ -74,9 +75,9 @@ TEST(AirModel, MomentumBudgetBalances) {
 TEST(AirModel, OnlyNonFixedAirborneGrainsGetForces) {
   AirModel air(wind_config(true), 5e-3, 5e-3, 1, fixed_bed());
   Particles p;
-  p.add({0, 0, 0.01}, 100e-6, 910.0);             // airborne
-  p.add({0, 0, 0.01}, 100e-6, 910.0);             // resting (not airborne)
-  p.add({0, 0, 0.01}, 100e-6, 910.0, kFixed);     // fixed, flagged airborne anyway
+  p.add({0, 0, 0.01}, 100e-6, 910.0);          // airborne
+  p.add({0, 0, 0.01}, 100e-6, 910.0);          // resting (not airborne)
+  p.add({0, 0, 0.01}, 100e-6, 910.0, kFixed);  // fixed, flagged airborne anyway
   const std::vector<std::uint8_t> airborne{1, 0, 1};
   air.maybe_update_wind(0.0, p, airborne);
   air.add_forces(p, airborne, 1e-6);
@@ -102,7 +103,8 @@ TEST(AirModel, VerticalAirVelocityDrawnOnLiftOffAndZeroInBed) {
   air.add_forces(p, airborne, 1e-5);
   const double second = air.vertical_air_velocity()[0];
   EXPECT_NE(second, first);
-  EXPECT_LT(std::abs(second - first), 0.2 * air.turbulence().sigma() + std::abs(first));  // correlated
+  EXPECT_LT(std::abs(second - first),
+            0.2 * air.turbulence().sigma() + std::abs(first));  // correlated
   airborne[0] = 0;
   air.add_forces(p, airborne, 1e-5);
   EXPECT_EQ(air.vertical_air_velocity()[0], 0.0);
@@ -194,8 +196,8 @@ TEST(AirModel, CheckpointResumesBitForBit) {
 TEST(AirModel, DrivesDemSystemThroughExternalForces) {
   const double box = 4e-3, d = 200e-6;
   Particles particles;
-  particles.add({1e-3, 1e-3, 0.01}, d / 2, 910.0);      // in flight
-  particles.add({3e-3, 3e-3, d / 2}, d / 2, 910.0);       // resting on the wall
+  particles.add({1e-3, 1e-3, 0.01}, d / 2, 910.0);   // in flight
+  particles.add({3e-3, 3e-3, d / 2}, d / 2, 910.0);  // resting on the wall
   DemSettings settings;
   settings.box = {box, box, true};
   settings.stiffness.youngs_modulus = 1e7;
@@ -232,7 +234,8 @@ TEST(BedSurface, BedHeightOfCubicPacking) {
   Particles p;
   for (int k = 0; k < layers; ++k)
     for (int j = 0; j < side; ++j)
-      for (int i = 0; i < side; ++i) p.add({(i + 0.5) * d, (j + 0.5) * d, (k + 0.5) * d}, d / 2, 910.0);
+      for (int i = 0; i < side; ++i)
+        p.add({(i + 0.5) * d, (j + 0.5) * d, (k + 0.5) * d}, d / 2, 910.0);
   p.add({d, d, 30 * d}, d / 2, 910.0);  // one airborne grain, excluded
   std::vector<std::uint8_t> airborne(p.size(), 0);
   airborne.back() = 1;

@@ -1,12 +1,12 @@
 // Drag (Cheng 1997) and shear lift: physics.md §4, §8 A1–A3; issue 4 items 1 and 4.
 #include "solver/drag.hpp"
 
-#include <gtest/gtest.h>
-
 #include <algorithm>
 #include <array>
 #include <cmath>
 #include <numbers>
+
+#include <gtest/gtest.h>
 
 #include "solver/lift.hpp"
 #include "solver/particles.hpp"
@@ -101,9 +101,10 @@ TEST(Drag, NeverOvershootsForTinyGrainAndHugeStep) {
     const Vec3 half = v + (0.5 * dt) * a;
     a = drag_force_over_step(g, m, air, half, dt) * (1.0 / m);
     v = half + (0.5 * dt) * a;
-    for (const auto& [vi, ui, v0i] : {std::array{half.x, air.x, v0.x}, std::array{half.y, air.y, v0.y},
-                                      std::array{half.z, air.z, v0.z}, std::array{v.x, air.x, v0.x},
-                                      std::array{v.y, air.y, v0.y}, std::array{v.z, air.z, v0.z}}) {
+    for (const auto& [vi, ui, v0i] :
+         {std::array{half.x, air.x, v0.x}, std::array{half.y, air.y, v0.y},
+          std::array{half.z, air.z, v0.z}, std::array{v.x, air.x, v0.x},
+          std::array{v.y, air.y, v0.y}, std::array{v.z, air.z, v0.z}}) {
       EXPECT_GE(vi, std::min(ui, v0i) - 1e-12) << "step " << step;
       EXPECT_LE(vi, std::max(ui, v0i) + 1e-12) << "step " << step;
     }
@@ -125,9 +126,11 @@ TEST(Lift, GrainAtRestInLogProfileMatchesAnalyticAndPointsUp) {
   for (double zeta : {2.0 * d, 5.0 * d, 20.0 * d, 0.05}) {
     const double u_centre = log_law(zeta), u_top = log_law(zeta + r), u_bottom = log_law(zeta - r);
     const double cl = 0.4 * cheng_drag_coefficient(particle_reynolds(u_centre, d, kAir));
-    const double expected = std::numbers::pi * d * d / 8.0 * kAir.density * cl * (u_top * u_top - u_bottom * u_bottom);
-    const double lift = lift_force(d, kAir, profile.velocity_at(zeta), profile.velocity_at(zeta + r),
-                                   profile.velocity_at(zeta - r), 0.0);
+    const double expected =
+        std::numbers::pi * d * d / 8.0 * kAir.density * cl * (u_top * u_top - u_bottom * u_bottom);
+    const double lift =
+        lift_force(d, kAir, profile.velocity_at(zeta), profile.velocity_at(zeta + r),
+                   profile.velocity_at(zeta - r), 0.0);
     EXPECT_GT(lift, 0.0) << "zeta = " << zeta;
     EXPECT_NEAR(lift, expected, 0.01 * expected) << "zeta = " << zeta;
   }

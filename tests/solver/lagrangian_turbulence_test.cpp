@@ -2,11 +2,11 @@
 // issue 4 item 3.
 #include "solver/lagrangian_turbulence.hpp"
 
-#include <gtest/gtest.h>
-
 #include <cmath>
 #include <cstdint>
 #include <vector>
+
+#include <gtest/gtest.h>
 
 namespace saltus::solver {
 namespace {
@@ -117,7 +117,8 @@ TEST(LagrangianTurbulence, WellMixedTracersStayUniform) {
   for (double c : count) chi2 += (c - expected) * (c - expected) / expected;
   // χ² with 19 degrees of freedom: p = 0.01 at 36.19.
   EXPECT_LT(chi2, 36.19);
-  EXPECT_NEAR(second_moment / tracers, model.sigma() * model.sigma(), 0.05 * model.sigma() * model.sigma());
+  EXPECT_NEAR(second_moment / tracers, model.sigma() * model.sigma(),
+              0.05 * model.sigma() * model.sigma());
 }
 
 }  // namespace

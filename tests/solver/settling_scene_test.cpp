@@ -1,10 +1,10 @@
 // Scene `settling`: physics.md §8 A1–A2; issue 4 item 6.
 #include "solver/settling_scene.hpp"
 
-#include <gtest/gtest.h>
-
 #include <cmath>
 #include <vector>
+
+#include <gtest/gtest.h>
 
 #include "solver/output_sink.hpp"
 
@@ -14,7 +14,9 @@ namespace {
 class RecordingSink : public OutputSink {
  public:
   void begin(const RunDescription& run) override { time_step = run.time_step; }
-  void frame(std::int64_t, double, const Particles&, const std::vector<std::int32_t>&) override { ++frames; }
+  void frame(std::int64_t, double, const Particles&, const std::vector<std::int32_t>&) override {
+    ++frames;
+  }
   void observables(const ObservableRow& row) override { rows.push_back(row); }
   void splash(const std::vector<SplashGrainRow>&, const std::vector<ReboundRow>&) override {}
   void flush() override {}
@@ -36,7 +38,7 @@ JobConfig settling(double density, double duration) {
 }
 
 TEST(SettlingScene, IceGrainReaches0p52MetresPerSecond) {  // A1
-  const JobConfig config = settling(910.0, 0.5);  // ≈ 9 response times
+  const JobConfig config = settling(910.0, 0.5);           // ≈ 9 response times
   RecordingSink sink;
   RunContext context;
   context.sink = &sink;
@@ -56,13 +58,14 @@ TEST(SettlingScene, IceGrainReaches0p52MetresPerSecond) {  // A1
   // Observables at output_interval, velocity_z falling monotonically toward −w.
   ASSERT_GE(sink.rows.size(), 500u);
   for (std::size_t k = 1; k < sink.rows.size(); ++k)
-    EXPECT_LE(sink.rows[k].values.at("velocity_z"), sink.rows[k - 1].values.at("velocity_z") + 1e-15);
+    EXPECT_LE(sink.rows[k].values.at("velocity_z"),
+              sink.rows[k - 1].values.at("velocity_z") + 1e-15);
   ASSERT_FALSE(progress.empty());
   EXPECT_DOUBLE_EQ(progress.back(), 1.0);
 }
 
 TEST(SettlingScene, QuartzGrainReaches1p17MetresPerSecond) {  // A2
-  const JobConfig config = settling(2650.0, 1.5);  // τ_t ≈ 0.12 s: 12 response times
+  const JobConfig config = settling(2650.0, 1.5);             // τ_t ≈ 0.12 s: 12 response times
   RunContext context;
   const nlohmann::json summary = run_settling_scene(config, context);
   EXPECT_NEAR(summary.at("terminal_velocity").get<double>(), 1.17, 0.02 * 1.17);

@@ -1,10 +1,10 @@
 // Mean wind with grain feedback: physics.md §5, §8 W1–W2; issue 4 item 2.
 #include "solver/wind_profile.hpp"
 
-#include <gtest/gtest.h>
-
 #include <cmath>
 #include <vector>
+
+#include <gtest/gtest.h>
 
 #include "solver/air_model.hpp"
 #include "solver/particles.hpp"
@@ -75,7 +75,8 @@ TEST(WindProfile, HeldGrainGivesStepStressAndReducedGradientBelowIt) {
     if (zeta[j + 1] < z_p) {
       EXPECT_NEAR(tau[j], stress, 1e-12 * stress);
       EXPECT_NEAR(slope, kUStar / kVonKarman * (1.0 - fraction), 1e-9);
-      EXPECT_NEAR(profile.gradient_at_node(j) * zeta[j], kUStar / kVonKarman * (1.0 - fraction), 1e-12);
+      EXPECT_NEAR(profile.gradient_at_node(j) * zeta[j], kUStar / kVonKarman * (1.0 - fraction),
+                  1e-12);
       ++below;
     } else if (zeta[j] > z_p) {
       EXPECT_EQ(tau[j], 0.0);
@@ -142,7 +143,8 @@ TEST(WindProfile, HeavyFeedbackThroughAirModelKeepsWindNonNegative) {
 TEST(WindProfile, MixingLengthReducesGradientBySquareRoot) {
   WindProfile profile(params(WindClosure::kMixingLength));
   const double fraction = 0.36;
-  profile.solve(std::vector<double>(static_cast<std::size_t>(profile.node_count()), fraction * kRho * kUStar * kUStar));
+  profile.solve(std::vector<double>(static_cast<std::size_t>(profile.node_count()),
+                                    fraction * kRho * kUStar * kUStar));
   const double zeta = 1e-3;
   EXPECT_NEAR(profile.velocity_at(zeta), kUStar / kVonKarman * 0.8 * std::log(zeta / kZ0), 1e-12);
 }
