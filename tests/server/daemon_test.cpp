@@ -44,19 +44,21 @@ TEST(Service, HealthReadinessMetricsAndDocuments) {
 
   s.submit_ok({{"scene", "collision"}});
   // Requests are counted once answered (cpp-httplib's logger runs after the write).
-  httplib::Result metrics;
+  std::string body, content_type;
   const std::string posted = "saltus_http_requests_total{method=\"POST\",route=\"/v1/jobs\",code=\"202\"} 1";
   eventually(
       [&] {
-        metrics = s.client->Get("/metrics");
-        return metrics && metrics->body.find(posted) != std::string::npos;
+        auto metrics = s.client->Get("/metrics");
+        if (!metrics) return false;
+        body = metrics->body;
+        content_type = metrics->get_header_value("Content-Type");
+        return body.find(posted) != std::string::npos;
       },
       std::chrono::seconds(5));
-  ASSERT_TRUE(metrics);
-  EXPECT_NE(metrics->get_header_value("Content-Type").find("text/plain"), std::string::npos);
+  EXPECT_NE(content_type.find("text/plain"), std::string::npos);
   for (const char* series : {"saltus_jobs{state=\"queued\"}", "saltus_queue_depth ", "saltus_particle_steps_per_second ",
                              "saltus_workers_busy ", posted.c_str()})
-    EXPECT_NE(metrics->body.find(series), std::string::npos) << series << "\n" << metrics->body;
+    EXPECT_NE(body.find(series), std::string::npos) << series << "\n" << body;
 }
 
 TEST(Jobs, SubmitPollSummaryDownloadAndRangeResume) {
