@@ -133,6 +133,7 @@ void WorkerPool::start() {
 
 void WorkerPool::wake() {
   std::lock_guard lock(mutex_);
+  ++wakeups_;  // counted, so a wake-up between a worker's look at the queue and its wait is not lost
   cv_.notify_all();
 }
 
@@ -159,6 +160,11 @@ void WorkerPool::worker_loop() {
       std::unique_lock lock(mutex_);
       if (stopping_) return;
     }
+    std::uint64_t seen = 0;
+    {
+      std::lock_guard lock(mutex_);
+      seen = wakeups_;
+    }
     std::optional<storage::JobRecord> job;
     try {
       job = store_.claim_next();
@@ -168,7 +174,7 @@ void WorkerPool::worker_loop() {
     if (!job) {
       std::unique_lock lock(mutex_);
       // Woken by wake(); the timeout also picks up jobs queued by recovery.
-      cv_.wait_for(lock, std::chrono::seconds(2), [this] { return stopping_; });
+      cv_.wait_for(lock, std::chrono::seconds(2), [&] { return stopping_ || wakeups_ != seen; });
       continue;
     }
     on_change_();

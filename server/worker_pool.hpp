@@ -16,6 +16,7 @@
 #include <atomic>
 #include <chrono>
 #include <condition_variable>
+#include <cstdint>
 #include <filesystem>
 #include <functional>
 #include <mutex>
@@ -73,6 +74,7 @@ class WorkerPool {
   std::mutex mutex_;
   std::condition_variable cv_;
   bool stopping_ = false;
+  std::uint64_t wakeups_ = 0;
   std::set<std::string> cancel_requests_;
   std::atomic<int> busy_{0};
 };
