@@ -73,18 +73,21 @@ nlohmann::json run_settling_scene(const JobConfig& config, RunContext& context) 
   const Vec3 still_air{};
 
   std::int64_t step = 0;
+  // a^0: released from rest, so the drag is zero and a = g.
+  Vec3 acceleration =
+      gravity +
+      drag_force_over_step(grain, mass, still_air, particles.velocity[0], time_step) * (1.0 / mass);
   if (context.resume && context.checkpoints) {
     if (auto state = context.checkpoints->load()) {
       step = state->header.at("step").get<std::int64_t>();
       const auto& x = state->reals.at("position");
       const auto& v = state->reals.at("velocity");
+      const auto& a = state->reals.at("acceleration");  // evaluated at V^{n-1/2}: not recomputable
       particles.position[0] = {x[0], x[1], x[2]};
       particles.velocity[0] = {v[0], v[1], v[2]};
+      acceleration = {a[0], a[1], a[2]};
     }
   }
-  Vec3 acceleration =
-      gravity +
-      drag_force_over_step(grain, mass, still_air, particles.velocity[0], time_step) * (1.0 / mass);
 
   // Step k is an output step when it is the first at or past a multiple of the interval.
   const auto crosses = [time_step](std::int64_t k, double interval) {
@@ -140,6 +143,7 @@ nlohmann::json run_settling_scene(const JobConfig& config, RunContext& context) 
           const Vec3 v = particles.velocity[0];
           state.reals["position"] = {x.x, x.y, x.z};
           state.reals["velocity"] = {v.x, v.y, v.z};
+          state.reals["acceleration"] = {acceleration.x, acceleration.y, acceleration.z};
           context.checkpoints->save(state);
         }
         throw RunStopped();

@@ -1,11 +1,14 @@
 // Scene `settling`: physics.md §8 A1–A2; issue 4 item 6.
 #include "solver/settling_scene.hpp"
 
+#include <atomic>
 #include <cmath>
+#include <optional>
 #include <vector>
 
 #include <gtest/gtest.h>
 
+#include "solver/checkpoint.hpp"
 #include "solver/output_sink.hpp"
 
 namespace saltus::solver {
@@ -70,6 +73,37 @@ TEST(SettlingScene, QuartzGrainReaches1p17MetresPerSecond) {  // A2
   const nlohmann::json summary = run_settling_scene(config, context);
   EXPECT_NEAR(summary.at("terminal_velocity").get<double>(), 1.17, 0.02 * 1.17);
   EXPECT_TRUE(summary.at("terminal_velocity_converged").get<bool>());
+}
+
+class MemoryStore : public CheckpointStore {
+ public:
+  void save(const SolverState& state) override { saved = state; }
+  std::optional<SolverState> load() override { return saved; }
+  std::optional<SolverState> saved;
+};
+
+TEST(SettlingScene, StopsWithCheckpointAndResumesToTheSameResult) {
+  const JobConfig config = settling(910.0, 0.1);
+  RunContext plain;
+  const nlohmann::json reference = run_settling_scene(config, plain);
+
+  MemoryStore store;
+  std::atomic<bool> stop{false};
+  RunContext first;
+  first.checkpoints = &store;
+  first.stop_requested = &stop;
+  first.on_progress = [&](const Progress& p) {
+    if (p.fraction > 0.4) stop = true;
+  };
+  EXPECT_THROW(run_settling_scene(config, first), RunStopped);
+  ASSERT_TRUE(store.saved.has_value());
+  RunContext second;
+  second.checkpoints = &store;
+  second.resume = true;
+  const nlohmann::json resumed = run_settling_scene(config, second);
+  EXPECT_EQ(resumed.at("terminal_velocity").get<double>(),
+            reference.at("terminal_velocity").get<double>());
+  EXPECT_EQ(resumed.at("steps"), reference.at("steps"));
 }
 
 TEST(SettlingScene, ReportsWhenTooShortToConverge) {
