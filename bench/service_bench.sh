@@ -4,8 +4,7 @@
 #   bash bench/service_bench.sh [BUILD_DIR] [DURATION_S]
 #
 # Starts a daemon on a free port with a fresh data folder and two workers, submits two jobs
-# that keep both workers busy (the real solver by default; SALTUS_BENCH_FAKE=1 uses a child
-# that only sleeps, to measure the HTTP path alone), then runs
+# that keep both workers busy (see SALTUS_BENCH_CHILD below), then runs
 #   wrk -t2 -c16 -d${DURATION}s --latency http://127.0.0.1:PORT/v1/jobs/ID
 # on one job's status. Prints wrk's report and the command; nothing is left behind.
 set -euo pipefail
@@ -17,13 +16,20 @@ command -v wrk > /dev/null || { echo "wrk is not installed" >&2; exit 2; }
 work=$(mktemp -d)
 trap 'kill "$daemon" 2> /dev/null || true; wait "$daemon" 2> /dev/null || true; rm -rf "$work"' EXIT
 
-if [ "${SALTUS_BENCH_FAKE:-0}" = 1 ]; then
-  printf '#!/bin/sh\ntrap "exit 3" TERM\nwhile :; do sleep 0.2 & wait $!; done\n' > "$work/fake.sh"
-  export SALTUS_WORKER_COMMAND="/bin/sh $work/fake.sh"
+# SALTUS_BENCH_CHILD picks the jobs: solver (default: the real `saltus run` of
+# SALTUS_BENCH_CONFIG), busy (a stand-in that burns one core per job, like a run on this
+# 2-core box), idle (a stand-in that sleeps: the HTTP path alone).
+child=${SALTUS_BENCH_CHILD:-solver}
+config=${SALTUS_BENCH_CONFIG:-'{"scene":"splash"}'}
+case "$child" in
+  busy) printf '#!/bin/sh\ntrap "exit 3" TERM\nwhile :; do :; done\n' > "$work/child.sh" ;;
+  idle) printf '#!/bin/sh\ntrap "exit 3" TERM\nwhile :; do sleep 0.2 & wait $!; done\n' > "$work/child.sh" ;;
+  solver) ;;
+  *) echo "SALTUS_BENCH_CHILD must be solver, busy or idle" >&2; exit 2 ;;
+esac
+if [ "$child" != solver ]; then
+  export SALTUS_WORKER_COMMAND="/bin/sh $work/child.sh"
   config='{"scene":"collision"}'
-else
-  # A job long enough to run during the whole measurement.
-  config='{"scene":"collision","numerics":{"duration":10.0}}'
 fi
 "$saltus" serve --port 0 --data "$work/data" --workers 2 --log-level warn > "$work/serve.log" 2>&1 &
 daemon=$!
@@ -37,4 +43,5 @@ sleep 1
 echo "jobs: $id1 $(curl -s "$url/v1/jobs/$id1" | sed -n 's/.*"state":"\([a-z]*\)".*/\1/p'), $id2 $(curl -s "$url/v1/jobs/$id2" | sed -n 's/.*"state":"\([a-z]*\)".*/\1/p')"
 echo "command: wrk -t2 -c16 -d${duration}s --latency $url/v1/jobs/$id1"
 wrk -t2 -c16 -d"${duration}s" --latency "$url/v1/jobs/$id1"
+echo "child: $child, config: $config"
 echo "jobs after: $(curl -s "$url/v1/jobs/$id1" | sed -n 's/.*"state":"\([a-z]*\)".*/\1/p'), $(curl -s "$url/v1/jobs/$id2" | sed -n 's/.*"state":"\([a-z]*\)".*/\1/p')"

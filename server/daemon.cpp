@@ -28,13 +28,11 @@ std::vector<std::string> worker_command(const DaemonOptions& o) {
   return {self.string(), "run"};
 }
 
-// A folder holds a checkpoint when the run wrote any file named like one.
+// The run's checkpoint (storage/hdf5_checkpoint_store.hpp: <folder>/checkpoint.h5, replaced
+// durably, so its presence means a complete one).
 bool has_checkpoint(const fs::path& dir) {
   std::error_code ec;
-  for (const auto& entry : fs::directory_iterator(dir, ec)) {
-    if (entry.path().filename().string().find("checkpoint") != std::string::npos) return true;
-  }
-  return false;
+  return fs::exists(dir / "checkpoint.h5", ec);
 }
 
 // The process `pid` is still the child of a previous daemon working in `dir`.
@@ -122,6 +120,9 @@ Daemon::Daemon(DaemonOptions options) : impl_(std::make_unique<Impl>()) {
   d.http.new_task_queue = [threads] { return new httplib::ThreadPool(static_cast<size_t>(threads)); };
   d.http.set_keep_alive_timeout(5);
   d.http.set_keep_alive_max_count(1000);  // pollers reuse their connection
+  // Headers and body leave in two writes; without TCP_NODELAY Nagle's algorithm and the
+  // client's delayed ACK hold every small answer ~40 ms (measured with wrk).
+  d.http.set_tcp_nodelay(true);
   install_routes(d.http, *d.context);
 }
 
