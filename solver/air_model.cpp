@@ -157,7 +157,10 @@ void AirModel::add_forces(const Particles& particles, const std::vector<std::uin
                           double time_step, std::vector<Vec3>& force) {
   assert(initialized_ && airborne.size() == particles.size() && force.size() == particles.size());
   resize_for(particles);
-  ++step_counter_;
+  // Δt = 0 (DemSystem::refresh_forces after a resume or a placement) evaluates forces only:
+  // no random draw, no change to u_z or to the budget, so a resumed run stays bit-for-bit.
+  const bool advance = time_step > 0.0;
+  if (advance) ++step_counter_;
   const std::uint64_t counter = step_counter_;
   const auto n = static_cast<std::int64_t>(particles.size());
   const double h = bed_height_;
@@ -184,7 +187,9 @@ void AirModel::add_forces(const Particles& particles, const std::vector<std::uin
     const WindProfile::Lookup centre = profile.lookup(height);
 
     double uz = 0.0;
-    if (turbulent) {
+    if (!advance) {
+      uz = was_airborne_[i] ? vertical_velocity_[i] : 0.0;
+    } else if (turbulent) {
       if (!was_airborne_[i]) {
         uz = turbulence.draw(i, counter);  // fresh u_z ~ N(0, σ_w²) on lift-off [§6.4]
       } else {
@@ -195,8 +200,10 @@ void AirModel::add_forces(const Particles& particles, const std::vector<std::uin
         uz = turbulence.step(uz, time_scale, time_step, i, counter);
       }
     }
-    vertical_velocity_[i] = uz;
-    was_airborne_[i] = 1;
+    if (advance) {
+      vertical_velocity_[i] = uz;
+      was_airborne_[i] = 1;
+    }
 
     const DragGrain& grain = drag_grain_[i];
     const Vec3 air_velocity{centre.velocity, 0.0, uz};

@@ -82,6 +82,7 @@ class AirModel {
                          const std::vector<std::uint8_t>& airborne);
 
   // Updates u_z and adds drag + lift to particles.force of every non-fixed airborne grain.
+  // time_step = 0 evaluates the forces without advancing u_z, the RNG counter or the budget.
   void add_forces(Particles& particles, const std::vector<std::uint8_t>& airborne,
                   double time_step);
   // The same, adding into `force` (size N) instead, e.g. DemSystem's external-force array.

@@ -183,6 +183,9 @@ TEST(AirModel, CheckpointResumesBitForBit) {
   original.save(state);
   AirModel resumed(wind_config(true), box, box, 9, fixed_bed());
   resumed.load(state);
+  // A force-only evaluation (Δt = 0, as DemSystem::refresh_forces does) changes nothing.
+  std::vector<Vec3> scratch(p.size());
+  resumed.add_forces(p, airborne, 0.0, scratch);
   Particles q = p;
   double time_q = time;
   advance(original, p, time, 20);
