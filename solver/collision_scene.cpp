@@ -6,32 +6,12 @@
 
 #include "solver/contact_parameters.hpp"
 #include "solver/dem_system.hpp"
+#include "solver/scene_setup.hpp"
 #include "solver/time_step.hpp"
 
 namespace saltus::solver {
 
 namespace {
-
-struct CollisionSetup {
-  DemSystem system;
-  std::size_t mover;   // the grain that moves in
-  std::size_t target;  // the grain it strikes (== mover for the wall)
-  bool wall;
-};
-
-DemSettings settings_for(const JobConfig& c, double box_edge, bool wall, int threads) {
-  DemSettings s;
-  s.box = {box_edge, box_edge, wall};
-  s.stiffness.youngs_modulus = c.material.youngs_modulus;
-  s.stiffness.stiffness_ratio = c.material.stiffness_ratio;
-  s.restitution = c.material.restitution;
-  s.friction = c.material.friction;
-  s.cohesion = c.material.cohesion;
-  s.gravity = c.gravity;
-  s.time_step = job_time_step(c);
-  s.threads = threads;
-  return s;
-}
 
 }  // namespace
 
@@ -53,7 +33,7 @@ CollisionResult simulate_collision(const JobConfig& c, int threads) {
   if (wall) target = mover;
   p.velocity[mover] = {vt, 0.0, -vn};
 
-  DemSystem system(std::move(p), settings_for(c, edge, wall, threads));
+  DemSystem system(std::move(p), dem_settings(c, {edge, edge, wall}, threads));
   const double dt = system.time_step();
   const double m = system.particles().mass[mover];
   const double m_eff = wall ? m : effective_mass(m, system.particles().mass[target]);

@@ -109,12 +109,13 @@ void DemSystem::kick_and_drift() {
   const double* ii = p.inv_inertia.data();
   const std::uint8_t* flags = p.flags.data();
   const Vec3* x0 = reference_position_.data();
+  const bool freeze = settings_.freeze_rotation;
 #pragma omp parallel for schedule(static) reduction(max : max_d2) num_threads(settings_.threads > 0 ? settings_.threads : omp_get_max_threads())
   for (std::ptrdiff_t i = 0; i < n; ++i) {
     if (flags[i] & (kFixed | kAsleep)) continue;
     v[i] += (half * im[i]) * f[i];
     v[i].z -= half * g;
-    w[i] += (half * ii[i]) * t[i];
+    if (!freeze) w[i] += (half * ii[i]) * t[i];
     x[i] += dt * v[i];
     max_d2 = std::max(max_d2, norm2(x[i] - x0[i]));
   }
@@ -206,6 +207,7 @@ void DemSystem::compute_forces() {
 
   const bool wall = settings_.box.wall_at_bottom;
   const bool has_external = external_ != nullptr;
+  const bool freeze = settings_.freeze_rotation;
   std::ptrdiff_t first_bad = n;
   Vec3* f_out = p.force.data();
   Vec3* t_out = p.torque.data();
@@ -259,7 +261,7 @@ void DemSystem::compute_forces() {
     if (flags[i] & (kFixed | kAsleep)) continue;
     v_out[i] += (half * im[i]) * f;
     v_out[i].z -= half * g;
-    w_out[i] += (half * ii[i]) * t;
+    if (!freeze) w_out[i] += (half * ii[i]) * t;
     if (!std::isfinite(v_out[i].x + v_out[i].y + v_out[i].z + w_out[i].x + w_out[i].y + w_out[i].z))
       first_bad = std::min(first_bad, i);
   }
@@ -307,6 +309,20 @@ std::int64_t DemSystem::install_bonds(double gap_tolerance) {
     }
   }
   return bonds;
+}
+
+void DemSystem::clear_bonds() {
+  for (auto& s : list_.state) s.flags &= static_cast<std::uint8_t>(~kBonded);
+}
+
+std::size_t DemSystem::add_particle(const Vec3& position, double radius, double density, std::uint8_t flags) {
+  const std::size_t i = particles_.add(position, radius, density, flags);
+  contact_count_.push_back(0);
+  wall_state_.push_back({});
+  external_force_.push_back({});
+  reference_position_.push_back(position);
+  rebuild_pending_ = true;
+  return i;
 }
 
 BondCounts DemSystem::bonds() const {

@@ -39,6 +39,9 @@ struct DemSettings {
   double skin = 0.0;            // m; 0 = 0.1 x the mean diameter
   double max_overlap_ratio = 0.1;
   int threads = 0;              // 0 = OpenMP default
+  // Grains do not rotate (bed settling: a bonded deposit whose grains could roll about
+  // single contact bonds, which carry no moment, stays rigid while it settles).
+  bool freeze_rotation = false;
 };
 
 // Forces other than contacts and gravity, added once per step after the pair forces.
@@ -79,6 +82,15 @@ class DemSystem {
   void set_step_count(std::int64_t step) { step_ = step; }
 
   void set_external_forces(ExternalForces* external) { external_ = external; }
+  // Bond strength from now on (bed generation holds the deposit with strong bonds while it
+  // settles, then gives them the job's cohesion).
+  void set_bond_strength(double strength) { law_.bond_strength = strength; }
+  void set_freeze_rotation(bool freeze) { settings_.freeze_rotation = freeze; }
+  // Removes every bond (a cohesionless bed after settling).
+  void clear_bonds();
+  // Appends a grain (e.g. the impactor); neighbours are rebuilt at the next step and the
+  // history of existing pairs is kept. Returns its index.
+  std::size_t add_particle(const Vec3& position, double radius, double density, std::uint8_t flags);
 
   // Installs a bond at every touching grain pair whose gap is at most gap_tolerance (m);
   // the impactor and pairs of two fixed grains are never bonded. Returns the bond count.

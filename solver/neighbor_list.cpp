@@ -87,10 +87,11 @@ std::size_t CellListBuilder::rebuild(const Particles& p, const PeriodicBox& box,
   list.damping.resize(pairs);
   list.pair_force.resize(pairs);
   std::size_t bonds_lost = 0;
-  const bool had_previous = previous_.offset.size() == n + 1;
+  // Grains are only ever appended, so the old list covers the first old_n grains.
+  const std::size_t old_n = previous_.offset.empty() ? 0 : std::min(n, previous_.offset.size() - 1);
   for (std::size_t i = 0; i < n; ++i) {
-    std::uint32_t old_k = had_previous ? previous_.offset[i] : 0;
-    const std::uint32_t old_end = had_previous ? previous_.offset[i + 1] : 0;
+    std::uint32_t old_k = i < old_n ? previous_.offset[i] : 0;
+    const std::uint32_t old_end = i < old_n ? previous_.offset[i + 1] : 0;
     for (std::uint32_t k = list.offset[i]; k < list.offset[i + 1]; ++k) {
       const std::uint32_t j = list.second[k];
       list.first[k] = static_cast<std::uint32_t>(i);

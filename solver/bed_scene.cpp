@@ -1,0 +1,153 @@
+#include "solver/bed_scene.hpp"
+
+#include <chrono>
+#include <cmath>
+
+#include "solver/bed_builder.hpp"
+#include "solver/bed_surface.hpp"
+#include "solver/scene_setup.hpp"
+
+namespace saltus::solver {
+
+namespace {
+constexpr double kHoldingBondStrength = 1.0;  // N: far above any load in a settling bed
+constexpr double kSettledEnergy = 1e-6;       // per grain, in units of <m> g <d> (§10.1)
+constexpr std::int64_t kCheckEvery = 2000;
+constexpr int kMinWindows = 10;
+constexpr double kWorstGrainFactor = 10.0;
+}  // namespace
+
+double coordination_number(const DemSystem& system) {
+  const auto& p = system.particles();
+  const auto& counts = system.contact_count();
+  std::int64_t contacts = 0, grains = 0;
+  for (std::size_t i = 0; i < p.size(); ++i) {
+    if (p.is_fixed(i)) continue;
+    contacts += counts[i];
+    ++grains;
+  }
+  return grains ? static_cast<double>(contacts) / static_cast<double>(grains) : 0.0;
+}
+
+double mean_bond_stiffness(const DemSystem& system) {
+  const auto& L = system.neighbors();
+  double sum = 0.0;
+  std::int64_t n = 0;
+  for (std::size_t k = 0; k < L.size(); ++k) {
+    if (L.state[k].flags & kBonded) {
+      sum += L.stiffness[k];
+      ++n;
+    }
+  }
+  return n ? sum / static_cast<double>(n) : 0.0;
+}
+
+SettledBed build_settled_bed(const JobConfig& c, int threads, const std::function<void(double)>& progress) {
+  const bool cohesive = c.material.cohesion > 0.0;
+  BedRecipe recipe;
+  recipe.box = {c.bed.length, c.bed.width, c.bed.bottom == BedBottom::kWall};
+  recipe.height = c.bed.height;
+  recipe.target_solid_fraction = 1.0 - c.bed.porosity;
+  recipe.mean_diameter = c.material.diameter_mean;
+  recipe.std_diameter = c.material.diameter_std;
+  recipe.density = c.material.density;
+  recipe.fixed_bottom_layer = c.bed.bottom == BedBottom::kFixedLayer;
+  recipe.allow_sticking = cohesive;
+  recipe.seed = c.seed;
+  DepositedBed deposit = deposit_bed(recipe);
+
+  SettledBed bed;
+  bed.sticking_fraction = deposit.sticking_fraction;
+  // The wall at z = 0 is always there: with a fixed bottom layer it catches the grains
+  // that reached the floor through gaps in that layer.
+  PeriodicBox box = recipe.box;
+  box.wall_at_bottom = true;
+  DemSettings settings = dem_settings(c, box, threads);
+  bed.system = std::make_unique<DemSystem>(std::move(deposit.particles), settings);
+  DemSystem& system = *bed.system;
+  if (cohesive) {
+    system.set_freeze_rotation(true);
+    system.set_bond_strength(kHoldingBondStrength);
+    system.install_bonds(1e-3 * c.material.diameter_mean);
+  }
+  system.refresh_forces();
+
+  const auto& p = system.particles();
+  double mass = 0.0;
+  std::int64_t free_grains = 0;
+  for (std::size_t i = 0; i < p.size(); ++i) {
+    if (p.is_fixed(i)) continue;
+    mass += p.mass[i];
+    ++free_grains;
+  }
+  bed.mean_grain_mass = free_grains ? mass / static_cast<double>(free_grains) : 0.0;
+  const double threshold = kSettledEnergy * bed.mean_grain_mass * c.gravity * c.material.diameter_mean;
+  // Settling budget: a few free-fall times over a grain diameter, at least 20k steps.
+  const double fall_time = std::sqrt(2.0 * c.material.diameter_mean / std::max(c.gravity, 1e-3));
+  const auto budget = std::max<std::int64_t>(20000, static_cast<std::int64_t>(20.0 * fall_time / system.time_step()));
+  // Quasi-static relaxation: release the bed from rest, let it move for a window, measure
+  // the kinetic energy it gained, and quench it (zero velocities). A bed whose grains gain
+  // less than the threshold over a window of ~0.14 ms is in equilibrium to about its
+  // weight. Quenching removes the undamped rolling of grains held by a single bond, which
+  // the contact bond (no moment resistance) lets swing for a long time.
+  // The mean alone would hide one grain creeping off a marginal rest (the deposit's
+  // stability test ignores the contacts' softness), so every grain must pass too, over
+  // at least kMinWindows windows.
+  double energy = 0.0;
+  for (int window = 1; system.step_count() < budget; ++window) {
+    system.run(kCheckEvery);
+    auto& q = system.particles();
+    double largest = 0.0;
+    for (std::size_t i = 0; i < q.size(); ++i) largest = std::max(largest, 0.5 * q.mass[i] * norm2(q.velocity[i]));
+    energy = q.kinetic_energy() / std::max<std::int64_t>(1, free_grains);
+    for (auto& v : q.velocity) v = {};
+    for (auto& w : q.angular_velocity) w = {};
+    if (progress) progress(static_cast<double>(system.step_count()) / static_cast<double>(budget));
+    if (window >= kMinWindows && energy < threshold && largest < kWorstGrainFactor * threshold) break;
+  }
+  bed.settle_steps = system.step_count();
+  bed.kinetic_energy_per_grain = energy;
+
+  system.clear_bonds();
+  system.set_freeze_rotation(false);
+  system.set_bond_strength(c.material.cohesion);
+  if (cohesive) bed.bonds = system.install_bonds(1e-3 * c.material.diameter_mean);
+  // Start the job from rest: the settled state with its contact forces.
+  for (auto& v : system.particles().velocity) v = {};
+  for (auto& w : system.particles().angular_velocity) w = {};
+  system.refresh_forces();
+  system.set_step_count(0);
+
+  BedSurface surface(c.material.diameter_mean, c.bed.length * c.bed.width);
+  const auto m = surface.measure(system.particles(), {});
+  bed.porosity = 1.0 - m.bulk_solid_fraction;
+  bed.height = m.height;
+  bed.coordination_number = coordination_number(system);
+  bed.mean_bond_stiffness = mean_bond_stiffness(system);
+  return bed;
+}
+
+nlohmann::json run_bed_scene(const JobConfig& c, RunContext& context) {
+  const auto start = std::chrono::steady_clock::now();
+  SettledBed bed = build_settled_bed(c, context.threads, [&](double f) {
+    if (context.on_progress) context.on_progress({f, 0.0, 0});
+  });
+  const double wall = std::chrono::duration<double>(std::chrono::steady_clock::now() - start).count();
+  const auto n = static_cast<std::int64_t>(bed.system->particles().size());
+  nlohmann::json s;
+  s["steps"] = bed.settle_steps;
+  s["time_step"] = bed.system->time_step();
+  s["particles"] = n;
+  s["particle_steps_per_second"] = wall > 0 ? static_cast<double>(bed.settle_steps * n) / wall : 0.0;
+  s["fragmentation_number"] = nullptr;
+  s["porosity"] = bed.porosity;
+  s["height"] = bed.height;
+  s["coordination_number"] = bed.coordination_number;
+  s["bonds"] = bed.bonds;
+  s["kinetic_energy_per_grain"] = bed.kinetic_energy_per_grain;
+  s["sticking_fraction"] = bed.sticking_fraction;
+  s["simulated_time"] = static_cast<double>(bed.settle_steps) * bed.system->time_step();
+  return s;
+}
+
+}  // namespace saltus::solver

@@ -1,0 +1,43 @@
+// Scene `bed` (physics.md §10.1): deposit a bed (bed_builder.hpp), settle it under gravity
+// with DEM until the kinetic energy per grain is below 1e-6 <m> g <d>, then install the
+// cohesive bonds. Cohesive beds are held by strong temporary bonds while they settle, so
+// the loose (porosity ~0.6) packing survives; a cohesionless bed settles freely. The
+// settled system is what the splash and saltation scenes start from.
+#pragma once
+
+#include <functional>
+#include <memory>
+
+#include <nlohmann/json.hpp>
+
+#include "solver/dem_system.hpp"
+#include "solver/job_config.hpp"
+#include "solver/scene_runner.hpp"
+
+namespace saltus::solver {
+
+struct SettledBed {
+  std::unique_ptr<DemSystem> system;
+  double porosity = 0.0;              // 1 - interior solid fraction
+  double height = 0.0;                // bed surface h (m)
+  double coordination_number = 0.0;   // contacts per free grain (grain-grain counted twice)
+  std::int64_t bonds = 0;
+  std::int64_t settle_steps = 0;
+  double kinetic_energy_per_grain = 0.0;  // J, at the end of settling
+  double sticking_fraction = 0.0;     // of the deposition (bed_builder.hpp)
+  double mean_grain_mass = 0.0;       // kg, <m> of the free grains
+  double mean_bond_stiffness = 0.0;   // <k_n> over bonded contacts (N/m), 0 without bonds
+};
+
+// Builds and settles the bed of `config` (its bed, material, seed and numerics).
+// `progress` receives the fraction of the settling budget used (may be empty).
+SettledBed build_settled_bed(const JobConfig& config, int threads,
+                             const std::function<void(double)>& progress = {});
+
+// Contacts per free grain and mean bonded k_n of a system.
+double coordination_number(const DemSystem& system);
+double mean_bond_stiffness(const DemSystem& system);
+
+nlohmann::json run_bed_scene(const JobConfig& config, RunContext& context);
+
+}  // namespace saltus::solver

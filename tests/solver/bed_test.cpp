@@ -1,0 +1,78 @@
+// Bed generation (physics.md §10.1, §8 C6): porosity, reproducibility, a settled bed stays.
+#include "solver/bed_scene.hpp"
+
+#include <gtest/gtest.h>
+
+#include <algorithm>
+
+#include "solver/bed_builder.hpp"
+
+namespace saltus::solver {
+namespace {
+
+JobConfig bed_config(double cohesion, double length_d = 20, double width_d = 10, double height_d = 12) {
+  JobConfig c = default_job_config(Scene::kBed);
+  const double d = c.material.diameter_mean;
+  c.material.cohesion = cohesion;
+  c.bed.length = length_d * d;
+  c.bed.width = width_d * d;
+  c.bed.height = height_d * d;
+  return c;
+}
+
+TEST(Bed, CohesiveBedReachesThePapersPorosity) {
+  const SettledBed bed = build_settled_bed(bed_config(1e-6), 2);
+  EXPECT_GE(bed.porosity, 0.55);
+  EXPECT_LE(bed.porosity, 0.65);
+  EXPECT_NEAR(bed.height, 12 * 2e-4, 1.5 * 2e-4);
+  EXPECT_GT(bed.bonds, static_cast<std::int64_t>(bed.system->particles().size()));
+  EXPECT_GT(bed.coordination_number, 2.0);
+  // About 1,500 grains in the paper's splash box (physics.md §10.1).
+  EXPECT_NEAR(static_cast<double>(bed.system->particles().size()), 1500.0, 250.0);
+  const double mgd = bed.mean_grain_mass * 9.81 * 2e-4;
+  EXPECT_LT(bed.kinetic_energy_per_grain, 1e-6 * mgd);
+}
+
+TEST(Bed, CohesionlessBedIsARandomLoosePacking) {
+  // Without bonds a porosity of 0.6 cannot stand; rolling deposition gives ~0.42.
+  const SettledBed bed = build_settled_bed(bed_config(0.0), 2);
+  EXPECT_GE(bed.porosity, 0.36);
+  EXPECT_LE(bed.porosity, 0.47);
+  EXPECT_EQ(bed.bonds, 0);
+  EXPECT_GT(bed.coordination_number, 4.0);
+}
+
+TEST(Bed, IsReproducibleFromTheSeed) {
+  JobConfig c = bed_config(1e-6, 12, 10, 6);
+  BedRecipe r;
+  r.box = {c.bed.length, c.bed.width, false};
+  r.height = c.bed.height;
+  r.seed = 5;
+  const Particles a = deposit_grains(r, 0.5), b = deposit_grains(r, 0.5);
+  ASSERT_EQ(a.size(), b.size());
+  for (std::size_t i = 0; i < a.size(); ++i) {
+    ASSERT_EQ(a.position[i].x, b.position[i].x);
+    ASSERT_EQ(a.position[i].z, b.position[i].z);
+  }
+  r.seed = 6;
+  const Particles other = deposit_grains(r, 0.5);
+  EXPECT_TRUE(other.size() != a.size() || other.position[10].x != a.position[10].x);
+}
+
+TEST(Bed, DepositedGrainsNeverOverlap) {
+  BedRecipe r;
+  const double d = 2e-4;
+  r.box = {20 * d, 10 * d, false};
+  r.height = 12 * d;
+  for (double stick : {0.0, 0.5}) {
+    const Particles p = deposit_grains(r, stick);
+    double worst = 0.0;
+    for (std::size_t i = 0; i < p.size(); ++i)
+      for (std::size_t j = i + 1; j < p.size(); ++j)
+        worst = std::max(worst, p.radius[i] + p.radius[j] - norm(r.box.separation(p.position[i], p.position[j])));
+    EXPECT_LT(worst, 1e-9 * d);
+  }
+}
+
+}  // namespace
+}  // namespace saltus::solver
