@@ -1,16 +1,16 @@
 // The client verbs `saltus submit | status | wait | fetch`, which talk to a daemon over
 // its REST API (shared/contract.md). Exit status: 0 success, 1 a failed job or request,
 // 2 an invalid config (422) or bad arguments.
-#include <httplib.h>
-#include <unistd.h>
-
 #include <cstdio>
 #include <filesystem>
 #include <fstream>
 #include <iostream>
-#include <nlohmann/json.hpp>
 #include <sstream>
 #include <thread>
+
+#include <httplib.h>
+#include <nlohmann/json.hpp>
+#include <unistd.h>
 
 #include "cli/commands.hpp"
 
@@ -64,8 +64,8 @@ void draw_bar(const json& job) {
   std::string eta;
   if (job.contains("eta_seconds") && job["eta_seconds"].is_number())
     eta = "  eta " + std::to_string(static_cast<long>(job["eta_seconds"].get<double>())) + " s";
-  std::fprintf(stderr, "\r%s [%s] %5.1f%%  %-10s%s   ", job.value("id", "").c_str(), bar.c_str(), 100.0 * fraction,
-               job.value("state", "").c_str(), eta.c_str());
+  std::fprintf(stderr, "\r%s [%s] %5.1f%%  %-10s%s   ", job.value("id", "").c_str(), bar.c_str(),
+               100.0 * fraction, job.value("state", "").c_str(), eta.c_str());
   std::fflush(stderr);
 }
 
@@ -85,7 +85,8 @@ int submit_command(const ClientOptions& o) {
   body << in.rdbuf();
   auto client = make_client(o);
   auto headers = auth_headers(o);
-  if (!o.idempotency_key.empty()) headers.emplace("Idempotency-Key", "\"" + o.idempotency_key + "\"");
+  if (!o.idempotency_key.empty())
+    headers.emplace("Idempotency-Key", "\"" + o.idempotency_key + "\"");
   auto res = client.Post("/v1/jobs", headers, body.str(), "application/json");
   if (!res || res->status != 202) {
     report_error("submit", res);
@@ -127,13 +128,15 @@ int wait_command(const ClientOptions& o) {
     } else if (res->status == 200) {
       job = json::parse(res->body);
       etag = res->get_header_value("ETag");
-      if (bar) draw_bar(job);
+      if (bar)
+        draw_bar(job);
       else if (!o.quiet)
-        std::cerr << o.job_id << ": " << job.value("state", "") << " " << static_cast<int>(100 * job.value("progress", 0.0))
-                  << "%\n";
+        std::cerr << o.job_id << ": " << job.value("state", "") << " "
+                  << static_cast<int>(100 * job.value("progress", 0.0)) << "%\n";
       if (terminal(job.value("state", ""))) break;
     }
-    if (o.timeout_seconds > 0 && std::chrono::steady_clock::now() - started > std::chrono::seconds(o.timeout_seconds)) {
+    if (o.timeout_seconds > 0 &&
+        std::chrono::steady_clock::now() - started > std::chrono::seconds(o.timeout_seconds)) {
       if (bar) std::cerr << "\n";
       std::cerr << "saltus wait: " << o.job_id << " still " << job.value("state", "?") << " after "
                 << o.timeout_seconds << " s\n";
@@ -144,7 +147,8 @@ int wait_command(const ClientOptions& o) {
   const std::string state = job.value("state", "");
   std::cout << o.job_id << " " << state;
   if (job.contains("error") && job["error"].is_object())
-    std::cout << ": " << job["error"].value("code", "") << ": " << job["error"].value("message", "");
+    std::cout << ": " << job["error"].value("code", "") << ": "
+              << job["error"].value("message", "");
   std::cout << std::endl;
   return state == "succeeded" ? 0 : 1;
 }
@@ -178,21 +182,21 @@ int fetch_command(const ClientOptions& o) {
   }
   std::ofstream out;
   int status = 0;
-  auto res = client.Get(
-      ("/v1/jobs/" + o.job_id + "/result.h5").c_str(), headers,
-      [&](const httplib::Response& r) {
-        status = r.status;
-        if (r.status == 206) out.open(part, std::ios::binary | std::ios::app);
-        else if (r.status == 200) {
-          out.open(part, std::ios::binary | std::ios::trunc);
-          std::ofstream(part_etag) << r.get_header_value("ETag");
-        }
-        return r.status == 200 || r.status == 206;
-      },
-      [&](const char* data, size_t n) {
-        out.write(data, static_cast<std::streamsize>(n));
-        return static_cast<bool>(out);
-      });
+  auto res = client.Get(("/v1/jobs/" + o.job_id + "/result.h5").c_str(), headers,
+                        [&](const httplib::Response& r) {
+                          status = r.status;
+                          if (r.status == 206)
+                            out.open(part, std::ios::binary | std::ios::app);
+                          else if (r.status == 200) {
+                            out.open(part, std::ios::binary | std::ios::trunc);
+                            std::ofstream(part_etag) << r.get_header_value("ETag");
+                          }
+                          return r.status == 200 || r.status == 206;
+                        },
+                        [&](const char* data, size_t n) {
+                          out.write(data, static_cast<std::streamsize>(n));
+                          return static_cast<bool>(out);
+                        });
   out.close();
   if (!res || (status != 200 && status != 206)) {
     report_error("fetch result.h5", res);

@@ -23,7 +23,7 @@ struct ServeOptions {
   std::string token_file;
   std::string log_format = "text";  // text | json (JSON lines)
   std::string log_level = "info";
-  long long max_particles = 0;      // 0 = the daemon's default limit
+  long long max_particles = 0;  // 0 = the daemon's default limit
   double max_particle_steps = 0;
   long long max_queued_jobs = 0;
   double cancel_grace_seconds = -1;  // < 0 = the default (10 s)
@@ -33,14 +33,14 @@ int serve_command(const ServeOptions& options);
 // The client verbs: talk to a daemon over REST (shared/contract.md "Command line").
 struct ClientOptions {
   std::string server = "http://127.0.0.1:8080";
-  std::string token;  // or SALTUS_TOKEN
-  std::string config_path;  // submit
-  std::string job_id;       // status, wait, fetch
-  std::string out_dir = ".";  // fetch
+  std::string token;            // or SALTUS_TOKEN
+  std::string config_path;      // submit
+  std::string job_id;           // status, wait, fetch
+  std::string out_dir = ".";    // fetch
   std::string idempotency_key;  // submit
   int timeout_seconds = 0;      // wait: 0 = no limit
   bool quiet = false;
-  bool wait = false;            // submit --wait
+  bool wait = false;  // submit --wait
 };
 int submit_command(const ClientOptions& options);
 int status_command(const ClientOptions& options);

@@ -1,12 +1,12 @@
 // The `saltus` executable: one job without a daemon (`run`), the daemon (`serve`), and
 // the client verbs that talk to a daemon. See shared contract "Command line".
-#include <CLI/CLI.hpp>
-#include <spdlog/spdlog.h>
-
 #include <string>
+
+#include <spdlog/spdlog.h>
 
 #include "cli/commands.hpp"
 #include "solver/version.hpp"
+#include <CLI/CLI.hpp>
 
 int main(int argc, char** argv) {
   CLI::App app{"Saltus: DEM simulation of aeolian saltation over cohesive beds", "saltus"};
@@ -18,7 +18,8 @@ int main(int argc, char** argv) {
   run_cmd->add_option("config", run.config_path, "job config (JSON)")->required();
   run_cmd->add_option("--out", run.out_dir, "output folder")->required();
   run_cmd->add_flag("--resume", run.resume, "continue from the last checkpoint in --out");
-  run_cmd->add_option("--progress", run.progress_path, "write progress JSON here (used by the daemon)");
+  run_cmd->add_option("--progress", run.progress_path,
+                      "write progress JSON here (used by the daemon)");
   run_cmd->add_flag("--quiet", run.quiet, "no progress bar");
 
   saltus::cli::ServeOptions serve;
@@ -27,13 +28,16 @@ int main(int argc, char** argv) {
   serve_cmd->add_option("--host", serve.host, "address to listen on");
   serve_cmd->add_option("--data", serve.data_dir, "data folder (job store and results)");
   serve_cmd->add_option("--workers", serve.workers, "concurrent jobs");
-  serve_cmd->add_option("--token-file", serve.token_file, "bearer tokens, one per line (enables auth)");
+  serve_cmd->add_option("--token-file", serve.token_file,
+                        "bearer tokens, one per line (enables auth)");
   serve_cmd->add_option("--log-format", serve.log_format, "text or json (JSON lines)");
   serve_cmd->add_option("--log-level", serve.log_level, "trace, debug, info, warn, error");
   serve_cmd->add_option("--max-particles", serve.max_particles, "limit: particles per job");
-  serve_cmd->add_option("--max-particle-steps", serve.max_particle_steps, "limit: particle-steps per job");
+  serve_cmd->add_option("--max-particle-steps", serve.max_particle_steps,
+                        "limit: particle-steps per job");
   serve_cmd->add_option("--max-queued", serve.max_queued_jobs, "limit: queued jobs (beyond: 429)");
-  serve_cmd->add_option("--cancel-grace", serve.cancel_grace_seconds, "seconds between SIGTERM and SIGKILL");
+  serve_cmd->add_option("--cancel-grace", serve.cancel_grace_seconds,
+                        "seconds between SIGTERM and SIGKILL");
 
   saltus::cli::ClientOptions client;
   auto add_client = [&](const char* name, const char* help) {

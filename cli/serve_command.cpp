@@ -1,12 +1,12 @@
 // `saltus serve`: runs the daemon until SIGTERM or SIGINT, then stops gracefully (running
 // jobs checkpoint and continue at the next start). The signals are blocked in every
 // thread and taken by sigwait() here, so no handler runs inside a library call.
+#include <iostream>
+
+#include <nlohmann/json.hpp>
 #include <signal.h>
 #include <spdlog/pattern_formatter.h>
 #include <spdlog/spdlog.h>
-
-#include <iostream>
-#include <nlohmann/json.hpp>
 
 #include "cli/commands.hpp"
 #include "server/daemon.hpp"
@@ -17,11 +17,15 @@ namespace {
 // %* in a pattern: the message as a JSON string, for JSON-lines logs.
 class JsonMessageFlag : public spdlog::custom_flag_formatter {
  public:
-  void format(const spdlog::details::log_msg& msg, const std::tm&, spdlog::memory_buf_t& dest) override {
-    const std::string text = nlohmann::json(std::string(msg.payload.data(), msg.payload.size())).dump();
+  void format(const spdlog::details::log_msg& msg, const std::tm&,
+              spdlog::memory_buf_t& dest) override {
+    const std::string text =
+        nlohmann::json(std::string(msg.payload.data(), msg.payload.size())).dump();
     dest.append(text.data(), text.data() + text.size());
   }
-  std::unique_ptr<custom_flag_formatter> clone() const override { return std::make_unique<JsonMessageFlag>(); }
+  std::unique_ptr<custom_flag_formatter> clone() const override {
+    return std::make_unique<JsonMessageFlag>();
+  }
 };
 
 void configure_logging(const ServeOptions& options) {
@@ -56,17 +60,20 @@ int serve_command(const ServeOptions& options) {
   daemon_options.workers = options.workers;
   daemon_options.token_file = options.token_file;
   if (options.max_particles > 0) daemon_options.limits.max_particles = options.max_particles;
-  if (options.max_particle_steps > 0) daemon_options.limits.max_particle_steps = options.max_particle_steps;
+  if (options.max_particle_steps > 0)
+    daemon_options.limits.max_particle_steps = options.max_particle_steps;
   if (options.max_queued_jobs > 0) daemon_options.limits.max_queued_jobs = options.max_queued_jobs;
   if (options.cancel_grace_seconds >= 0)
-    daemon_options.cancel_grace = std::chrono::milliseconds(static_cast<long>(options.cancel_grace_seconds * 1000));
+    daemon_options.cancel_grace =
+        std::chrono::milliseconds(static_cast<long>(options.cancel_grace_seconds * 1000));
 
   server::Daemon daemon(daemon_options);
   const int port = daemon.start();
   std::cout << "saltus serve: listening on http://" << options.host << ":" << port << std::endl;
   int received = 0;
   sigwait(&signals, &received);
-  spdlog::info("signal {}: stopping (running jobs checkpoint and resume at the next start)", received);
+  spdlog::info("signal {}: stopping (running jobs checkpoint and resume at the next start)",
+               received);
   daemon.stop();
   return 0;
 }

@@ -24,7 +24,8 @@ TokenList TokenList::from_file(const std::filesystem::path& path) {
   std::vector<std::string> tokens;
   std::string line;
   while (std::getline(in, line)) {
-    while (!line.empty() && (line.back() == '\r' || line.back() == ' ' || line.back() == '\t')) line.pop_back();
+    while (!line.empty() && (line.back() == '\r' || line.back() == ' ' || line.back() == '\t'))
+      line.pop_back();
     size_t start = line.find_first_not_of(" \t");
     if (start == std::string::npos || line[start] == '#') continue;
     tokens.push_back(line.substr(start));
@@ -35,7 +36,8 @@ TokenList TokenList::from_file(const std::filesystem::path& path) {
 
 std::optional<std::string> TokenList::authenticate(const std::string& authorization) const {
   constexpr std::string_view kScheme = "Bearer ";
-  if (authorization.size() <= kScheme.size() || authorization.compare(0, kScheme.size(), kScheme) != 0)
+  if (authorization.size() <= kScheme.size() ||
+      authorization.compare(0, kScheme.size(), kScheme) != 0)
     return std::nullopt;
   const std::string presented = authorization.substr(kScheme.size());
   std::optional<size_t> match;

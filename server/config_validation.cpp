@@ -3,15 +3,15 @@
 #pragma GCC diagnostic ignored "-Wrestrict"
 #include "server/config_validation.hpp"
 
+#include <map>
+#include <memory>
+#include <set>
+
 #include <valijson/adapters/nlohmann_json_adapter.hpp>
 #include <valijson/schema.hpp>
 #include <valijson/schema_parser.hpp>
 #include <valijson/validation_results.hpp>
 #include <valijson/validator.hpp>
-
-#include <map>
-#include <memory>
-#include <set>
 
 #include "server/embedded_spec.hpp"
 #include "solver/job_config.hpp"
@@ -34,9 +34,12 @@ const valijson::Schema& job_schema() {
 std::string escape_pointer_token(const std::string& token) {
   std::string out;
   for (char c : token) {
-    if (c == '~') out += "~0";
-    else if (c == '/') out += "~1";
-    else out += c;
+    if (c == '~')
+      out += "~0";
+    else if (c == '/')
+      out += "~1";
+    else
+      out += c;
   }
   return out;
 }
@@ -47,7 +50,8 @@ std::string pointer_from_context(const std::vector<std::string>& context) {
   for (const auto& part : context) {
     if (part == "<root>") continue;
     std::string token = part;
-    if (token.size() >= 2 && token.front() == '[' && token.back() == ']') token = token.substr(1, token.size() - 2);
+    if (token.size() >= 2 && token.front() == '[' && token.back() == ']')
+      token = token.substr(1, token.size() - 2);
     pointer.push_back('/');
     pointer += escape_pointer_token(token);
   }

@@ -8,8 +8,9 @@
 // Thread-safety: may be called from any thread (the parsed schema is built once).
 #pragma once
 
-#include <nlohmann/json.hpp>
 #include <vector>
+
+#include <nlohmann/json.hpp>
 
 #include "solver/errors.hpp"
 

@@ -1,13 +1,13 @@
 #include "server/daemon.hpp"
 
+#include <fstream>
+#include <stdexcept>
+#include <thread>
+
 #include <httplib.h>
 #include <signal.h>
 #include <spdlog/spdlog.h>
 #include <unistd.h>
-
-#include <fstream>
-#include <stdexcept>
-#include <thread>
 
 #include "server/http_api.hpp"
 
@@ -95,8 +95,10 @@ void Daemon::Impl::recover() {
     store->requeue(job.id, resume,
                    resume ? "daemon_restart: queued again, resumes from its checkpoint"
                           : "daemon_restart: queued again, no checkpoint, starts over");
-    append_job_log(paths.log, resume ? "daemon_restart: queued again (resume)" : "daemon_restart: queued again");
-    spdlog::info("job {}: interrupted by a daemon restart, queued again{}", job.id, resume ? " to resume" : "");
+    append_job_log(paths.log, resume ? "daemon_restart: queued again (resume)"
+                                     : "daemon_restart: queued again");
+    spdlog::info("job {}: interrupted by a daemon restart, queued again{}", job.id,
+                 resume ? " to resume" : "");
   }
 }
 
@@ -113,11 +115,13 @@ Daemon::Daemon(DaemonOptions options) : impl_(std::make_unique<Impl>()) {
   w.jobs_dir = d.jobs_dir;
   w.cancel_grace = d.options.cancel_grace;
   d.pool = std::make_unique<WorkerPool>(*d.store, w, [&d] { d.changes.notify(); });
-  d.context = std::make_unique<ApiContext>(
-      ApiContext{*d.store, *d.pool, d.options, d.tokens, d.changes, d.requests, d.jobs_dir, d.stopping});
+  d.context = std::make_unique<ApiContext>(ApiContext{
+      *d.store, *d.pool, d.options, d.tokens, d.changes, d.requests, d.jobs_dir, d.stopping});
   d.recover();
   const int threads = d.options.http_threads;
-  d.http.new_task_queue = [threads] { return new httplib::ThreadPool(static_cast<size_t>(threads)); };
+  d.http.new_task_queue = [threads] {
+    return new httplib::ThreadPool(static_cast<size_t>(threads));
+  };
   d.http.set_keep_alive_timeout(5);
   d.http.set_keep_alive_max_count(1000);  // pollers reuse their connection
   // Headers and body leave in two writes; without TCP_NODELAY Nagle's algorithm and the
@@ -126,22 +130,28 @@ Daemon::Daemon(DaemonOptions options) : impl_(std::make_unique<Impl>()) {
   install_routes(d.http, *d.context);
 }
 
-Daemon::~Daemon() { stop(); }
+Daemon::~Daemon() {
+  stop();
+}
 
 int Daemon::start() {
   auto& d = *impl_;
   const auto& o = d.options;
-  d.port = o.port == 0 ? d.http.bind_to_any_port(o.host) : (d.http.bind_to_port(o.host, o.port) ? o.port : -1);
-  if (d.port < 0) throw std::runtime_error("cannot listen on " + o.host + ":" + std::to_string(o.port));
+  d.port = o.port == 0 ? d.http.bind_to_any_port(o.host)
+                       : (d.http.bind_to_port(o.host, o.port) ? o.port : -1);
+  if (d.port < 0)
+    throw std::runtime_error("cannot listen on " + o.host + ":" + std::to_string(o.port));
   d.pool->start();
   d.http_thread = std::thread([&d] { d.http.listen_after_bind(); });
   d.started = true;
-  spdlog::info("listening on http://{}:{} ({} worker(s), data {}, auth {})", o.host, d.port, o.workers,
-               o.data_dir.string(), d.tokens.enabled() ? "on" : "off");
+  spdlog::info("listening on http://{}:{} ({} worker(s), data {}, auth {})", o.host, d.port,
+               o.workers, o.data_dir.string(), d.tokens.enabled() ? "on" : "off");
   return d.port;
 }
 
-int Daemon::port() const { return impl_->port; }
+int Daemon::port() const {
+  return impl_->port;
+}
 
 void Daemon::stop() {
   auto& d = *impl_;

@@ -20,9 +20,9 @@ namespace saltus::server {
 
 struct Limits {
   std::int64_t max_particles = 2'000'000;
-  double max_particle_steps = 1.0e12;          // particles x steps x realizations
-  std::size_t max_body_bytes = 1024 * 1024;    // POST /v1/jobs body
-  std::int64_t max_queued_jobs = 1000;         // beyond: 429
+  double max_particle_steps = 1.0e12;        // particles x steps x realizations
+  std::size_t max_body_bytes = 1024 * 1024;  // POST /v1/jobs body
+  std::int64_t max_queued_jobs = 1000;       // beyond: 429
 };
 
 struct DaemonOptions {

@@ -1,12 +1,12 @@
 #include "server/file_download.hpp"
 
-#include <fcntl.h>
-#include <sys/stat.h>
-#include <unistd.h>
-
 #include <charconv>
 #include <memory>
 #include <vector>
+
+#include <fcntl.h>
+#include <sys/stat.h>
+#include <unistd.h>
 
 #include "server/problem.hpp"
 
@@ -37,7 +37,8 @@ struct OpenFile {
 
 }  // namespace
 
-std::optional<ByteRange> parse_byte_range(const std::string& header, std::uint64_t size, bool& unsatisfiable) {
+std::optional<ByteRange> parse_byte_range(const std::string& header, std::uint64_t size,
+                                          bool& unsatisfiable) {
   unsatisfiable = false;
   const std::string value = trim(header);
   if (value.rfind("bytes=", 0) != 0) return std::nullopt;  // another unit: ignore Range
@@ -59,8 +60,10 @@ std::optional<ByteRange> parse_byte_range(const std::string& header, std::uint64
     return ByteRange{size - n, n};
   }
   if (!parse_u64(first_text, first)) return std::nullopt;
-  if (last_text.empty()) last = size == 0 ? 0 : size - 1;
-  else if (!parse_u64(last_text, last) || last < first) return std::nullopt;  // invalid: ignore
+  if (last_text.empty())
+    last = size == 0 ? 0 : size - 1;
+  else if (!parse_u64(last_text, last) || last < first)
+    return std::nullopt;  // invalid: ignore
   if (first >= size) {
     unsatisfiable = true;
     return std::nullopt;
@@ -80,8 +83,9 @@ std::string file_etag(const std::filesystem::path& path) {
   return buf;
 }
 
-void send_file(const httplib::Request& req, httplib::Response& res, const std::filesystem::path& path,
-               const std::string& content_type, const std::string& download_name) {
+void send_file(const httplib::Request& req, httplib::Response& res,
+               const std::filesystem::path& path, const std::string& content_type,
+               const std::string& download_name) {
   auto file = std::make_shared<OpenFile>();
   file->fd = ::open(path.c_str(), O_RDONLY | O_CLOEXEC);
   struct stat st {};
@@ -108,7 +112,8 @@ void send_file(const httplib::Request& req, httplib::Response& res, const std::f
   if (req.has_header("Range")) {
     // If-Range with a validator that no longer matches: the client's partial copy is of
     // another file; send the whole new one (RFC 9110 §13.1.5).
-    const bool if_range_ok = !req.has_header("If-Range") || req.get_header_value("If-Range") == etag;
+    const bool if_range_ok =
+        !req.has_header("If-Range") || req.get_header_value("If-Range") == etag;
     if (if_range_ok) {
       bool unsatisfiable = false;
       range = parse_byte_range(req.get_header_value("Range"), size, unsatisfiable);
@@ -125,8 +130,9 @@ void send_file(const httplib::Request& req, httplib::Response& res, const std::f
   const std::uint64_t length = range ? range->length : size;
   if (range) {
     res.status = 206;
-    res.set_header("Content-Range", "bytes " + std::to_string(first) + "-" + std::to_string(first + length - 1) +
-                                        "/" + std::to_string(size));
+    res.set_header("Content-Range", "bytes " + std::to_string(first) + "-" +
+                                        std::to_string(first + length - 1) + "/" +
+                                        std::to_string(size));
   } else {
     res.status = 200;
   }
@@ -134,14 +140,15 @@ void send_file(const httplib::Request& req, httplib::Response& res, const std::f
     res.set_content("", content_type);
     return;
   }
-  res.set_content_provider(
-      static_cast<size_t>(length), content_type,
-      [file, first](size_t offset, size_t want, httplib::DataSink& sink) {
-        std::vector<char> buffer(std::min<size_t>(want, 256 * 1024));
-        const ssize_t got = ::pread(file->fd, buffer.data(), buffer.size(), static_cast<off_t>(first + offset));
-        if (got <= 0) return false;  // the file shrank under us: abort the response
-        return sink.write(buffer.data(), static_cast<size_t>(got));
-      });
+  res.set_content_provider(static_cast<size_t>(length), content_type,
+                           [file, first](size_t offset, size_t want, httplib::DataSink& sink) {
+                             std::vector<char> buffer(std::min<size_t>(want, 256 * 1024));
+                             const ssize_t got = ::pread(file->fd, buffer.data(), buffer.size(),
+                                                         static_cast<off_t>(first + offset));
+                             if (got <= 0)
+                               return false;  // the file shrank under us: abort the response
+                             return sink.write(buffer.data(), static_cast<size_t>(got));
+                           });
 }
 
 }  // namespace saltus::server

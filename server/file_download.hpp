@@ -7,12 +7,12 @@
 // the body a second time.
 #pragma once
 
-#include <httplib.h>
-
 #include <cstdint>
 #include <filesystem>
 #include <optional>
 #include <string>
+
+#include <httplib.h>
 
 namespace saltus::server {
 
@@ -23,14 +23,16 @@ struct ByteRange {
 
 // The single range a Range header asks of a file of `size` bytes. `unsatisfiable` is set
 // for a well-formed range outside the file; nullopt with !unsatisfiable = serve it all.
-std::optional<ByteRange> parse_byte_range(const std::string& header, std::uint64_t size, bool& unsatisfiable);
+std::optional<ByteRange> parse_byte_range(const std::string& header, std::uint64_t size,
+                                          bool& unsatisfiable);
 
 // A strong validator for a file that is never rewritten in place: "<inode>-<size>-<mtime_ns>".
 std::string file_etag(const std::filesystem::path& path);
 
 // Answers 200/206/304/416 for `path` (which must exist), with Accept-Ranges, a strong ETag,
 // If-None-Match and If-Range. `download_name` non-empty adds Content-Disposition.
-void send_file(const httplib::Request& req, httplib::Response& res, const std::filesystem::path& path,
-               const std::string& content_type, const std::string& download_name);
+void send_file(const httplib::Request& req, httplib::Response& res,
+               const std::filesystem::path& path, const std::string& content_type,
+               const std::string& download_name);
 
 }  // namespace saltus::server

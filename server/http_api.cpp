@@ -1,12 +1,12 @@
 #include "server/http_api.hpp"
 
-#include <openssl/evp.h>
-#include <spdlog/spdlog.h>
-#include <sys/statvfs.h>
-
 #include <fstream>
 #include <random>
 #include <regex>
+
+#include <openssl/evp.h>
+#include <spdlog/spdlog.h>
+#include <sys/statvfs.h>
 
 #include "server/config_validation.hpp"
 #include "server/embedded_spec.hpp"
@@ -32,7 +32,8 @@ void ChangeNotifier::notify() {
   cv_.notify_all();
 }
 
-std::uint64_t ChangeNotifier::wait(std::uint64_t seen, std::chrono::steady_clock::time_point deadline) {
+std::uint64_t ChangeNotifier::wait(std::uint64_t seen,
+                                   std::chrono::steady_clock::time_point deadline) {
   std::unique_lock lock(mutex_);
   cv_.wait_until(lock, deadline, [&] { return closed_ || generation_ != seen; });
   return generation_;
@@ -80,8 +81,9 @@ std::string route_template(const std::string& path) {
   static const std::regex job_path(R"(^/v1/jobs/[^/]+(/[A-Za-z0-9_.]+)?$)");
   std::smatch m;
   if (std::regex_match(path, m, job_path)) return "/v1/jobs/{id}" + m[1].str();
-  static const std::set<std::string> fixed = {"/v1/jobs",   "/v1/scenes", "/v1/limits", "/v1/openapi.json",
-                                              "/healthz",   "/readyz",    "/metrics",   "/v1/job_config.schema.json"};
+  static const std::set<std::string> fixed = {
+      "/v1/jobs", "/v1/scenes", "/v1/limits", "/v1/openapi.json",
+      "/healthz", "/readyz",    "/metrics",   "/v1/job_config.schema.json"};
   return fixed.count(path) ? path : "other";
 }
 
@@ -110,7 +112,9 @@ std::string sha256_hex(const std::string& data) {
   return out;
 }
 
-json nullable_time(const std::string& t) { return t.empty() ? json(nullptr) : json(t); }
+json nullable_time(const std::string& t) {
+  return t.empty() ? json(nullptr) : json(t);
+}
 
 std::string weak_etag(const JobRecord& job) {
   return "W/\"" + job.id + "." + std::to_string(job.version) + "\"";
@@ -135,7 +139,8 @@ void not_found(httplib::Response& res, const std::string& id) {
 }
 
 // Validates the id of a /v1/jobs/{id} route and loads the job, answering 400/404 itself.
-std::optional<JobRecord> load_job(ApiContext& ctx, const httplib::Request& req, httplib::Response& res) {
+std::optional<JobRecord> load_job(ApiContext& ctx, const httplib::Request& req,
+                                  httplib::Response& res) {
   const std::string id = req.matches[1];
   if (!valid_job_id(id)) {
     send_problem(res, 400, "invalid-job-id", "Bad Request",
@@ -147,8 +152,8 @@ std::optional<JobRecord> load_job(ApiContext& ctx, const httplib::Request& req, 
   return job;
 }
 
-std::optional<long> int_param(const httplib::Request& req, const std::string& name, long min, long max,
-                              httplib::Response& res, bool& bad) {
+std::optional<long> int_param(const httplib::Request& req, const std::string& name, long min,
+                              long max, httplib::Response& res, bool& bad) {
   if (!req.has_param(name.c_str())) return std::nullopt;
   const std::string text = req.get_param_value(name.c_str());
   long value = 0;
@@ -157,9 +162,11 @@ std::optional<long> int_param(const httplib::Request& req, const std::string& na
   if (ok) value = std::stol(text);
   if (!ok || value < min || value > max) {
     bad = true;
-    send_problem(res, 400, "invalid-parameter", "Bad Request",
-                 name + " must be an integer from " + std::to_string(min) + " to " + std::to_string(max),
-                 {{"errors", json::array({{{"path", "?" + name}, {"message", "out of range or not an integer"}}})}});
+    send_problem(
+        res, 400, "invalid-parameter", "Bad Request",
+        name + " must be an integer from " + std::to_string(min) + " to " + std::to_string(max),
+        {{"errors",
+          json::array({{{"path", "?" + name}, {"message", "out of range or not an integer"}}})}});
     return std::nullopt;
   }
   return value;
@@ -176,7 +183,8 @@ std::string fmt_number(double x) {
 // An Idempotency-Key is an RFC 8941 sf-string ("..."); a bare token is accepted too.
 std::optional<std::string> parse_idempotency_key(const std::string& header) {
   std::string key = header;
-  if (key.size() >= 2 && key.front() == '"' && key.back() == '"') key = key.substr(1, key.size() - 2);
+  if (key.size() >= 2 && key.front() == '"' && key.back() == '"')
+    key = key.substr(1, key.size() - 2);
   if (key.empty() || key.size() > 255) return std::nullopt;
   for (char c : key)
     if (c < 0x20 || c > 0x7e || c == '"' || c == '\\') return std::nullopt;
@@ -197,8 +205,8 @@ void send_answer(httplib::Response& res, const Answer& a) {
   if (!a.location.empty()) res.set_header("Location", a.location);
 }
 
-Answer problem_answer(int status, const std::string& slug, const std::string& title, const std::string& detail,
-                      const json& extensions = json::object()) {
+Answer problem_answer(int status, const std::string& slug, const std::string& title,
+                      const std::string& detail, const json& extensions = json::object()) {
   json body = problem_document(status, slug, title, detail);
   for (const auto& [k, v] : extensions.items()) body[k] = v;
   return {status, body.dump(), "application/problem+json", {}};
@@ -213,7 +221,8 @@ Answer submit_job(ApiContext& ctx, const std::string& body, const std::string& o
   try {
     doc = json::parse(body);
   } catch (const json::parse_error& e) {
-    return problem_answer(400, "invalid-json", "Bad Request", std::string("the body is not JSON: ") + e.what());
+    return problem_answer(400, "invalid-json", "Bad Request",
+                          std::string("the body is not JSON: ") + e.what());
   }
   const auto errors = validate_job_document(doc);
   if (!errors.empty()) {
@@ -224,32 +233,43 @@ Answer submit_job(ApiContext& ctx, const std::string& body, const std::string& o
   const solver::JobConfig config = solver::job_config_from_json(doc);
   const solver::JobEstimate estimate = solver::estimate_job(config);
   const auto& limits = ctx.options.limits;
-  const bool has_bed = config.scene == solver::Scene::kBed || config.scene == solver::Scene::kSplash ||
+  const bool has_bed = config.scene == solver::Scene::kBed ||
+                       config.scene == solver::Scene::kSplash ||
                        config.scene == solver::Scene::kSaltation;
   if (estimate.particles > limits.max_particles) {
-    const std::string message = "needs about " + std::to_string(estimate.particles) +
-                                " particles, over the limit max_particles = " + std::to_string(limits.max_particles) +
-                                " by " + std::to_string(estimate.particles - limits.max_particles);
-    return problem_answer(422, "limit-exceeded", "Job over a limit", message,
-                          {{"limit", {{"name", "max_particles"}, {"value", limits.max_particles}, {"requested", estimate.particles}}},
-                           {"errors", json::array({{{"path", has_bed ? "/bed" : "/scene"}, {"message", message}}})}});
+    const std::string message =
+        "needs about " + std::to_string(estimate.particles) +
+        " particles, over the limit max_particles = " + std::to_string(limits.max_particles) +
+        " by " + std::to_string(estimate.particles - limits.max_particles);
+    return problem_answer(
+        422, "limit-exceeded", "Job over a limit", message,
+        {{"limit",
+          {{"name", "max_particles"},
+           {"value", limits.max_particles},
+           {"requested", estimate.particles}}},
+         {"errors", json::array({{{"path", has_bed ? "/bed" : "/scene"}, {"message", message}}})}});
   }
   if (estimate.particle_steps > limits.max_particle_steps) {
     const std::string message = "needs about " + fmt_number(estimate.particle_steps) +
                                 " particle-steps, over the limit max_particle_steps = " +
                                 fmt_number(limits.max_particle_steps) + " by " +
                                 fmt_number(estimate.particle_steps - limits.max_particle_steps);
-    return problem_answer(422, "limit-exceeded", "Job over a limit", message,
-                          {{"limit", {{"name", "max_particle_steps"}, {"value", limits.max_particle_steps}, {"requested", estimate.particle_steps}}},
-                           {"errors", json::array({{{"path", "/numerics/duration"}, {"message", message}}})}});
+    return problem_answer(
+        422, "limit-exceeded", "Job over a limit", message,
+        {{"limit",
+          {{"name", "max_particle_steps"},
+           {"value", limits.max_particle_steps},
+           {"requested", estimate.particle_steps}}},
+         {"errors", json::array({{{"path", "/numerics/duration"}, {"message", message}}})}});
   }
   const auto counts = ctx.store.count_by_state();
   if (counts.at(JobState::kQueued) >= limits.max_queued_jobs) {
     replayable = false;
-    Answer a = problem_answer(429, "queue-full", "Too Many Requests",
-                              "the queue holds " + std::to_string(counts.at(JobState::kQueued)) +
-                                  " jobs, the limit max_queued_jobs = " + std::to_string(limits.max_queued_jobs),
-                              {{"limit", {{"name", "max_queued_jobs"}, {"value", limits.max_queued_jobs}}}});
+    Answer a = problem_answer(
+        429, "queue-full", "Too Many Requests",
+        "the queue holds " + std::to_string(counts.at(JobState::kQueued)) +
+            " jobs, the limit max_queued_jobs = " + std::to_string(limits.max_queued_jobs),
+        {{"limit", {{"name", "max_queued_jobs"}, {"value", limits.max_queued_jobs}}}});
     return a;
   }
 
@@ -276,10 +296,11 @@ Answer submit_job(ApiContext& ctx, const std::string& body, const std::string& o
 
 void handle_submit(ApiContext& ctx, const httplib::Request& req, httplib::Response& res) {
   if (req.body.size() > ctx.options.limits.max_body_bytes) {
-    send_problem(res, 413, "body-too-large", "Content Too Large",
-                 "the body has " + std::to_string(req.body.size()) + " bytes, the limit max_body_bytes = " +
-                     std::to_string(ctx.options.limits.max_body_bytes),
-                 {{"limit", {{"name", "max_body_bytes"}, {"value", ctx.options.limits.max_body_bytes}}}});
+    send_problem(
+        res, 413, "body-too-large", "Content Too Large",
+        "the body has " + std::to_string(req.body.size()) + " bytes, the limit max_body_bytes = " +
+            std::to_string(ctx.options.limits.max_body_bytes),
+        {{"limit", {{"name", "max_body_bytes"}, {"value", ctx.options.limits.max_body_bytes}}}});
     return;
   }
   const std::string owner = req.get_header_value("X-Saltus-Owner");  // set by the auth pre-routing
@@ -289,7 +310,8 @@ void handle_submit(ApiContext& ctx, const httplib::Request& req, httplib::Respon
     send_answer(res, submit_job(ctx, req.body, owner, {}, replayable));
     return;
   }
-  const auto key = key_count == 1 ? parse_idempotency_key(req.get_header_value("Idempotency-Key")) : std::nullopt;
+  const auto key = key_count == 1 ? parse_idempotency_key(req.get_header_value("Idempotency-Key"))
+                                  : std::nullopt;
   if (!key) {
     send_problem(res, 400, "invalid-idempotency-key", "Bad Request",
                  "Idempotency-Key must be one quoted string of 1 to 255 printable characters");
@@ -311,7 +333,8 @@ void handle_submit(ApiContext& ctx, const httplib::Request& req, httplib::Respon
   }
   if (lookup.kind == Kind::kReplay) {
     const bool is_problem = lookup.status >= 400;
-    send_answer(res, {lookup.status, lookup.response, is_problem ? "application/problem+json" : "application/json",
+    send_answer(res, {lookup.status, lookup.response,
+                      is_problem ? "application/problem+json" : "application/json",
                       lookup.job_id.empty() ? "" : "/v1/jobs/" + lookup.job_id});
     res.set_header("Idempotent-Replayed", "true");
     return;
@@ -325,8 +348,10 @@ void handle_submit(ApiContext& ctx, const httplib::Request& req, httplib::Respon
     throw;
   }
   if (answer.status != 202) {  // 202 was stored with the job, in its transaction
-    if (replayable) ctx.store.complete_idempotent(scope, answer.status, answer.body);
-    else ctx.store.abandon_idempotent(scope);
+    if (replayable)
+      ctx.store.complete_idempotent(scope, answer.status, answer.body);
+    else
+      ctx.store.abandon_idempotent(scope);
   }
   send_answer(res, answer);
 }
@@ -346,7 +371,8 @@ void handle_get_job(ApiContext& ctx, const httplib::Request& req, httplib::Respo
     const auto deadline = std::chrono::steady_clock::now() + std::chrono::seconds(*wait);
     std::uint64_t generation = ctx.changes.generation();
     while (!ctx.stopping.load() && std::chrono::steady_clock::now() < deadline) {
-      const bool client_current = !req.has_header("If-None-Match") || etag_matches(req, weak_etag(*job));
+      const bool client_current =
+          !req.has_header("If-None-Match") || etag_matches(req, weak_etag(*job));
       if (!client_current || job->version != known) break;
       generation = ctx.changes.wait(generation, deadline);
       auto again = ctx.store.get(job->id);
@@ -370,8 +396,9 @@ void handle_list(ApiContext& ctx, const httplib::Request& req, httplib::Response
   if (req.has_param("state")) {
     filter.state = storage::parse_job_state(req.get_param_value("state"));
     if (!filter.state) {
-      send_problem(res, 400, "invalid-parameter", "Bad Request",
-                   "state must be one of queued, running, cancelling, succeeded, failed, cancelled");
+      send_problem(
+          res, 400, "invalid-parameter", "Bad Request",
+          "state must be one of queued, running, cancelling, succeeded, failed, cancelled");
       return;
     }
   }
@@ -417,14 +444,16 @@ void handle_delete(ApiContext& ctx, const httplib::Request& req, httplib::Respon
   auto job = load_job(ctx, req, res);
   if (!job) return;
   switch (ctx.store.remove(job->id)) {
-    case storage::RemoveResult::kNotFound: return not_found(res, job->id);
+    case storage::RemoveResult::kNotFound:
+      return not_found(res, job->id);
     case storage::RemoveResult::kNotTerminal:
       send_problem(res, 409, "job-not-finished", "Conflict",
                    "a " + std::string(storage::job_state_name(job->state)) +
                        " job cannot be deleted; cancel it first",
                    {{"state", storage::job_state_name(job->state)}});
       return;
-    case storage::RemoveResult::kRemoved: break;
+    case storage::RemoveResult::kRemoved:
+      break;
   }
   std::error_code ec;
   fs::remove_all(job_paths(ctx.jobs_dir, job->id).dir, ec);
@@ -449,7 +478,8 @@ void handle_summary(ApiContext& ctx, const httplib::Request& req, httplib::Respo
   try {
     summary = json::parse(in);
   } catch (const json::parse_error&) {
-    send_problem(res, 500, "summary-unreadable", "Internal Server Error", "the summary file is not JSON");
+    send_problem(res, 500, "summary-unreadable", "Internal Server Error",
+                 "the summary file is not JSON");
     return;
   }
   if (!summary.is_object()) summary = {{"value", summary}};
@@ -457,13 +487,15 @@ void handle_summary(ApiContext& ctx, const httplib::Request& req, httplib::Respo
   send_json(res, 200, summary);
 }
 
-void handle_artifact(ApiContext& ctx, const httplib::Request& req, httplib::Response& res, bool hdf5) {
+void handle_artifact(ApiContext& ctx, const httplib::Request& req, httplib::Response& res,
+                     bool hdf5) {
   auto job = load_job(ctx, req, res);
   if (!job) return;
   const JobPaths paths = job_paths(ctx.jobs_dir, job->id);
   const fs::path& file = hdf5 ? paths.result : paths.xmf;
   if (!storage::is_terminal(job->state)) {
-    send_problem(res, 409, "artifact-not-final", "Conflict", "the job has not finished; its result is still being written",
+    send_problem(res, 409, "artifact-not-final", "Conflict",
+                 "the job has not finished; its result is still being written",
                  {{"state", storage::job_state_name(job->state)}});
     return;
   }
@@ -473,7 +505,8 @@ void handle_artifact(ApiContext& ctx, const httplib::Request& req, httplib::Resp
                    "the job ended before its result was finalized; only a partial file exists",
                    {{"state", storage::job_state_name(job->state)}});
     } else {
-      send_problem(res, 404, "artifact-not-found", "Not Found", "the job has no " + file.filename().string());
+      send_problem(res, 404, "artifact-not-found", "Not Found",
+                   "the job has no " + file.filename().string());
     }
     return;
   }
@@ -499,16 +532,20 @@ std::string metrics_text(ApiContext& ctx) {
   const auto counts = ctx.store.count_by_state();
   std::string out = "# HELP saltus_jobs Jobs in the store, by state.\n# TYPE saltus_jobs gauge\n";
   for (const auto& [state, n] : counts)
-    out += "saltus_jobs{state=\"" + std::string(storage::job_state_name(state)) + "\"} " + std::to_string(n) + "\n";
+    out += "saltus_jobs{state=\"" + std::string(storage::job_state_name(state)) + "\"} " +
+           std::to_string(n) + "\n";
   out += "# HELP saltus_queue_depth Jobs waiting for a worker.\n# TYPE saltus_queue_depth gauge\n";
   out += "saltus_queue_depth " + std::to_string(counts.at(JobState::kQueued)) + "\n";
   out += "# HELP saltus_workers Worker slots.\n# TYPE saltus_workers gauge\n";
   out += "saltus_workers " + std::to_string(ctx.options.workers) + "\n";
   out += "# HELP saltus_workers_busy Workers running a job.\n# TYPE saltus_workers_busy gauge\n";
   out += "saltus_workers_busy " + std::to_string(ctx.pool.busy()) + "\n";
-  out += "# HELP saltus_particle_steps_per_second Estimated particle-steps per wall second of the running jobs.\n"
-         "# TYPE saltus_particle_steps_per_second gauge\n";
-  out += "saltus_particle_steps_per_second " + fmt_number(ctx.store.running_particle_steps_per_second()) + "\n";
+  out +=
+      "# HELP saltus_particle_steps_per_second Estimated particle-steps per wall second of the "
+      "running jobs.\n"
+      "# TYPE saltus_particle_steps_per_second gauge\n";
+  out += "saltus_particle_steps_per_second " +
+         fmt_number(ctx.store.running_particle_steps_per_second()) + "\n";
   out += "# HELP saltus_build_info The daemon's version.\n# TYPE saltus_build_info gauge\n";
   out += "saltus_build_info{version=\"" + std::string(solver::saltus_version()) + "\"} 1\n";
   out += ctx.requests.prometheus_text();
@@ -517,9 +554,10 @@ std::string metrics_text(ApiContext& ctx) {
 
 json scenes_json() {
   json scenes = json::array();
-  for (auto scene : {solver::Scene::kCollision, solver::Scene::kSettling, solver::Scene::kBed, solver::Scene::kSplash,
-                     solver::Scene::kSaltation}) {
-    scenes.push_back({{"name", solver::scene_name(scene)}, {"defaults", solver::to_json(solver::default_job_config(scene))}});
+  for (auto scene : {solver::Scene::kCollision, solver::Scene::kSettling, solver::Scene::kBed,
+                     solver::Scene::kSplash, solver::Scene::kSaltation}) {
+    scenes.push_back({{"name", solver::scene_name(scene)},
+                      {"defaults", solver::to_json(solver::default_job_config(scene))}});
   }
   return {{"scenes", scenes}};
 }
@@ -559,11 +597,15 @@ json job_to_json(const JobRecord& job) {
             {"finished_at", nullable_time(job.finished_at)},
             {"eta_seconds", job.eta_seconds ? json(*job.eta_seconds) : json(nullptr)},
             {"attempt", job.attempt},
-            {"error", job.error_code.empty() ? json(nullptr)
-                                             : json{{"code", job.error_code}, {"message", job.error_message}}},
+            {"error", job.error_code.empty()
+                          ? json(nullptr)
+                          : json{{"code", job.error_code}, {"message", job.error_message}}},
             {"config", config},
             {"links",
-             {{"self", self}, {"summary", self + "/summary"}, {"result", self + "/result.h5"}, {"log", self + "/log"}}}};
+             {{"self", self},
+              {"summary", self + "/summary"},
+              {"result", self + "/result.h5"},
+              {"log", self + "/log"}}}};
   return j;
 }
 
@@ -582,7 +624,8 @@ void install_routes(httplib::Server& http, ApiContext& ctx) {
     const auto who = ctx.tokens.authenticate(req.get_header_value("Authorization"));
     if (!who) {
       res.set_header("WWW-Authenticate", "Bearer realm=\"saltus\"");
-      send_problem(res, 401, "unauthorized", "Unauthorized", "this path needs Authorization: Bearer <token>");
+      send_problem(res, 401, "unauthorized", "Unauthorized",
+                   "this path needs Authorization: Bearer <token>");
       return httplib::Server::HandlerResponse::Handled;
     }
     const_cast<httplib::Request&>(req).headers.emplace("X-Saltus-Owner", *who);
@@ -597,7 +640,8 @@ void install_routes(httplib::Server& http, ApiContext& ctx) {
       spdlog::error("{} {}: job store: {}", req.method, req.path, e.what());
       res.headers.clear();
       res.set_header("Retry-After", "5");
-      send_problem(res, 503, "store-unavailable", "Service Unavailable", "the job store is not available");
+      send_problem(res, 503, "store-unavailable", "Service Unavailable",
+                   "the job store is not available");
       return;
     } catch (const std::exception& e) {
       what = e.what();
@@ -605,13 +649,15 @@ void install_routes(httplib::Server& http, ApiContext& ctx) {
     }
     spdlog::error("{} {}: {}", req.method, req.path, what);
     res.headers.clear();
-    send_problem(res, 500, "internal-error", "Internal Server Error", "the daemon failed to answer; see its log");
+    send_problem(res, 500, "internal-error", "Internal Server Error",
+                 "the daemon failed to answer; see its log");
   });
   // Bodies of errors that cpp-httplib makes itself (404 of no route, 413, 400 of a bad request).
   http.set_error_handler(httplib::Server::HandlerWithResponse([](Req, Res res) {
     if (!res.body.empty()) return httplib::Server::HandlerResponse::Unhandled;
     const std::string detail = res.status == 404 ? "no such resource" : status_title(res.status);
-    send_problem(res, res.status, res.status == 404 ? "not-found" : "http-" + std::to_string(res.status),
+    send_problem(res, res.status,
+                 res.status == 404 ? "not-found" : "http-" + std::to_string(res.status),
                  status_title(res.status), detail);
     return httplib::Server::HandlerResponse::Handled;
   }));
@@ -628,26 +674,33 @@ void install_routes(httplib::Server& http, ApiContext& ctx) {
     const bool ready = store_ok && disk_ok && !ctx.stopping.load();
     send_json(res, ready ? 200 : 503,
               {{"status", ready ? "ready" : "not_ready"},
-               {"checks", {{"store", store_ok}, {"disk", disk_ok}, {"accepting", !ctx.stopping.load()}}}});
+               {"checks",
+                {{"store", store_ok}, {"disk", disk_ok}, {"accepting", !ctx.stopping.load()}}}});
   });
-  http.Get("/metrics", [&ctx](Req, Res res) { res.set_content(metrics_text(ctx), "text/plain; version=0.0.4"); });
-  http.Get("/v1/openapi.json", [](Req, Res res) {
-    res.set_content(std::string(openapi_text()), "application/json");
+  http.Get("/metrics", [&ctx](Req, Res res) {
+    res.set_content(metrics_text(ctx), "text/plain; version=0.0.4");
   });
+  http.Get("/v1/openapi.json",
+           [](Req, Res res) { res.set_content(std::string(openapi_text()), "application/json"); });
   http.Get("/v1/job_config.schema.json", [](Req, Res res) {
     res.set_content(std::string(job_config_schema_text()), "application/schema+json");
   });
   http.Get("/v1/scenes", [](Req, Res res) { send_json(res, 200, scenes_json()); });
-  http.Get("/v1/limits", [&ctx](Req, Res res) { send_json(res, 200, limits_json(ctx.options.limits)); });
+  http.Get("/v1/limits",
+           [&ctx](Req, Res res) { send_json(res, 200, limits_json(ctx.options.limits)); });
 
   http.Post("/v1/jobs", [&ctx](Req req, Res res) { handle_submit(ctx, req, res); });
   http.Get("/v1/jobs", [&ctx](Req req, Res res) { handle_list(ctx, req, res); });
   http.Get(R"(/v1/jobs/([^/]+))", [&ctx](Req req, Res res) { handle_get_job(ctx, req, res); });
   http.Delete(R"(/v1/jobs/([^/]+))", [&ctx](Req req, Res res) { handle_delete(ctx, req, res); });
-  http.Post(R"(/v1/jobs/([^/]+)/cancel)", [&ctx](Req req, Res res) { handle_cancel(ctx, req, res); });
-  http.Get(R"(/v1/jobs/([^/]+)/summary)", [&ctx](Req req, Res res) { handle_summary(ctx, req, res); });
-  http.Get(R"(/v1/jobs/([^/]+)/result\.h5)", [&ctx](Req req, Res res) { handle_artifact(ctx, req, res, true); });
-  http.Get(R"(/v1/jobs/([^/]+)/result\.xmf)", [&ctx](Req req, Res res) { handle_artifact(ctx, req, res, false); });
+  http.Post(R"(/v1/jobs/([^/]+)/cancel)",
+            [&ctx](Req req, Res res) { handle_cancel(ctx, req, res); });
+  http.Get(R"(/v1/jobs/([^/]+)/summary)",
+           [&ctx](Req req, Res res) { handle_summary(ctx, req, res); });
+  http.Get(R"(/v1/jobs/([^/]+)/result\.h5)",
+           [&ctx](Req req, Res res) { handle_artifact(ctx, req, res, true); });
+  http.Get(R"(/v1/jobs/([^/]+)/result\.xmf)",
+           [&ctx](Req req, Res res) { handle_artifact(ctx, req, res, false); });
   http.Get(R"(/v1/jobs/([^/]+)/log)", [&ctx](Req req, Res res) { handle_log(ctx, req, res); });
 }
 

@@ -5,15 +5,15 @@
 // worker pool.
 #pragma once
 
-#include <httplib.h>
-
 #include <atomic>
 #include <condition_variable>
 #include <cstdint>
 #include <map>
 #include <mutex>
-#include <nlohmann/json.hpp>
 #include <string>
+
+#include <httplib.h>
+#include <nlohmann/json.hpp>
 
 #include "server/auth.hpp"
 #include "server/daemon.hpp"

@@ -1,6 +1,11 @@
 #include "server/worker_pool.hpp"
 
+#include <cstring>
+#include <fstream>
+#include <sstream>
+
 #include <fcntl.h>
+#include <nlohmann/json.hpp>
 #include <signal.h>
 #include <spdlog/spdlog.h>
 #include <sys/prctl.h>
@@ -8,11 +13,6 @@
 #include <sys/syscall.h>
 #include <sys/wait.h>
 #include <unistd.h>
-
-#include <cstring>
-#include <fstream>
-#include <nlohmann/json.hpp>
-#include <sstream>
 
 namespace saltus::server {
 
@@ -68,7 +68,8 @@ std::optional<storage::JobProgress> read_progress(const fs::path& file) {
     p.simulated_time = j.value("simulated_time", 0.0);
     p.step = j.value("step", std::int64_t{0});
     p.wall_seconds = j.value("wall_seconds", 0.0);
-    if (j.contains("eta_seconds") && j["eta_seconds"].is_number()) p.eta_seconds = j["eta_seconds"].get<double>();
+    if (j.contains("eta_seconds") && j["eta_seconds"].is_number())
+      p.eta_seconds = j["eta_seconds"].get<double>();
     return p;
   } catch (const std::exception&) {
     return std::nullopt;  // a torn or foreign file: keep the last good progress
@@ -83,7 +84,8 @@ pid_t spawn_child(const std::vector<std::string>& args, const fs::path& log) {
   for (const auto& a : args) argv.push_back(const_cast<char*>(a.c_str()));
   argv.push_back(nullptr);
   const int log_fd = ::open(log.c_str(), O_WRONLY | O_APPEND | O_CREAT | O_CLOEXEC, 0644);
-  if (log_fd < 0) throw std::runtime_error("cannot open job log " + log.string() + ": " + std::strerror(errno));
+  if (log_fd < 0)
+    throw std::runtime_error("cannot open job log " + log.string() + ": " + std::strerror(errno));
   const pid_t parent = ::getpid();
   const pid_t pid = ::fork();
   if (pid < 0) {
@@ -122,10 +124,13 @@ std::string signal_text(int sig) {
 
 }  // namespace
 
-WorkerPool::WorkerPool(storage::JobStore& store, WorkerOptions options, std::function<void()> on_change)
+WorkerPool::WorkerPool(storage::JobStore& store, WorkerOptions options,
+                       std::function<void()> on_change)
     : store_(store), options_(std::move(options)), on_change_(std::move(on_change)) {}
 
-WorkerPool::~WorkerPool() { shutdown(); }
+WorkerPool::~WorkerPool() {
+  shutdown();
+}
 
 void WorkerPool::start() {
   for (int i = 0; i < options_.workers; ++i) threads_.emplace_back([this] { worker_loop(); });
@@ -133,7 +138,8 @@ void WorkerPool::start() {
 
 void WorkerPool::wake() {
   std::lock_guard lock(mutex_);
-  ++wakeups_;  // counted, so a wake-up between a worker's look at the queue and its wait is not lost
+  ++wakeups_;  // counted, so a wake-up between a worker's look at the queue and its wait is not
+               // lost
   cv_.notify_all();
 }
 
@@ -202,8 +208,8 @@ void WorkerPool::run_job(storage::JobRecord job) {
   args.insert(args.end(), {paths.config.string(), "--out", paths.dir.string(), "--progress",
                            paths.progress.string(), "--quiet"});
   if (job.resume) args.push_back("--resume");
-  append_job_log(paths.log, "attempt " + std::to_string(job.attempt) + (job.resume ? " (resuming)" : "") +
-                                " started");
+  append_job_log(paths.log, "attempt " + std::to_string(job.attempt) +
+                                (job.resume ? " (resuming)" : "") + " started");
   const pid_t pid = spawn_child(args, paths.log);
   store_.set_pid(job.id, pid);
   spdlog::info("job {}: attempt {} started as process {}", job.id, job.attempt, pid);
@@ -231,7 +237,8 @@ void WorkerPool::run_job(storage::JobRecord job) {
     if ((cancel_requested || shutdown_requested) && !term_sent) {
       ::kill(-pid, SIGTERM);
       term_sent = clock::now();
-      append_job_log(paths.log, cancel_requested ? "cancel: SIGTERM sent" : "daemon stopping: SIGTERM sent");
+      append_job_log(paths.log,
+                     cancel_requested ? "cancel: SIGTERM sent" : "daemon stopping: SIGTERM sent");
     }
     if (term_sent && !kill_sent && clock::now() - *term_sent > options_.cancel_grace) {
       ::kill(-pid, SIGKILL);
@@ -239,7 +246,8 @@ void WorkerPool::run_job(storage::JobRecord job) {
       append_job_log(paths.log, "no exit within the grace period: SIGKILL sent");
     }
     std::unique_lock lock(mutex_);
-    cv_.wait_for(lock, options_.poll_interval, [&] { return cancel_requests_.count(job.id) > 0 || (stopping_ && !term_sent); });
+    cv_.wait_for(lock, options_.poll_interval,
+                 [&] { return cancel_requests_.count(job.id) > 0 || (stopping_ && !term_sent); });
   }
   publish_progress();
   {
@@ -247,33 +255,42 @@ void WorkerPool::run_job(storage::JobRecord job) {
     cancel_requests_.erase(job.id);
   }
   // A cancel may have been committed after our last look at the queue of requests.
-  if (auto now = store_.get(job.id); now && now->state == JobState::kCancelling) cancel_requested = true;
+  if (auto now = store_.get(job.id); now && now->state == JobState::kCancelling)
+    cancel_requested = true;
 
   const bool exited = WIFEXITED(status);
   const int code = exited ? WEXITSTATUS(status) : -1;
-  const std::string how = exited ? "exit status " + std::to_string(code) : signal_text(WTERMSIG(status));
+  const std::string how =
+      exited ? "exit status " + std::to_string(code) : signal_text(WTERMSIG(status));
   append_job_log(paths.log, "attempt " + std::to_string(job.attempt) + " ended: " + how);
   spdlog::info("job {}: process {} ended: {}", job.id, pid, how);
 
   if (exited && code == 0) {
-    if (fs::exists(paths.result)) store_.finish(job.id, JobState::kSucceeded, "", "");
-    else store_.finish(job.id, JobState::kFailed, "missing_result", "the run exited 0 but wrote no result.h5");
+    if (fs::exists(paths.result))
+      store_.finish(job.id, JobState::kSucceeded, "", "");
+    else
+      store_.finish(job.id, JobState::kFailed, "missing_result",
+                    "the run exited 0 but wrote no result.h5");
   } else if (cancel_requested) {
     store_.finish(job.id, JobState::kCancelled, "cancelled",
                   "cancelled while running (" + how + "); partial results are kept");
   } else if (shutdown_requested) {
     // Stopped for the daemon's shutdown: continue at the next start.
     const bool checkpointed = exited && code == 3;
-    store_.requeue(job.id, checkpointed || job.resume,
-                   checkpointed ? "daemon_shutdown: checkpointed, will resume" : "daemon_shutdown: " + how);
+    store_.requeue(
+        job.id, checkpointed || job.resume,
+        checkpointed ? "daemon_shutdown: checkpointed, will resume" : "daemon_shutdown: " + how);
   } else if (exited && code == 1) {
     const std::string why = last_log_line(paths.log);
-    store_.finish(job.id, JobState::kFailed, "simulation_failed", why.empty() ? "the run failed" : why);
+    store_.finish(job.id, JobState::kFailed, "simulation_failed",
+                  why.empty() ? "the run failed" : why);
   } else if (exited && code == 2) {
     const std::string why = last_log_line(paths.log);
-    store_.finish(job.id, JobState::kFailed, "invalid_config", why.empty() ? "the run refused its config" : why);
+    store_.finish(job.id, JobState::kFailed, "invalid_config",
+                  why.empty() ? "the run refused its config" : why);
   } else if (exited && code == 3) {
-    store_.finish(job.id, JobState::kFailed, "interrupted", "the run was stopped by a signal from outside the daemon");
+    store_.finish(job.id, JobState::kFailed, "interrupted",
+                  "the run was stopped by a signal from outside the daemon");
   } else if (!exited) {
     store_.finish(job.id, JobState::kFailed, "crashed", "the run process was killed by " + how);
   } else {

@@ -56,8 +56,8 @@ class WorkerPool {
   WorkerPool& operator=(const WorkerPool&) = delete;
 
   void start();
-  void wake();                          // a job was queued
-  void cancel(const std::string& id);   // the store already says cancelling
+  void wake();                         // a job was queued
+  void cancel(const std::string& id);  // the store already says cancelling
   // Stops taking jobs; running children get SIGTERM (then SIGKILL after the grace period);
   // jobs that stopped with a checkpoint go back to the queue with resume set. Joins.
   void shutdown();

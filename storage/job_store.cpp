@@ -1,21 +1,27 @@
 #include "storage/job_store.hpp"
 
-#include <sqlite3.h>
-
 #include <chrono>
 #include <cstdio>
 #include <ctime>
+
+#include <sqlite3.h>
 
 namespace saltus::storage {
 
 const char* job_state_name(JobState state) {
   switch (state) {
-    case JobState::kQueued: return "queued";
-    case JobState::kRunning: return "running";
-    case JobState::kCancelling: return "cancelling";
-    case JobState::kSucceeded: return "succeeded";
-    case JobState::kFailed: return "failed";
-    case JobState::kCancelled: return "cancelled";
+    case JobState::kQueued:
+      return "queued";
+    case JobState::kRunning:
+      return "running";
+    case JobState::kCancelling:
+      return "cancelling";
+    case JobState::kSucceeded:
+      return "succeeded";
+    case JobState::kFailed:
+      return "failed";
+    case JobState::kCancelled:
+      return "cancelled";
   }
   return "unknown";
 }
@@ -27,7 +33,8 @@ std::optional<JobState> parse_job_state(std::string_view name) {
 }
 
 bool is_terminal(JobState state) {
-  return state == JobState::kSucceeded || state == JobState::kFailed || state == JobState::kCancelled;
+  return state == JobState::kSucceeded || state == JobState::kFailed ||
+         state == JobState::kCancelled;
 }
 
 namespace {
@@ -112,8 +119,10 @@ class Statement {
     return *this;
   }
   Statement& bind(int i, std::optional<double> v) {
-    if (v) sqlite3_bind_double(stmt_, i, *v);
-    else sqlite3_bind_null(stmt_, i);
+    if (v)
+      sqlite3_bind_double(stmt_, i, *v);
+    else
+      sqlite3_bind_null(stmt_, i);
     return *this;
   }
   // True while a row is available.
@@ -125,7 +134,8 @@ class Statement {
   }
   std::string text(int c) const {
     const auto* p = sqlite3_column_text(stmt_, c);
-    return p ? std::string(reinterpret_cast<const char*>(p), sqlite3_column_bytes(stmt_, c)) : std::string();
+    return p ? std::string(reinterpret_cast<const char*>(p), sqlite3_column_bytes(stmt_, c))
+             : std::string();
   }
   std::int64_t integer(int c) const { return sqlite3_column_int64(stmt_, c); }
   double real(int c) const { return sqlite3_column_double(stmt_, c); }
@@ -198,18 +208,21 @@ JobRecord read_job(const Statement& s) {
 
 std::string JobStore::now() {
   const auto t = std::chrono::system_clock::now();
-  const auto ms = std::chrono::duration_cast<std::chrono::milliseconds>(t.time_since_epoch()).count();
+  const auto ms =
+      std::chrono::duration_cast<std::chrono::milliseconds>(t.time_since_epoch()).count();
   const std::time_t seconds = static_cast<std::time_t>(ms / 1000);
   std::tm utc{};
   gmtime_r(&seconds, &utc);
   char buf[96];
-  std::snprintf(buf, sizeof buf, "%04d-%02d-%02dT%02d:%02d:%02d.%03dZ", utc.tm_year + 1900, utc.tm_mon + 1,
-                utc.tm_mday, utc.tm_hour, utc.tm_min, utc.tm_sec, static_cast<int>(ms % 1000));
+  std::snprintf(buf, sizeof buf, "%04d-%02d-%02dT%02d:%02d:%02d.%03dZ", utc.tm_year + 1900,
+                utc.tm_mon + 1, utc.tm_mday, utc.tm_hour, utc.tm_min, utc.tm_sec,
+                static_cast<int>(ms % 1000));
   return buf;
 }
 
 JobStore::JobStore(const std::filesystem::path& database) {
-  if (sqlite3_open_v2(database.c_str(), &db_, SQLITE_OPEN_READWRITE | SQLITE_OPEN_CREATE | SQLITE_OPEN_FULLMUTEX,
+  if (sqlite3_open_v2(database.c_str(), &db_,
+                      SQLITE_OPEN_READWRITE | SQLITE_OPEN_CREATE | SQLITE_OPEN_FULLMUTEX,
                       nullptr) != SQLITE_OK) {
     std::string message = db_ ? sqlite3_errmsg(db_) : "out of memory";
     sqlite3_close(db_);
@@ -230,7 +243,9 @@ JobStore::JobStore(const std::filesystem::path& database) {
   }
 }
 
-JobStore::~JobStore() { sqlite3_close(db_); }
+JobStore::~JobStore() {
+  sqlite3_close(db_);
+}
 
 void JobStore::exec(const char* sql) const {
   char* err = nullptr;
@@ -247,19 +262,25 @@ void JobStore::add_event(const std::string& id, JobState state, const std::strin
   s.step();
 }
 
-void JobStore::create(const JobRecord& job, const std::string& idempotency_scope, int response_status,
-                      const std::string& response_body) {
+void JobStore::create(const JobRecord& job, const std::string& idempotency_scope,
+                      int response_status, const std::string& response_body) {
   std::lock_guard lock(mutex_);
   Transaction tx(db_);
   Statement s(db_,
-              "INSERT INTO jobs(id, name, scene, state, created_at, config_json, particles, particle_steps, owner) "
+              "INSERT INTO jobs(id, name, scene, state, created_at, config_json, particles, "
+              "particle_steps, owner) "
               "VALUES (?, ?, ?, 'queued', ?, ?, ?, ?, ?)");
-  s.bind(1, job.id).bind(2, job.name).bind(3, job.scene).bind(4, job.created_at).bind(5, job.config_json);
+  s.bind(1, job.id)
+      .bind(2, job.name)
+      .bind(3, job.scene)
+      .bind(4, job.created_at)
+      .bind(5, job.config_json);
   s.bind(6, job.particles).bind(7, job.particle_steps).bind(8, job.owner);
   s.step();
   add_event(job.id, JobState::kQueued, "submitted");
   if (!idempotency_scope.empty()) {
-    Statement k(db_, "UPDATE idempotency SET job_id = ?, status = ?, response = ? WHERE scope_key = ?");
+    Statement k(db_,
+                "UPDATE idempotency SET job_id = ?, status = ?, response = ? WHERE scope_key = ?");
     k.bind(1, job.id).bind(2, response_status).bind(3, response_body).bind(4, idempotency_scope);
     k.step();
   }
@@ -280,9 +301,10 @@ std::optional<JobRecord> JobStore::get(const std::string& id) const {
 
 std::vector<JobRecord> JobStore::list(const JobFilter& filter) const {
   std::lock_guard lock(mutex_);
-  std::string sql = std::string("SELECT ") + kJobColumns +
-                    " FROM jobs WHERE (?1 = '' OR state = ?1) AND (?2 = '' OR scene = ?2) AND seq < ?3 "
-                    "ORDER BY seq DESC LIMIT ?4";
+  std::string sql =
+      std::string("SELECT ") + kJobColumns +
+      " FROM jobs WHERE (?1 = '' OR state = ?1) AND (?2 = '' OR scene = ?2) AND seq < ?3 "
+      "ORDER BY seq DESC LIMIT ?4";
   Statement s(db_, sql.c_str());
   s.bind(1, filter.state ? job_state_name(*filter.state) : "");
   s.bind(2, filter.scene.value_or(""));
@@ -298,7 +320,8 @@ std::vector<JobEvent> JobStore::events(const std::string& id) const {
   Statement s(db_, "SELECT at, state, detail FROM job_events WHERE job_id = ? ORDER BY event");
   s.bind(1, id);
   std::vector<JobEvent> out;
-  while (s.step()) out.push_back({s.text(0), parse_job_state(s.text(1)).value_or(JobState::kFailed), s.text(2)});
+  while (s.step())
+    out.push_back({s.text(0), parse_job_state(s.text(1)).value_or(JobState::kFailed), s.text(2)});
   return out;
 }
 
@@ -332,9 +355,10 @@ std::optional<JobRecord> JobStore::claim_next() {
     id = s.text(0);
   }
   {
-    Statement s(db_,
-                "UPDATE jobs SET state = 'running', attempt = attempt + 1, version = version + 1, "
-                "started_at = CASE WHEN started_at = '' THEN ? ELSE started_at END, pid = 0 WHERE id = ?");
+    Statement s(
+        db_,
+        "UPDATE jobs SET state = 'running', attempt = attempt + 1, version = version + 1, "
+        "started_at = CASE WHEN started_at = '' THEN ? ELSE started_at END, pid = 0 WHERE id = ?");
     s.bind(1, now()).bind(2, id);
     s.step();
   }
@@ -355,7 +379,8 @@ bool JobStore::update_progress(const std::string& id, const JobProgress& p) {
   std::lock_guard lock(mutex_);
   // The fraction never goes backwards within an attempt (a resumed run reports its own).
   Statement s(db_,
-              "UPDATE jobs SET progress = MAX(progress, ?1), simulated_time = ?2, step = ?3, eta_seconds = ?4, "
+              "UPDATE jobs SET progress = MAX(progress, ?1), simulated_time = ?2, step = ?3, "
+              "eta_seconds = ?4, "
               "wall_seconds = ?5, version = version + 1 "
               "WHERE id = ?6 AND state IN ('running', 'cancelling') AND "
               "(progress < ?1 OR simulated_time <> ?2 OR step <> ?3 OR eta_seconds IS NOT ?4)");
@@ -370,10 +395,11 @@ JobRecord JobStore::finish(const std::string& id, JobState state, const std::str
   std::lock_guard lock(mutex_);
   Transaction tx(db_);
   {
-    Statement s(db_,
-                "UPDATE jobs SET state = ?, error_code = ?, error_message = ?, finished_at = ?, pid = 0, "
-                "eta_seconds = NULL, resume = 0, version = version + 1, "
-                "progress = CASE WHEN ? = 'succeeded' THEN 1.0 ELSE progress END WHERE id = ?");
+    Statement s(
+        db_,
+        "UPDATE jobs SET state = ?, error_code = ?, error_message = ?, finished_at = ?, pid = 0, "
+        "eta_seconds = NULL, resume = 0, version = version + 1, "
+        "progress = CASE WHEN ? = 'succeeded' THEN 1.0 ELSE progress END WHERE id = ?");
     s.bind(1, job_state_name(state)).bind(2, code).bind(3, message).bind(4, now());
     s.bind(5, job_state_name(state)).bind(6, id);
     s.step();
@@ -391,10 +417,11 @@ std::optional<JobRecord> JobStore::request_cancel(const std::string& id) {
   auto job = get_locked(id);
   if (!job) return std::nullopt;
   if (job->state == JobState::kQueued) {
-    Statement s(db_,
-                "UPDATE jobs SET state = 'cancelled', finished_at = ?, error_code = 'cancelled', "
-                "error_message = 'cancelled before it started', eta_seconds = NULL, version = version + 1 "
-                "WHERE id = ?");
+    Statement s(
+        db_,
+        "UPDATE jobs SET state = 'cancelled', finished_at = ?, error_code = 'cancelled', "
+        "error_message = 'cancelled before it started', eta_seconds = NULL, version = version + 1 "
+        "WHERE id = ?");
     s.bind(1, now()).bind(2, id);
     s.step();
     add_event(id, JobState::kCancelled, "cancelled while queued");
@@ -415,7 +442,8 @@ void JobStore::requeue(const std::string& id, bool resume, const std::string& re
   std::lock_guard lock(mutex_);
   Transaction tx(db_);
   Statement s(db_,
-              "UPDATE jobs SET state = 'queued', resume = ?, pid = 0, eta_seconds = NULL, version = version + 1 "
+              "UPDATE jobs SET state = 'queued', resume = ?, pid = 0, eta_seconds = NULL, version "
+              "= version + 1 "
               "WHERE id = ?");
   s.bind(1, resume ? 1 : 0).bind(2, id);
   s.step();
@@ -459,8 +487,8 @@ bool JobStore::writable() {
   }
 }
 
-IdempotencyLookup JobStore::begin_idempotent(const std::string& scope_key, const std::string& body_sha256,
-                                             int stale_seconds) {
+IdempotencyLookup JobStore::begin_idempotent(const std::string& scope_key,
+                                             const std::string& body_sha256, int stale_seconds) {
   std::lock_guard lock(mutex_);
   Transaction tx(db_);
   const std::int64_t t = now_ms();
@@ -472,15 +500,19 @@ IdempotencyLookup JobStore::begin_idempotent(const std::string& scope_key, const
   IdempotencyLookup out;
   bool known = false;
   {
-    Statement s(db_, "SELECT body_sha256, job_id, status, response, created_ms FROM idempotency WHERE scope_key = ?");
+    Statement s(db_,
+                "SELECT body_sha256, job_id, status, response, created_ms FROM idempotency WHERE "
+                "scope_key = ?");
     s.bind(1, scope_key);
     if (s.step()) {
       const bool pending = s.integer(2) == 0;
       const bool stale = pending && s.integer(4) < t - 1000LL * stale_seconds;
       if (!stale) {
         known = true;
-        if (s.text(0) != body_sha256) out.kind = IdempotencyLookup::Kind::kMismatch;
-        else if (pending) out.kind = IdempotencyLookup::Kind::kInFlight;
+        if (s.text(0) != body_sha256)
+          out.kind = IdempotencyLookup::Kind::kMismatch;
+        else if (pending)
+          out.kind = IdempotencyLookup::Kind::kInFlight;
         else {
           out.kind = IdempotencyLookup::Kind::kReplay;
           out.job_id = s.text(1);
@@ -495,7 +527,8 @@ IdempotencyLookup JobStore::begin_idempotent(const std::string& scope_key, const
     return out;
   }
   Statement ins(db_,
-                "INSERT OR REPLACE INTO idempotency(scope_key, body_sha256, job_id, status, response, created_ms) "
+                "INSERT OR REPLACE INTO idempotency(scope_key, body_sha256, job_id, status, "
+                "response, created_ms) "
                 "VALUES (?, ?, '', 0, '', ?)");
   ins.bind(1, scope_key).bind(2, body_sha256).bind(3, t);
   ins.step();
@@ -503,7 +536,8 @@ IdempotencyLookup JobStore::begin_idempotent(const std::string& scope_key, const
   return out;
 }
 
-void JobStore::complete_idempotent(const std::string& scope_key, int status, const std::string& body) {
+void JobStore::complete_idempotent(const std::string& scope_key, int status,
+                                   const std::string& body) {
   std::lock_guard lock(mutex_);
   Statement s(db_, "UPDATE idempotency SET status = ?, response = ? WHERE scope_key = ?");
   s.bind(1, status).bind(2, body).bind(3, scope_key);

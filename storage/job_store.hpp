@@ -30,9 +30,9 @@ enum class JobState { kQueued, kRunning, kCancelling, kSucceeded, kFailed, kCanc
 const char* job_state_name(JobState state);
 std::optional<JobState> parse_job_state(std::string_view name);
 bool is_terminal(JobState state);
-inline constexpr JobState kAllJobStates[] = {JobState::kQueued,    JobState::kRunning,
+inline constexpr JobState kAllJobStates[] = {JobState::kQueued,     JobState::kRunning,
                                              JobState::kCancelling, JobState::kSucceeded,
-                                             JobState::kFailed,    JobState::kCancelled};
+                                             JobState::kFailed,     JobState::kCancelled};
 
 class StoreError : public std::runtime_error {
  public:
@@ -49,20 +49,20 @@ struct JobRecord {
   double simulated_time = 0.0;  // s
   std::int64_t step = 0;
   std::optional<double> eta_seconds;
-  std::string created_at;   // RFC 3339 UTC; empty = not yet
+  std::string created_at;  // RFC 3339 UTC; empty = not yet
   std::string started_at;
   std::string finished_at;
-  std::string error_code;   // empty = no error
+  std::string error_code;  // empty = no error
   std::string error_message;
-  std::string config_json;  // the config with every default filled in
-  std::int64_t particles = 0;      // estimate at submission
-  double particle_steps = 0.0;     // estimate at submission
-  double wall_seconds = 0.0;       // of the current attempt, from the child's progress
-  std::int64_t version = 1;        // bumped by every change
-  int attempt = 0;                 // child processes started so far
-  bool resume = false;             // the next attempt continues from a checkpoint
-  std::int64_t pid = 0;            // child process of the current attempt, 0 = none
-  std::string owner;               // who submitted (a token fingerprint), "" = anonymous
+  std::string config_json;      // the config with every default filled in
+  std::int64_t particles = 0;   // estimate at submission
+  double particle_steps = 0.0;  // estimate at submission
+  double wall_seconds = 0.0;    // of the current attempt, from the child's progress
+  std::int64_t version = 1;     // bumped by every change
+  int attempt = 0;              // child processes started so far
+  bool resume = false;          // the next attempt continues from a checkpoint
+  std::int64_t pid = 0;         // child process of the current attempt, 0 = none
+  std::string owner;            // who submitted (a token fingerprint), "" = anonymous
 };
 
 struct JobEvent {

@@ -1,11 +1,11 @@
 // `saltus submit | status | wait | fetch` against a real daemon (in-process, port 0, with
 // the stand-in run of tests/server/test_support.hpp).
-#include <sys/wait.h>
-
 #include <cstdio>
 
-#include "server/http_api.hpp"
 #include "tests/server/test_support.hpp"
+#include <sys/wait.h>
+
+#include "server/http_api.hpp"
 
 namespace saltus::testing {
 namespace {
@@ -61,9 +61,10 @@ TEST(ClientCommands, FetchResumesAPartialDownload) {
   fs::create_directories(out);
   // A download broken off after 1000 bytes, with the ETag it was started under.
   write_text(out / (id + ".h5.part"), file.substr(0, 1000));
-  write_text(out / (id + ".h5.part.etag"), s.client->Get(("/v1/jobs/" + id + "/result.h5").c_str())->get_header_value("ETag"));
-  const Output fetched = run_saltus("fetch " + id + " --out " + out.string() + " --server http://127.0.0.1:" +
-                                    std::to_string(s.port));
+  write_text(out / (id + ".h5.part.etag"),
+             s.client->Get(("/v1/jobs/" + id + "/result.h5").c_str())->get_header_value("ETag"));
+  const Output fetched = run_saltus("fetch " + id + " --out " + out.string() +
+                                    " --server http://127.0.0.1:" + std::to_string(s.port));
   ASSERT_EQ(fetched.status, 0) << fetched.text;
   EXPECT_EQ(read_text(out / (id + ".h5")), file);
 }
@@ -74,10 +75,12 @@ TEST(ClientCommands, InvalidConfigAndFailedJobSetTheExitStatus) {
   write_text(s.dir.path() / "bad.json", R"({"scene": "collision", "material": {"cohesion": -1}})");
   const Output refused = run_saltus("submit " + (s.dir.path() / "bad.json").string() + server);
   EXPECT_EQ(refused.status, 2) << refused.text;
-  EXPECT_NE(refused.text.find("/material/cohesion: must be >= 0"), std::string::npos) << refused.text;
+  EXPECT_NE(refused.text.find("/material/cohesion: must be >= 0"), std::string::npos)
+      << refused.text;
 
   write_text(s.dir.path() / "fail.json", R"({"scene": "collision", "name": "fail"})");
-  const Output failed = run_saltus("submit --wait " + (s.dir.path() / "fail.json").string() + server);
+  const Output failed =
+      run_saltus("submit --wait " + (s.dir.path() / "fail.json").string() + server);
   EXPECT_EQ(failed.status, 1) << failed.text;
   EXPECT_NE(failed.text.find("simulation_failed"), std::string::npos) << failed.text;
 

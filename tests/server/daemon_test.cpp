@@ -1,11 +1,10 @@
 // The daemon against its contract (shared/contract.md, issue 6): a real server on
 // 127.0.0.1 port 0, a real httplib::Client, a real SQLite file and real result files
 // written by a stand-in child (test_support.hpp), plus one run of the real `saltus run`.
-#include "tests/server/test_support.hpp"
-
-#include <sys/wait.h>
-
 #include <set>
+
+#include "tests/server/test_support.hpp"
+#include <sys/wait.h>
 
 #include "server/auth.hpp"
 #include "server/config_validation.hpp"
@@ -31,7 +30,8 @@ TEST(Service, HealthReadinessMetricsAndDocuments) {
   EXPECT_EQ(json::parse(openapi->body).value("openapi", ""), "3.0.3");
   auto schema = s.client->Get("/v1/job_config.schema.json");
   ASSERT_TRUE(schema);
-  EXPECT_EQ(json::parse(schema->body).value("$schema", ""), "http://json-schema.org/draft-07/schema#");
+  EXPECT_EQ(json::parse(schema->body).value("$schema", ""),
+            "http://json-schema.org/draft-07/schema#");
 
   auto scenes = s.client->Get("/v1/scenes");
   ASSERT_TRUE(scenes);
@@ -45,7 +45,8 @@ TEST(Service, HealthReadinessMetricsAndDocuments) {
   s.submit_ok({{"scene", "collision"}});
   // Requests are counted once answered (cpp-httplib's logger runs after the write).
   std::string body, content_type;
-  const std::string posted = "saltus_http_requests_total{method=\"POST\",route=\"/v1/jobs\",code=\"202\"} 1";
+  const std::string posted =
+      "saltus_http_requests_total{method=\"POST\",route=\"/v1/jobs\",code=\"202\"} 1";
   eventually(
       [&] {
         auto metrics = s.client->Get("/metrics");
@@ -56,8 +57,9 @@ TEST(Service, HealthReadinessMetricsAndDocuments) {
       },
       std::chrono::seconds(5));
   EXPECT_NE(content_type.find("text/plain"), std::string::npos);
-  for (const char* series : {"saltus_jobs{state=\"queued\"}", "saltus_queue_depth ", "saltus_particle_steps_per_second ",
-                             "saltus_workers_busy ", posted.c_str()})
+  for (const char* series :
+       {"saltus_jobs{state=\"queued\"}", "saltus_queue_depth ", "saltus_particle_steps_per_second ",
+        "saltus_workers_busy ", posted.c_str()})
     EXPECT_NE(body.find(series), std::string::npos) << series << "\n" << body;
 }
 
@@ -107,7 +109,8 @@ TEST(Jobs, SubmitPollSummaryDownloadAndRangeResume) {
   EXPECT_EQ(rest->get_header_value("Content-Range"), "bytes 123457-299999/300000");
   EXPECT_EQ(file.substr(0, 123457) + rest->body, file);
 
-  auto middle = s.client->Get(("/v1/jobs/" + id + "/result.h5").c_str(), {{"Range", "bytes=1000-1999"}});
+  auto middle =
+      s.client->Get(("/v1/jobs/" + id + "/result.h5").c_str(), {{"Range", "bytes=1000-1999"}});
   ASSERT_TRUE(middle);
   EXPECT_EQ(middle->status, 206);
   EXPECT_EQ(middle->body, file.substr(1000, 1000));
@@ -116,7 +119,8 @@ TEST(Jobs, SubmitPollSummaryDownloadAndRangeResume) {
   EXPECT_EQ(suffix->status, 206);
   EXPECT_EQ(suffix->body, file.substr(file.size() - 100));
 
-  auto beyond = s.client->Get(("/v1/jobs/" + id + "/result.h5").c_str(), {{"Range", "bytes=400000-400010"}});
+  auto beyond =
+      s.client->Get(("/v1/jobs/" + id + "/result.h5").c_str(), {{"Range", "bytes=400000-400010"}});
   ASSERT_TRUE(beyond);
   EXPECT_EQ(beyond->status, 416);
   EXPECT_EQ(beyond->get_header_value("Content-Range"), "bytes */300000");
@@ -127,7 +131,8 @@ TEST(Jobs, SubmitPollSummaryDownloadAndRangeResume) {
   ASSERT_TRUE(stale);
   EXPECT_EQ(stale->status, 200);
   EXPECT_EQ(stale->body.size(), file.size());
-  auto unchanged = s.client->Get(("/v1/jobs/" + id + "/result.h5").c_str(), {{"If-None-Match", etag}});
+  auto unchanged =
+      s.client->Get(("/v1/jobs/" + id + "/result.h5").c_str(), {{"If-None-Match", etag}});
   ASSERT_TRUE(unchanged);
   EXPECT_EQ(unchanged->status, 304);
 
@@ -159,7 +164,8 @@ TEST(Jobs, StatusHasWeakEtagAnswers304AndLongPollsForAChange) {
   // Progress rewrites the version about every 0.25 s, so compare within one version.
   auto same = s.client->Get(("/v1/jobs/" + id).c_str(), {{"If-None-Match", etag}});
   ASSERT_TRUE(same);
-  EXPECT_TRUE(same->status == 304 || (same->status == 200 && same->get_header_value("ETag") != etag));
+  EXPECT_TRUE(same->status == 304 ||
+              (same->status == 200 && same->get_header_value("ETag") != etag));
   if (same->status == 304) {
     EXPECT_TRUE(same->body.empty());
   }
@@ -173,7 +179,8 @@ TEST(Jobs, StatusHasWeakEtagAnswers304AndLongPollsForAChange) {
   auto latest = s.client->Get(("/v1/jobs/" + id).c_str());
   ASSERT_TRUE(latest);
   const auto start = std::chrono::steady_clock::now();
-  auto polled = s.client->Get(("/v1/jobs/" + id + "?wait=20").c_str(), {{"If-None-Match", latest->get_header_value("ETag")}});
+  auto polled = s.client->Get(("/v1/jobs/" + id + "?wait=20").c_str(),
+                              {{"If-None-Match", latest->get_header_value("ETag")}});
   const auto waited = std::chrono::steady_clock::now() - start;
   canceller.join();
   ASSERT_TRUE(polled);
@@ -197,11 +204,23 @@ struct InvalidCase {
 TEST(Validation, InvalidConfigsGetProblemDetailsWithPointers) {
   TestServer s([](auto& o) { o.limits.max_particles = 1000; });
   const std::vector<InvalidCase> cases = {
-      {"wrong type", {{"scene", "splash"}, {"material", {{"density", "heavy"}}}}, 422, "/material/density"},
+      {"wrong type",
+       {{"scene", "splash"}, {"material", {{"density", "heavy"}}}},
+       422,
+       "/material/density"},
       {"unknown key", {{"scene", "splash"}, {"colour", "red"}}, 422, "/colour"},
-      {"nested unknown key", {{"scene", "splash"}, {"numerics", {{"timestep", 1e-6}}}}, 422, "/numerics/timestep"},
-      {"negative cohesion", {{"scene", "splash"}, {"material", {{"cohesion", -1e-9}}}}, 422, "/material/cohesion"},
-      {"time step above the stability limit", {{"scene", "splash"}, {"numerics", {{"time_step", 1e-3}}}}, 422, "/numerics/time_step"},
+      {"nested unknown key",
+       {{"scene", "splash"}, {"numerics", {{"timestep", 1e-6}}}},
+       422,
+       "/numerics/timestep"},
+      {"negative cohesion",
+       {{"scene", "splash"}, {"material", {{"cohesion", -1e-9}}}},
+       422,
+       "/material/cohesion"},
+      {"time step above the stability limit",
+       {{"scene", "splash"}, {"numerics", {{"time_step", 1e-3}}}},
+       422,
+       "/numerics/time_step"},
       {"missing scene", {{"seed", 3}}, 422, "/scene"},
       {"unknown scene", {{"scene", "dune"}}, 422, "/scene"},
       {"over the particle limit", {{"scene", "saltation"}}, 422, "/bed"},
@@ -241,24 +260,25 @@ TEST(Validation, SchemaAcceptsExactlyTheKeysOfTheTypedConfig) {
   // Every key the typed parser writes back (to_json) passes the schema, for every scene...
   for (const char* scene : {"collision", "settling", "bed", "splash", "saltation"}) {
     SCOPED_TRACE(scene);
-    const json defaults = solver::to_json(solver::default_job_config(solver::job_config_from_json({{"scene", scene}}).scene));
+    const json defaults = solver::to_json(
+        solver::default_job_config(solver::job_config_from_json({{"scene", scene}}).scene));
     EXPECT_TRUE(server::validate_job_document(defaults).empty());
   }
   // ...and every key the schema knows is one the typed parser reads.
   const json schema = json::parse(server::job_config_schema_text());
   const json defaults = solver::to_json(solver::default_job_config(solver::Scene::kSplash));
-  std::function<void(const json&, const json&, const std::string&)> same_keys = [&](const json& sch, const json& doc,
-                                                                                  const std::string& path) {
-    ASSERT_TRUE(doc.is_object()) << path;
-    EXPECT_EQ(sch.value("additionalProperties", true), false) << path;
-    std::set<std::string> schema_keys, doc_keys;
-    for (const auto& [k, v] : sch["properties"].items()) {
-      schema_keys.insert(k);
-      if (v.value("type", json()) == "object") same_keys(v, doc[k], path + "/" + k);
-    }
-    for (const auto& [k, v] : doc.items()) doc_keys.insert(k);
-    EXPECT_EQ(schema_keys, doc_keys) << path;
-  };
+  std::function<void(const json&, const json&, const std::string&)> same_keys =
+      [&](const json& sch, const json& doc, const std::string& path) {
+        ASSERT_TRUE(doc.is_object()) << path;
+        EXPECT_EQ(sch.value("additionalProperties", true), false) << path;
+        std::set<std::string> schema_keys, doc_keys;
+        for (const auto& [k, v] : sch["properties"].items()) {
+          schema_keys.insert(k);
+          if (v.value("type", json()) == "object") same_keys(v, doc[k], path + "/" + k);
+        }
+        for (const auto& [k, v] : doc.items()) doc_keys.insert(k);
+        EXPECT_EQ(schema_keys, doc_keys) << path;
+      };
   same_keys(schema, defaults, "");
 }
 
@@ -275,7 +295,8 @@ TEST(Idempotency, ReplaysTheFirstAnswerAndRefusesAnotherBody) {
   EXPECT_EQ(again->get_header_value("Location"), first->get_header_value("Location"));
   EXPECT_EQ(again->get_header_value("Idempotent-Replayed"), "true");
 
-  auto other_body = s.submit({{"scene", "collision"}, {"seed", 8}}, {{"Idempotency-Key", "\"key-1\""}});
+  auto other_body =
+      s.submit({{"scene", "collision"}, {"seed", 8}}, {{"Idempotency-Key", "\"key-1\""}});
   ASSERT_TRUE(other_body);
   EXPECT_EQ(other_body->status, 422);
   EXPECT_EQ(json::parse(other_body->body)["type"], "urn:saltus:problem:idempotency-key-reused");
@@ -298,7 +319,8 @@ TEST(Jobs, CancelOfAQueuedAndOfARunningJobKeepsPartialResults) {
   const std::string running = s.submit_ok({{"scene", "collision"}, {"name", "slow"}});
   const std::string queued = s.submit_ok({{"scene", "collision"}, {"name", "slow"}});
   ASSERT_EQ(s.wait_for_state(running, "running").value("state", ""), "running");
-  ASSERT_TRUE(eventually([&] { return fs::exists(s.job_dir(running) / "progress.json"); }, std::chrono::seconds(10)));
+  ASSERT_TRUE(eventually([&] { return fs::exists(s.job_dir(running) / "progress.json"); },
+                         std::chrono::seconds(10)));
 
   auto cancel_queued = s.client->Post(("/v1/jobs/" + queued + "/cancel").c_str());
   ASSERT_TRUE(cancel_queued);
@@ -315,7 +337,8 @@ TEST(Jobs, CancelOfAQueuedAndOfARunningJobKeepsPartialResults) {
   const json r = s.wait_for_state(running, "cancelled");
   EXPECT_EQ(r.value("state", ""), "cancelled") << r.dump();
   EXPECT_EQ(r["error"]["code"], "cancelled");
-  EXPECT_TRUE(fs::exists(s.job_dir(running) / "checkpoint.h5")) << "the run checkpointed on SIGTERM";
+  EXPECT_TRUE(fs::exists(s.job_dir(running) / "checkpoint.h5"))
+      << "the run checkpointed on SIGTERM";
   EXPECT_GT(r["progress"].get<double>(), 0.0);
 
   auto again = s.client->Post(("/v1/jobs/" + running + "/cancel").c_str());
@@ -328,11 +351,13 @@ TEST(Jobs, CancelKillsARunThatIgnoresSigterm) {
   TestServer s([](auto& o) { o.cancel_grace = std::chrono::milliseconds(300); });
   const std::string id = s.submit_ok({{"scene", "collision"}, {"name", "stubborn"}});
   s.wait_for_state(id, "running");
-  ASSERT_TRUE(eventually([&] { return fs::exists(s.job_dir(id) / "progress.json"); }, std::chrono::seconds(10)));
+  ASSERT_TRUE(eventually([&] { return fs::exists(s.job_dir(id) / "progress.json"); },
+                         std::chrono::seconds(10)));
   s.client->Post(("/v1/jobs/" + id + "/cancel").c_str());
   const json j = s.wait_for_state(id, "cancelled", std::chrono::seconds(15));
   EXPECT_EQ(j.value("state", ""), "cancelled");
-  EXPECT_NE(j["error"]["message"].get<std::string>().find("signal 9"), std::string::npos) << j.dump();
+  EXPECT_NE(j["error"]["message"].get<std::string>().find("signal 9"), std::string::npos)
+      << j.dump();
 }
 
 TEST(Jobs, AChildThatCrashesOrFailsEndsOnlyItsJob) {
@@ -371,8 +396,8 @@ TEST(Auth, BearerTokensFromAFileGuardEveryPathButHealth) {
   EXPECT_EQ(anonymous.Get("/readyz")->status, 200);
   EXPECT_EQ(anonymous.Get("/v1/jobs", {{"Authorization", "Bearer alpha-token-1"}})->status, 200);
   EXPECT_EQ(anonymous.Get("/v1/jobs", {{"Authorization", "Bearer beta-token-2"}})->status, 200);
-  auto posted = anonymous.Post("/v1/jobs", {{"Authorization", "Bearer beta-token-2"}}, R"({"scene":"collision"})",
-                               "application/json");
+  auto posted = anonymous.Post("/v1/jobs", {{"Authorization", "Bearer beta-token-2"}},
+                               R"({"scene":"collision"})", "application/json");
   EXPECT_EQ(posted->status, 202);
 
   EXPECT_TRUE(server::constant_time_equal("abc", "abc"));
@@ -389,9 +414,10 @@ TEST(Auth, OffWithoutATokenFile) {
 TEST(Ids, PathsWithDotDotSlashOrNulNeverReachTheFileSystem) {
   TestServer s;
   write_text(s.options.data_dir / "secret.txt", "secret");
-  for (const char* path : {"/v1/jobs/..", "/v1/jobs/%2e%2e", "/v1/jobs/..%2F..%2Fsecret.txt", "/v1/jobs/j_0123%00",
-                           "/v1/jobs/..%2fjobs.sqlite/log", "/v1/jobs/%2E%2E/summary", "/v1/jobs/j_0123456789abcdeg",
-                           "/v1/jobs/J_0123456789ABCDEF/log", "/v1/jobs/../secret.txt"}) {
+  for (const char* path :
+       {"/v1/jobs/..", "/v1/jobs/%2e%2e", "/v1/jobs/..%2F..%2Fsecret.txt", "/v1/jobs/j_0123%00",
+        "/v1/jobs/..%2fjobs.sqlite/log", "/v1/jobs/%2E%2E/summary", "/v1/jobs/j_0123456789abcdeg",
+        "/v1/jobs/J_0123456789ABCDEF/log", "/v1/jobs/../secret.txt"}) {
     SCOPED_TRACE(path);
     auto res = s.client->Get(path);
     ASSERT_TRUE(res);
@@ -409,17 +435,22 @@ TEST(Ids, PathsWithDotDotSlashOrNulNeverReachTheFileSystem) {
 TEST(Jobs, ListFiltersAndPagesNewestFirst) {
   TestServer s([](auto& o) { o.workers = 1; });
   std::vector<std::string> ids;
-  for (int i = 0; i < 5; ++i) ids.push_back(s.submit_ok({{"scene", "collision"}, {"name", i == 0 ? "slow" : "fast"}}));
+  for (int i = 0; i < 5; ++i)
+    ids.push_back(s.submit_ok({{"scene", "collision"}, {"name", i == 0 ? "slow" : "fast"}}));
   auto page1 = json::parse(s.client->Get("/v1/jobs?limit=2")->body);
   EXPECT_MATCHES_OPENAPI("JobList", page1);
   ASSERT_EQ(page1["jobs"].size(), 2u);
   EXPECT_EQ(page1["jobs"][0]["id"], ids[4]);
   EXPECT_EQ(page1["jobs"][1]["id"], ids[3]);
   ASSERT_TRUE(page1["next_cursor"].is_string());
-  auto page2 = json::parse(s.client->Get(("/v1/jobs?limit=2&cursor=" + page1["next_cursor"].get<std::string>()).c_str())->body);
+  auto page2 = json::parse(
+      s.client->Get(("/v1/jobs?limit=2&cursor=" + page1["next_cursor"].get<std::string>()).c_str())
+          ->body);
   ASSERT_EQ(page2["jobs"].size(), 2u);
   EXPECT_EQ(page2["jobs"][0]["id"], ids[2]);
-  auto page3 = json::parse(s.client->Get(("/v1/jobs?limit=2&cursor=" + page2["next_cursor"].get<std::string>()).c_str())->body);
+  auto page3 = json::parse(
+      s.client->Get(("/v1/jobs?limit=2&cursor=" + page2["next_cursor"].get<std::string>()).c_str())
+          ->body);
   ASSERT_EQ(page3["jobs"].size(), 1u);
   EXPECT_TRUE(page3["next_cursor"].is_null());
 

@@ -1,14 +1,14 @@
 // api_spec/ as a contract: the OpenAPI document passes a real linter (@redocly/cli through
 // npx; skipped when npm or its registry cannot be reached), and its JobConfig component
 // says the same as the draft-07 job-config schema that the daemon validates with.
-#include <gtest/gtest.h>
-
 #include <cstdlib>
 #include <functional>
+
+#include "tests/server/test_support.hpp"
+#include <gtest/gtest.h>
 #include <nlohmann/json.hpp>
 
 #include "server/embedded_spec.hpp"
-#include "tests/server/test_support.hpp"
 
 namespace saltus::testing {
 namespace {
@@ -18,13 +18,16 @@ TEST(OpenApi, PassesTheRedoclyLinter) {
   if (std::system("command -v npx > /dev/null 2>&1") != 0) GTEST_SKIP() << "npx is not installed";
   TempDir dir;
   const fs::path log = dir.path() / "lint.log";
-  const std::string command = "cd " + dir.path().string() + " && timeout 240 npx --yes @redocly/cli@2.77.0 lint " +
-                              SALTUS_SOURCE_DIR "/api_spec/openapi.json > " + log.string() + " 2>&1";
+  const std::string command =
+      "cd " + dir.path().string() + " && timeout 240 npx --yes @redocly/cli@2.77.0 lint " +
+      SALTUS_SOURCE_DIR "/api_spec/openapi.json > " + log.string() + " 2>&1";
   const int status = std::system(command.c_str());
   const std::string output = read_text(log);
   if (status != 0) {
-    for (const char* offline : {"ENOTFOUND", "EAI_AGAIN", "ETIMEDOUT", "ECONNREFUSED", "ECONNRESET", "network"}) {
-      if (output.find(offline) != std::string::npos) GTEST_SKIP() << "npm registry unreachable:\n" << output;
+    for (const char* offline :
+         {"ENOTFOUND", "EAI_AGAIN", "ETIMEDOUT", "ECONNREFUSED", "ECONNRESET", "network"}) {
+      if (output.find(offline) != std::string::npos)
+        GTEST_SKIP() << "npm registry unreachable:\n" << output;
     }
   }
   EXPECT_EQ(status, 0) << output;
@@ -55,9 +58,10 @@ TEST(OpenApi, JobConfigComponentMatchesTheJsonSchema) {
 
 TEST(OpenApi, EveryContractRouteIsDocumented) {
   const json openapi = json::parse(server::openapi_text());
-  for (const char* path : {"/v1/jobs", "/v1/jobs/{id}", "/v1/jobs/{id}/cancel", "/v1/jobs/{id}/summary",
-                           "/v1/jobs/{id}/result.h5", "/v1/jobs/{id}/log", "/v1/scenes", "/v1/limits",
-                           "/v1/openapi.json", "/healthz", "/readyz", "/metrics"})
+  for (const char* path :
+       {"/v1/jobs", "/v1/jobs/{id}", "/v1/jobs/{id}/cancel", "/v1/jobs/{id}/summary",
+        "/v1/jobs/{id}/result.h5", "/v1/jobs/{id}/log", "/v1/scenes", "/v1/limits",
+        "/v1/openapi.json", "/healthz", "/readyz", "/metrics"})
     EXPECT_TRUE(openapi["paths"].contains(path)) << path;
 }
 

@@ -2,12 +2,12 @@
 // SIGKILL or stopped with SIGTERM while a job runs, then started again on the same data
 // folder. The stand-in run of test_support.hpp checkpoints on SIGTERM (which the kernel
 // sends it when its daemon dies) and finishes at once with --resume.
+#include "tests/server/test_support.hpp"
 #include <fcntl.h>
 #include <signal.h>
 #include <sys/wait.h>
 
 #include "storage/job_store.hpp"
-#include "tests/server/test_support.hpp"
 
 namespace saltus::testing {
 namespace {
@@ -22,8 +22,8 @@ class ServeProcess {
       ::dup2(fd, 1);
       ::dup2(fd, 2);
       ::setenv("SALTUS_WORKER_COMMAND", ("/bin/sh " + fake_run.string()).c_str(), 1);
-      ::execl(SALTUS_BINARY, SALTUS_BINARY, "serve", "--port", "0", "--data", data.c_str(), "--workers", "2",
-              "--cancel-grace", "3", static_cast<char*>(nullptr));
+      ::execl(SALTUS_BINARY, SALTUS_BINARY, "serve", "--port", "0", "--data", data.c_str(),
+              "--workers", "2", "--cancel-grace", "3", static_cast<char*>(nullptr));
       ::_exit(127);
     }
     const bool up = eventually(
@@ -49,7 +49,8 @@ class ServeProcess {
   int stop(int sig, std::chrono::seconds timeout = std::chrono::seconds(20)) {
     ::kill(pid_, sig);
     int status = 0;
-    const bool ended = eventually([&] { return ::waitpid(pid_, &status, WNOHANG) == pid_; }, timeout);
+    const bool ended =
+        eventually([&] { return ::waitpid(pid_, &status, WNOHANG) == pid_; }, timeout);
     EXPECT_TRUE(ended);
     if (!ended) return -1000;
     pid_ = 0;
@@ -60,7 +61,8 @@ class ServeProcess {
     auto res = client_->Get(("/v1/jobs/" + id).c_str());
     return res && res->status == 200 ? json::parse(res->body) : json::object();
   }
-  json wait_for(const std::string& id, const std::function<bool(const json&)>& done, std::chrono::seconds timeout) {
+  json wait_for(const std::string& id, const std::function<bool(const json&)>& done,
+                std::chrono::seconds timeout) {
     json j;
     eventually(
         [&] {
@@ -95,11 +97,16 @@ TEST(Restart, KillDashNineWhileAJobRunsThenTheNextDaemonResumesIt) {
   {
     ServeProcess first(data, fake, dir.path() / "serve1.log");
     finished = first.submit({{"scene", "collision"}});
-    ASSERT_EQ(first.wait_for(finished, state_is("succeeded"), std::chrono::seconds(20)).value("state", ""), "succeeded");
-    finished_etag = first.client().Get(("/v1/jobs/" + finished + "/result.h5").c_str())->get_header_value("ETag");
+    ASSERT_EQ(first.wait_for(finished, state_is("succeeded"), std::chrono::seconds(20))
+                  .value("state", ""),
+              "succeeded");
+    finished_etag = first.client()
+                        .Get(("/v1/jobs/" + finished + "/result.h5").c_str())
+                        ->get_header_value("ETag");
     interrupted = first.submit({{"scene", "collision"}, {"name", "slow"}});
     const json running = first.wait_for(
-        interrupted, [](const json& j) { return j.value("state", "") == "running" && j.value("step", 0) > 0; },
+        interrupted,
+        [](const json& j) { return j.value("state", "") == "running" && j.value("step", 0) > 0; },
         std::chrono::seconds(20));
     ASSERT_EQ(running.value("state", ""), "running");
     EXPECT_EQ(first.stop(SIGKILL), -SIGKILL);
@@ -109,8 +116,10 @@ TEST(Restart, KillDashNineWhileAJobRunsThenTheNextDaemonResumesIt) {
                          std::chrono::seconds(10)));
 
   ServeProcess second(data, fake, dir.path() / "serve2.log");
-  const json resumed = second.wait_for(interrupted, state_is("succeeded"), std::chrono::seconds(30));
-  ASSERT_EQ(resumed.value("state", ""), "succeeded") << resumed.dump() << read_text(dir.path() / "serve2.log");
+  const json resumed =
+      second.wait_for(interrupted, state_is("succeeded"), std::chrono::seconds(30));
+  ASSERT_EQ(resumed.value("state", ""), "succeeded")
+      << resumed.dump() << read_text(dir.path() / "serve2.log");
   EXPECT_EQ(resumed["attempt"], 2);
   const std::string log = second.client().Get(("/v1/jobs/" + interrupted + "/log").c_str())->body;
   EXPECT_NE(log.find("daemon_restart"), std::string::npos) << log;
@@ -134,8 +143,10 @@ TEST(Restart, SigtermStopsGracefullyAndTheNextStartContinues) {
   {
     ServeProcess first(data, fake, dir.path() / "serve1.log");
     id = first.submit({{"scene", "collision"}, {"name", "slow"}});
-    ASSERT_EQ(first.wait_for(id, state_is("running"), std::chrono::seconds(20)).value("state", ""), "running");
-    ASSERT_TRUE(eventually([&] { return fs::exists(data / "jobs" / id / "progress.json"); }, std::chrono::seconds(10)));
+    ASSERT_EQ(first.wait_for(id, state_is("running"), std::chrono::seconds(20)).value("state", ""),
+              "running");
+    ASSERT_TRUE(eventually([&] { return fs::exists(data / "jobs" / id / "progress.json"); },
+                           std::chrono::seconds(10)));
     EXPECT_EQ(first.stop(SIGTERM), 0) << read_text(dir.path() / "serve1.log");
   }
   {

@@ -7,20 +7,20 @@
 // GCC 12 false positive inside valijson, see server/config_validation.cpp.
 #pragma GCC diagnostic ignored "-Wrestrict"
 
-#include <gtest/gtest.h>
-#include <httplib.h>
-#include <unistd.h>
-
 #include <chrono>
 #include <filesystem>
 #include <fstream>
 #include <functional>
 #include <memory>
-#include <nlohmann/json.hpp>
 #include <random>
 #include <sstream>
 #include <string>
 #include <thread>
+
+#include <gtest/gtest.h>
+#include <httplib.h>
+#include <nlohmann/json.hpp>
+#include <unistd.h>
 #include <valijson/adapters/nlohmann_json_adapter.hpp>
 #include <valijson/schema.hpp>
 #include <valijson/schema_parser.hpp>
@@ -39,7 +39,8 @@ class TempDir {
  public:
   TempDir() {
     std::random_device rd;
-    path_ = fs::temp_directory_path() / ("saltus-test-" + std::to_string(::getpid()) + "-" + std::to_string(rd()));
+    path_ = fs::temp_directory_path() /
+            ("saltus-test-" + std::to_string(::getpid()) + "-" + std::to_string(rd()));
     fs::create_directories(path_);
   }
   ~TempDir() {
@@ -139,7 +140,8 @@ inline json openapi_to_draft7(const json& s) {
     if (s.contains("type")) out["type"] = json::array({s["type"], "null"});
     if (s.contains("enum")) out["enum"].push_back(nullptr);
   }
-  if (s.contains("exclusiveMinimum") && s["exclusiveMinimum"].is_boolean() && s["exclusiveMinimum"].get<bool>()) {
+  if (s.contains("exclusiveMinimum") && s["exclusiveMinimum"].is_boolean() &&
+      s["exclusiveMinimum"].get<bool>()) {
     out["exclusiveMinimum"] = s["minimum"];
     out.erase("minimum");
   }
@@ -218,7 +220,8 @@ struct TestServer {
     return json::parse(res->body);
   }
   // Waits until the job's state is `state` or a final one (long polls, so no busy loop).
-  json wait_for_state(const std::string& id, const std::string& state, std::chrono::seconds timeout = std::chrono::seconds(30)) {
+  json wait_for_state(const std::string& id, const std::string& state,
+                      std::chrono::seconds timeout = std::chrono::seconds(30)) {
     const auto deadline = std::chrono::steady_clock::now() + timeout;
     json j = job(id);
     auto settled = [&](const json& x) {
@@ -227,8 +230,10 @@ struct TestServer {
     };
     while (!settled(j) && std::chrono::steady_clock::now() < deadline) {
       auto res = client->Get(("/v1/jobs/" + id + "?wait=2").c_str());
-      if (res && res->status == 200) j = json::parse(res->body);
-      else std::this_thread::sleep_for(std::chrono::milliseconds(50));
+      if (res && res->status == 200)
+        j = json::parse(res->body);
+      else
+        std::this_thread::sleep_for(std::chrono::milliseconds(50));
     }
     return j;
   }

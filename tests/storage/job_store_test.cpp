@@ -1,12 +1,12 @@
 // JobStore: the SQLite record of jobs, transitions and idempotency keys (storage/job_store.hpp).
 #include "storage/job_store.hpp"
 
+#include <filesystem>
+#include <random>
+
 #include <gtest/gtest.h>
 #include <sqlite3.h>
 #include <unistd.h>
-
-#include <filesystem>
-#include <random>
 
 namespace saltus::storage {
 namespace {
@@ -16,7 +16,8 @@ namespace fs = std::filesystem;
 struct StoreDir {
   StoreDir() {
     std::random_device rd;
-    path = fs::temp_directory_path() / ("saltus-store-" + std::to_string(::getpid()) + "-" + std::to_string(rd()));
+    path = fs::temp_directory_path() /
+           ("saltus-store-" + std::to_string(::getpid()) + "-" + std::to_string(rd()));
     fs::create_directories(path);
   }
   ~StoreDir() {
@@ -64,7 +65,8 @@ TEST(JobStore, WalksTheStateMachineAndRecordsEvents) {
   EXPECT_FALSE(store.claim_next()) << "nothing else is queued";
 
   EXPECT_TRUE(store.update_progress("j_1", {0.5, 1e-3, 10, 0.2, 0.2}));
-  EXPECT_FALSE(store.update_progress("j_1", {0.5, 1e-3, 10, 0.2, 0.2})) << "unchanged progress keeps the version";
+  EXPECT_FALSE(store.update_progress("j_1", {0.5, 1e-3, 10, 0.2, 0.2}))
+      << "unchanged progress keeps the version";
   EXPECT_TRUE(store.update_progress("j_1", {0.4, 2e-3, 20, 0.3, std::nullopt}));
   EXPECT_DOUBLE_EQ(store.get("j_1")->progress, 0.5) << "progress never goes back";
 
@@ -92,7 +94,8 @@ TEST(JobStore, CancelsQueuedAtOnceAndRunningThroughCancelling) {
   EXPECT_FALSE(store.request_cancel("j_none"));
   EXPECT_EQ(store.remove("j_run"), RemoveResult::kNotTerminal);
   store.finish("j_run", JobState::kCancelled, "cancelled", "by request");
-  EXPECT_EQ(store.request_cancel("j_run")->state, JobState::kCancelled) << "terminal jobs stay as they are";
+  EXPECT_EQ(store.request_cancel("j_run")->state, JobState::kCancelled)
+      << "terminal jobs stay as they are";
   EXPECT_EQ(store.remove("j_run"), RemoveResult::kRemoved);
   EXPECT_EQ(store.remove("j_run"), RemoveResult::kNotFound);
   EXPECT_TRUE(store.events("j_run").empty()) << "events go with their job";
@@ -125,7 +128,8 @@ TEST(JobStore, SurvivesRestartMidRun) {
 TEST(JobStore, ListsNewestFirstWithFiltersAndCursor) {
   StoreDir dir;
   JobStore store(dir.db());
-  for (int i = 0; i < 5; ++i) store.create(queued_job("j_" + std::to_string(i), i % 2 ? "splash" : "collision"));
+  for (int i = 0; i < 5; ++i)
+    store.create(queued_job("j_" + std::to_string(i), i % 2 ? "splash" : "collision"));
   auto all = store.list({});
   ASSERT_EQ(all.size(), 5u);
   EXPECT_EQ(all[0].id, "j_4");
@@ -150,7 +154,8 @@ TEST(JobStore, IdempotencyKeysReplayMismatchAndInFlight) {
   EXPECT_EQ(replay.status, 202);
   EXPECT_EQ(replay.job_id, "j_k");
   EXPECT_EQ(store.begin_idempotent("stale", "x", 60).kind, Kind::kNew);
-  EXPECT_EQ(store.begin_idempotent("stale", "x", -1).kind, Kind::kNew) << "an abandoned pending key is free again";
+  EXPECT_EQ(store.begin_idempotent("stale", "x", -1).kind, Kind::kNew)
+      << "an abandoned pending key is free again";
   store.abandon_idempotent("stale");
   EXPECT_EQ(store.begin_idempotent("stale", "y").kind, Kind::kNew);
 }
