@@ -10,6 +10,7 @@
 #include "server/config_validation.hpp"
 #include "server/http_api.hpp"
 #include "solver/job_config.hpp"
+#include "storage/job_store.hpp"
 
 namespace saltus::testing {
 namespace {
@@ -500,6 +501,51 @@ TEST(Limits, AFullQueueAnswers429WithRetryAfter) {
   EXPECT_EQ(full->status, 429);
   EXPECT_FALSE(full->get_header_value("Retry-After").empty());
   EXPECT_EQ(json::parse(full->body)["limit"]["name"], "max_queued_jobs");
+}
+
+TEST(Errors, AnExceptionInAHandlerIsA500ProblemWithoutItsMessageInAHeader) {
+  TestServer s;
+  // The jobs folder turns into a file: creating a job's folder throws inside the handler.
+  fs::remove_all(s.options.data_dir / "jobs");
+  write_text(s.options.data_dir / "jobs", "not a folder");
+  auto res = s.submit({{"scene", "collision"}});
+  ASSERT_TRUE(res);
+  EXPECT_EQ(res->status, 500);
+  EXPECT_EQ(res->get_header_value("Content-Type"), "application/problem+json");
+  EXPECT_FALSE(res->has_header("EXCEPTION_WHAT"));
+  EXPECT_EQ(res->body.find("not a folder"), std::string::npos);
+  EXPECT_MATCHES_OPENAPI("Problem", json::parse(res->body));
+}
+
+TEST(Restart, JobsWithoutAttemptsLeftFailWithDaemonRestart) {
+  std::string spent, cancelling;
+  TestServer s([&](auto& o) {
+    // A previous daemon's store: one job interrupted on its third attempt, one interrupted
+    // while it was being cancelled.
+    fs::create_directories(o.data_dir / "jobs");
+    storage::JobStore store(o.data_dir / "jobs.sqlite");
+    for (const char* id : {"j_00000000000000aa", "j_00000000000000bb"}) {
+      storage::JobRecord job;
+      job.id = id;
+      job.scene = "collision";
+      job.created_at = storage::JobStore::now();
+      job.config_json = R"({"scene":"collision"})";
+      store.create(job);
+    }
+    for (int attempt = 0; attempt < 3; ++attempt) {
+      store.claim_next();
+      if (attempt < 2) store.requeue("j_00000000000000aa", false, "test");
+    }
+    store.claim_next();
+    store.request_cancel("j_00000000000000bb");
+    spent = "j_00000000000000aa";
+    cancelling = "j_00000000000000bb";
+  });
+  const json failed = s.job(spent);
+  EXPECT_EQ(failed.value("state", ""), "failed") << failed.dump();
+  EXPECT_EQ(failed["error"]["code"], "daemon_restart");
+  EXPECT_MATCHES_OPENAPI("Job", failed);
+  EXPECT_EQ(s.job(cancelling).value("state", ""), "cancelled");
 }
 
 // The real `saltus run` as the child: the collision scene end to end over REST.
