@@ -43,5 +43,9 @@ sleep 1
 echo "jobs: $id1 $(curl -s "$url/v1/jobs/$id1" | sed -n 's/.*"state":"\([a-z]*\)".*/\1/p'), $id2 $(curl -s "$url/v1/jobs/$id2" | sed -n 's/.*"state":"\([a-z]*\)".*/\1/p')"
 echo "command: wrk -t2 -c16 -d${duration}s --latency $url/v1/jobs/$id1"
 wrk -t2 -c16 -d"${duration}s" --latency "$url/v1/jobs/$id1"
+# The same polls as a client that keeps its ETag: mostly 304 without a body.
+etag=$(curl -si "$url/v1/jobs/$id1" | sed -n 's/^ETag: \(.*\)\r$/\1/p')
+echo "command: wrk -t2 -c16 -d${duration}s --latency -H 'If-None-Match: $etag' $url/v1/jobs/$id1"
+wrk -t2 -c16 -d"${duration}s" --latency -H "If-None-Match: $etag" "$url/v1/jobs/$id1"
 echo "child: $child, config: $config"
 echo "jobs after: $(curl -s "$url/v1/jobs/$id1" | sed -n 's/.*"state":"\([a-z]*\)".*/\1/p'), $(curl -s "$url/v1/jobs/$id2" | sed -n 's/.*"state":"\([a-z]*\)".*/\1/p')"
