@@ -200,6 +200,7 @@ struct Answer {
 
 void send_answer(httplib::Response& res, const Answer& a) {
   if (a.status == 429) res.set_header("Retry-After", "10");
+  if (a.status == 202) res.set_header("Retry-After", "1");  // a polling hint (RFC 9110 §10.2.3)
   res.status = a.status;
   res.set_content(a.body, a.content_type);
   if (!a.location.empty()) res.set_header("Location", a.location);

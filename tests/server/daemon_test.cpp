@@ -73,6 +73,7 @@ TEST(Jobs, SubmitPollSummaryDownloadAndRangeResume) {
   EXPECT_MATCHES_OPENAPI("Job", created);
   const std::string id = created["id"];
   EXPECT_EQ(res->get_header_value("Location"), "/v1/jobs/" + id);
+  EXPECT_EQ(res->get_header_value("Retry-After"), "1");
   EXPECT_EQ(created["state"], "queued");
   EXPECT_EQ(created["config"]["numerics"]["contact_steps"], 25);  // defaults filled in
 
