@@ -21,7 +21,8 @@ class ServeProcess {
       const int fd = ::open(log.c_str(), O_WRONLY | O_CREAT | O_APPEND, 0644);
       ::dup2(fd, 1);
       ::dup2(fd, 2);
-      ::setenv("SALTUS_WORKER_COMMAND", ("/bin/sh " + fake_run.string()).c_str(), 1);
+      if (fake_run.empty()) ::unsetenv("SALTUS_WORKER_COMMAND");  // the real `saltus run`
+      else ::setenv("SALTUS_WORKER_COMMAND", ("/bin/sh " + fake_run.string()).c_str(), 1);
       ::execl(SALTUS_BINARY, SALTUS_BINARY, "serve", "--port", "0", "--data", data.c_str(),
               "--workers", "2", "--cancel-grace", "3", static_cast<char*>(nullptr));
       ::_exit(127);
@@ -159,6 +160,37 @@ TEST(Restart, SigtermStopsGracefullyAndTheNextStartContinues) {
   ServeProcess second(data, fake, dir.path() / "serve2.log");
   const json j = second.wait_for(id, state_is("succeeded"), std::chrono::seconds(30));
   EXPECT_EQ(j.value("state", ""), "succeeded") << j.dump();
+  EXPECT_EQ(second.stop(SIGTERM), 0);
+}
+
+// The same with the real solver: a settling run killed with its daemon resumes from the
+// checkpoint it wrote on SIGTERM and finishes with a finalized result.h5.
+TEST(Restart, TheRealSolverResumesFromItsCheckpointAfterKillDashNine) {
+  TempDir dir;
+  const fs::path data = dir.path() / "data";
+  std::string id;
+  {
+    ServeProcess first(data, {}, dir.path() / "serve1.log");
+    id = first.submit({{"scene", "settling"}, {"numerics", {{"duration", 1.5}}}});
+    const json running = first.wait_for(
+        id, [](const json& j) { return j.value("state", "") != "queued" && j.value("step", 0) > 0; },
+        std::chrono::seconds(30));
+    ASSERT_EQ(running.value("state", ""), "running") << running.dump();
+    EXPECT_EQ(first.stop(SIGKILL), -SIGKILL);
+  }
+  ASSERT_TRUE(eventually([&] { return fs::exists(data / "jobs" / id / "checkpoint.h5"); }, std::chrono::seconds(15)))
+      << read_text(data / "jobs" / id / "job.log");
+  ServeProcess second(data, {}, dir.path() / "serve2.log");
+  const json done = second.wait_for(
+      id, [](const json& j) { const std::string s = j.value("state", ""); return s == "succeeded" || s == "failed"; },
+      std::chrono::seconds(60));
+  ASSERT_EQ(done.value("state", ""), "succeeded") << done.dump() << "\n" << read_text(data / "jobs" / id / "job.log");
+  EXPECT_EQ(done["attempt"], 2);
+  EXPECT_NE(read_text(data / "jobs" / id / "job.log").find("(resuming)"), std::string::npos);
+  auto head = second.client().Get(("/v1/jobs/" + id + "/result.h5").c_str(), {{"Range", "bytes=0-7"}});
+  ASSERT_TRUE(head);
+  EXPECT_EQ(head->status, 206);
+  EXPECT_EQ(head->body, std::string("\x89HDF\r\n\x1a\n", 8));
   EXPECT_EQ(second.stop(SIGTERM), 0);
 }
 
