@@ -108,6 +108,19 @@ nlohmann::json run_settling_scene(const JobConfig& config, RunContext& context) 
     run.time_step = time_step;
     context.sink->begin(run);
   }
+  const auto save_checkpoint = [&](std::int64_t at, double time) {
+    if (context.sink) context.sink->flush();  // the file holds every row up to the checkpoint
+    SolverState state;
+    state.header = {
+        {"scene", "settling"}, {"step", at}, {"time", time}, {"config", to_json(config)}};
+    const Vec3 x = particles.position[0];
+    const Vec3 v = particles.velocity[0];
+    state.reals["position"] = {x.x, x.y, x.z};
+    state.reals["velocity"] = {v.x, v.y, v.z};
+    state.reals["acceleration"] = {acceleration.x, acceleration.y, acceleration.z};
+    context.checkpoints->save(state);
+  };
+  const double checkpoint_interval = config.numerics.checkpoint_interval;
   const auto record = [&](std::int64_t at) {
     const double time = static_cast<double>(at) * time_step;
     const bool output_step = crosses(at, config.numerics.output_interval) || at == total_steps;
@@ -135,20 +148,14 @@ nlohmann::json run_settling_scene(const JobConfig& config, RunContext& context) 
       }
       if (context.stop_requested && context.stop_requested->load() && at < total_steps) {
         if (context.sink) context.sink->flush();
-        if (context.checkpoints) {
-          SolverState state;
-          state.header = {
-              {"scene", "settling"}, {"step", at}, {"time", time}, {"config", to_json(config)}};
-          const Vec3 x = particles.position[0];
-          const Vec3 v = particles.velocity[0];
-          state.reals["position"] = {x.x, x.y, x.z};
-          state.reals["velocity"] = {v.x, v.y, v.z};
-          state.reals["acceleration"] = {acceleration.x, acceleration.y, acceleration.z};
-          context.checkpoints->save(state);
-        }
+        if (context.checkpoints) save_checkpoint(at, time);
         throw RunStopped();
       }
     }
+    // Periodic checkpoints (numerics.checkpoint_interval of simulated time), after the rows.
+    if (context.checkpoints && checkpoint_interval > 0.0 && at > 0 && at < total_steps &&
+        crosses(at, checkpoint_interval))
+      save_checkpoint(at, time);
   };
 
   const auto wall_start = std::chrono::steady_clock::now();

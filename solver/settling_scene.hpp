@@ -17,7 +17,9 @@
 // was too short to reach terminal velocity), reynolds_number_expected, drag_coefficient_expected,
 // response_time (τ_t), plus steps, time_step, particles, particle_steps_per_second,
 // fragmentation_number (null). Observables rows: kinetic_energy, velocity_z, height,
-// airborne_count, bonds_broken_tension, bonds_broken_shear.
+// airborne_count, bonds_broken_tension, bonds_broken_shear. Checkpoints (position, velocity
+// and the Verlet acceleration) every numerics.checkpoint_interval and on a stop request;
+// context.resume continues from the stored one bit-for-bit.
 #pragma once
 
 #include <nlohmann/json.hpp>

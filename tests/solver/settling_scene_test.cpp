@@ -106,6 +106,23 @@ TEST(SettlingScene, StopsWithCheckpointAndResumesToTheSameResult) {
   EXPECT_EQ(resumed.at("steps"), reference.at("steps"));
 }
 
+TEST(SettlingScene, WritesPeriodicCheckpoints) {
+  JobConfig config = settling(910.0, 0.1);
+  config.numerics.checkpoint_interval = 0.03;
+  MemoryStore store;
+  RunContext context;
+  context.checkpoints = &store;
+  run_settling_scene(config, context);
+  ASSERT_TRUE(store.saved.has_value());
+  EXPECT_NEAR(store.saved->header.at("time").get<double>(), 0.09, 1e-3);
+  RunContext resume;
+  resume.checkpoints = &store;
+  resume.resume = true;
+  RunContext plain;
+  EXPECT_EQ(run_settling_scene(config, resume).at("terminal_velocity").get<double>(),
+            run_settling_scene(config, plain).at("terminal_velocity").get<double>());
+}
+
 TEST(SettlingScene, ReportsWhenTooShortToConverge) {
   RunContext context;
   const nlohmann::json summary = run_settling_scene(settling(2650.0, 0.05), context);
