@@ -1,13 +1,130 @@
-#include <nlohmann/json.hpp>
+// `saltus run CONFIG.json --out DIR`: one job without a daemon (shared/contract.md
+// "Command line"). Validates the config with the daemon's checks (JSON Schema, then the
+// solver's semantic rules), runs the scene, and writes DIR/summary.json durably (and the
+// HDF5 result through storage/). The daemon runs every job as this command in a child
+// process and reads --progress. Exit: 0 success, 1 failed run, 2 invalid config,
+// 3 stopped by SIGTERM after a checkpoint (continue with --resume).
 #include <spdlog/spdlog.h>
+#include <unistd.h>
 
+#include <atomic>
+#include <chrono>
+#include <csignal>
+#include <cstdio>
 #include <filesystem>
 #include <fstream>
 #include <iostream>
+#include <nlohmann/json.hpp>
 
 #include "cli/commands.hpp"
+#include "server/config_validation.hpp"
+#include "solver/errors.hpp"
+#include "solver/job_config.hpp"
+#include "solver/scene_runner.hpp"
+#include "solver/version.hpp"
+#include "storage/atomic_file.hpp"
+#include "storage/hdf5_checkpoint_store.hpp"
+#include "storage/hdf5_result_writer.hpp"
 
 namespace saltus::cli {
+
+namespace {
+
+std::atomic<bool> g_stop{false};
+extern "C" void on_terminate(int) { g_stop.store(true); }
+
+class ProgressReporter {
+ public:
+  ProgressReporter(std::string path, bool bar) : path_(std::move(path)), bar_(bar) {}
+
+  void report(const solver::Progress& p, bool final = false) {
+    const auto now = std::chrono::steady_clock::now();
+    const double wall = std::chrono::duration<double>(now - start_).count();
+    if (!final && std::chrono::duration<double>(now - last_).count() < 1.0) return;
+    last_ = now;
+    const double fraction = std::clamp(p.fraction, fraction_, 1.0);  // never goes backwards
+    fraction_ = fraction;
+    nlohmann::json eta = nullptr;
+    if (fraction > 0.0 && wall > 2.0) eta = wall * (1.0 - fraction) / fraction;
+    if (!path_.empty()) {
+      nlohmann::json doc = {{"fraction", fraction},
+                            {"simulated_time", p.simulated_time},
+                            {"step", p.step},
+                            {"wall_seconds", wall},
+                            {"eta_seconds", eta}};
+      try {
+        storage::write_file_atomically(path_, doc.dump());
+      } catch (const std::exception& e) {
+        spdlog::warn("cannot write progress file: {}", e.what());
+      }
+    }
+    if (bar_) {
+      const int width = 40, filled = static_cast<int>(fraction * width);
+      std::string line(static_cast<std::size_t>(filled), '#');
+      line.resize(width, '.');
+      char text[160];
+      std::snprintf(text, sizeof text, "\r[%s] %5.1f%%  t=%.4g s  eta %s   ", line.c_str(), 100.0 * fraction,
+                    p.simulated_time, eta.is_null() ? "--" : (std::to_string(static_cast<int>(eta.get<double>())) + " s").c_str());
+      std::cerr << text << (final ? "\n" : "") << std::flush;
+    }
+  }
+
+ private:
+  std::string path_;
+  bool bar_;
+  double fraction_ = 0.0;
+  std::chrono::steady_clock::time_point start_ = std::chrono::steady_clock::now();
+  std::chrono::steady_clock::time_point last_{};
+};
+
+// Forwards to the HDF5 writer and makes sure the file gets begun (scenes without grains to
+// describe never call begin) and finished with the whole summary document.
+class ResultSink : public solver::OutputSink {
+ public:
+  ResultSink(storage::Hdf5ResultWriter& writer, const solver::JobConfig& config) : writer_(writer), config_(config) {}
+  void begin(const solver::RunDescription& run) override {
+    writer_.begin(run);
+    begun_ = true;
+  }
+  void frame(std::int64_t step, double time, const solver::Particles& p, const std::vector<std::int32_t>& bonds) override {
+    writer_.frame(step, time, p, bonds);
+  }
+  void observables(const solver::ObservableRow& row) override {
+    ensure_begun();
+    writer_.observables(row);
+  }
+  void splash(const std::vector<solver::SplashGrainRow>& g, const std::vector<solver::ReboundRow>& r) override {
+    ensure_begun();
+    writer_.splash(g, r);
+  }
+  void flush() override {
+    if (begun_) writer_.flush();
+  }
+  void finish(const nlohmann::json& summary) override {
+    ensure_begun();
+    writer_.finish(summary);
+  }
+
+ private:
+  void ensure_begun() {
+    if (begun_) return;
+    solver::RunDescription d;
+    d.config = solver::to_json(config_);
+    d.box = {config_.bed.length, config_.bed.width, config_.bed.height};
+    begin(d);
+  }
+  storage::Hdf5ResultWriter& writer_;
+  const solver::JobConfig& config_;
+  bool begun_ = false;
+};
+
+int invalid(const std::string& where, const std::vector<solver::FieldError>& errors) {
+  std::cerr << "saltus run: invalid config " << where << ":\n";
+  for (const auto& e : errors) std::cerr << "  " << e.path << ": " << e.message << "\n";
+  return 2;
+}
+
+}  // namespace
 
 int run_command(const RunOptions& options) {
   std::ifstream in(options.config_path);
@@ -15,20 +132,66 @@ int run_command(const RunOptions& options) {
     std::cerr << "saltus run: cannot read " << options.config_path << "\n";
     return 2;
   }
-  nlohmann::json config;
+  nlohmann::json document;
   try {
-    config = nlohmann::json::parse(in);
+    document = nlohmann::json::parse(in);
   } catch (const nlohmann::json::parse_error& e) {
     std::cerr << "saltus run: " << options.config_path << " is not JSON: " << e.what() << "\n";
     return 2;
   }
-  if (!config.is_object() || !config.contains("scene") || !config["scene"].is_string()) {
-    std::cerr << "saltus run: /scene: required string\n";
-    return 2;
+  if (auto errors = server::validate_job_document(document); !errors.empty()) {
+    return invalid(options.config_path, errors);
   }
-  std::cerr << "saltus run: scene " << config["scene"].get<std::string>()
-            << " is not available in this build yet\n";
-  return 1;
+  solver::JobConfig config;
+  try {
+    config = solver::job_config_from_json(document);
+  } catch (const solver::ConfigError& e) {
+    return invalid(options.config_path, e.errors());
+  }
+
+  const std::filesystem::path out = options.out_dir;
+  std::filesystem::create_directories(out);
+  std::signal(SIGTERM, on_terminate);
+  std::signal(SIGINT, on_terminate);
+
+  ProgressReporter progress(options.progress_path, !options.quiet && ::isatty(STDERR_FILENO));
+  storage::Hdf5ResultWriter writer(out);
+  ResultSink sink(writer, config);
+  storage::Hdf5CheckpointStore checkpoints(out);
+  solver::RunContext context;
+  context.sink = &sink;
+  context.checkpoints = &checkpoints;
+  context.stop_requested = &g_stop;
+  context.resume = options.resume;
+  context.on_progress = [&](const solver::Progress& p) { progress.report(p); };
+
+  spdlog::info("saltus {} running scene {} into {}", solver::saltus_version(), solver::scene_name(config.scene),
+               out.string());
+  const auto start = std::chrono::steady_clock::now();
+  nlohmann::json summary;
+  try {
+    summary = solver::run_scene(config, context);
+  } catch (const solver::RunStopped& e) {
+    spdlog::warn("{}", e.what());
+    return 3;
+  } catch (const solver::ConfigError& e) {
+    return invalid(options.config_path, e.errors());
+  } catch (const solver::SimulationError& e) {
+    spdlog::error("{}", e.what());
+    sink.flush();
+    return 1;
+  }
+  const double wall = std::chrono::duration<double>(std::chrono::steady_clock::now() - start).count();
+  progress.report({1.0, summary.value("simulated_time", config.numerics.duration), summary.value("steps", 0LL)}, true);
+
+  nlohmann::json full = {{"job_id", out.filename().string().empty() ? out.parent_path().filename().string() : out.filename().string()},
+                         {"scene", solver::scene_name(config.scene)},
+                         {"saltus_version", solver::saltus_version()},
+                         {"wall_seconds", wall}};
+  full.update(summary);
+  sink.finish(full);  // result.h5 (renamed from .partial), result.xmf and summary.json, durably
+  spdlog::info("done in {:.3f} s: {}", wall, (out / "summary.json").string());
+  return 0;
 }
 
 }  // namespace saltus::cli

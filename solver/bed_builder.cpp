@@ -59,6 +59,7 @@ class Deposit {
           visit(j, at + box_.separation(at, grains.position[j]));  // j's image near `at`
   }
 
+  double lowest_column_top() const { return *std::min_element(top_.begin(), top_.end()); }
   double mean_column_top() const {
     double sum = 0.0;
     for (double t : top_) sum += t;
@@ -365,10 +366,15 @@ Particles deposit_grains(const BedRecipe& r, double sticking_fraction) {
   Depositor depositor(deposit, 1.0);
   const double mean_volume = std::numbers::pi / 6.0 * std::pow(r.mean_diameter, 3) * 1.5;
   const auto max_grains = static_cast<std::size_t>(4.0 * area * (r.height + 4 * sizes.max_diameter()) / mean_volume) + 100;
-  // Deposit until the mean column top reaches the target height. Nothing is removed
-  // afterwards: a grain removed from the top could leave a neighbour that leaned on it
-  // without support.
-  while (deposit.mean_column_top() < r.height && deposit.grains.size() < max_grains) {
+  // A rolling deposit grows until the mean column top reaches the target height and
+  // nothing is removed (a grain removed from the top could leave a neighbour that leaned
+  // on it without support). A sticky deposit has tall spikes: it grows until every column
+  // reaches above the target, and the grains above it are removed (bonds hold leaners).
+  const bool sticky = sticking_fraction > 0.0;
+  auto growing = [&] {
+    return sticky ? deposit.lowest_column_top() < r.height + sizes.max_diameter() : deposit.mean_column_top() < r.height;
+  };
+  while (growing() && deposit.grains.size() < max_grains) {
     const double radius = 0.5 * sizes.sample(rng);
     const double x = r.box.length * uniform(rng), y = r.box.width * uniform(rng);
     const bool stick = uniform(rng) < sticking_fraction;
@@ -376,13 +382,15 @@ Particles deposit_grains(const BedRecipe& r, double sticking_fraction) {
     deposit.add(at, radius, false);
   }
 
-  // Keep the grains that rest, through a chain of contacts, on the bottom (a guard: every
-  // deposited grain does by construction).
+  // Keep the grains (below the target, for a sticky deposit) that rest through a chain of
+  // contacts on the bottom: sticky grains that hung from a removed grain would float.
   const auto& g = deposit.grains;
   const std::size_t n = g.size();
   std::vector<std::uint8_t> keep(n, 0);
   std::vector<std::uint32_t> queue;
+  auto above = [&](std::size_t i) { return sticky && g.position[i].z > r.height; };
   for (std::size_t i = 0; i < n; ++i) {
+    if (above(i)) continue;
     if (g.is_fixed(i) || g.position[i].z <= g.radius[i] * (1.0 + 1e-9)) {
       keep[i] = 1;
       queue.push_back(static_cast<std::uint32_t>(i));
@@ -392,7 +400,7 @@ Particles deposit_grains(const BedRecipe& r, double sticking_fraction) {
   for (std::size_t head = 0; head < queue.size(); ++head) {
     const std::uint32_t i = queue[head];
     deposit.near(g.position[i], [&](std::uint32_t j, const Vec3& q) {
-      if (keep[j]) return;
+      if (keep[j] || above(j)) return;
       if (norm(q - g.position[i]) <= g.radius[i] + g.radius[j] + touch) {
         keep[j] = 1;
         queue.push_back(j);

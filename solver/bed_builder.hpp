@@ -1,6 +1,6 @@
 // Bed generation (physics.md §10.1): grains of the truncated lognormal size distribution
-// deposited one by one into the periodic box, on a fixed bottom layer or a wall, until the
-// mean height of the deposit's top reaches the target depth.
+// deposited one by one into the periodic box, on a fixed bottom layer or a wall, up to the
+// target depth (bed_builder.cpp says how each kind of deposit is cut at the top).
 //
 // Deposition is geometric (no dynamics), which is what makes a bed cheap: each grain falls
 // vertically at a random (x, y) until it touches the deposit, then either sticks there

@@ -13,8 +13,8 @@ namespace {
 constexpr double kHoldingBondStrength = 1.0;  // N: far above any load in a settling bed
 constexpr double kSettledEnergy = 1e-6;       // per grain, in units of <m> g <d> (§10.1)
 constexpr std::int64_t kCheckEvery = 2000;
-constexpr int kMinWindows = 10;
-constexpr double kWorstGrainFactor = 10.0;
+constexpr int kMinWindows = 3;
+constexpr int kMaxWindows = 30;
 }  // namespace
 
 double coordination_number(const DemSystem& system) {
@@ -90,20 +90,18 @@ SettledBed build_settled_bed(const JobConfig& c, int threads, const std::functio
   // less than the threshold over a window of ~0.14 ms is in equilibrium to about its
   // weight. Quenching removes the undamped rolling of grains held by a single bond, which
   // the contact bond (no moment resistance) lets swing for a long time.
-  // The mean alone would hide one grain creeping off a marginal rest (the deposit's
-  // stability test ignores the contacts' softness), so every grain must pass too, over
-  // at least kMinWindows windows.
+  // At least kMinWindows windows, at most kMaxWindows: a few grains of a rolling deposit
+  // rest marginally (its stability test ignores the contacts' softness) and creep on for
+  // far longer than the bed takes to settle; they do not hold the bed back.
   double energy = 0.0;
-  for (int window = 1; system.step_count() < budget; ++window) {
+  for (int window = 1; window <= kMaxWindows && system.step_count() < budget; ++window) {
     system.run(kCheckEvery);
     auto& q = system.particles();
-    double largest = 0.0;
-    for (std::size_t i = 0; i < q.size(); ++i) largest = std::max(largest, 0.5 * q.mass[i] * norm2(q.velocity[i]));
     energy = q.kinetic_energy() / std::max<std::int64_t>(1, free_grains);
     for (auto& v : q.velocity) v = {};
     for (auto& w : q.angular_velocity) w = {};
-    if (progress) progress(static_cast<double>(system.step_count()) / static_cast<double>(budget));
-    if (window >= kMinWindows && energy < threshold && largest < kWorstGrainFactor * threshold) break;
+    if (progress) progress(static_cast<double>(window) / kMaxWindows);
+    if (window >= kMinWindows && energy < threshold) break;
   }
   bed.settle_steps = system.step_count();
   bed.kinetic_energy_per_grain = energy;

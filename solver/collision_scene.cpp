@@ -15,7 +15,7 @@ namespace {
 
 }  // namespace
 
-CollisionResult simulate_collision(const JobConfig& c, int threads) {
+CollisionResult simulate_collision(const JobConfig& c, int threads, OutputSink* sink) {
   const double d = c.material.diameter_mean, radius = 0.5 * d;
   const bool wall = c.collision.target == CollisionTarget::kWall;
   const double edge = 20.0 * d;
@@ -70,6 +70,20 @@ CollisionResult simulate_collision(const JobConfig& c, int threads) {
   r.energy_before = system.particles().kinetic_energy();
   const double v_rel_n_before = relative_velocity().z;
 
+  const auto snapshot_every = std::max<std::int64_t>(1, std::llround(c.output.snapshot_interval / dt));
+  const auto output_every = std::max<std::int64_t>(1, std::llround(c.numerics.output_interval / dt));
+  if (sink) {
+    RunDescription d;
+    d.config = to_json(c);
+    d.box = {edge, edge, edge};
+    for (std::size_t i = 0; i < system.particles().size(); ++i) {
+      d.diameter.push_back(2 * system.particles().radius[i]);
+      d.mass.push_back(system.particles().mass[i]);
+      d.flags.push_back(system.particles().flags[i]);
+    }
+    d.time_step = dt;
+    sink->begin(d);
+  }
   double previous_overlap = overlap_now(), start = -1.0, end = -1.0;
   const auto max_steps = static_cast<std::int64_t>(std::ceil(c.numerics.duration / dt));
   r.max_energy_ratio = 1.0;
@@ -82,6 +96,15 @@ CollisionResult simulate_collision(const JobConfig& c, int threads) {
     r.max_overlap_ratio = std::max(r.max_overlap_ratio, ov / d);
     r.max_energy_ratio = std::max(r.max_energy_ratio, (system.particles().kinetic_energy() + elastic_energy()) / r.energy_before);
     previous_overlap = ov;
+    if (sink && c.output.snapshots && s % snapshot_every == 0) sink->frame(system.step_count(), t, system.particles(), {});
+    if (sink && s % output_every == 0) {
+      ObservableRow row;
+      row.step = system.step_count();
+      row.time = t;
+      row.values = {{"kinetic_energy", system.particles().kinetic_energy()}, {"overlap_ratio", std::max(0.0, ov) / d},
+                    {"airborne_count", 0.0}, {"bonds_broken_tension", 0.0}, {"bonds_broken_shear", 0.0}};
+      sink->observables(row);
+    }
     if (end >= 0.0 && s > 0) break;
   }
   r.steps = system.step_count();
@@ -98,7 +121,7 @@ CollisionResult simulate_collision(const JobConfig& c, int threads) {
 
 nlohmann::json run_collision_scene(const JobConfig& c, RunContext& context) {
   const auto start = std::chrono::steady_clock::now();
-  const CollisionResult r = simulate_collision(c, context.threads > 0 ? context.threads : 1);
+  const CollisionResult r = simulate_collision(c, context.threads > 0 ? context.threads : 1, context.sink);
   const double wall = std::chrono::duration<double>(std::chrono::steady_clock::now() - start).count();
   const int particles = c.collision.target == CollisionTarget::kWall ? 1 : 2;
   if (context.on_progress) context.on_progress({1.0, static_cast<double>(r.steps) * r.time_step, r.steps});

@@ -31,7 +31,9 @@ struct CollisionResult {
   double time_step = 0.0;
 };
 
-CollisionResult simulate_collision(const JobConfig& config, int threads = 1);
+// With a sink, the two grains are described, snapshots taken every output.snapshot_interval
+// and kinetic energy and overlap recorded every numerics.output_interval.
+CollisionResult simulate_collision(const JobConfig& config, int threads = 1, OutputSink* sink = nullptr);
 nlohmann::json run_collision_scene(const JobConfig& config, RunContext& context);
 
 }  // namespace saltus::solver

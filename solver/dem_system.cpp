@@ -123,6 +123,7 @@ void DemSystem::kick_and_drift() {
 }
 
 void DemSystem::step() {
+  if (reference_position_.size() != particles_.size()) rebuild_neighbors();
   kick_and_drift();
   const double half_skin = 0.5 * settings_.skin;
   if (rebuild_pending_ || max_displacement2_ > half_skin * half_skin) rebuild_neighbors();

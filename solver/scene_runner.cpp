@@ -2,7 +2,10 @@
 
 #include <omp.h>
 
+#include "solver/bed_scene.hpp"
 #include "solver/collision_scene.hpp"
+#include "solver/settling_scene.hpp"
+#include "solver/splash_scene.hpp"
 #include "solver/errors.hpp"
 
 namespace saltus::solver {
@@ -11,6 +14,9 @@ nlohmann::json run_scene(const JobConfig& config, RunContext& context) {
   if (context.threads <= 0) context.threads = config.numerics.threads > 0 ? config.numerics.threads : omp_get_max_threads();
   switch (config.scene) {
     case Scene::kCollision: return run_collision_scene(config, context);
+    case Scene::kSettling: return run_settling_scene(config, context);
+    case Scene::kBed: return run_bed_scene(config, context);
+    case Scene::kSplash: return run_splash_scene(config, context);
     default:
       throw ConfigError({{"/scene", std::string("scene ") + scene_name(config.scene) + " is not available in this build yet"}});
   }

@@ -2,6 +2,9 @@
 // the contract's summary plus steps, time_step, particles, particle_steps_per_second and
 // fragmentation_number; the caller adds job_id, saltus_version and wall_seconds).
 //
+// Scenes call sink->begin() (when they have grains to describe) and stream frames and
+// observables; the caller finishes the sink with the final summary document.
+//
 // The host owns the threads (numerics.threads or RunContext::threads caps OpenMP). The
 // scene pulls output to the sink at output times, reports progress, honours a stop
 // request at the next output time by checkpointing (when a store is given) and throwing

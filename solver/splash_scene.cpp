@@ -1,0 +1,277 @@
+#include "solver/splash_scene.hpp"
+
+#include <algorithm>
+#include <chrono>
+#include <cmath>
+#include <numbers>
+#include <random>
+
+#include "solver/bed_scene.hpp"
+#include "solver/bed_surface.hpp"
+#include "solver/statistics.hpp"
+#include "solver/thresholds.hpp"
+
+namespace saltus::solver {
+
+namespace {
+
+constexpr double kDegree = std::numbers::pi / 180.0;
+
+struct GrainTrack {
+  Vec3 liftoff_velocity;
+  double liftoff_time = 0.0;
+  bool in_contact = true;
+  bool splashed = false;
+};
+
+class SplashRun {
+ public:
+  SplashRun(const JobConfig& c, RunContext& context) : c_(c), context_(context) {}
+
+  nlohmann::json run() {
+    const auto start = std::chrono::steady_clock::now();
+    bed_ = build_settled_bed(c_, context_.threads, [&](double f) { report(0.2 * f); });
+    const double bed_seconds = std::chrono::duration<double>(std::chrono::steady_clock::now() - start).count();
+    DemSystem& settled = *bed_.system;
+    impactor_ = settled.add_particle({0.5 * c_.bed.length, 0.5 * c_.bed.width, bed_.height + 40 * c_.impactor.diameter},
+                                     0.5 * c_.impactor.diameter, c_.material.density, kImpactor);
+    settled.particles().set_fixed(impactor_, true);  // parked until its impact starts
+    settled.rebuild_neighbors();
+    settled.refresh_forces();
+    grains_ = static_cast<std::int64_t>(settled.particles().size());
+    surface_ = bed_.height;
+    threshold_ = surface_ + c_.material.diameter_mean;
+
+    if (context_.sink) {
+      RunDescription d;
+      d.config = to_json(c_);
+      d.box = {c_.bed.length, c_.bed.width, surface_ + 60 * c_.material.diameter_mean};
+      for (std::size_t i = 0; i < settled.particles().size(); ++i) {
+        d.diameter.push_back(2 * settled.particles().radius[i]);
+        d.mass.push_back(settled.particles().mass[i]);
+        d.flags.push_back(settled.particles().flags[i]);
+      }
+      d.time_step = settled.time_step();
+      context_.sink->begin(d);
+    }
+
+    std::mt19937_64 rng(c_.seed ^ 0x5a17u);
+    std::vector<SplashImpactResult> results;
+    for (int r = 0; r < c_.realizations; ++r) {
+      DemSystem system = settled;  // the settled bed, again
+      results.push_back(impact(system, r, rng));
+      if (context_.sink) {
+        context_.sink->splash(results.back().splashed, {results.back().rebound});
+        context_.sink->flush();
+      }
+      report(0.2 + 0.8 * static_cast<double>(r + 1) / c_.realizations);
+      if (context_.stop_requested && context_.stop_requested->load() && r + 1 < c_.realizations) throw RunStopped();
+    }
+    const double wall = std::chrono::duration<double>(std::chrono::steady_clock::now() - start).count();
+    return summarize(results, wall, bed_seconds);
+  }
+
+ private:
+  void report(double fraction) {
+    if (context_.on_progress) context_.on_progress({fraction, simulated_, global_step_});
+  }
+
+  SplashImpactResult impact(DemSystem& system, int realization, std::mt19937_64& rng) {
+    auto& p = system.particles();
+    std::uniform_real_distribution<double> uniform(0.0, 1.0);
+    const double theta = c_.impactor.angle_deg * kDegree, speed = c_.impactor.speed;
+    const double ri = 0.5 * c_.impactor.diameter;
+    // Aim at a random point of the surface; start with the impactor's bottom d_i above it.
+    const Vec3 target{c_.bed.length * uniform(rng), c_.bed.width * uniform(rng), surface_};
+    const double rise = c_.impactor.diameter + ri;
+    const Vec3 start{target.x - rise / std::tan(theta), target.y, surface_ + rise};
+    p.set_fixed(impactor_, false);
+    p.position[impactor_] = start;
+    p.velocity[impactor_] = {speed * std::cos(theta), 0.0, -speed * std::sin(theta)};
+    system.invalidate_neighbors();
+    system.refresh_forces();
+    const BondCounts bonds_before = system.bonds();
+
+    SplashImpactResult result;
+    result.realization = realization;
+    std::vector<GrainTrack> track(p.size());
+    bool impactor_touched = false, impactor_resolved = false;
+    Vec3 impactor_liftoff;
+    const double dt = system.time_step();
+    const auto max_steps = static_cast<std::int64_t>(std::ceil(c_.numerics.duration / dt));
+    const auto output_every = std::max<std::int64_t>(1, std::llround(c_.numerics.output_interval / dt));
+    const auto snapshot_every = std::max<std::int64_t>(1, std::llround(c_.output.snapshot_interval / dt));
+    const double slow = 0.05 * std::sqrt(c_.gravity * c_.material.diameter_mean);
+    const double d_mean = c_.material.diameter_mean;
+    std::int64_t s = 0;
+    for (; s < max_steps; ++s) {
+      system.step();
+      ++global_step_;
+      simulated_ += dt;
+      const auto& contacts = system.contact_count();
+      const double t = system.time();
+      for (std::size_t i = 0; i < p.size(); ++i) {
+        if (p.is_fixed(i)) continue;
+        const bool touching = contacts[i] > 0;
+        GrainTrack& g = track[i];
+        if (g.in_contact && !touching) {
+          g.liftoff_velocity = p.velocity[i];
+          g.liftoff_time = t;
+        }
+        g.in_contact = touching;
+        if (i == impactor_) continue;
+        if (!g.splashed && !touching && p.position[i].z - p.radius[i] >= threshold_) {
+          g.splashed = true;
+          const Vec3& v = g.liftoff_velocity;
+          result.splashed.push_back({realization, 2 * p.radius[i], norm(v),
+                                     std::atan2(v.z, std::hypot(v.x, v.y)) / kDegree, g.liftoff_time});
+        }
+      }
+      // The impactor: first contact, then the rebound or rest.
+      const GrainTrack& it = track[impactor_];
+      if (contacts[impactor_] > 0) impactor_touched = true;
+      if (impactor_touched && !impactor_resolved) {
+        if (!it.in_contact && p.position[impactor_].z - ri >= threshold_) {
+          impactor_liftoff = it.liftoff_velocity;
+          result.rebound = {realization, true, norm(impactor_liftoff),
+                            std::atan2(impactor_liftoff.z, std::hypot(impactor_liftoff.x, impactor_liftoff.y)) / kDegree,
+                            impactor_liftoff.z / (speed * std::sin(theta))};
+          impactor_resolved = true;
+          // Park it far above the bed so that it cannot strike again through the periodic box.
+          p.position[impactor_].z = surface_ + 50 * d_mean;
+          p.set_fixed(impactor_, true);
+          system.invalidate_neighbors();
+        } else if (it.in_contact && norm(p.velocity[impactor_]) < slow) {
+          result.rebound = {realization, false, 0.0, 0.0, 0.0};
+          impactor_resolved = true;
+        }
+      }
+      if (context_.sink && realization == 0 && c_.output.snapshots && s % snapshot_every == 0)
+        context_.sink->frame(global_step_, simulated_, p, {});
+      if (s % output_every == 0) {
+        observe(system, result, bonds_before);
+        if (impactor_resolved && quiet(system, track)) break;
+      }
+    }
+    result.steps = s;
+    result.duration = static_cast<double>(s) * dt;
+    const BondCounts after = system.bonds();
+    result.bonds_broken_tension = after.broken_tension - bonds_before.broken_tension;
+    result.bonds_broken_shear = after.broken_shear - bonds_before.broken_shear;
+    total_steps_ += s;
+    return result;
+  }
+
+  // Nothing more can be splashed: no free grain rising below the threshold and no grain in
+  // contact moving fast.
+  bool quiet(const DemSystem& system, const std::vector<GrainTrack>& track) const {
+    const auto& p = system.particles();
+    const double slow = 0.05 * std::sqrt(c_.gravity * c_.material.diameter_mean);
+    for (std::size_t i = 0; i < p.size(); ++i) {
+      if (p.is_fixed(i) || i == impactor_) continue;
+      if (track[i].in_contact) {
+        if (norm(p.velocity[i]) > slow) return false;
+      } else if (!track[i].splashed && p.velocity[i].z > 0.0) {
+        return false;
+      }
+    }
+    return true;
+  }
+
+  void observe(const DemSystem& system, const SplashImpactResult& result, const BondCounts& before) {
+    if (!context_.sink) return;
+    const auto& p = system.particles();
+    const auto& contacts = system.contact_count();
+    std::int64_t airborne = 0;
+    for (std::size_t i = 0; i < p.size(); ++i)
+      if (!p.is_fixed(i) && contacts[i] == 0 && p.position[i].z > surface_) ++airborne;
+    const BondCounts b = system.bonds();
+    ObservableRow row;
+    row.step = global_step_;
+    row.time = simulated_;
+    row.values = {{"kinetic_energy", p.kinetic_energy()},
+                  {"airborne_count", static_cast<double>(airborne)},
+                  {"bonds_broken_tension", static_cast<double>(b.broken_tension - before.broken_tension)},
+                  {"bonds_broken_shear", static_cast<double>(b.broken_shear - before.broken_shear)},
+                  {"splashed_count", static_cast<double>(result.splashed.size())},
+                  {"realization", static_cast<double>(result.realization)}};
+    context_.sink->observables(row);
+  }
+
+  nlohmann::json summarize(const std::vector<SplashImpactResult>& results, double wall, double bed_seconds) const {
+    const double vi = c_.impactor.speed;
+    const double mean_mass = bed_.mean_grain_mass;
+    const double impactor_mass = bed_.system->particles().mass[impactor_];
+    const double froude = impact_froude_number(impactor_mass, vi, mean_mass, c_.material.diameter_mean, c_.gravity);
+    std::vector<double> counts, per_froude, speed_ratio, restitution, ejecta_energy;
+    std::int64_t rebounds = 0, tension = 0, shear = 0;
+    for (const auto& r : results) {
+      counts.push_back(static_cast<double>(r.splashed.size()));
+      per_froude.push_back(static_cast<double>(r.splashed.size()) / froude);
+      double energy = 0.0;
+      for (const auto& g : r.splashed) {
+        speed_ratio.push_back(g.speed / vi);
+        energy += 0.5 * c_.material.density * std::numbers::pi / 6.0 * std::pow(g.diameter, 3) * g.speed * g.speed;
+      }
+      ejecta_energy.push_back(energy);
+      if (r.rebound.rebounded) {
+        ++rebounds;
+        restitution.push_back(r.rebound.speed / vi);
+      }
+      tension += r.bonds_broken_tension;
+      shear += r.bonds_broken_shear;
+    }
+    auto stat = [](const std::vector<double>& v) {
+      const MeanAndError m = mean_and_standard_error(v);
+      return nlohmann::json{{"mean", v.empty() ? 0.0 : m.mean}, {"stderr", m.standard_error}, {"count", v.size()}};
+    };
+    const Histogram h = histogram(speed_ratio, uniform_edges(0.0, 1.0, 40));
+    const double n = static_cast<double>(results.size());
+    nlohmann::json s;
+    s["steps"] = total_steps_;
+    s["time_step"] = bed_.system->time_step();
+    s["particles"] = grains_;
+    s["particle_steps_per_second"] = wall > bed_seconds ? static_cast<double>(total_steps_ * grains_) / (wall - bed_seconds) : 0.0;
+    const double eta = fragmentation_number(mean_mass, bed_.mean_bond_stiffness, vi, c_.material.cohesion);
+    s["fragmentation_number"] = std::isfinite(eta) ? nlohmann::json(eta) : nlohmann::json(nullptr);
+    s["splashed_count"] = stat(counts);
+    s["splashed_per_froude"] = stat(per_froude);
+    s["splash_speed_ratio"] = stat(speed_ratio);
+    s["rebound_restitution"] = stat(restitution);
+    s["rebound_probability"] = n > 0 ? static_cast<double>(rebounds) / n : 0.0;
+    s["froude_number"] = froude;
+    s["splash_speed_histogram"] = {{"edges", h.edges}, {"counts", h.counts}, {"above", h.above}};
+    s["bonds_broken"] = {{"tension", n > 0 ? static_cast<double>(tension) / n : 0.0},
+                         {"shear", n > 0 ? static_cast<double>(shear) / n : 0.0},
+                         {"per", "impact"}};
+    s["ejecta_kinetic_energy"] = stat(ejecta_energy);
+    s["realizations"] = results.size();
+    s["bed"] = {{"porosity", bed_.porosity},
+                {"height", bed_.height},
+                {"coordination_number", bed_.coordination_number},
+                {"bonds", bed_.bonds},
+                {"seconds", bed_seconds},
+                {"shared_by_realizations", true}};
+    s["simulated_time"] = simulated_;
+    s["splash_criterion"] = "bottom of the grain reaches h + <d>";
+    return s;
+  }
+
+  const JobConfig& c_;
+  RunContext& context_;
+  SettledBed bed_;
+  std::size_t impactor_ = 0;
+  std::int64_t grains_ = 0;
+  double surface_ = 0.0, threshold_ = 0.0;
+  std::int64_t global_step_ = 0, total_steps_ = 0;
+  double simulated_ = 0.0;
+};
+
+}  // namespace
+
+nlohmann::json run_splash_scene(const JobConfig& config, RunContext& context) {
+  SplashRun run(config, context);
+  return run.run();
+}
+
+}  // namespace saltus::solver

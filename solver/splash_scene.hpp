@@ -1,0 +1,39 @@
+// Scene `splash` (the paper's §3, physics.md §7.2): one grain of the configured speed,
+// angle and diameter strikes a settled, bonded bed at a random point; no wind.
+//
+// Realizations share one settled bed (built once, from the seed) and differ by the impact
+// point and the random state: each starts from a copy of the settled state, so bed
+// preparation is paid once per job, not once per impact.
+//
+// A splashed grain is a bed grain whose bottom (z - R) reaches h + <d>, h the bed surface
+// (Crassous et al. 2007). Its lift-off velocity is the one it had when it lost its last
+// contact before reaching that height. The impactor rebounds if, after losing its last
+// contact, its bottom reaches h + <d>; V_r is its speed at that loss of contact. An
+// impact ends when the impactor has rebounded or come to rest, no free-flying grain is
+// still rising below h + <d>, and no grain in contact moves faster than 0.05 sqrt(g<d>);
+// or after numerics.duration.
+#pragma once
+
+#include <vector>
+
+#include <nlohmann/json.hpp>
+
+#include "solver/job_config.hpp"
+#include "solver/output_sink.hpp"
+#include "solver/scene_runner.hpp"
+
+namespace saltus::solver {
+
+struct SplashImpactResult {
+  int realization = 0;
+  std::vector<SplashGrainRow> splashed;
+  ReboundRow rebound;
+  std::int64_t bonds_broken_tension = 0;
+  std::int64_t bonds_broken_shear = 0;
+  double duration = 0.0;  // s simulated
+  std::int64_t steps = 0;
+};
+
+nlohmann::json run_splash_scene(const JobConfig& config, RunContext& context);
+
+}  // namespace saltus::solver
