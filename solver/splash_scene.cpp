@@ -162,15 +162,18 @@ class SplashRun {
     return result;
   }
 
-  // Nothing more can be splashed: no free grain rising below the threshold and no grain in
-  // contact moving fast.
+  // Nothing more can be splashed: no free grain rising below the threshold, and no grain
+  // in contact near the surface (within 2 <d>) moving at more than 0.3 sqrt(g<d>), a fifth
+  // of the sqrt(2 g <d>) it would need to climb <d>. Deeper grains and slow creep of the
+  // bed do not keep the event open.
   bool quiet(const DemSystem& system, const std::vector<GrainTrack>& track) const {
     const auto& p = system.particles();
-    const double slow = 0.05 * std::sqrt(c_.gravity * c_.material.diameter_mean);
+    const double slow = 0.3 * std::sqrt(c_.gravity * c_.material.diameter_mean);
+    const double near_surface = surface_ - 2.0 * c_.material.diameter_mean;
     for (std::size_t i = 0; i < p.size(); ++i) {
       if (p.is_fixed(i) || i == impactor_) continue;
       if (track[i].in_contact) {
-        if (norm(p.velocity[i]) > slow) return false;
+        if (p.position[i].z > near_surface && norm(p.velocity[i]) > slow) return false;
       } else if (!track[i].splashed && p.velocity[i].z > 0.0) {
         return false;
       }

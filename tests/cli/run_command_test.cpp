@@ -1,0 +1,105 @@
+// `saltus run` end to end: the real executable on real files (shared/contract.md
+// "Command line"): exit status, result.h5 / result.xmf / summary.json, field-named errors.
+#include <gtest/gtest.h>
+#include <sys/wait.h>
+
+#include <cmath>
+#include <cstdlib>
+#include <filesystem>
+#include <fstream>
+#include <nlohmann/json.hpp>
+#include <sstream>
+
+#include "storage/hdf5_result_reader.hpp"
+
+namespace {
+
+namespace fs = std::filesystem;
+
+struct Outcome {
+  int status = -1;
+  std::string output;
+};
+
+Outcome run_saltus(const std::string& config_json, const fs::path& out) {
+  fs::remove_all(out);
+  fs::create_directories(out.parent_path());
+  const fs::path config = out.string() + ".json";
+  std::ofstream(config) << config_json;
+  const fs::path log = out.string() + ".log";
+  const std::string command = std::string(SALTUS_BINARY) + " run " + config.string() + " --out " + out.string() +
+                              " --quiet > " + log.string() + " 2>&1";
+  const int raw = std::system(command.c_str());
+  std::stringstream text;
+  text << std::ifstream(log).rdbuf();
+  return {WIFEXITED(raw) ? WEXITSTATUS(raw) : -1, text.str()};
+}
+
+fs::path scratch(const std::string& name) { return fs::temp_directory_path() / "saltus_run_command_test" / name; }
+
+TEST(RunCommand, CollisionWritesResultFilesAndAFiniteSummary) {
+  const fs::path out = scratch("collision");
+  const Outcome o = run_saltus(R"({"scene": "collision", "material": {"restitution": 0.7}})", out);
+  ASSERT_EQ(o.status, 0) << o.output;
+  EXPECT_TRUE(fs::exists(out / "result.h5"));
+  EXPECT_TRUE(fs::exists(out / "result.xmf"));
+  EXPECT_FALSE(fs::exists(out / "result.h5.partial"));
+  nlohmann::json summary;
+  std::ifstream(out / "summary.json") >> summary;
+  for (const char* key : {"job_id", "scene", "saltus_version", "wall_seconds", "steps", "time_step", "particles",
+                          "particle_steps_per_second", "fragmentation_number", "restitution", "restitution_expected",
+                          "contact_duration", "contact_duration_expected", "max_overlap_ratio"}) {
+    EXPECT_TRUE(summary.contains(key)) << key;
+  }
+  EXPECT_NEAR(summary["restitution"].get<double>(), 0.7, 0.007);
+  saltus::storage::Hdf5ResultReader reader(out / "result.h5");
+  EXPECT_EQ(reader.particle_count(), 2u);
+  EXPECT_GE(reader.frame_count(), 1u);
+  ASSERT_TRUE(reader.summary().has_value());
+  EXPECT_EQ((*reader.summary())["restitution"], summary["restitution"]);
+}
+
+TEST(RunCommand, InvalidConfigExitsTwoNamingTheField) {
+  const Outcome o = run_saltus(R"({"scene": "splash", "material": {"cohesion": -1}})", scratch("invalid"));
+  EXPECT_EQ(o.status, 2);
+  EXPECT_NE(o.output.find("/material/cohesion"), std::string::npos) << o.output;
+  const Outcome typo = run_saltus(R"({"scene": "splash", "materail": {}})", scratch("typo"));
+  EXPECT_EQ(typo.status, 2);
+  EXPECT_NE(typo.output.find("materail"), std::string::npos) << typo.output;
+}
+
+TEST(RunCommand, TimeStepAboveTheStabilityLimitIsRefusedBeforeTheRun) {
+  const Outcome o = run_saltus(R"({"scene": "collision", "numerics": {"time_step": 1e-5}})", scratch("dt"));
+  EXPECT_EQ(o.status, 2);
+  EXPECT_NE(o.output.find("/numerics/time_step"), std::string::npos) << o.output;
+  EXPECT_NE(o.output.find("stability limit"), std::string::npos) << o.output;
+}
+
+TEST(RunCommand, SmallSplashReportsEverySummaryKeyFinite) {
+  const fs::path out = scratch("splash");
+  const Outcome o = run_saltus(
+      R"({"scene": "splash", "material": {"cohesion": 1e-6}, "bed": {"length": 2.4e-3, "width": 2.0e-3, "height": 1.2e-3},
+          "numerics": {"duration": 0.004}, "output": {"snapshots": false}})",
+      out);
+  ASSERT_EQ(o.status, 0) << o.output;
+  nlohmann::json s;
+  std::ifstream(out / "summary.json") >> s;
+  for (const char* key : {"splashed_count", "splashed_per_froude", "splash_speed_ratio", "rebound_restitution"}) {
+    ASSERT_TRUE(s.contains(key)) << key;
+    EXPECT_TRUE(std::isfinite(s[key]["mean"].get<double>())) << key;
+    EXPECT_TRUE(std::isfinite(s[key]["stderr"].get<double>())) << key;
+  }
+  EXPECT_TRUE(s["fragmentation_number"].is_number());
+  EXPECT_GT(s["fragmentation_number"].get<double>(), 0.0);
+  EXPECT_NEAR(s["froude_number"].get<double>(), 3.1 / 0.0443 / 1.2, 12.0);  // m_i/<m> ~ 1/1.2
+  EXPECT_GE(s["rebound_probability"].get<double>(), 0.0);
+  EXPECT_LE(s["rebound_probability"].get<double>(), 1.0);
+  EXPECT_EQ(s["splash_speed_histogram"]["edges"].size(), 41u);
+  EXPECT_GT(s["bonds_broken"]["tension"].get<double>() + s["bonds_broken"]["shear"].get<double>(), 0.0);
+  saltus::storage::Hdf5ResultReader reader(out / "result.h5");
+  const auto names = reader.observable_names();
+  for (const char* name : {"kinetic_energy", "airborne_count", "bonds_broken_tension", "bonds_broken_shear"})
+    EXPECT_NE(std::find(names.begin(), names.end(), name), names.end()) << name;
+}
+
+}  // namespace
