@@ -26,7 +26,7 @@ done
 [ -n "$url" ] || { echo "demo: the daemon did not start; see $log" >&2; exit 1; }
 echo "demo: daemon at $url (data in $data)"
 
-id=$("$saltus" submit "$root/examples/splash.json" --server "$url")
+id=$("$saltus" submit "$root/examples/demo_splash.json" --server "$url")
 echo "demo: submitted the reference splash as job $id"
 "$saltus" wait "$id" --server "$url"
 "$saltus" fetch "$id" --server "$url" --out "$out"

@@ -15,7 +15,7 @@ cmake -S "$root" -B "$build" -G Ninja -DCMAKE_BUILD_TYPE=Release -DSALTUS_WERROR
 cmake --build "$build" -j "$jobs"
 cd "$build"
 ctest --output-on-failure -j "$jobs" -LE validation --timeout 600
-if [ "${SALTUS_VALIDATION:-0}" = "1" ]; then
+if [ "${SALTUS_VALIDATION:-0}" = "1" ] && ctest -N -L validation | grep -q "Total Tests: [1-9]"; then
   ctest --output-on-failure -j "$jobs" -L validation --timeout 1800
 fi
 echo "scripts/test.sh: passed in $(( $(date +%s) - start )) s"

@@ -27,7 +27,7 @@ struct ContactLaw {
   //   contact_velocity: velocity of the second body's contact point relative to the first's
   //   stiffness, damping: k_n, c_n of this pair
   // Updates the pair's history; returns the bond break this evaluation caused, if any.
-  BondBreak force(const Vec3& normal, double overlap, const Vec3& contact_velocity, double stiffness,
+  [[gnu::always_inline]] inline BondBreak force(const Vec3& normal, double overlap, const Vec3& contact_velocity, double stiffness,
                   double damping, ContactState& state, Vec3& force_on_second) const {
     const double normal_speed = dot(contact_velocity, normal);
     const Vec3 tangential_velocity = contact_velocity - normal_speed * normal;
