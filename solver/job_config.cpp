@@ -134,7 +134,7 @@ JobConfig default_job_config(Scene scene) {
       c.gravity = 0.0;
       break;
     case Scene::kSettling:
-      c.numerics.duration = 0.5;
+      c.numerics.duration = 2.0;  // ~16 drag response times of 200 um quartz, ~35 of ice
       c.numerics.output_interval = 1.0e-3;
       c.material.diameter_std = 0.0;
       break;
@@ -259,11 +259,13 @@ JobConfig job_config_from_json(const json& document) {
 void validate(const JobConfig& c) {
   FieldErrors errors;
   const auto& m = c.material;
+  if (c.bed_model == BedModel::kSplashFunction)
+    errors.add("/bed_model", "splash_function is not available in this build yet; use dem");
   if (m.restitution < 0.2)
     errors.add("/material/restitution", "must be >= 0.2 (a clamped linear contact cannot dissipate more)");
   if (m.diameter_std > m.diameter_mean)
     errors.add("/material/diameter_std", "must not exceed diameter_mean");
-  if (c.numerics.time_step) {
+  if (c.numerics.time_step && c.scene != Scene::kSettling) {
     const auto limits = time_step_limits(c);
     if (*c.numerics.time_step > limits.stability_limit) {
       errors.add("/numerics/time_step",
@@ -282,9 +284,9 @@ void validate(const JobConfig& c) {
   }
   if (c.scene == Scene::kSplash && c.impactor.diameter > 0.5 * std::min(c.bed.length, c.bed.width))
     errors.add("/impactor/diameter", "must be smaller than half the bed's length and width");
-  if (c.output.snapshot_interval < job_time_step(c) && c.output.snapshots)
+  if (c.scene != Scene::kSettling && c.output.snapshot_interval < job_time_step(c) && c.output.snapshots)
     errors.add("/output/snapshot_interval", "must be at least one time step");
-  if (c.numerics.output_interval < job_time_step(c))
+  if (c.scene != Scene::kSettling && c.numerics.output_interval < job_time_step(c))
     errors.add("/numerics/output_interval", "must be at least one time step");
   errors.throw_if_any();
 }

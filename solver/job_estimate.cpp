@@ -3,6 +3,7 @@
 #include <cmath>
 #include <numbers>
 
+#include "solver/settling_scene.hpp"
 #include "solver/time_step.hpp"
 
 namespace saltus::solver {
@@ -24,7 +25,9 @@ JobEstimate estimate_job(const JobConfig& c) {
       break;
     }
   }
-  e.steps = static_cast<std::int64_t>(std::ceil(c.numerics.duration / job_time_step(c)));
+  // Settling has no contacts: its step follows the drag response time.
+  const double dt = c.scene == Scene::kSettling ? settling_time_step(c) : job_time_step(c);
+  e.steps = static_cast<std::int64_t>(std::ceil(c.numerics.duration / dt));
   e.particle_steps = static_cast<double>(e.particles) * static_cast<double>(e.steps) *
                      (c.scene == Scene::kSplash ? c.realizations : 1);
   return e;

@@ -4,6 +4,7 @@
 
 #include "solver/bed_scene.hpp"
 #include "solver/collision_scene.hpp"
+#include "solver/saltation_scene.hpp"
 #include "solver/settling_scene.hpp"
 #include "solver/splash_scene.hpp"
 #include "solver/errors.hpp"
@@ -17,9 +18,9 @@ nlohmann::json run_scene(const JobConfig& config, RunContext& context) {
     case Scene::kSettling: return run_settling_scene(config, context);
     case Scene::kBed: return run_bed_scene(config, context);
     case Scene::kSplash: return run_splash_scene(config, context);
-    default:
-      throw ConfigError({{"/scene", std::string("scene ") + scene_name(config.scene) + " is not available in this build yet"}});
+    case Scene::kSaltation: return run_saltation_scene(config, context);
   }
+  throw ConfigError({{"/scene", std::string("unknown scene ") + scene_name(config.scene)}});
 }
 
 }  // namespace saltus::solver

@@ -103,3 +103,43 @@ TEST(RunCommand, SmallSplashReportsEverySummaryKeyFinite) {
 }
 
 }  // namespace
+
+namespace {
+
+TEST(RunCommand, SmallSaltationRecordsTheContractObservablesAndBalancesMomentum) {
+  const fs::path out = scratch("saltation");
+  const Outcome o = run_saltus(
+      R"({"scene": "saltation", "material": {"cohesion": 1e-6},
+          "bed": {"length": 4.0e-3, "width": 2.0e-3, "height": 1.0e-3},
+          "numerics": {"duration": 0.002, "output_interval": 0.0005}, "output": {"snapshots": false}})",
+      out);
+  ASSERT_EQ(o.status, 0) << o.output;
+  nlohmann::json s;
+  std::ifstream(out / "summary.json") >> s;
+  for (const char* key : {"impact_threshold", "saturated_mass_flux", "saturation_length", "saturation_length_scaled",
+                          "cloud_velocity"})
+    EXPECT_TRUE(s[key].is_number() && std::isfinite(s[key].get<double>())) << key;
+  for (const char* key : {"shao_lu", "clifton"}) {
+    EXPECT_TRUE(std::isfinite(s["fluid_threshold"][key].get<double>()));
+    EXPECT_TRUE(std::isfinite(s["threshold_ratio"][key].get<double>()));
+  }
+  EXPECT_EQ(s["bed_model"], "dem");
+  // Shao & Lu with F_phi = 1e-6 N for 200 um ice (physics.md §7.6): 0.71 m/s.
+  EXPECT_NEAR(s["fluid_threshold"]["shao_lu"].get<double>(), 0.71, 0.01);
+  // The x-momentum the air lost equals what the grains gained from drag.
+  const double loss = s["momentum_budget"]["air_loss_per_area"].get<double>();
+  const double gain = s["momentum_budget"]["grain_gain_per_area"].get<double>();
+  EXPECT_GT(gain, 0.0);
+  EXPECT_NEAR(loss, gain, 1e-9 * gain);
+  saltus::storage::Hdf5ResultReader reader(out / "result.h5");
+  const auto names = reader.observable_names();
+  for (const char* name : {"mass_flux", "surface_shear_velocity", "bed_height", "cloud_velocity", "airborne_mass",
+                           "wind_profile", "airborne_count", "kinetic_energy", "bonds_broken_tension", "bonds_broken_shear"})
+    EXPECT_NE(std::find(names.begin(), names.end(), name), names.end()) << name;
+  // The clear-air start: u_tau,0 begins at u* = 0.25 m/s.
+  const auto shear = reader.observable("surface_shear_velocity");
+  ASSERT_FALSE(shear.value.empty());
+  EXPECT_NEAR(shear.value.front(), 0.25, 0.01);
+}
+
+}  // namespace
