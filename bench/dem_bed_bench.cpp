@@ -6,17 +6,17 @@
 //   dem_bed_bench BED_FILE [steps] [threads]
 // prints one JSON line: particle_steps_per_second over the stepping loop only, loop and
 // setup seconds, peak RSS, final translational and rotational kinetic energy, h_surf.
-#include <sys/resource.h>
-
 #include <chrono>
 #include <cmath>
 #include <cstdio>
 #include <fstream>
 #include <iostream>
-#include <nlohmann/json.hpp>
 #include <sstream>
 #include <string>
 #include <vector>
+
+#include <nlohmann/json.hpp>
+#include <sys/resource.h>
 
 #include "solver/dem_system.hpp"
 
@@ -61,11 +61,13 @@ int main(int argc, char** argv) {
   settings.threads = threads;
   DemSystem system(std::move(p), settings);
   system.refresh_forces();
-  const double setup = std::chrono::duration<double>(std::chrono::steady_clock::now() - setup_start).count();
+  const double setup =
+      std::chrono::duration<double>(std::chrono::steady_clock::now() - setup_start).count();
 
   const auto start = std::chrono::steady_clock::now();
   system.run(steps);
-  const double loop = std::chrono::duration<double>(std::chrono::steady_clock::now() - start).count();
+  const double loop =
+      std::chrono::duration<double>(std::chrono::steady_clock::now() - start).count();
 
   const auto& q = system.particles();
   double ke_trans = 0.0, ke_rot = 0.0;
@@ -80,7 +82,8 @@ int main(int argc, char** argv) {
     double x = q.position[i].x, y = q.position[i].y;
     x -= lx * std::floor(x / lx);
     y -= ly * std::floor(y / ly);
-    const int cx = std::min(nx - 1, static_cast<int>(x / d)), cy = std::min(ny - 1, static_cast<int>(y / d));
+    const int cx = std::min(nx - 1, static_cast<int>(x / d)),
+              cy = std::min(ny - 1, static_cast<int>(y / d));
     top[cy * nx + cx] = std::max(top[cy * nx + cx], q.position[i].z);
   }
   double h = 0.0;

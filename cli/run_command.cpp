@@ -4,9 +4,6 @@
 // HDF5 result through storage/). The daemon runs every job as this command in a child
 // process and reads --progress. Exit: 0 success, 1 failed run, 2 invalid config,
 // 3 stopped by SIGTERM after a checkpoint (continue with --resume).
-#include <spdlog/spdlog.h>
-#include <unistd.h>
-
 #include <atomic>
 #include <chrono>
 #include <csignal>
@@ -14,7 +11,10 @@
 #include <filesystem>
 #include <fstream>
 #include <iostream>
+
 #include <nlohmann/json.hpp>
+#include <spdlog/spdlog.h>
+#include <unistd.h>
 
 #include "cli/commands.hpp"
 #include "server/config_validation.hpp"
@@ -31,7 +31,9 @@ namespace saltus::cli {
 namespace {
 
 std::atomic<bool> g_stop{false};
-extern "C" void on_terminate(int) { g_stop.store(true); }
+extern "C" void on_terminate(int) {
+  g_stop.store(true);
+}
 
 class ProgressReporter {
  public:
@@ -63,8 +65,11 @@ class ProgressReporter {
       std::string line(static_cast<std::size_t>(filled), '#');
       line.resize(width, '.');
       char text[160];
-      std::snprintf(text, sizeof text, "\r[%s] %5.1f%%  t=%.4g s  eta %s   ", line.c_str(), 100.0 * fraction,
-                    p.simulated_time, eta.is_null() ? "--" : (std::to_string(static_cast<int>(eta.get<double>())) + " s").c_str());
+      std::snprintf(text, sizeof text, "\r[%s] %5.1f%%  t=%.4g s  eta %s   ", line.c_str(),
+                    100.0 * fraction, p.simulated_time,
+                    eta.is_null()
+                        ? "--"
+                        : (std::to_string(static_cast<int>(eta.get<double>())) + " s").c_str());
       std::cerr << text << (final ? "\n" : "") << std::flush;
     }
   }
@@ -81,19 +86,22 @@ class ProgressReporter {
 // describe never call begin) and finished with the whole summary document.
 class ResultSink : public solver::OutputSink {
  public:
-  ResultSink(storage::Hdf5ResultWriter& writer, const solver::JobConfig& config) : writer_(writer), config_(config) {}
+  ResultSink(storage::Hdf5ResultWriter& writer, const solver::JobConfig& config)
+      : writer_(writer), config_(config) {}
   void begin(const solver::RunDescription& run) override {
     writer_.begin(run);
     begun_ = true;
   }
-  void frame(std::int64_t step, double time, const solver::Particles& p, const std::vector<std::int32_t>& bonds) override {
+  void frame(std::int64_t step, double time, const solver::Particles& p,
+             const std::vector<std::int32_t>& bonds) override {
     writer_.frame(step, time, p, bonds);
   }
   void observables(const solver::ObservableRow& row) override {
     ensure_begun();
     writer_.observables(row);
   }
-  void splash(const std::vector<solver::SplashGrainRow>& g, const std::vector<solver::ReboundRow>& r) override {
+  void splash(const std::vector<solver::SplashGrainRow>& g,
+              const std::vector<solver::ReboundRow>& r) override {
     ensure_begun();
     writer_.splash(g, r);
   }
@@ -165,8 +173,8 @@ int run_command(const RunOptions& options) {
   context.resume = options.resume;
   context.on_progress = [&](const solver::Progress& p) { progress.report(p); };
 
-  spdlog::info("saltus {} running scene {} into {}", solver::saltus_version(), solver::scene_name(config.scene),
-               out.string());
+  spdlog::info("saltus {} running scene {} into {}", solver::saltus_version(),
+               solver::scene_name(config.scene), out.string());
   const auto start = std::chrono::steady_clock::now();
   nlohmann::json summary;
   try {
@@ -181,13 +189,18 @@ int run_command(const RunOptions& options) {
     sink.flush();
     return 1;
   }
-  const double wall = std::chrono::duration<double>(std::chrono::steady_clock::now() - start).count();
-  progress.report({1.0, summary.value("simulated_time", config.numerics.duration), summary.value("steps", 0LL)}, true);
+  const double wall =
+      std::chrono::duration<double>(std::chrono::steady_clock::now() - start).count();
+  progress.report(
+      {1.0, summary.value("simulated_time", config.numerics.duration), summary.value("steps", 0LL)},
+      true);
 
-  nlohmann::json full = {{"job_id", out.filename().string().empty() ? out.parent_path().filename().string() : out.filename().string()},
-                         {"scene", solver::scene_name(config.scene)},
-                         {"saltus_version", solver::saltus_version()},
-                         {"wall_seconds", wall}};
+  nlohmann::json full = {
+      {"job_id", out.filename().string().empty() ? out.parent_path().filename().string()
+                                                 : out.filename().string()},
+      {"scene", solver::scene_name(config.scene)},
+      {"saltus_version", solver::saltus_version()},
+      {"wall_seconds", wall}};
   full.update(summary);
   sink.finish(full);  // result.h5 (renamed from .partial), result.xmf and summary.json, durably
   spdlog::info("done in {:.3f} s: {}", wall, (out / "summary.json").string());

@@ -71,7 +71,9 @@ class Deposit {
  private:
   int cell_x(double x) const { return std::min(nx_ - 1, static_cast<int>(x / box_.length * nx_)); }
   int cell_y(double y) const { return std::min(ny_ - 1, static_cast<int>(y / box_.width * ny_)); }
-  std::size_t cell_of(const Vec3& x) const { return static_cast<std::size_t>(cell_y(x.y)) * nx_ + cell_x(x.x); }
+  std::size_t cell_of(const Vec3& x) const {
+    return static_cast<std::size_t>(cell_y(x.y)) * nx_ + cell_x(x.x);
+  }
 
   PeriodicBox box_;
   double density_;
@@ -83,7 +85,7 @@ class Deposit {
 // A supporting contact: a grain (its image position) or the floor (index -1).
 struct Support {
   std::int64_t grain = -1;
-  Vec3 center;  // image position of the supporting grain
+  Vec3 center;         // image position of the supporting grain
   double reach = 0.0;  // R + R_j
 };
 
@@ -104,7 +106,8 @@ double first_root_sin_cos(double A, double B, double C, double t_min, double t_m
 
 class Depositor {
  public:
-  Depositor(Deposit& deposit, double floor_radius_offset) : deposit_(deposit), floor_(floor_radius_offset) {}
+  Depositor(Deposit& deposit, double floor_radius_offset)
+      : deposit_(deposit), floor_(floor_radius_offset) {}
 
   // Drops a grain of radius R at (x, y) from above; returns its resting centre.
   Vec3 drop(double x, double y, double R, bool stick) {
@@ -174,8 +177,8 @@ class Depositor {
         Support third;
         int drop = -1;
         const int outcome = roll_on_two(c, R, contacts[0], contacts[1], third, drop);
-        if (outcome == 0) return c;             // floor or stable on two
-        if (outcome == 1) {                      // third contact
+        if (outcome == 0) return c;  // floor or stable on two
+        if (outcome == 1) {          // third contact
           contacts[2] = third;
           count = 3;
           continue;
@@ -226,8 +229,8 @@ class Depositor {
       if (static_cast<std::int64_t>(j) == a.grain) return;
       const double reach = R + deposit_.grains.radius[j];
       const Vec3 p = a.center - q;
-      const double t = first_root_sin_cos(2 * rho * dot(p, h), 2 * rho * p.z, reach * reach - norm2(p) - rho * rho,
-                                          theta0, theta_max);
+      const double t = first_root_sin_cos(2 * rho * dot(p, h), 2 * rho * p.z,
+                                          reach * reach - norm2(p) - rho * rho, theta0, theta_max);
       if (t < best) {
         best = t;
         hit = {static_cast<std::int64_t>(j), q, reach};
@@ -253,7 +256,8 @@ class Depositor {
   // Rolls along the circle of points touching both a and b. Returns 0 when it rests (floor,
   // or stable at the circle's bottom), 1 at a third contact, 2 when contact `drop` (0 = a,
   // 1 = b) would have to pull.
-  int roll_on_two(Vec3& c, double R, const Support& a, const Support& b, Support& third, int& drop) {
+  int roll_on_two(Vec3& c, double R, const Support& a, const Support& b, Support& third,
+                  int& drop) {
     const Vec3 ab = b.center - a.center;
     const double D = norm(ab);
     const Vec3 u = (1.0 / D) * ab;
@@ -261,7 +265,7 @@ class Depositor {
     const double rho = std::sqrt(std::max(0.0, a.reach * a.reach - s * s));
     const Vec3 m = a.center + s * u;
     Vec3 e1 = Vec3{0, 0, -1} + u.z * u;  // lowest direction on the circle
-    if (norm(e1) < 1e-9) return 0;     // horizontal circle: no way down
+    if (norm(e1) < 1e-9) return 0;       // horizontal circle: no way down
     e1 *= 1.0 / norm(e1);
     const Vec3 e2 = cross(u, e1);
     const double phi0 = std::atan2(dot(c - m, e2), dot(c - m, e1));
@@ -292,7 +296,8 @@ class Depositor {
     const double tau_max = std::abs(phi0);
     auto tau_of = [&](double A, double B, double C) {
       // A cos(phi) + B sin(phi) = C with phi = phi0 + dir tau:
-      // cos(phi) = cos(phi0) cos(tau) - dir sin(phi0) sin(tau), sin(phi) = sin(phi0) cos(tau) + dir cos(phi0) sin(tau)
+      // cos(phi) = cos(phi0) cos(tau) - dir sin(phi0) sin(tau), sin(phi) = sin(phi0) cos(tau) + dir
+      // cos(phi0) sin(tau)
       const double cs = std::cos(phi0), sn = std::sin(phi0);
       const double coef_sin = -A * direction * sn + B * direction * cs;
       const double coef_cos = A * cs + B * sn;
@@ -301,10 +306,12 @@ class Depositor {
     double best = kNone;
     Support hit;
     deposit_.near(c, [&](std::uint32_t j, const Vec3& q) {
-      if (static_cast<std::int64_t>(j) == a.grain || static_cast<std::int64_t>(j) == b.grain) return;
+      if (static_cast<std::int64_t>(j) == a.grain || static_cast<std::int64_t>(j) == b.grain)
+        return;
       const double reach = R + deposit_.grains.radius[j];
       const Vec3 p = m - q;
-      const double t = tau_of(2 * rho * dot(p, e1), 2 * rho * dot(p, e2), reach * reach - norm2(p) - rho * rho);
+      const double t =
+          tau_of(2 * rho * dot(p, e1), 2 * rho * dot(p, e2), reach * reach - norm2(p) - rho * rho);
       if (t < best) {
         best = t;
         hit = {static_cast<std::int64_t>(j), q, reach};
@@ -357,7 +364,8 @@ Particles deposit_grains(const BedRecipe& r, double sticking_fraction) {
       const Vec3 at{r.box.length * uniform(rng), r.box.width * uniform(rng), radius};
       bool free = true;
       deposit.near(at, [&](std::uint32_t j, const Vec3& q) {
-        if (norm2(q - at) < std::pow(radius + deposit.grains.radius[j], 2) * (1 - 1e-12)) free = false;
+        if (norm2(q - at) < std::pow(radius + deposit.grains.radius[j], 2) * (1 - 1e-12))
+          free = false;
       });
       if (free) deposit.add(at, radius, true);
     }
@@ -365,14 +373,17 @@ Particles deposit_grains(const BedRecipe& r, double sticking_fraction) {
 
   Depositor depositor(deposit, 1.0);
   const double mean_volume = std::numbers::pi / 6.0 * std::pow(r.mean_diameter, 3) * 1.5;
-  const auto max_grains = static_cast<std::size_t>(4.0 * area * (r.height + 4 * sizes.max_diameter()) / mean_volume) + 100;
+  const auto max_grains =
+      static_cast<std::size_t>(4.0 * area * (r.height + 4 * sizes.max_diameter()) / mean_volume) +
+      100;
   // A rolling deposit grows until the mean column top reaches the target height and
   // nothing is removed (a grain removed from the top could leave a neighbour that leaned
   // on it without support). A sticky deposit has tall spikes: it grows until every column
   // reaches above the target, and the grains above it are removed (bonds hold leaners).
   const bool sticky = sticking_fraction > 0.0;
   auto growing = [&] {
-    return sticky ? deposit.lowest_column_top() < r.height + sizes.max_diameter() : deposit.mean_column_top() < r.height;
+    return sticky ? deposit.lowest_column_top() < r.height + sizes.max_diameter()
+                  : deposit.mean_column_top() < r.height;
   };
   while (growing() && deposit.grains.size() < max_grains) {
     const double radius = 0.5 * sizes.sample(rng);
@@ -429,12 +440,14 @@ DepositedBed deposit_bed(const BedRecipe& r) {
   if (!r.allow_sticking || best.solid_fraction <= r.target_solid_fraction) return best;
   // The solid fraction falls as more grains stick: bisect on the sticking fraction.
   double lo = 0.0, hi = 1.0;
-  for (int it = 0; it < 10 && std::abs(best.solid_fraction - r.target_solid_fraction) > 0.004; ++it) {
+  for (int it = 0; it < 10 && std::abs(best.solid_fraction - r.target_solid_fraction) > 0.004;
+       ++it) {
     const double mid = 0.5 * (lo + hi);
     DepositedBed trial;
     measure(mid, trial);
     (trial.solid_fraction > r.target_solid_fraction ? lo : hi) = mid;
-    if (std::abs(trial.solid_fraction - r.target_solid_fraction) < std::abs(best.solid_fraction - r.target_solid_fraction))
+    if (std::abs(trial.solid_fraction - r.target_solid_fraction) <
+        std::abs(best.solid_fraction - r.target_solid_fraction))
       best = std::move(trial);
   }
   return best;

@@ -2,6 +2,7 @@
 
 #include <chrono>
 #include <cmath>
+#include <limits>
 
 #include "solver/bed_builder.hpp"
 #include "solver/bed_surface.hpp"
@@ -42,7 +43,8 @@ double mean_bond_stiffness(const DemSystem& system) {
   return n ? sum / static_cast<double>(n) : 0.0;
 }
 
-SettledBed build_settled_bed(const JobConfig& c, int threads, const std::function<void(double)>& progress) {
+SettledBed build_settled_bed(const JobConfig& c, int threads,
+                             const std::function<void(double)>& progress) {
   const bool cohesive = c.material.cohesion > 0.0;
   BedRecipe recipe;
   recipe.box = {c.bed.length, c.bed.width, c.bed.bottom == BedBottom::kWall};
@@ -81,10 +83,12 @@ SettledBed build_settled_bed(const JobConfig& c, int threads, const std::functio
     ++free_grains;
   }
   bed.mean_grain_mass = free_grains ? mass / static_cast<double>(free_grains) : 0.0;
-  const double threshold = kSettledEnergy * bed.mean_grain_mass * c.gravity * c.material.diameter_mean;
+  const double threshold =
+      kSettledEnergy * bed.mean_grain_mass * c.gravity * c.material.diameter_mean;
   // Settling budget: a few free-fall times over a grain diameter, at least 20k steps.
   const double fall_time = std::sqrt(2.0 * c.material.diameter_mean / std::max(c.gravity, 1e-3));
-  const auto budget = std::max<std::int64_t>(20000, static_cast<std::int64_t>(20.0 * fall_time / system.time_step()));
+  const auto budget = std::max<std::int64_t>(
+      20000, static_cast<std::int64_t>(20.0 * fall_time / system.time_step()));
   // Quasi-static relaxation: release the bed from rest, let it move for a window, measure
   // the kinetic energy it gained, and quench it (zero velocities). A bed whose grains gain
   // less than the threshold over a window of ~0.14 ms is in equilibrium to about its
@@ -130,14 +134,11 @@ nlohmann::json run_bed_scene(const JobConfig& c, RunContext& context) {
   SettledBed bed = build_settled_bed(c, context.threads, [&](double f) {
     if (context.on_progress) context.on_progress({f, 0.0, 0});
   });
-  const double wall = std::chrono::duration<double>(std::chrono::steady_clock::now() - start).count();
+  const double wall =
+      std::chrono::duration<double>(std::chrono::steady_clock::now() - start).count();
   const auto n = static_cast<std::int64_t>(bed.system->particles().size());
-  nlohmann::json s;
-  s["steps"] = bed.settle_steps;
-  s["time_step"] = bed.system->time_step();
-  s["particles"] = n;
-  s["particle_steps_per_second"] = wall > 0 ? static_cast<double>(bed.settle_steps * n) / wall : 0.0;
-  s["fragmentation_number"] = nullptr;
+  nlohmann::json s = common_summary(bed.settle_steps, bed.system->time_step(), n, wall,
+                                    std::numeric_limits<double>::infinity());
   s["porosity"] = bed.porosity;
   s["height"] = bed.height;
   s["coordination_number"] = bed.coordination_number;

@@ -2,6 +2,7 @@
 
 #include <chrono>
 #include <cmath>
+#include <limits>
 #include <numbers>
 
 #include "solver/contact_parameters.hpp"
@@ -11,9 +12,7 @@
 
 namespace saltus::solver {
 
-namespace {
-
-}  // namespace
+namespace {}  // namespace
 
 CollisionResult simulate_collision(const JobConfig& c, int threads, OutputSink* sink) {
   const double d = c.material.diameter_mean, radius = 0.5 * d;
@@ -70,20 +69,11 @@ CollisionResult simulate_collision(const JobConfig& c, int threads, OutputSink* 
   r.energy_before = system.particles().kinetic_energy();
   const double v_rel_n_before = relative_velocity().z;
 
-  const auto snapshot_every = std::max<std::int64_t>(1, std::llround(c.output.snapshot_interval / dt));
-  const auto output_every = std::max<std::int64_t>(1, std::llround(c.numerics.output_interval / dt));
-  if (sink) {
-    RunDescription d;
-    d.config = to_json(c);
-    d.box = {edge, edge, edge};
-    for (std::size_t i = 0; i < system.particles().size(); ++i) {
-      d.diameter.push_back(2 * system.particles().radius[i]);
-      d.mass.push_back(system.particles().mass[i]);
-      d.flags.push_back(system.particles().flags[i]);
-    }
-    d.time_step = dt;
-    sink->begin(d);
-  }
+  const auto snapshot_every =
+      std::max<std::int64_t>(1, std::llround(c.output.snapshot_interval / dt));
+  const auto output_every =
+      std::max<std::int64_t>(1, std::llround(c.numerics.output_interval / dt));
+  if (sink) sink->begin(describe_run(c, system.particles(), {edge, edge, edge}, dt));
   double previous_overlap = overlap_now(), start = -1.0, end = -1.0;
   const auto max_steps = static_cast<std::int64_t>(std::ceil(c.numerics.duration / dt));
   r.max_energy_ratio = 1.0;
@@ -91,18 +81,26 @@ CollisionResult simulate_collision(const JobConfig& c, int threads, OutputSink* 
     system.step();
     const double ov = overlap_now();
     const double t = system.time();
-    if (previous_overlap <= 0.0 && ov > 0.0 && start < 0.0) start = t - dt * ov / (ov - previous_overlap);
-    if (previous_overlap > 0.0 && ov <= 0.0 && start >= 0.0) end = t - dt * ov / (ov - previous_overlap);
+    if (previous_overlap <= 0.0 && ov > 0.0 && start < 0.0)
+      start = t - dt * ov / (ov - previous_overlap);
+    if (previous_overlap > 0.0 && ov <= 0.0 && start >= 0.0)
+      end = t - dt * ov / (ov - previous_overlap);
     r.max_overlap_ratio = std::max(r.max_overlap_ratio, ov / d);
-    r.max_energy_ratio = std::max(r.max_energy_ratio, (system.particles().kinetic_energy() + elastic_energy()) / r.energy_before);
+    r.max_energy_ratio =
+        std::max(r.max_energy_ratio,
+                 (system.particles().kinetic_energy() + elastic_energy()) / r.energy_before);
     previous_overlap = ov;
-    if (sink && c.output.snapshots && s % snapshot_every == 0) sink->frame(system.step_count(), t, system.particles(), {});
+    if (sink && c.output.snapshots && s % snapshot_every == 0)
+      sink->frame(system.step_count(), t, system.particles(), {});
     if (sink && s % output_every == 0) {
       ObservableRow row;
       row.step = system.step_count();
       row.time = t;
-      row.values = {{"kinetic_energy", system.particles().kinetic_energy()}, {"overlap_ratio", std::max(0.0, ov) / d},
-                    {"airborne_count", 0.0}, {"bonds_broken_tension", 0.0}, {"bonds_broken_shear", 0.0}};
+      row.values = {{"kinetic_energy", system.particles().kinetic_energy()},
+                    {"overlap_ratio", std::max(0.0, ov) / d},
+                    {"airborne_count", 0.0},
+                    {"bonds_broken_tension", 0.0},
+                    {"bonds_broken_shear", 0.0}};
       sink->observables(row);
     }
     if (end >= 0.0 && s > 0) break;
@@ -121,23 +119,23 @@ CollisionResult simulate_collision(const JobConfig& c, int threads, OutputSink* 
 
 nlohmann::json run_collision_scene(const JobConfig& c, RunContext& context) {
   const auto start = std::chrono::steady_clock::now();
-  const CollisionResult r = simulate_collision(c, context.threads > 0 ? context.threads : 1, context.sink);
-  const double wall = std::chrono::duration<double>(std::chrono::steady_clock::now() - start).count();
+  const CollisionResult r =
+      simulate_collision(c, context.threads > 0 ? context.threads : 1, context.sink);
+  const double wall =
+      std::chrono::duration<double>(std::chrono::steady_clock::now() - start).count();
   const int particles = c.collision.target == CollisionTarget::kWall ? 1 : 2;
-  if (context.on_progress) context.on_progress({1.0, static_cast<double>(r.steps) * r.time_step, r.steps});
-  nlohmann::json s;
-  s["steps"] = r.steps;
-  s["time_step"] = r.time_step;
-  s["particles"] = particles;
-  s["particle_steps_per_second"] = wall > 0 ? static_cast<double>(r.steps) * particles / wall : 0.0;
-  s["fragmentation_number"] = nullptr;
+  if (context.on_progress)
+    context.on_progress({1.0, static_cast<double>(r.steps) * r.time_step, r.steps});
+  nlohmann::json s = common_summary(r.steps, r.time_step, particles, wall,
+                                    std::numeric_limits<double>::infinity());
   s["restitution"] = r.restitution;
   s["restitution_expected"] = r.restitution_expected;
   s["contact_duration"] = r.contact_duration;
   s["contact_duration_expected"] = r.contact_duration_expected;
   s["max_overlap_ratio"] = r.max_overlap_ratio;
   s["max_overlap_ratio_expected"] = r.max_overlap_ratio_expected;
-  s["tangential_impulse_ratio"] = r.normal_impulse > 0 ? r.tangential_impulse / r.normal_impulse : 0.0;
+  s["tangential_impulse_ratio"] =
+      r.normal_impulse > 0 ? r.tangential_impulse / r.normal_impulse : 0.0;
   s["friction"] = r.friction;
   s["kinetic_energy_before"] = r.energy_before;
   s["kinetic_energy_after"] = r.energy_after;

@@ -15,11 +15,11 @@
 namespace saltus::solver {
 
 struct ContactLaw {
-  double friction = 0.5;             // Coulomb mu
+  double friction = 0.5;                          // Coulomb mu
   double tangential_stiffness_ratio = 1.0 / 2.5;  // k_s / k_n = 1 / k*
   double tangential_damping_ratio = 0.0;          // c_s / c_n
-  double bond_strength = 0.0;        // F_phi (N)
-  double time_step = 0.0;            // s
+  double bond_strength = 0.0;                     // F_phi (N)
+  double time_step = 0.0;                         // s
 
   // Force on the second body of a contact.
   //   normal: unit vector from the first body to the second
@@ -27,8 +27,10 @@ struct ContactLaw {
   //   contact_velocity: velocity of the second body's contact point relative to the first's
   //   stiffness, damping: k_n, c_n of this pair
   // Updates the pair's history; returns the bond break this evaluation caused, if any.
-  [[gnu::always_inline]] inline BondBreak force(const Vec3& normal, double overlap, const Vec3& contact_velocity, double stiffness,
-                  double damping, ContactState& state, Vec3& force_on_second) const {
+  [[gnu::always_inline]] inline BondBreak force(const Vec3& normal, double overlap,
+                                                const Vec3& contact_velocity, double stiffness,
+                                                double damping, ContactState& state,
+                                                Vec3& force_on_second) const {
     const double normal_speed = dot(contact_velocity, normal);
     const Vec3 tangential_velocity = contact_velocity - normal_speed * normal;
     const bool bonded = (state.flags & kBonded) != 0;
@@ -47,15 +49,18 @@ struct ContactLaw {
       // This removes the O(dt) restitution error of the bare scheme (several per cent at
       // 25 steps per contact for e = 0.5).
       const double approach = -normal_speed;
-      if (approach > 0.0 && time_step > 0.0 && overlap > 0.0) onset = 0.5 + std::min(1.0, overlap / (approach * time_step));
+      if (approach > 0.0 && time_step > 0.0 && overlap > 0.0)
+        onset = 0.5 + std::min(1.0, overlap / (approach * time_step));
     }
     state.flags |= kTouching;
     const NormalLaw normal_law{stiffness, damping * onset};
-    const TangentialLaw tangential{stiffness * tangential_stiffness_ratio, damping * tangential_damping_ratio * onset};
+    const TangentialLaw tangential{stiffness * tangential_stiffness_ratio,
+                                   damping * tangential_damping_ratio * onset};
 
     Vec3 shear = tangential.trial(state.shear_force, normal, tangential_velocity, time_step);
     if (bonded) {
-      const BondBreak broken = BondLaw{bond_strength}.test(normal_law.elastic(overlap), state.shear_force);
+      const BondBreak broken =
+          BondLaw{bond_strength}.test(normal_law.elastic(overlap), state.shear_force);
       if (broken == BondBreak::kNone) {
         force_on_second = normal_law.total(overlap, normal_speed, true) * normal + shear;
         return BondBreak::kNone;
@@ -70,12 +75,14 @@ struct ContactLaw {
       }
       // Shear break under compression: continue as an unbonded, Coulomb-capped contact.
       const double fn = normal_law.total(overlap, normal_speed, false);
-      TangentialLaw::coulomb(shear, state.shear_force, tangential_velocity, tangential.damping, friction * fn);
+      TangentialLaw::coulomb(shear, state.shear_force, tangential_velocity, tangential.damping,
+                             friction * fn);
       force_on_second = fn * normal + shear;
       return broken;
     }
     const double fn = normal_law.total(overlap, normal_speed, false);
-    TangentialLaw::coulomb(shear, state.shear_force, tangential_velocity, tangential.damping, friction * fn);
+    TangentialLaw::coulomb(shear, state.shear_force, tangential_velocity, tangential.damping,
+                           friction * fn);
     force_on_second = fn * normal + shear;
     return BondBreak::kNone;
   }

@@ -4,7 +4,6 @@
 #include <cmath>
 #include <numbers>
 
-
 namespace saltus::solver {
 
 double pair_normal_stiffness(const StiffnessModel& model, double radius_i, double radius_j) {
@@ -43,11 +42,14 @@ double peak_overlap(double stiffness, double effective_mass, double zeta, double
   const double omega_d = omega0 * std::sqrt(1.0 - zeta * zeta);
   // d/dt [exp(-a t) sin(w t)] = 0  =>  tan(w t) = w / a
   const double a = zeta * omega0;
-  const double t_peak = (a > 0.0) ? std::atan2(omega_d, a) / omega_d : 0.5 * std::numbers::pi / omega_d;
+  const double t_peak =
+      (a > 0.0) ? std::atan2(omega_d, a) / omega_d : 0.5 * std::numbers::pi / omega_d;
   return speed / omega_d * std::exp(-a * t_peak) * std::sin(omega_d * t_peak);
 }
 
-double effective_mass(double mass_i, double mass_j) { return mass_i * mass_j / (mass_i + mass_j); }
+double effective_mass(double mass_i, double mass_j) {
+  return mass_i * mass_j / (mass_i + mass_j);
+}
 
 namespace {
 // omega_d t* of the clamped contact.
@@ -69,9 +71,10 @@ double clamped_contact_duration(double stiffness, double effective_mass, double 
   const double s = std::sqrt(1.0 - zeta * zeta);
   const double omega_d = omega0 * s;
   const double x = clamped_end_phase(zeta);
-  // delta(t*) / |d delta/dt(t*)| per unit approach speed: (1/omega_d) sin x / e(zeta) e^{zeta x / s}...
+  // delta(t*) / |d delta/dt(t*)| per unit approach speed: (1/omega_d) sin x / e(zeta) e^{zeta x /
+  // s}...
   const double decay = std::exp(-zeta / s * x);
-  const double overlap_left = decay * std::sin(x) / omega_d;             // per unit speed
+  const double overlap_left = decay * std::sin(x) / omega_d;  // per unit speed
   const double separation_speed = -decay * (std::cos(x) - zeta / s * std::sin(x));  // = e
   return x / omega_d + (separation_speed > 0.0 ? overlap_left / separation_speed : 0.0);
 }
@@ -81,8 +84,10 @@ double clamped_damping_ratio(double restitution) {
   double lo = 0.0, hi = 0.99;  // clamped_restitution decreases monotonically on [0, 0.99]
   for (int it = 0; it < 200; ++it) {
     const double mid = 0.5 * (lo + hi);
-    if (clamped_restitution(mid) > restitution) lo = mid;
-    else hi = mid;
+    if (clamped_restitution(mid) > restitution)
+      lo = mid;
+    else
+      hi = mid;
   }
   return 0.5 * (lo + hi);
 }

@@ -1,11 +1,11 @@
 #include "solver/dem_system.hpp"
 
-#include <omp.h>
-
 #include <algorithm>
 #include <cmath>
 #include <limits>
 #include <string>
+
+#include <omp.h>
 
 #include "solver/errors.hpp"
 
@@ -31,7 +31,8 @@ double pair_effective_mass(double mi, double mj, bool fixed_i, bool fixed_j) {
 
 DemSystem::DemSystem(Particles particles, const DemSettings& settings)
     : particles_(std::move(particles)), settings_(settings) {
-  zeta_ = settings_.damping_ratio >= 0.0 ? settings_.damping_ratio : clamped_damping_ratio(settings_.restitution);
+  zeta_ = settings_.damping_ratio >= 0.0 ? settings_.damping_ratio
+                                         : clamped_damping_ratio(settings_.restitution);
   law_.friction = settings_.friction;
   law_.tangential_stiffness_ratio = 1.0 / settings_.stiffness.stiffness_ratio;
   law_.tangential_damping_ratio = settings_.tangential_damping_ratio >= 0.0
@@ -60,7 +61,9 @@ double DemSystem::pair_damping(double stiffness, double mi, double mj) const {
   return dashpot_coefficient(zeta_, effective_mass(mi, mj), stiffness);
 }
 
-double DemSystem::wall_stiffness(double radius) const { return wall_normal_stiffness(settings_.stiffness, radius); }
+double DemSystem::wall_stiffness(double radius) const {
+  return wall_normal_stiffness(settings_.stiffness, radius);
+}
 
 void DemSystem::wrap_positions() {
   auto& p = particles_;
@@ -85,7 +88,8 @@ void DemSystem::rebuild_neighbors() {
     const bool fi = particles_.is_fixed(i), fj = particles_.is_fixed(j);
     if (fi || fj) {
       list_.damping[k] = dashpot_coefficient(
-          zeta_, pair_effective_mass(particles_.mass[i], particles_.mass[j], fi, fj), list_.stiffness[k]);
+          zeta_, pair_effective_mass(particles_.mass[i], particles_.mass[j], fi, fj),
+          list_.stiffness[k]);
     }
   }
   reference_position_ = particles_.position;
@@ -110,7 +114,9 @@ void DemSystem::kick_and_drift() {
   const std::uint8_t* flags = p.flags.data();
   const Vec3* x0 = reference_position_.data();
   const bool freeze = settings_.freeze_rotation;
-#pragma omp parallel for schedule(static) reduction(max : max_d2) num_threads(settings_.threads > 0 ? settings_.threads : omp_get_max_threads())
+#pragma omp parallel for schedule(static) reduction(max       \
+                                                    : max_d2) \
+    num_threads(settings_.threads > 0 ? settings_.threads : omp_get_max_threads())
   for (std::ptrdiff_t i = 0; i < n; ++i) {
     if (flags[i] & (kFixed | kAsleep)) continue;
     v[i] += (half * im[i]) * f[i];
@@ -188,9 +194,11 @@ void DemSystem::compute_forces() {
     // would bias the restitution by a few per cent at 25 steps per contact.
     const Vec3 vi = predicted_velocity(i), vj = predicted_velocity(j);
     const Vec3 wi = w[i] + (half * ii[i]) * tq[i], wj = w[j] + (half * ii[j]) * tq[j];
-    const Vec3 contact_velocity = (vj - arm_j * cross(wj, normal)) - (vi + arm_i * cross(wi, normal));
+    const Vec3 contact_velocity =
+        (vj - arm_j * cross(wj, normal)) - (vi + arm_i * cross(wi, normal));
     Vec3 f;
-    const BondBreak broken = law.force(normal, overlap, contact_velocity, L.stiffness[k], L.damping[k], state, f);
+    const BondBreak broken =
+        law.force(normal, overlap, contact_velocity, L.stiffness[k], L.damping[k], state, f);
     broken_tension += broken == BondBreak::kTension;
     broken_shear += broken == BondBreak::kShear;
     const Vec3 nxf = cross(normal, f);
@@ -217,7 +225,10 @@ void DemSystem::compute_forces() {
   const double* mass = p.mass.data();
   const std::uint8_t* flags = p.flags.data();
 
-#pragma omp parallel for schedule(static) reduction(min : first_bad) reduction(max : worst_ratio) num_threads(threads)
+#pragma omp parallel for schedule(static) reduction(min                                   \
+                                                    : first_bad) reduction(max            \
+                                                                           : worst_ratio) \
+    num_threads(threads)
   for (std::ptrdiff_t i = 0; i < n; ++i) {
     Vec3 f, t;
     std::uint16_t contacts = 0;
@@ -242,7 +253,8 @@ void DemSystem::compute_forces() {
         const Vec3 normal{0.0, 0.0, 1.0};  // from the wall to the grain
         const double arm = r[i] - 0.5 * overlap;
         const Vec3 wi = w[i] + (half * ii[i]) * tq[i];
-        const Vec3 contact_velocity = predicted_velocity(static_cast<std::uint32_t>(i)) - arm * cross(wi, normal);
+        const Vec3 contact_velocity =
+            predicted_velocity(static_cast<std::uint32_t>(i)) - arm * cross(wi, normal);
         const double k_wall = wall_normal_stiffness(settings_.stiffness, r[i]);
         const double c_wall = dashpot_coefficient(zeta_, mass[i], k_wall);
         Vec3 fw;
@@ -276,7 +288,8 @@ void DemSystem::compute_forces() {
       if (!(L.state[k].flags & kTouching)) continue;
       const Vec3 d = x[L.second[k]] + L.shift[k] - x[L.first[k]];
       const double overlap = r[L.first[k]] + r[L.second[k]] - norm(d);
-      if (overlap / (2.0 * std::min(r[L.first[k]], r[L.second[k]])) > settings_.max_overlap_ratio) grain = L.first[k];
+      if (overlap / (2.0 * std::min(r[L.first[k]], r[L.second[k]])) > settings_.max_overlap_ratio)
+        grain = L.first[k];
     }
     if (grain < 0) {
       for (std::size_t i = 0; i < p.size(); ++i) {
@@ -316,7 +329,8 @@ void DemSystem::clear_bonds() {
   for (auto& s : list_.state) s.flags &= static_cast<std::uint8_t>(~kBonded);
 }
 
-std::size_t DemSystem::add_particle(const Vec3& position, double radius, double density, std::uint8_t flags) {
+std::size_t DemSystem::add_particle(const Vec3& position, double radius, double density,
+                                    std::uint8_t flags) {
   const std::size_t i = particles_.add(position, radius, density, flags);
   contact_count_.push_back(0);
   wall_state_.push_back({});

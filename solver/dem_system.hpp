@@ -27,18 +27,18 @@ namespace saltus::solver {
 struct DemSettings {
   PeriodicBox box;
   StiffnessModel stiffness;
-  double restitution = 0.9;     // normal restitution of a binary contact
+  double restitution = 0.9;  // normal restitution of a binary contact
   // Normal damping ratio zeta_n; < 0: chosen so that a binary contact of the clamped law
   // rebounds with exactly `restitution` (contact_parameters.hpp clamped_damping_ratio).
   double damping_ratio = -1.0;
   double friction = 0.5;
   double tangential_damping_ratio = -1.0;  // c_s / c_n; < 0: zeta_s = zeta_n, i.e. sqrt(k_s/k_n)
-  double cohesion = 0.0;        // bond strength F_phi (N)
-  double gravity = 9.81;        // m/s^2, along -z
-  double time_step = 0.0;       // s
-  double skin = 0.0;            // m; 0 = 0.1 x the mean diameter
+  double cohesion = 0.0;                   // bond strength F_phi (N)
+  double gravity = 9.81;                   // m/s^2, along -z
+  double time_step = 0.0;                  // s
+  double skin = 0.0;                       // m; 0 = 0.1 x the mean diameter
   double max_overlap_ratio = 0.1;
-  int threads = 0;              // 0 = OpenMP default
+  int threads = 0;  // 0 = OpenMP default
   // Grains do not rotate (bed settling: a bonded deposit whose grains could roll about
   // single contact bonds, which carry no moment, stays rigid while it settles).
   bool freeze_rotation = false;

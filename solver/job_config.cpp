@@ -1,8 +1,9 @@
 #include "solver/job_config.hpp"
 
 #include <cmath>
-#include <nlohmann/json.hpp>
 #include <set>
+
+#include <nlohmann/json.hpp>
 
 #include "solver/errors.hpp"
 #include "solver/time_step.hpp"
@@ -13,21 +14,34 @@ using nlohmann::json;
 
 const char* scene_name(Scene scene) {
   switch (scene) {
-    case Scene::kCollision: return "collision";
-    case Scene::kSettling: return "settling";
-    case Scene::kBed: return "bed";
-    case Scene::kSplash: return "splash";
-    case Scene::kSaltation: return "saltation";
+    case Scene::kCollision:
+      return "collision";
+    case Scene::kSettling:
+      return "settling";
+    case Scene::kBed:
+      return "bed";
+    case Scene::kSplash:
+      return "splash";
+    case Scene::kSaltation:
+      return "saltation";
   }
   return "unknown";
 }
 
 namespace {
 
-const char* closure_name(WindClosure c) { return c == WindClosure::kLinear ? "linear" : "mixing_length"; }
-const char* bed_model_name(BedModel m) { return m == BedModel::kDem ? "dem" : "splash_function"; }
-const char* target_name(CollisionTarget t) { return t == CollisionTarget::kParticle ? "particle" : "wall"; }
-const char* bottom_name(BedBottom b) { return b == BedBottom::kFixedLayer ? "fixed_layer" : "wall"; }
+const char* closure_name(WindClosure c) {
+  return c == WindClosure::kLinear ? "linear" : "mixing_length";
+}
+const char* bed_model_name(BedModel m) {
+  return m == BedModel::kDem ? "dem" : "splash_function";
+}
+const char* target_name(CollisionTarget t) {
+  return t == CollisionTarget::kParticle ? "particle" : "wall";
+}
+const char* bottom_name(BedBottom b) {
+  return b == BedBottom::kFixedLayer ? "fixed_layer" : "wall";
+}
 
 // Reads the fields of one JSON object into typed values, recording every problem with its
 // JSON pointer and rejecting keys that nobody read (a typo must not be silently ignored).
@@ -52,14 +66,16 @@ class ObjectReader {
   }
   std::string path(const std::string& key) const { return path_ + "/" + key; }
 
-  void number(const std::string& key, double& out, double min, double max, bool min_exclusive = false) {
+  void number(const std::string& key, double& out, double min, double max,
+              bool min_exclusive = false) {
     const json* v = find(key);
     if (!v) return;
     if (!v->is_number()) return errors_.add(path(key), "must be a number");
     const double x = v->get<double>();
     if (!std::isfinite(x)) return errors_.add(path(key), "must be finite");
     if (min_exclusive ? !(x > min) : !(x >= min))
-      return errors_.add(path(key), std::string("must be ") + (min_exclusive ? "> " : ">= ") + fmt(min));
+      return errors_.add(path(key),
+                         std::string("must be ") + (min_exclusive ? "> " : ">= ") + fmt(min));
     if (x > max) return errors_.add(path(key), "must be <= " + fmt(max));
     out = x;
   }
@@ -169,7 +185,8 @@ JobConfig job_config_from_json(const json& document) {
   }
   {
     bool found = false;
-    for (Scene s : {Scene::kCollision, Scene::kSettling, Scene::kBed, Scene::kSplash, Scene::kSaltation}) {
+    for (Scene s :
+         {Scene::kCollision, Scene::kSettling, Scene::kBed, Scene::kSplash, Scene::kSaltation}) {
       if (scene_it->is_string() && scene_it->get<std::string>() == scene_name(s)) {
         scene = s;
         found = true;
@@ -186,17 +203,22 @@ JobConfig job_config_from_json(const json& document) {
     ObjectReader r(document, "", errors);
     r.find("scene");
     if (const json* v = r.find("name")) {
-      if (v->is_string() && v->get<std::string>().size() <= 200) c.name = v->get<std::string>();
-      else errors.add("/name", "must be a string of at most 200 characters");
+      if (v->is_string() && v->get<std::string>().size() <= 200)
+        c.name = v->get<std::string>();
+      else
+        errors.add("/name", "must be a string of at most 200 characters");
     }
     if (const json* v = r.find("seed")) {
       if (v->is_number_unsigned() || (v->is_number_integer() && v->get<long long>() >= 0))
         c.seed = v->get<std::uint64_t>();
-      else errors.add("/seed", "must be a non-negative integer");
+      else
+        errors.add("/seed", "must be a non-negative integer");
     }
     r.number("gravity", c.gravity, 0.0, 100.0);
     r.integer("realizations", c.realizations, 1, 100000);
-    r.choice("bed_model", c.bed_model, {std::pair{"dem", BedModel::kDem}, std::pair{"splash_function", BedModel::kSplashFunction}});
+    r.choice("bed_model", c.bed_model,
+             {std::pair{"dem", BedModel::kDem},
+              std::pair{"splash_function", BedModel::kSplashFunction}});
 
     if (const json* v = r.find("material")) {
       ObjectReader m(*v, "/material", errors);
@@ -208,7 +230,9 @@ JobConfig job_config_from_json(const json& document) {
       b.number("width", c.bed.width, 0.0, 100.0, true);
       b.number("height", c.bed.height, 0.0, 10.0, true);
       b.number("porosity", c.bed.porosity, 0.3, 0.9);
-      b.choice("bottom", c.bed.bottom, {std::pair{"fixed_layer", BedBottom::kFixedLayer}, std::pair{"wall", BedBottom::kWall}});
+      b.choice(
+          "bottom", c.bed.bottom,
+          {std::pair{"fixed_layer", BedBottom::kFixedLayer}, std::pair{"wall", BedBottom::kWall}});
     }
     if (const json* v = r.find("impactor")) {
       ObjectReader i(*v, "/impactor", errors);
@@ -220,7 +244,9 @@ JobConfig job_config_from_json(const json& document) {
       ObjectReader i(*v, "/collision", errors);
       i.number("speed", c.collision.speed, 0.0, 1000.0, true);
       i.number("angle_deg", c.collision.angle_deg, 0.0, 90.0, true);
-      i.choice("target", c.collision.target, {std::pair{"particle", CollisionTarget::kParticle}, std::pair{"wall", CollisionTarget::kWall}});
+      i.choice("target", c.collision.target,
+               {std::pair{"particle", CollisionTarget::kParticle},
+                std::pair{"wall", CollisionTarget::kWall}});
     }
     if (const json* v = r.find("wind")) {
       ObjectReader w(*v, "/wind", errors);
@@ -228,14 +254,19 @@ JobConfig job_config_from_json(const json& document) {
       w.number("air_density", c.wind.air_density, 0.0, 100.0, true);
       w.number("air_viscosity", c.wind.air_viscosity, 0.0, 1.0, true);
       w.boolean("turbulence", c.wind.turbulence);
-      w.choice("closure", c.wind.closure, {std::pair{"linear", WindClosure::kLinear}, std::pair{"mixing_length", WindClosure::kMixingLength}});
+      w.choice("closure", c.wind.closure,
+               {std::pair{"linear", WindClosure::kLinear},
+                std::pair{"mixing_length", WindClosure::kMixingLength}});
     }
     if (const json* v = r.find("numerics")) {
       ObjectReader n(*v, "/numerics", errors);
       if (const json* t = n.find("time_step")) {
-        if (t->is_null()) c.numerics.time_step.reset();
-        else if (t->is_number() && t->get<double>() > 0.0 && std::isfinite(t->get<double>())) c.numerics.time_step = t->get<double>();
-        else errors.add("/numerics/time_step", "must be null (automatic) or a number > 0");
+        if (t->is_null())
+          c.numerics.time_step.reset();
+        else if (t->is_number() && t->get<double>() > 0.0 && std::isfinite(t->get<double>()))
+          c.numerics.time_step = t->get<double>();
+        else
+          errors.add("/numerics/time_step", "must be null (automatic) or a number > 0");
       }
       n.integer("contact_steps", c.numerics.contact_steps, kMinContactSteps, 10000);
       n.number("duration", c.numerics.duration, 0.0, 1e5, true);
@@ -262,7 +293,8 @@ void validate(const JobConfig& c) {
   if (c.bed_model == BedModel::kSplashFunction)
     errors.add("/bed_model", "splash_function is not available in this build yet; use dem");
   if (m.restitution < 0.2)
-    errors.add("/material/restitution", "must be >= 0.2 (a clamped linear contact cannot dissipate more)");
+    errors.add("/material/restitution",
+               "must be >= 0.2 (a clamped linear contact cannot dissipate more)");
   if (m.diameter_std > m.diameter_mean)
     errors.add("/material/diameter_std", "must not exceed diameter_mean");
   if (c.numerics.time_step && c.scene != Scene::kSettling) {
@@ -270,21 +302,24 @@ void validate(const JobConfig& c) {
     if (*c.numerics.time_step > limits.stability_limit) {
       errors.add("/numerics/time_step",
                  "is above the stability limit " + ObjectReader::fmt(limits.stability_limit) +
-                     " s (t_c,min = " + ObjectReader::fmt(limits.min_contact_duration) + " s over " +
-                     std::to_string(kMinContactSteps) +
+                     " s (t_c,min = " + ObjectReader::fmt(limits.min_contact_duration) +
+                     " s over " + std::to_string(kMinContactSteps) +
                      " steps); use null for the automatic step or a smaller value");
     }
   }
-  const bool has_bed = c.scene == Scene::kBed || c.scene == Scene::kSplash || c.scene == Scene::kSaltation;
+  const bool has_bed =
+      c.scene == Scene::kBed || c.scene == Scene::kSplash || c.scene == Scene::kSaltation;
   if (has_bed) {
     const double d_max = 2.0 * m.diameter_mean;
     if (c.bed.length < 5 * d_max) errors.add("/bed/length", "must be at least 10 mean diameters");
     if (c.bed.width < 5 * d_max) errors.add("/bed/width", "must be at least 10 mean diameters");
-    if (c.bed.height < 3 * m.diameter_mean) errors.add("/bed/height", "must be at least 3 mean diameters");
+    if (c.bed.height < 3 * m.diameter_mean)
+      errors.add("/bed/height", "must be at least 3 mean diameters");
   }
   if (c.scene == Scene::kSplash && c.impactor.diameter > 0.5 * std::min(c.bed.length, c.bed.width))
     errors.add("/impactor/diameter", "must be smaller than half the bed's length and width");
-  if (c.scene != Scene::kSettling && c.output.snapshot_interval < job_time_step(c) && c.output.snapshots)
+  if (c.scene != Scene::kSettling && c.output.snapshot_interval < job_time_step(c) &&
+      c.output.snapshots)
     errors.add("/output/snapshot_interval", "must be at least one time step");
   if (c.scene != Scene::kSettling && c.numerics.output_interval < job_time_step(c))
     errors.add("/numerics/output_interval", "must be at least one time step");
@@ -298,19 +333,30 @@ json to_json(const JobConfig& c) {
   j["seed"] = c.seed;
   j["gravity"] = c.gravity;
   const auto& m = c.material;
-  j["material"] = {{"density", m.density},           {"diameter_mean", m.diameter_mean},
-                   {"diameter_std", m.diameter_std}, {"youngs_modulus", m.youngs_modulus},
-                   {"stiffness_ratio", m.stiffness_ratio}, {"friction", m.friction},
-                   {"restitution", m.restitution},   {"cohesion", m.cohesion}};
-  j["bed"] = {{"length", c.bed.length}, {"width", c.bed.width}, {"height", c.bed.height},
-              {"porosity", c.bed.porosity}, {"bottom", bottom_name(c.bed.bottom)}};
-  j["impactor"] = {{"speed", c.impactor.speed}, {"angle_deg", c.impactor.angle_deg},
+  j["material"] = {{"density", m.density},
+                   {"diameter_mean", m.diameter_mean},
+                   {"diameter_std", m.diameter_std},
+                   {"youngs_modulus", m.youngs_modulus},
+                   {"stiffness_ratio", m.stiffness_ratio},
+                   {"friction", m.friction},
+                   {"restitution", m.restitution},
+                   {"cohesion", m.cohesion}};
+  j["bed"] = {{"length", c.bed.length},
+              {"width", c.bed.width},
+              {"height", c.bed.height},
+              {"porosity", c.bed.porosity},
+              {"bottom", bottom_name(c.bed.bottom)}};
+  j["impactor"] = {{"speed", c.impactor.speed},
+                   {"angle_deg", c.impactor.angle_deg},
                    {"diameter", c.impactor.diameter}};
-  j["collision"] = {{"speed", c.collision.speed}, {"angle_deg", c.collision.angle_deg},
+  j["collision"] = {{"speed", c.collision.speed},
+                    {"angle_deg", c.collision.angle_deg},
                     {"target", target_name(c.collision.target)}};
   j["realizations"] = c.realizations;
-  j["wind"] = {{"shear_velocity", c.wind.shear_velocity}, {"air_density", c.wind.air_density},
-               {"air_viscosity", c.wind.air_viscosity},   {"turbulence", c.wind.turbulence},
+  j["wind"] = {{"shear_velocity", c.wind.shear_velocity},
+               {"air_density", c.wind.air_density},
+               {"air_viscosity", c.wind.air_viscosity},
+               {"turbulence", c.wind.turbulence},
                {"closure", closure_name(c.wind.closure)}};
   j["bed_model"] = bed_model_name(c.bed_model);
   const auto& n = c.numerics;
@@ -322,7 +368,8 @@ json to_json(const JobConfig& c) {
                    {"checkpoint_interval", n.checkpoint_interval},
                    {"threads", n.threads},
                    {"active_set", n.active_set}};
-  j["output"] = {{"snapshots", c.output.snapshots}, {"snapshot_interval", c.output.snapshot_interval}};
+  j["output"] = {{"snapshots", c.output.snapshots},
+                 {"snapshot_interval", c.output.snapshot_interval}};
   return j;
 }
 

@@ -38,7 +38,8 @@ std::size_t CellListBuilder::rebuild(const Particles& p, const PeriodicBox& box,
   for (std::size_t c = 0; c < cells; ++c) cell_start_[c + 1] += cell_start_[c];
   cell_grains_.resize(n);
   scratch_.assign(cell_start_.begin(), cell_start_.end() - 1);
-  for (std::size_t i = 0; i < n; ++i) cell_grains_[scratch_[grain_cell_[i]]++] = static_cast<std::uint32_t>(i);
+  for (std::size_t i = 0; i < n; ++i)
+    cell_grains_[scratch_[grain_cell_[i]]++] = static_cast<std::uint32_t>(i);
 
   list.offset.assign(n + 1, 0);
   list.first.clear();
@@ -47,7 +48,8 @@ std::size_t CellListBuilder::rebuild(const Particles& p, const PeriodicBox& box,
 
   for (std::size_t i = 0; i < n; ++i) {
     const std::uint32_t c = grain_cell_[i];
-    const int ix = static_cast<int>(c % nx), iy = static_cast<int>((c / nx) % ny), iz = static_cast<int>(c / (nx * ny));
+    const int ix = static_cast<int>(c % nx), iy = static_cast<int>((c / nx) % ny),
+              iz = static_cast<int>(c / (nx * ny));
     // Stencil cells, each visited once even when the box is only one or two cells wide.
     std::array<int, 3> xs{}, ys{};
     int n_xs = 0, n_ys = 0;
@@ -99,7 +101,8 @@ std::size_t CellListBuilder::rebuild(const Particles& p, const PeriodicBox& box,
       const Vec3 image = box.separation(p.position[i], p.position[j]);
       list.shift[k] = image - direct;
       list.stiffness[k] = settings.pair_stiffness(settings.context, p.radius[i], p.radius[j]);
-      list.damping[k] = settings.pair_damping(settings.context, list.stiffness[k], p.mass[i], p.mass[j]);
+      list.damping[k] =
+          settings.pair_damping(settings.context, list.stiffness[k], p.mass[i], p.mass[j]);
       while (old_k < old_end && previous_.second[old_k] < j) {
         if (previous_.state[old_k].flags & kBonded) ++bonds_lost;
         ++old_k;

@@ -32,9 +32,9 @@ struct NeighborList {
   std::vector<std::uint32_t> second;  // j of each pair (> i)
   std::vector<Vec3> shift;            // periodic image offset: x_j + shift is j's image near i
   std::vector<ContactState> state;
-  std::vector<double> stiffness;      // k_n of the pair (N/m)
-  std::vector<double> damping;        // c_n of the pair (N s/m)
-  std::vector<PairForce> pair_force;  // filled by the pair loop for touching pairs
+  std::vector<double> stiffness;               // k_n of the pair (N/m)
+  std::vector<double> damping;                 // c_n of the pair (N s/m)
+  std::vector<PairForce> pair_force;           // filled by the pair loop for touching pairs
   std::vector<std::uint32_t> incident_offset;  // size N + 1
   std::vector<std::uint32_t> incident;         // pair index * 2 + (0 if first, 1 if second)
 
@@ -46,7 +46,8 @@ struct NeighborListSettings {
   double skin = 0.0;  // m
   // k_n and c_n of a pair from the two grains' radii and masses.
   double (*pair_stiffness)(const void* context, double radius_i, double radius_j) = nullptr;
-  double (*pair_damping)(const void* context, double stiffness, double mass_i, double mass_j) = nullptr;
+  double (*pair_damping)(const void* context, double stiffness, double mass_i,
+                         double mass_j) = nullptr;
   const void* context = nullptr;
 };
 
@@ -56,8 +57,8 @@ class CellListBuilder {
   // carrying over the history of pairs present before. Pairs of two fixed grains are
   // omitted. Returns the number of bonded pairs that were lost (farther apart than the
   // list reaches); the caller counts them as tensile breaks.
-  std::size_t rebuild(const Particles& particles, const PeriodicBox& box, const NeighborListSettings& settings,
-                      NeighborList& list);
+  std::size_t rebuild(const Particles& particles, const PeriodicBox& box,
+                      const NeighborListSettings& settings, NeighborList& list);
 
  private:
   std::vector<std::uint32_t> cell_start_;

@@ -8,6 +8,7 @@
 #include "solver/bed_scene.hpp"
 #include "solver/errors.hpp"
 #include "solver/saturation_fit.hpp"
+#include "solver/scene_setup.hpp"
 #include "solver/thresholds.hpp"
 
 namespace saltus::solver {
@@ -31,9 +32,11 @@ nlohmann::json run_saltation_scene(const JobConfig& c, RunContext& context) {
 
   // The trigger: one grain of the impactor config striking the bed at x = 0.
   const double theta = c.impactor.angle_deg * std::numbers::pi / 180.0;
-  const std::size_t trigger = dem.add_particle({0.0, 0.5 * c.bed.width, bed.height + 1.5 * c.impactor.diameter},
-                                               0.5 * c.impactor.diameter, c.material.density, 0);
-  dem.particles().velocity[trigger] = {c.impactor.speed * std::cos(theta), 0.0, -c.impactor.speed * std::sin(theta)};
+  const std::size_t trigger =
+      dem.add_particle({0.0, 0.5 * c.bed.width, bed.height + 1.5 * c.impactor.diameter},
+                       0.5 * c.impactor.diameter, c.material.density, 0);
+  dem.particles().velocity[trigger] = {c.impactor.speed * std::cos(theta), 0.0,
+                                       -c.impactor.speed * std::sin(theta)};
   dem.rebuild_neighbors();
   dem.refresh_forces();
 
@@ -51,29 +54,24 @@ nlohmann::json run_saltation_scene(const JobConfig& c, RunContext& context) {
 
   const auto& p = dem.particles();
   if (context.sink) {
-    RunDescription desc;
-    desc.config = to_json(c);
-    desc.box = {c.bed.length, c.bed.width, 0.1};
-    for (std::size_t i = 0; i < p.size(); ++i) {
-      desc.diameter.push_back(2 * p.radius[i]);
-      desc.mass.push_back(p.mass[i]);
-      desc.flags.push_back(p.flags[i]);
-    }
+    RunDescription desc = describe_run(c, p, {c.bed.length, c.bed.width, 0.1}, dem.time_step());
     desc.wind_z = wind_z;
-    desc.time_step = dem.time_step();
     context.sink->begin(desc);
   }
 
   const double dt = dem.time_step();
   const auto total = static_cast<std::int64_t>(std::ceil(c.numerics.duration / dt));
-  const auto output_every = std::max<std::int64_t>(1, std::llround(c.numerics.output_interval / dt));
-  const auto snapshot_every = std::max<std::int64_t>(1, std::llround(c.output.snapshot_interval / dt));
+  const auto output_every =
+      std::max<std::int64_t>(1, std::llround(c.numerics.output_interval / dt));
+  const auto snapshot_every =
+      std::max<std::int64_t>(1, std::llround(c.output.snapshot_interval / dt));
   Series series;
   std::vector<double> profile;
   const auto loop_start = std::chrono::steady_clock::now();
   for (std::int64_t s = 1; s <= total; ++s) {
     dem.step();
-    if (context.sink && c.output.snapshots && s % snapshot_every == 0) context.sink->frame(s, dem.time(), p, {});
+    if (context.sink && c.output.snapshots && s % snapshot_every == 0)
+      context.sink->frame(s, dem.time(), p, {});
     if (s % output_every != 0 && s != total) continue;
     const auto& airborne = air_forces.airborne();
     double momentum = 0.0, momentum_air = 0.0, mass_air = 0.0;
@@ -123,11 +121,13 @@ nlohmann::json run_saltation_scene(const JobConfig& c, RunContext& context) {
       context.on_progress({0.1 + 0.9 * static_cast<double>(s) / static_cast<double>(total), t, s});
     if (context.stop_requested && context.stop_requested->load()) throw RunStopped();
   }
-  const double loop_seconds = std::chrono::duration<double>(std::chrono::steady_clock::now() - loop_start).count();
+  const double loop_seconds =
+      std::chrono::duration<double>(std::chrono::steady_clock::now() - loop_start).count();
 
   // Fits (eq. 6) and thresholds (§7.4-7.6).
   const SaturationFit fit = fit_saturation(series.time, series.flux, series.cloud_velocity);
-  const ImpactThreshold it = impact_threshold(series.time, series.shear, series.flux, fit.saturated_mass_flux);
+  const ImpactThreshold it =
+      impact_threshold(series.time, series.shear, series.flux, fit.saturated_mass_flux);
   GrainInAir grain{d, c.material.density, c.wind.air_density, c.gravity};
   const FluidThresholds fluid = fluid_thresholds(grain, c.material.cohesion);
   // Mean speed of the saltating cloud over the saturated window (from the impact-threshold
@@ -135,16 +135,14 @@ nlohmann::json run_saltation_scene(const JobConfig& c, RunContext& context) {
   const std::size_t from = it.valid ? it.window_begin : series.time.size() / 2;
   double vp = 0.0;
   for (std::size_t k = from; k < series.cloud_velocity.size(); ++k) vp += series.cloud_velocity[k];
-  vp = series.cloud_velocity.size() > from ? vp / static_cast<double>(series.cloud_velocity.size() - from) : 0.0;
-  const double eta = fragmentation_number(bed.mean_grain_mass, bed.mean_bond_stiffness, vp, c.material.cohesion);
+  vp = series.cloud_velocity.size() > from
+           ? vp / static_cast<double>(series.cloud_velocity.size() - from)
+           : 0.0;
+  const double eta =
+      fragmentation_number(bed.mean_grain_mass, bed.mean_bond_stiffness, vp, c.material.cohesion);
 
   const auto n = static_cast<std::int64_t>(p.size());
-  nlohmann::json s;
-  s["steps"] = total;
-  s["time_step"] = dt;
-  s["particles"] = n;
-  s["particle_steps_per_second"] = loop_seconds > 0 ? static_cast<double>(total * n) / loop_seconds : 0.0;
-  s["fragmentation_number"] = std::isfinite(eta) ? nlohmann::json(eta) : nlohmann::json(nullptr);
+  nlohmann::json s = common_summary(total, dt, n, loop_seconds, eta);
   s["impact_threshold"] = it.impact_threshold;
   s["impact_threshold_valid"] = it.valid;
   s["fluid_threshold"] = {{"shao_lu", fluid.shao_lu}, {"clifton", fluid.clifton}};
@@ -152,18 +150,24 @@ nlohmann::json run_saltation_scene(const JobConfig& c, RunContext& context) {
                           {"clifton", threshold_ratio(it.impact_threshold, fluid.clifton)}};
   s["saturated_mass_flux"] = fit.saturated_mass_flux;
   s["saturation_length"] = fit.saturation_length;
-  s["saturation_length_scaled"] = scaled_saturation_length(fit.saturation_length, c.material.density, c.wind.air_density, d);
+  s["saturation_length_scaled"] =
+      scaled_saturation_length(fit.saturation_length, c.material.density, c.wind.air_density, d);
   s["fit"] = {{"x0", fit.offset},
               {"r_squared", fit.r_squared},
               {"points", fit.points},
               {"converged", fit.converged},
               {"failure_reason", fit.failure_reason},
-              {"saturated_mass_flux_error", std::isfinite(fit.saturated_mass_flux_error) ? nlohmann::json(fit.saturated_mass_flux_error) : nlohmann::json(nullptr)},
-              {"saturation_length_error", std::isfinite(fit.saturation_length_error) ? nlohmann::json(fit.saturation_length_error) : nlohmann::json(nullptr)}};
+              {"saturated_mass_flux_error", std::isfinite(fit.saturated_mass_flux_error)
+                                                ? nlohmann::json(fit.saturated_mass_flux_error)
+                                                : nlohmann::json(nullptr)},
+              {"saturation_length_error", std::isfinite(fit.saturation_length_error)
+                                              ? nlohmann::json(fit.saturation_length_error)
+                                              : nlohmann::json(nullptr)}};
   s["cloud_velocity"] = vp;
   s["bed_model"] = "dem";
   const MomentumBudget m = air.momentum();
-  s["momentum_budget"] = {{"air_loss_per_area", m.air_loss_per_area}, {"grain_gain_per_area", m.grain_gain_per_area}};
+  s["momentum_budget"] = {{"air_loss_per_area", m.air_loss_per_area},
+                          {"grain_gain_per_area", m.grain_gain_per_area}};
   s["simulated_time"] = dem.time();
   s["bed"] = {{"porosity", bed.porosity}, {"height", bed.height}, {"bonds", bed.bonds}};
   s["wall_seconds_bed"] = std::chrono::duration<double>(loop_start - start).count();

@@ -4,21 +4,27 @@
 
 #include "solver/bed_scene.hpp"
 #include "solver/collision_scene.hpp"
+#include "solver/errors.hpp"
 #include "solver/saltation_scene.hpp"
 #include "solver/settling_scene.hpp"
 #include "solver/splash_scene.hpp"
-#include "solver/errors.hpp"
 
 namespace saltus::solver {
 
 nlohmann::json run_scene(const JobConfig& config, RunContext& context) {
-  if (context.threads <= 0) context.threads = config.numerics.threads > 0 ? config.numerics.threads : omp_get_max_threads();
+  if (context.threads <= 0)
+    context.threads = config.numerics.threads > 0 ? config.numerics.threads : omp_get_max_threads();
   switch (config.scene) {
-    case Scene::kCollision: return run_collision_scene(config, context);
-    case Scene::kSettling: return run_settling_scene(config, context);
-    case Scene::kBed: return run_bed_scene(config, context);
-    case Scene::kSplash: return run_splash_scene(config, context);
-    case Scene::kSaltation: return run_saltation_scene(config, context);
+    case Scene::kCollision:
+      return run_collision_scene(config, context);
+    case Scene::kSettling:
+      return run_settling_scene(config, context);
+    case Scene::kBed:
+      return run_bed_scene(config, context);
+    case Scene::kSplash:
+      return run_splash_scene(config, context);
+    case Scene::kSaltation:
+      return run_saltation_scene(config, context);
   }
   throw ConfigError({{"/scene", std::string("unknown scene ") + scene_name(config.scene)}});
 }

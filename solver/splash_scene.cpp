@@ -8,6 +8,7 @@
 
 #include "solver/bed_scene.hpp"
 #include "solver/bed_surface.hpp"
+#include "solver/scene_setup.hpp"
 #include "solver/statistics.hpp"
 #include "solver/thresholds.hpp"
 
@@ -31,10 +32,12 @@ class SplashRun {
   nlohmann::json run() {
     const auto start = std::chrono::steady_clock::now();
     bed_ = build_settled_bed(c_, context_.threads, [&](double f) { report(0.2 * f); });
-    const double bed_seconds = std::chrono::duration<double>(std::chrono::steady_clock::now() - start).count();
+    const double bed_seconds =
+        std::chrono::duration<double>(std::chrono::steady_clock::now() - start).count();
     DemSystem& settled = *bed_.system;
-    impactor_ = settled.add_particle({0.5 * c_.bed.length, 0.5 * c_.bed.width, bed_.height + 40 * c_.impactor.diameter},
-                                     0.5 * c_.impactor.diameter, c_.material.density, kImpactor);
+    impactor_ = settled.add_particle(
+        {0.5 * c_.bed.length, 0.5 * c_.bed.width, bed_.height + 40 * c_.impactor.diameter},
+        0.5 * c_.impactor.diameter, c_.material.density, kImpactor);
     settled.particles().set_fixed(impactor_, true);  // parked until its impact starts
     settled.rebuild_neighbors();
     settled.refresh_forces();
@@ -42,18 +45,11 @@ class SplashRun {
     surface_ = bed_.height;
     threshold_ = surface_ + c_.material.diameter_mean;
 
-    if (context_.sink) {
-      RunDescription d;
-      d.config = to_json(c_);
-      d.box = {c_.bed.length, c_.bed.width, surface_ + 60 * c_.material.diameter_mean};
-      for (std::size_t i = 0; i < settled.particles().size(); ++i) {
-        d.diameter.push_back(2 * settled.particles().radius[i]);
-        d.mass.push_back(settled.particles().mass[i]);
-        d.flags.push_back(settled.particles().flags[i]);
-      }
-      d.time_step = settled.time_step();
-      context_.sink->begin(d);
-    }
+    if (context_.sink)
+      context_.sink->begin(
+          describe_run(c_, settled.particles(),
+                       {c_.bed.length, c_.bed.width, surface_ + 60 * c_.material.diameter_mean},
+                       settled.time_step()));
 
     std::mt19937_64 rng(c_.seed ^ 0x5a17u);
     std::vector<SplashImpactResult> results;
@@ -65,9 +61,11 @@ class SplashRun {
         context_.sink->flush();
       }
       report(0.2 + 0.8 * static_cast<double>(r + 1) / c_.realizations);
-      if (context_.stop_requested && context_.stop_requested->load() && r + 1 < c_.realizations) throw RunStopped();
+      if (context_.stop_requested && context_.stop_requested->load() && r + 1 < c_.realizations)
+        throw RunStopped();
     }
-    const double wall = std::chrono::duration<double>(std::chrono::steady_clock::now() - start).count();
+    const double wall =
+        std::chrono::duration<double>(std::chrono::steady_clock::now() - start).count();
     return summarize(results, wall, bed_seconds);
   }
 
@@ -99,8 +97,10 @@ class SplashRun {
     Vec3 impactor_liftoff;
     const double dt = system.time_step();
     const auto max_steps = static_cast<std::int64_t>(std::ceil(c_.numerics.duration / dt));
-    const auto output_every = std::max<std::int64_t>(1, std::llround(c_.numerics.output_interval / dt));
-    const auto snapshot_every = std::max<std::int64_t>(1, std::llround(c_.output.snapshot_interval / dt));
+    const auto output_every =
+        std::max<std::int64_t>(1, std::llround(c_.numerics.output_interval / dt));
+    const auto snapshot_every =
+        std::max<std::int64_t>(1, std::llround(c_.output.snapshot_interval / dt));
     const double slow = 0.05 * std::sqrt(c_.gravity * c_.material.diameter_mean);
     const double d_mean = c_.material.diameter_mean;
     std::int64_t s = 0;
@@ -124,7 +124,8 @@ class SplashRun {
           g.splashed = true;
           const Vec3& v = g.liftoff_velocity;
           result.splashed.push_back({realization, 2 * p.radius[i], norm(v),
-                                     std::atan2(v.z, std::hypot(v.x, v.y)) / kDegree, g.liftoff_time});
+                                     std::atan2(v.z, std::hypot(v.x, v.y)) / kDegree,
+                                     g.liftoff_time});
         }
       }
       // The impactor: first contact, then the rebound or rest.
@@ -133,9 +134,11 @@ class SplashRun {
       if (impactor_touched && !impactor_resolved) {
         if (!it.in_contact && p.position[impactor_].z - ri >= threshold_) {
           impactor_liftoff = it.liftoff_velocity;
-          result.rebound = {realization, true, norm(impactor_liftoff),
-                            std::atan2(impactor_liftoff.z, std::hypot(impactor_liftoff.x, impactor_liftoff.y)) / kDegree,
-                            impactor_liftoff.z / (speed * std::sin(theta))};
+          result.rebound = {
+              realization, true, norm(impactor_liftoff),
+              std::atan2(impactor_liftoff.z, std::hypot(impactor_liftoff.x, impactor_liftoff.y)) /
+                  kDegree,
+              impactor_liftoff.z / (speed * std::sin(theta))};
           impactor_resolved = true;
           // Park it far above the bed so that it cannot strike again through the periodic box.
           p.position[impactor_].z = surface_ + 50 * d_mean;
@@ -181,7 +184,8 @@ class SplashRun {
     return true;
   }
 
-  void observe(const DemSystem& system, const SplashImpactResult& result, const BondCounts& before) {
+  void observe(const DemSystem& system, const SplashImpactResult& result,
+               const BondCounts& before) {
     if (!context_.sink) return;
     const auto& p = system.particles();
     const auto& contacts = system.contact_count();
@@ -192,20 +196,23 @@ class SplashRun {
     ObservableRow row;
     row.step = global_step_;
     row.time = simulated_;
-    row.values = {{"kinetic_energy", p.kinetic_energy()},
-                  {"airborne_count", static_cast<double>(airborne)},
-                  {"bonds_broken_tension", static_cast<double>(b.broken_tension - before.broken_tension)},
-                  {"bonds_broken_shear", static_cast<double>(b.broken_shear - before.broken_shear)},
-                  {"splashed_count", static_cast<double>(result.splashed.size())},
-                  {"realization", static_cast<double>(result.realization)}};
+    row.values = {
+        {"kinetic_energy", p.kinetic_energy()},
+        {"airborne_count", static_cast<double>(airborne)},
+        {"bonds_broken_tension", static_cast<double>(b.broken_tension - before.broken_tension)},
+        {"bonds_broken_shear", static_cast<double>(b.broken_shear - before.broken_shear)},
+        {"splashed_count", static_cast<double>(result.splashed.size())},
+        {"realization", static_cast<double>(result.realization)}};
     context_.sink->observables(row);
   }
 
-  nlohmann::json summarize(const std::vector<SplashImpactResult>& results, double wall, double bed_seconds) const {
+  nlohmann::json summarize(const std::vector<SplashImpactResult>& results, double wall,
+                           double bed_seconds) const {
     const double vi = c_.impactor.speed;
     const double mean_mass = bed_.mean_grain_mass;
     const double impactor_mass = bed_.system->particles().mass[impactor_];
-    const double froude = impact_froude_number(impactor_mass, vi, mean_mass, c_.material.diameter_mean, c_.gravity);
+    const double froude =
+        impact_froude_number(impactor_mass, vi, mean_mass, c_.material.diameter_mean, c_.gravity);
     std::vector<double> counts, per_froude, speed_ratio, restitution, ejecta_energy;
     std::int64_t rebounds = 0, tension = 0, shear = 0;
     for (const auto& r : results) {
@@ -214,7 +221,8 @@ class SplashRun {
       double energy = 0.0;
       for (const auto& g : r.splashed) {
         speed_ratio.push_back(g.speed / vi);
-        energy += 0.5 * c_.material.density * std::numbers::pi / 6.0 * std::pow(g.diameter, 3) * g.speed * g.speed;
+        energy += 0.5 * c_.material.density * std::numbers::pi / 6.0 * std::pow(g.diameter, 3) *
+                  g.speed * g.speed;
       }
       ejecta_energy.push_back(energy);
       if (r.rebound.rebounded) {
@@ -226,17 +234,15 @@ class SplashRun {
     }
     auto stat = [](const std::vector<double>& v) {
       const MeanAndError m = mean_and_standard_error(v);
-      return nlohmann::json{{"mean", v.empty() ? 0.0 : m.mean}, {"stderr", m.standard_error}, {"count", v.size()}};
+      return nlohmann::json{
+          {"mean", v.empty() ? 0.0 : m.mean}, {"stderr", m.standard_error}, {"count", v.size()}};
     };
     const Histogram h = histogram(speed_ratio, uniform_edges(0.0, 1.0, 40));
     const double n = static_cast<double>(results.size());
-    nlohmann::json s;
-    s["steps"] = total_steps_;
-    s["time_step"] = bed_.system->time_step();
-    s["particles"] = grains_;
-    s["particle_steps_per_second"] = wall > bed_seconds ? static_cast<double>(total_steps_ * grains_) / (wall - bed_seconds) : 0.0;
-    const double eta = fragmentation_number(mean_mass, bed_.mean_bond_stiffness, vi, c_.material.cohesion);
-    s["fragmentation_number"] = std::isfinite(eta) ? nlohmann::json(eta) : nlohmann::json(nullptr);
+    const double eta =
+        fragmentation_number(mean_mass, bed_.mean_bond_stiffness, vi, c_.material.cohesion);
+    nlohmann::json s =
+        common_summary(total_steps_, bed_.system->time_step(), grains_, wall - bed_seconds, eta);
     s["splashed_count"] = stat(counts);
     s["splashed_per_froude"] = stat(per_froude);
     s["splash_speed_ratio"] = stat(speed_ratio);

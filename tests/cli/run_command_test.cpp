@@ -1,14 +1,14 @@
 // `saltus run` end to end: the real executable on real files (shared/contract.md
 // "Command line"): exit status, result.h5 / result.xmf / summary.json, field-named errors.
-#include <gtest/gtest.h>
-#include <sys/wait.h>
-
 #include <cmath>
 #include <cstdlib>
 #include <filesystem>
 #include <fstream>
-#include <nlohmann/json.hpp>
 #include <sstream>
+
+#include <gtest/gtest.h>
+#include <nlohmann/json.hpp>
+#include <sys/wait.h>
 
 #include "storage/hdf5_result_reader.hpp"
 
@@ -27,15 +27,17 @@ Outcome run_saltus(const std::string& config_json, const fs::path& out) {
   const fs::path config = out.string() + ".json";
   std::ofstream(config) << config_json;
   const fs::path log = out.string() + ".log";
-  const std::string command = std::string(SALTUS_BINARY) + " run " + config.string() + " --out " + out.string() +
-                              " --quiet > " + log.string() + " 2>&1";
+  const std::string command = std::string(SALTUS_BINARY) + " run " + config.string() + " --out " +
+                              out.string() + " --quiet > " + log.string() + " 2>&1";
   const int raw = std::system(command.c_str());
   std::stringstream text;
   text << std::ifstream(log).rdbuf();
   return {WIFEXITED(raw) ? WEXITSTATUS(raw) : -1, text.str()};
 }
 
-fs::path scratch(const std::string& name) { return fs::temp_directory_path() / "saltus_run_command_test" / name; }
+fs::path scratch(const std::string& name) {
+  return fs::temp_directory_path() / "saltus_run_command_test" / name;
+}
 
 TEST(RunCommand, CollisionWritesResultFilesAndAFiniteSummary) {
   const fs::path out = scratch("collision");
@@ -46,9 +48,10 @@ TEST(RunCommand, CollisionWritesResultFilesAndAFiniteSummary) {
   EXPECT_FALSE(fs::exists(out / "result.h5.partial"));
   nlohmann::json summary;
   std::ifstream(out / "summary.json") >> summary;
-  for (const char* key : {"job_id", "scene", "saltus_version", "wall_seconds", "steps", "time_step", "particles",
-                          "particle_steps_per_second", "fragmentation_number", "restitution", "restitution_expected",
-                          "contact_duration", "contact_duration_expected", "max_overlap_ratio"}) {
+  for (const char* key :
+       {"job_id", "scene", "saltus_version", "wall_seconds", "steps", "time_step", "particles",
+        "particle_steps_per_second", "fragmentation_number", "restitution", "restitution_expected",
+        "contact_duration", "contact_duration_expected", "max_overlap_ratio"}) {
     EXPECT_TRUE(summary.contains(key)) << key;
   }
   EXPECT_NEAR(summary["restitution"].get<double>(), 0.7, 0.007);
@@ -60,7 +63,8 @@ TEST(RunCommand, CollisionWritesResultFilesAndAFiniteSummary) {
 }
 
 TEST(RunCommand, InvalidConfigExitsTwoNamingTheField) {
-  const Outcome o = run_saltus(R"({"scene": "splash", "material": {"cohesion": -1}})", scratch("invalid"));
+  const Outcome o =
+      run_saltus(R"({"scene": "splash", "material": {"cohesion": -1}})", scratch("invalid"));
   EXPECT_EQ(o.status, 2);
   EXPECT_NE(o.output.find("/material/cohesion"), std::string::npos) << o.output;
   const Outcome typo = run_saltus(R"({"scene": "splash", "materail": {}})", scratch("typo"));
@@ -69,7 +73,8 @@ TEST(RunCommand, InvalidConfigExitsTwoNamingTheField) {
 }
 
 TEST(RunCommand, TimeStepAboveTheStabilityLimitIsRefusedBeforeTheRun) {
-  const Outcome o = run_saltus(R"({"scene": "collision", "numerics": {"time_step": 1e-5}})", scratch("dt"));
+  const Outcome o =
+      run_saltus(R"({"scene": "collision", "numerics": {"time_step": 1e-5}})", scratch("dt"));
   EXPECT_EQ(o.status, 2);
   EXPECT_NE(o.output.find("/numerics/time_step"), std::string::npos) << o.output;
   EXPECT_NE(o.output.find("stability limit"), std::string::npos) << o.output;
@@ -84,7 +89,8 @@ TEST(RunCommand, SmallSplashReportsEverySummaryKeyFinite) {
   ASSERT_EQ(o.status, 0) << o.output;
   nlohmann::json s;
   std::ifstream(out / "summary.json") >> s;
-  for (const char* key : {"splashed_count", "splashed_per_froude", "splash_speed_ratio", "rebound_restitution"}) {
+  for (const char* key :
+       {"splashed_count", "splashed_per_froude", "splash_speed_ratio", "rebound_restitution"}) {
     ASSERT_TRUE(s.contains(key)) << key;
     EXPECT_TRUE(std::isfinite(s[key]["mean"].get<double>())) << key;
     EXPECT_TRUE(std::isfinite(s[key]["stderr"].get<double>())) << key;
@@ -95,10 +101,12 @@ TEST(RunCommand, SmallSplashReportsEverySummaryKeyFinite) {
   EXPECT_GE(s["rebound_probability"].get<double>(), 0.0);
   EXPECT_LE(s["rebound_probability"].get<double>(), 1.0);
   EXPECT_EQ(s["splash_speed_histogram"]["edges"].size(), 41u);
-  EXPECT_GT(s["bonds_broken"]["tension"].get<double>() + s["bonds_broken"]["shear"].get<double>(), 0.0);
+  EXPECT_GT(s["bonds_broken"]["tension"].get<double>() + s["bonds_broken"]["shear"].get<double>(),
+            0.0);
   saltus::storage::Hdf5ResultReader reader(out / "result.h5");
   const auto names = reader.observable_names();
-  for (const char* name : {"kinetic_energy", "airborne_count", "bonds_broken_tension", "bonds_broken_shear"})
+  for (const char* name :
+       {"kinetic_energy", "airborne_count", "bonds_broken_tension", "bonds_broken_shear"})
     EXPECT_NE(std::find(names.begin(), names.end(), name), names.end()) << name;
 }
 
@@ -116,8 +124,8 @@ TEST(RunCommand, SmallSaltationRecordsTheContractObservablesAndBalancesMomentum)
   ASSERT_EQ(o.status, 0) << o.output;
   nlohmann::json s;
   std::ifstream(out / "summary.json") >> s;
-  for (const char* key : {"impact_threshold", "saturated_mass_flux", "saturation_length", "saturation_length_scaled",
-                          "cloud_velocity"})
+  for (const char* key : {"impact_threshold", "saturated_mass_flux", "saturation_length",
+                          "saturation_length_scaled", "cloud_velocity"})
     EXPECT_TRUE(s[key].is_number() && std::isfinite(s[key].get<double>())) << key;
   for (const char* key : {"shao_lu", "clifton"}) {
     EXPECT_TRUE(std::isfinite(s["fluid_threshold"][key].get<double>()));
@@ -133,8 +141,9 @@ TEST(RunCommand, SmallSaltationRecordsTheContractObservablesAndBalancesMomentum)
   EXPECT_NEAR(loss, gain, 1e-9 * gain);
   saltus::storage::Hdf5ResultReader reader(out / "result.h5");
   const auto names = reader.observable_names();
-  for (const char* name : {"mass_flux", "surface_shear_velocity", "bed_height", "cloud_velocity", "airborne_mass",
-                           "wind_profile", "airborne_count", "kinetic_energy", "bonds_broken_tension", "bonds_broken_shear"})
+  for (const char* name : {"mass_flux", "surface_shear_velocity", "bed_height", "cloud_velocity",
+                           "airborne_mass", "wind_profile", "airborne_count", "kinetic_energy",
+                           "bonds_broken_tension", "bonds_broken_shear"})
     EXPECT_NE(std::find(names.begin(), names.end(), name), names.end()) << name;
   // The clear-air start: u_tau,0 begins at u* = 0.25 m/s.
   const auto shear = reader.observable("surface_shear_velocity");

@@ -1,16 +1,16 @@
 // Bed generation (physics.md §10.1, §8 C6): porosity, reproducibility, a settled bed stays.
-#include "solver/bed_scene.hpp"
+#include <algorithm>
 
 #include <gtest/gtest.h>
 
-#include <algorithm>
-
 #include "solver/bed_builder.hpp"
+#include "solver/bed_scene.hpp"
 
 namespace saltus::solver {
 namespace {
 
-JobConfig bed_config(double cohesion, double length_d = 20, double width_d = 10, double height_d = 12) {
+JobConfig bed_config(double cohesion, double length_d = 20, double width_d = 10,
+                     double height_d = 12) {
   JobConfig c = default_job_config(Scene::kBed);
   const double d = c.material.diameter_mean;
   c.material.cohesion = cohesion;
@@ -69,7 +69,8 @@ TEST(Bed, DepositedGrainsNeverOverlap) {
     double worst = 0.0;
     for (std::size_t i = 0; i < p.size(); ++i)
       for (std::size_t j = i + 1; j < p.size(); ++j)
-        worst = std::max(worst, p.radius[i] + p.radius[j] - norm(r.box.separation(p.position[i], p.position[j])));
+        worst = std::max(worst, p.radius[i] + p.radius[j] -
+                                    norm(r.box.separation(p.position[i], p.position[j])));
     EXPECT_LT(worst, 1e-9 * d);
   }
 }

@@ -1,7 +1,7 @@
 // Bonds break at their strength F_phi in tension and in shear (physics.md §3, §8 C4-C5).
-#include <gtest/gtest.h>
-
 #include <cmath>
+
+#include <gtest/gtest.h>
 
 #include "solver/contact_parameters.hpp"
 #include "solver/dem_system.hpp"

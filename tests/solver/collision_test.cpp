@@ -1,10 +1,9 @@
 // The contact law against its closed forms (physics.md §8 C1-C3), through scene `collision`.
-#include "solver/collision_scene.hpp"
+#include <cmath>
 
 #include <gtest/gtest.h>
 
-#include <cmath>
-
+#include "solver/collision_scene.hpp"
 #include "solver/contact_parameters.hpp"
 #include "solver/job_config.hpp"
 
@@ -33,11 +32,14 @@ TEST(ContactLaw, HeadOnRestitutionMatchesPrescribedValue) {
 TEST(ContactLaw, ContactDurationWithinTwoPercent) {
   for (double e : {0.5, 0.9}) {
     for (double v : {0.1, 3.0}) {
-      const CollisionResult r = simulate_collision(collision(e, v, 90.0, CollisionTarget::kParticle));
-      EXPECT_NEAR(r.contact_duration, r.contact_duration_expected, 0.02 * r.contact_duration_expected);
+      const CollisionResult r =
+          simulate_collision(collision(e, v, 90.0, CollisionTarget::kParticle));
+      EXPECT_NEAR(r.contact_duration, r.contact_duration_expected,
+                  0.02 * r.contact_duration_expected);
       // About contact_steps steps per contact.
       EXPECT_NEAR(r.contact_duration / r.time_step, 25.0, 1.5);
-      EXPECT_NEAR(r.max_overlap_ratio, r.max_overlap_ratio_expected, 0.02 * r.max_overlap_ratio_expected);
+      EXPECT_NEAR(r.max_overlap_ratio, r.max_overlap_ratio_expected,
+                  0.02 * r.max_overlap_ratio_expected);
     }
   }
 }
@@ -49,7 +51,8 @@ TEST(ContactLaw, ObliqueContactRespectsCoulombAndNeverGainsEnergy) {
       ASSERT_GT(r.normal_impulse, 0.0);
       EXPECT_LE(r.tangential_impulse, r.friction * r.normal_impulse * (1.0 + 1e-9)) << angle;
       EXPECT_LT(r.energy_after, r.energy_before);
-      EXPECT_LE(r.max_energy_ratio, 1.0 + 1e-6) << "energy rose during the contact at " << angle << " deg";
+      EXPECT_LE(r.max_energy_ratio, 1.0 + 1e-6)
+          << "energy rose during the contact at " << angle << " deg";
     }
   }
 }
@@ -69,7 +72,8 @@ TEST(ContactLaw, SlidingSphereSpinsUpInTheRollingDirection) {
 }
 
 TEST(ContactLaw, ClampedRestitutionInversion) {
-  for (double e : {0.2, 0.5, 0.7, 0.9, 0.99}) EXPECT_NEAR(clamped_restitution(clamped_damping_ratio(e)), e, 1e-12);
+  for (double e : {0.2, 0.5, 0.7, 0.9, 0.99})
+    EXPECT_NEAR(clamped_restitution(clamped_damping_ratio(e)), e, 1e-12);
   // The clamp makes a contact with the classical dashpot bounce higher than exp(-pi zeta/s).
   EXPECT_GT(clamped_restitution(damping_ratio_from_restitution(0.5)), 0.54);
 }

@@ -1,22 +1,23 @@
 // The cell list finds exactly the pairs an O(N^2) search finds; forces do not depend on
 // the order of the grains; results are bit-identical across runs and thread counts.
-#include <gtest/gtest.h>
+#include "solver/neighbor_list.hpp"
 
 #include <algorithm>
 #include <cstring>
 #include <random>
 #include <set>
 
+#include <gtest/gtest.h>
+
 #include "solver/dem_system.hpp"
-#include "solver/neighbor_list.hpp"
 
 namespace saltus::solver {
 namespace {
 
 // Random polydisperse grains (0.5 .. 2 <d>); with max_overlap >= 0 a grain is placed only
 // where it overlaps no other by more than max_overlap of the pair's smaller diameter.
-Particles random_grains(std::size_t n, const PeriodicBox& box, double height, std::uint64_t seed, double d_mean,
-                        double max_overlap = -1.0) {
+Particles random_grains(std::size_t n, const PeriodicBox& box, double height, std::uint64_t seed,
+                        double d_mean, double max_overlap = -1.0) {
   std::mt19937_64 rng(seed);
   std::uniform_real_distribution<double> u(0.0, 1.0);
   Particles p;
@@ -33,22 +34,29 @@ Particles random_grains(std::size_t n, const PeriodicBox& box, double height, st
   return p;
 }
 
-double constant_stiffness(const void*, double, double) { return 1000.0; }
-double constant_damping(const void*, double, double, double) { return 1e-4; }
+double constant_stiffness(const void*, double, double) {
+  return 1000.0;
+}
+double constant_damping(const void*, double, double, double) {
+  return 1e-4;
+}
 
-std::set<std::pair<std::uint32_t, std::uint32_t>> brute_force(const Particles& p, const PeriodicBox& box, double skin) {
+std::set<std::pair<std::uint32_t, std::uint32_t>> brute_force(const Particles& p,
+                                                              const PeriodicBox& box, double skin) {
   std::set<std::pair<std::uint32_t, std::uint32_t>> pairs;
   for (std::uint32_t i = 0; i < p.size(); ++i)
     for (std::uint32_t j = i + 1; j < p.size(); ++j) {
       const double cutoff = p.radius[i] + p.radius[j] + skin;
-      if (norm2(box.separation(p.position[i], p.position[j])) < cutoff * cutoff) pairs.insert({i, j});
+      if (norm2(box.separation(p.position[i], p.position[j])) < cutoff * cutoff)
+        pairs.insert({i, j});
     }
   return pairs;
 }
 
 TEST(CellList, FindsExactlyTheBruteForcePairs) {
   const double d = 200e-6, skin = 0.1 * d;
-  for (auto [lx, ly, n] : {std::tuple{20 * d, 10 * d, 600}, std::tuple{10 * d, 10 * d, 300}, std::tuple{41.3 * d, 7.7 * d, 900}}) {
+  for (auto [lx, ly, n] : {std::tuple{20 * d, 10 * d, 600}, std::tuple{10 * d, 10 * d, 300},
+                           std::tuple{41.3 * d, 7.7 * d, 900}}) {
     const PeriodicBox box{lx, ly, false};
     Particles p = random_grains(static_cast<std::size_t>(n), box, 8 * d, 7 + n, d);
     NeighborList list;
@@ -77,7 +85,8 @@ TEST(CellList, KeepsContactHistoryAcrossRebuilds) {
   NeighborListSettings s{0.1 * d, constant_stiffness, constant_damping, nullptr};
   builder.rebuild(p, box, s, list);
   for (std::size_t k = 0; k < list.size(); ++k) {
-    list.state[k].shear_force = {static_cast<double>(list.first[k]), static_cast<double>(list.second[k]), 1.0};
+    list.state[k].shear_force = {static_cast<double>(list.first[k]),
+                                 static_cast<double>(list.second[k]), 1.0};
     list.state[k].flags = kTouching;
   }
   const std::size_t pairs = list.size();
