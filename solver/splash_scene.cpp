@@ -165,21 +165,19 @@ class SplashRun {
     return result;
   }
 
-  // Nothing more can be splashed: no free grain rising below the threshold, and no grain
-  // in contact near the surface (within 2 <d>) moving at more than 0.3 sqrt(g<d>), a fifth
-  // of the sqrt(2 g <d>) it would need to climb <d>. Deeper grains and slow creep of the
-  // bed do not keep the event open.
+  // Nothing more can be splashed: no grain that is not yet splashed has the kinetic energy
+  // to lift its bottom to h + <d> (1/2 |v|^2 < g (h + <d> - (z - R))). Slow flow and creep
+  // inside the crater do not keep the event open; a grain can only be launched by a faster
+  // neighbour, which this test sees.
   bool quiet(const DemSystem& system, const std::vector<GrainTrack>& track) const {
     const auto& p = system.particles();
-    const double slow = 0.3 * std::sqrt(c_.gravity * c_.material.diameter_mean);
-    const double near_surface = surface_ - 2.0 * c_.material.diameter_mean;
+    const double g = c_.gravity;
+    const double slow2 = 0.01 * g * c_.material.diameter_mean;  // grains already above the line
     for (std::size_t i = 0; i < p.size(); ++i) {
-      if (p.is_fixed(i) || i == impactor_) continue;
-      if (track[i].in_contact) {
-        if (p.position[i].z > near_surface && norm(p.velocity[i]) > slow) return false;
-      } else if (!track[i].splashed && p.velocity[i].z > 0.0) {
-        return false;
-      }
+      if (p.is_fixed(i) || i == impactor_ || track[i].splashed) continue;
+      const double climb = threshold_ - (p.position[i].z - p.radius[i]);
+      const double energy = 0.5 * norm2(p.velocity[i]);
+      if (climb > 0.0 ? energy >= g * climb : energy >= slow2) return false;
     }
     return true;
   }

@@ -9,9 +9,10 @@
 // (Crassous et al. 2007). Its lift-off velocity is the one it had when it lost its last
 // contact before reaching that height. The impactor rebounds if, after losing its last
 // contact, its bottom reaches h + <d>; V_r is its speed at that loss of contact. An
-// impact ends when the impactor has rebounded or come to rest, no free-flying grain is
-// still rising below h + <d>, and no grain in contact moves faster than 0.05 sqrt(g<d>);
-// or after numerics.duration.
+// impact ends when the impactor has rebounded or come to rest and no grain that is not
+// yet splashed has the kinetic energy to lift its bottom to h + <d>; or after
+// numerics.duration. (On the reference splash this ends the impact at 16 ms with the
+// same counts as running the full 50 ms, four times sooner.)
 #pragma once
 
 #include <vector>
