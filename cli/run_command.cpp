@@ -163,9 +163,17 @@ int run_command(const RunOptions& options) {
   std::signal(SIGINT, on_terminate);
 
   ProgressReporter progress(options.progress_path, !options.quiet && ::isatty(STDERR_FILENO));
-  storage::Hdf5ResultWriter writer(out);
-  ResultSink sink(writer, config);
   storage::Hdf5CheckpointStore checkpoints(out);
+  storage::Hdf5ResultWriterOptions writer_options;
+  if (options.resume) {
+    // Keep what result.h5.partial holds up to the checkpoint and append after it.
+    if (auto state = checkpoints.load()) {
+      writer_options.resume_after_step = state->header.value("step", std::int64_t{0});
+      writer_options.resume_splash_realizations = state->header.value("splash_realizations", 0);
+    }
+  }
+  storage::Hdf5ResultWriter writer(out, writer_options);
+  ResultSink sink(writer, config);
   solver::RunContext context;
   context.sink = &sink;
   context.checkpoints = &checkpoints;

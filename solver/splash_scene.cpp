@@ -8,6 +8,7 @@
 
 #include "solver/bed_scene.hpp"
 #include "solver/bed_surface.hpp"
+#include "solver/checkpoint.hpp"
 #include "solver/scene_setup.hpp"
 #include "solver/statistics.hpp"
 #include "solver/thresholds.hpp"
@@ -53,13 +54,26 @@ class SplashRun {
 
     std::mt19937_64 rng(c_.seed ^ 0x5a17u);
     std::vector<SplashImpactResult> results;
-    for (int r = 0; r < c_.realizations; ++r) {
+    // Checkpoints fall between realizations: the settled bed is rebuilt from the seed (it
+    // is deterministic), finished impacts come back from the checkpoint, and the impact
+    // points they drew are drawn again so the random stream continues where it was.
+    if (context_.resume && context_.checkpoints) {
+      if (auto state = context_.checkpoints->load()) {
+        for (const auto& r : state->header.at("impacts")) results.push_back(impact_from_json(r));
+        global_step_ = state->header.at("step").get<std::int64_t>();
+        simulated_ = state->header.at("time").get<double>();
+        total_steps_ = state->header.at("total_steps").get<std::int64_t>();
+        for (std::size_t r = 0; r < results.size(); ++r) draw_impact_point(rng);
+      }
+    }
+    for (int r = static_cast<int>(results.size()); r < c_.realizations; ++r) {
       DemSystem system = settled;  // the settled bed, again
       results.push_back(impact(system, r, rng));
       if (context_.sink) {
         context_.sink->splash(results.back().splashed, {results.back().rebound});
         context_.sink->flush();
       }
+      if (context_.checkpoints && r + 1 < c_.realizations) save_checkpoint(results);
       report(0.2 + 0.8 * static_cast<double>(r + 1) / c_.realizations);
       if (context_.stop_requested && context_.stop_requested->load() && r + 1 < c_.realizations)
         throw RunStopped();
@@ -74,13 +88,62 @@ class SplashRun {
     if (context_.on_progress) context_.on_progress({fraction, simulated_, global_step_});
   }
 
+  Vec3 draw_impact_point(std::mt19937_64& rng) const {
+    std::uniform_real_distribution<double> uniform(0.0, 1.0);
+    const double x = c_.bed.length * uniform(rng);
+    return {x, c_.bed.width * uniform(rng), surface_};
+  }
+
+  void save_checkpoint(const std::vector<SplashImpactResult>& results) const {
+    SolverState state;
+    nlohmann::json impacts = nlohmann::json::array();
+    for (const auto& r : results) impacts.push_back(impact_to_json(r));
+    state.header = {{"scene", "splash"},
+                    {"step", global_step_},
+                    {"time", simulated_},
+                    {"total_steps", total_steps_},
+                    {"splash_realizations", results.size()},
+                    {"impacts", impacts},
+                    {"config", to_json(c_)}};
+    context_.checkpoints->save(state);
+  }
+
+  static nlohmann::json impact_to_json(const SplashImpactResult& r) {
+    nlohmann::json grains = nlohmann::json::array();
+    for (const auto& g : r.splashed) grains.push_back({g.diameter, g.speed, g.angle_deg, g.time});
+    return {{"realization", r.realization},
+            {"splashed", grains},
+            {"rebound",
+             {r.rebound.rebounded, r.rebound.speed, r.rebound.angle_deg,
+              r.rebound.vertical_restitution}},
+            {"tension", r.bonds_broken_tension},
+            {"shear", r.bonds_broken_shear},
+            {"duration", r.duration},
+            {"steps", r.steps}};
+  }
+
+  static SplashImpactResult impact_from_json(const nlohmann::json& j) {
+    SplashImpactResult r;
+    r.realization = j.at("realization").get<int>();
+    for (const auto& g : j.at("splashed"))
+      r.splashed.push_back({r.realization, g[0].get<double>(), g[1].get<double>(),
+                            g[2].get<double>(), g[3].get<double>()});
+    const auto& b = j.at("rebound");
+    r.rebound = {r.realization, b[0].get<bool>(), b[1].get<double>(), b[2].get<double>(),
+                 b[3].get<double>()};
+    r.bonds_broken_tension = j.at("tension").get<std::int64_t>();
+    r.bonds_broken_shear = j.at("shear").get<std::int64_t>();
+    r.duration = j.at("duration").get<double>();
+    r.steps = j.at("steps").get<std::int64_t>();
+    return r;
+  }
+
   SplashImpactResult impact(DemSystem& system, int realization, std::mt19937_64& rng) {
     auto& p = system.particles();
-    std::uniform_real_distribution<double> uniform(0.0, 1.0);
     const double theta = c_.impactor.angle_deg * kDegree, speed = c_.impactor.speed;
     const double ri = 0.5 * c_.impactor.diameter;
     // Aim at a random point of the surface; start with the impactor's bottom d_i above it.
-    const Vec3 target{c_.bed.length * uniform(rng), c_.bed.width * uniform(rng), surface_};
+    const Vec3 target = draw_impact_point(rng);
     const double rise = c_.impactor.diameter + ri;
     const Vec3 start{target.x - rise / std::tan(theta), target.y, surface_ + rise};
     p.set_fixed(impactor_, false);

@@ -8,7 +8,9 @@
 
 #include <gtest/gtest.h>
 #include <nlohmann/json.hpp>
+#include <signal.h>
 #include <sys/wait.h>
+#include <unistd.h>
 
 #include "storage/hdf5_result_reader.hpp"
 
@@ -149,6 +151,58 @@ TEST(RunCommand, SmallSaltationRecordsTheContractObservablesAndBalancesMomentum)
   const auto shear = reader.observable("surface_shear_velocity");
   ASSERT_FALSE(shear.value.empty());
   EXPECT_NEAR(shear.value.front(), 0.25, 0.01);
+}
+
+}  // namespace
+
+namespace {
+
+TEST(RunCommand, SplashKilledWithSigkillResumesToTheSameSummary) {
+  const std::string config =
+      R"({"scene": "splash", "realizations": 3, "material": {"cohesion": 1e-6},
+          "bed": {"length": 2.4e-3, "width": 2.0e-3, "height": 1.0e-3},
+          "numerics": {"duration": 0.002}, "output": {"snapshots": false}})";
+  const fs::path whole = scratch("resume_whole");
+  ASSERT_EQ(run_saltus(config, whole).status, 0);
+
+  const fs::path out = scratch("resume_killed");
+  fs::remove_all(out);
+  fs::create_directories(out);
+  const fs::path config_path = out.string() + ".json";
+  std::ofstream(config_path) << config;
+  const pid_t child = fork();
+  ASSERT_GE(child, 0);
+  if (child == 0) {
+    execl(SALTUS_BINARY, SALTUS_BINARY, "run", config_path.c_str(), "--out", out.c_str(), "--quiet",
+          static_cast<char*>(nullptr));
+    _exit(127);
+  }
+  // Kill it hard as soon as the first realization's checkpoint exists.
+  for (int i = 0; i < 6000 && !fs::exists(out / "checkpoint.h5"); ++i) usleep(10000);
+  ASSERT_TRUE(fs::exists(out / "checkpoint.h5"));
+  kill(child, SIGKILL);
+  int status = 0;
+  waitpid(child, &status, 0);
+  ASSERT_TRUE(WIFSIGNALED(status));
+  ASSERT_TRUE(fs::exists(out / "result.h5.partial"));
+  {
+    saltus::storage::Hdf5ResultReader partial(out / "result.h5.partial");  // readable after SIGKILL
+    EXPECT_FALSE(partial.observable_names().empty());
+  }
+
+  const std::string resume = std::string(SALTUS_BINARY) + " run " + config_path.string() +
+                             " --out " + out.string() + " --resume --quiet > " + out.string() +
+                             ".resume.log 2>&1";
+  ASSERT_EQ(std::system(resume.c_str()), 0);
+  nlohmann::json a, b;
+  std::ifstream(whole / "summary.json") >> a;
+  std::ifstream(out / "summary.json") >> b;
+  for (const char* key :
+       {"splashed_count", "splash_speed_ratio", "rebound_restitution", "rebound_probability",
+        "bonds_broken", "steps", "splash_speed_histogram", "fragmentation_number"})
+    EXPECT_EQ(a[key], b[key]) << key;
+  saltus::storage::Hdf5ResultReader reader(out / "result.h5");
+  EXPECT_EQ(reader.rebounds().size(), 3u);
 }
 
 }  // namespace
