@@ -4,6 +4,8 @@
 #include <cmath>
 #include <limits>
 
+#include <spdlog/spdlog.h>
+
 #include "solver/bed_builder.hpp"
 #include "solver/bed_surface.hpp"
 #include "solver/scene_setup.hpp"
@@ -16,6 +18,12 @@ constexpr double kSettledEnergy = 1e-6;       // per grain, in units of <m> g <d
 constexpr std::int64_t kCheckEvery = 2000;
 constexpr int kMinWindows = 3;
 constexpr int kMaxWindows = 30;
+
+// The wall at z = 0 is always there: with a fixed bottom layer it catches the grains
+// that reached the floor through gaps in that layer.
+DemSettings bed_dem_settings(const JobConfig& c, int threads) {
+  return dem_settings(c, {c.bed.length, c.bed.width, true}, threads);
+}
 }  // namespace
 
 double coordination_number(const DemSystem& system) {
@@ -43,8 +51,9 @@ double mean_bond_stiffness(const DemSystem& system) {
   return n ? sum / static_cast<double>(n) : 0.0;
 }
 
-SettledBed build_settled_bed(const JobConfig& c, int threads,
-                             const std::function<void(double)>& progress) {
+namespace {
+SettledBed deposit_and_settle(const JobConfig& c, int threads,
+                              const std::function<void(double)>& progress) {
   const bool cohesive = c.material.cohesion > 0.0;
   BedRecipe recipe;
   recipe.box = {c.bed.length, c.bed.width, c.bed.bottom == BedBottom::kWall};
@@ -60,11 +69,7 @@ SettledBed build_settled_bed(const JobConfig& c, int threads,
 
   SettledBed bed;
   bed.sticking_fraction = deposit.sticking_fraction;
-  // The wall at z = 0 is always there: with a fixed bottom layer it catches the grains
-  // that reached the floor through gaps in that layer.
-  PeriodicBox box = recipe.box;
-  box.wall_at_bottom = true;
-  DemSettings settings = dem_settings(c, box, threads);
+  DemSettings settings = bed_dem_settings(c, threads);
   bed.system = std::make_unique<DemSystem>(std::move(deposit.particles), settings);
   DemSystem& system = *bed.system;
   if (cohesive) {
@@ -128,12 +133,48 @@ SettledBed build_settled_bed(const JobConfig& c, int threads,
   bed.mean_bond_stiffness = mean_bond_stiffness(system);
   return bed;
 }
+}  // namespace
+
+SettledBed build_settled_bed(const JobConfig& c, int threads,
+                             const std::function<void(double)>& progress, BedCache* cache) {
+  const BedCacheKey key = bed_cache_key(c);
+  if (cache) {
+    try {
+      if (auto state = cache->load(key.hash)) {
+        SettledBed bed = settled_bed_from_state(*state, bed_dem_settings(c, threads), key);
+        if (progress) progress(1.0);
+        spdlog::info("settled bed {} restored from the cache", key.hash);
+        return bed;
+      }
+    } catch (const std::exception& e) {
+      spdlog::warn("bed cache entry {} is unusable ({}); building the bed", key.hash, e.what());
+    }
+  }
+  SettledBed bed = deposit_and_settle(c, threads, progress);
+  bed.cache_key = key.hash;
+  if (cache) {
+    try {
+      cache->store(key.hash, settled_bed_to_state(bed, key));
+    } catch (const std::exception& e) {
+      spdlog::warn("cannot store settled bed {} in the cache: {}", key.hash, e.what());
+    }
+  }
+  return bed;
+}
+
+void add_bed_cache_summary(nlohmann::json& summary, const SettledBed& bed) {
+  summary["bed_from_cache"] = bed.from_cache;
+  summary["bed_cache_key"] = bed.cache_key;
+}
 
 nlohmann::json run_bed_scene(const JobConfig& c, RunContext& context) {
   const auto start = std::chrono::steady_clock::now();
-  SettledBed bed = build_settled_bed(c, context.threads, [&](double f) {
-    if (context.on_progress) context.on_progress({f, 0.0, 0});
-  });
+  SettledBed bed = build_settled_bed(
+      c, context.threads,
+      [&](double f) {
+        if (context.on_progress) context.on_progress({f, 0.0, 0});
+      },
+      context.bed_cache);
   const double wall =
       std::chrono::duration<double>(std::chrono::steady_clock::now() - start).count();
   const auto n = static_cast<std::int64_t>(bed.system->particles().size());
@@ -146,6 +187,7 @@ nlohmann::json run_bed_scene(const JobConfig& c, RunContext& context) {
   s["kinetic_energy_per_grain"] = bed.kinetic_energy_per_grain;
   s["sticking_fraction"] = bed.sticking_fraction;
   s["simulated_time"] = static_cast<double>(bed.settle_steps) * bed.system->time_step();
+  add_bed_cache_summary(s, bed);
   return s;
 }
 

@@ -10,6 +10,7 @@
 
 #include <nlohmann/json.hpp>
 
+#include "solver/bed_cache.hpp"
 #include "solver/dem_system.hpp"
 #include "solver/job_config.hpp"
 #include "solver/scene_runner.hpp"
@@ -27,12 +28,21 @@ struct SettledBed {
   double sticking_fraction = 0.0;     // of the deposition (bed_builder.hpp)
   double mean_grain_mass = 0.0;       // kg, <m> of the free grains
   double mean_bond_stiffness = 0.0;   // <k_n> over bonded contacts (N/m), 0 without bonds
+  bool from_cache = false;            // restored from a BedCache (bed_cache.hpp)
+  std::string cache_key;              // bed_cache_key(config).hash
 };
 
 // Builds and settles the bed of `config` (its bed, material, seed and numerics).
 // `progress` receives the fraction of the settling budget used (may be empty).
+// With a `cache`, a bed stored under the config's key is restored instead (no deposition,
+// no settling; dem_state.hpp: callers rebuild the neighbour list before stepping, as the
+// splash and saltation scenes do), and a bed built anew is stored. An unusable entry or a
+// failed store is logged and the bed is built as without a cache.
 SettledBed build_settled_bed(const JobConfig& config, int threads,
-                             const std::function<void(double)>& progress = {});
+                             const std::function<void(double)>& progress = {},
+                             BedCache* cache = nullptr);
+// The summary keys that say where the bed came from: bed_from_cache, bed_cache_key.
+void add_bed_cache_summary(nlohmann::json& summary, const SettledBed& bed);
 
 // Contacts per free grain and mean bonded k_n of a system.
 double coordination_number(const DemSystem& system);

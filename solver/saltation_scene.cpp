@@ -23,9 +23,12 @@ struct Series {
 
 nlohmann::json run_saltation_scene(const JobConfig& c, RunContext& context) {
   const auto start = std::chrono::steady_clock::now();
-  SettledBed bed = build_settled_bed(c, context.threads, [&](double f) {
-    if (context.on_progress) context.on_progress({0.1 * f, 0.0, 0});
-  });
+  SettledBed bed = build_settled_bed(
+      c, context.threads,
+      [&](double f) {
+        if (context.on_progress) context.on_progress({0.1 * f, 0.0, 0});
+      },
+      context.bed_cache);
   DemSystem& dem = *bed.system;
   const double area = c.bed.length * c.bed.width;
   const double d = c.material.diameter_mean;
@@ -171,6 +174,7 @@ nlohmann::json run_saltation_scene(const JobConfig& c, RunContext& context) {
   s["simulated_time"] = dem.time();
   s["bed"] = {{"porosity", bed.porosity}, {"height", bed.height}, {"bonds", bed.bonds}};
   s["wall_seconds_bed"] = std::chrono::duration<double>(loop_start - start).count();
+  add_bed_cache_summary(s, bed);
   return s;
 }
 

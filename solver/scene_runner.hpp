@@ -23,6 +23,8 @@
 
 namespace saltus::solver {
 
+class BedCache;  // bed_cache.hpp
+
 struct RunContext {
   OutputSink* sink = nullptr;                       // may be null
   CheckpointStore* checkpoints = nullptr;           // may be null
@@ -30,6 +32,7 @@ struct RunContext {
   const std::atomic<bool>* stop_requested = nullptr;
   bool resume = false;                              // start from checkpoints->load()
   int threads = 0;                                  // 0 = numerics.threads, then all cores
+  BedCache* bed_cache = nullptr;                    // may be null: settled beds are built anew
 };
 
 class RunStopped : public std::runtime_error {

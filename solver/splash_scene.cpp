@@ -32,7 +32,8 @@ class SplashRun {
 
   nlohmann::json run() {
     const auto start = std::chrono::steady_clock::now();
-    bed_ = build_settled_bed(c_, context_.threads, [&](double f) { report(0.2 * f); });
+    bed_ = build_settled_bed(
+        c_, context_.threads, [&](double f) { report(0.2 * f); }, context_.bed_cache);
     const double bed_seconds =
         std::chrono::duration<double>(std::chrono::steady_clock::now() - start).count();
     DemSystem& settled = *bed_.system;
@@ -324,6 +325,7 @@ class SplashRun {
                 {"shared_by_realizations", true}};
     s["simulated_time"] = simulated_;
     s["splash_criterion"] = "bottom of the grain reaches h + <d>";
+    add_bed_cache_summary(s, bed_);
     return s;
   }
 
