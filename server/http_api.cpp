@@ -236,7 +236,8 @@ Answer submit_job(ApiContext& ctx, const std::string& body, const std::string& o
   const auto& limits = ctx.options.limits;
   const bool has_bed = config.scene == solver::Scene::kBed ||
                        config.scene == solver::Scene::kSplash ||
-                       config.scene == solver::Scene::kSaltation;
+                       config.scene == solver::Scene::kSaltation ||
+                       config.scene == solver::Scene::kSplashCalibration;
   if (estimate.particles > limits.max_particles) {
     const std::string message =
         "needs about " + std::to_string(estimate.particles) +
@@ -556,7 +557,8 @@ std::string metrics_text(ApiContext& ctx) {
 json scenes_json() {
   json scenes = json::array();
   for (auto scene : {solver::Scene::kCollision, solver::Scene::kSettling, solver::Scene::kBed,
-                     solver::Scene::kSplash, solver::Scene::kSaltation}) {
+                     solver::Scene::kSplash, solver::Scene::kSaltation,
+                     solver::Scene::kSplashCalibration}) {
     scenes.push_back({{"name", solver::scene_name(scene)},
                       {"defaults", solver::to_json(solver::default_job_config(scene))}});
   }

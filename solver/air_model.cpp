@@ -102,6 +102,12 @@ void AirModel::update_wind(double time, const Particles& particles,
       running += impulse_bins_[static_cast<std::size_t>(j) + 1];
       stress_scratch_[static_cast<std::size_t>(j)] = running / (window_duration_ * area_);
     }
+    if (options_.stress_relaxation_time > 0.0) {
+      const double weight = -std::expm1(-window_duration_ / options_.stress_relaxation_time);
+      const std::vector<double>& previous = profile_.particle_stress();
+      for (std::size_t j = 0; j < stress_scratch_.size(); ++j)
+        stress_scratch_[j] = previous[j] + weight * (stress_scratch_[j] - previous[j]);
+    }
     air_impulse_closed_ += running + impulse_bins_[0];
     std::fill(impulse_bins_.begin(), impulse_bins_.end(), 0.0);
   } else {

@@ -55,6 +55,14 @@ struct AirModelOptions {
   // h relaxes toward the measurement over this time (s) [§5.4 item 4].
   double bed_height_averaging_time = 1e-2;
   bool measure_bed_height = true;  // false: h stays at initial_bed_height (synthetic tests)
+  // τ_p relaxation time T_r (s) [§5.3 "optionally relaxed", T_r = 1-5 ms]: the profile
+  // follows the window's τ_p through τ ← τ + (1 - exp(-Δt_w/T_r))(τ_window - τ). 0 = off
+  // (τ_p of the last window as it is). The lagged explicit coupling has a loop gain of about
+  // N β ln(z/z0) / (κ u* ρ_f L_x L_y) (N airborne grains, β their drag per slip, drag.hpp),
+  // above 1 for ~160 grains in the paper's 700<d> x 40<d> box, where the profile then
+  // oscillates and diverges; relaxation divides the gain by about T_r/Δt_w. The momentum
+  // budget counts the raw window impulses either way.
+  double stress_relaxation_time = 0.0;
   int threads = 0;                 // OpenMP threads of the per-grain loop, 0 = OpenMP default
 };
 

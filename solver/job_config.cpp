@@ -6,6 +6,7 @@
 #include <nlohmann/json.hpp>
 
 #include "solver/errors.hpp"
+#include "solver/splash_function.hpp"
 #include "solver/time_step.hpp"
 
 namespace saltus::solver {
@@ -24,6 +25,8 @@ const char* scene_name(Scene scene) {
       return "splash";
     case Scene::kSaltation:
       return "saltation";
+    case Scene::kSplashCalibration:
+      return "splash_calibration";
   }
   return "unknown";
 }
@@ -123,6 +126,33 @@ class ObjectReader {
 };
 
 constexpr double kHuge = 1e30;
+constexpr std::size_t kMaxCalibrationPoints = 64;  // per axis of the calibration grid
+
+// A non-empty array of at most kMaxCalibrationPoints numbers in (min, max].
+void read_number_list(ObjectReader& r, const std::string& key, std::vector<double>& out,
+                      double min, double max, FieldErrors& errors) {
+  const json* v = r.find(key);
+  if (!v) return;
+  if (!v->is_array() || v->empty() || v->size() > kMaxCalibrationPoints)
+    return errors.add(r.path(key), "must be an array of 1 to " +
+                                       std::to_string(kMaxCalibrationPoints) + " numbers");
+  std::vector<double> values;
+  bool ok = true;
+  for (std::size_t k = 0; k < v->size(); ++k) {
+    const json& x = (*v)[k];
+    const std::string at = r.path(key) + "/" + std::to_string(k);
+    if (!x.is_number() || !std::isfinite(x.get<double>())) {
+      errors.add(at, "must be a finite number");
+      ok = false;
+    } else if (!(x.get<double>() > min) || x.get<double>() > max) {
+      errors.add(at, "must be > " + ObjectReader::fmt(min) + " and <= " + ObjectReader::fmt(max));
+      ok = false;
+    } else {
+      values.push_back(x.get<double>());
+    }
+  }
+  if (ok) out = values;
+}
 
 void read_material(ObjectReader& r, MaterialConfig& m) {
   r.number("density", m.density, 0.0, 1e5, true);
@@ -162,6 +192,12 @@ JobConfig default_job_config(Scene scene) {
       c.bed = {20 * d, 10 * d, 12 * d, 0.6, BedBottom::kFixedLayer};
       c.numerics.duration = 0.05;
       break;
+    case Scene::kSplashCalibration:
+      c.bed = {20 * d, 10 * d, 12 * d, 0.6, BedBottom::kFixedLayer};
+      c.numerics.duration = 0.05;  // per impact, as the splash scene
+      c.realizations = 4;          // per grid point
+      c.output.snapshots = false;  // many short impacts; the table is the result
+      break;
     case Scene::kSaltation:
       c.bed = {700 * d, 40 * d, 12 * d, 0.6, BedBottom::kFixedLayer};
       c.numerics.duration = 2.0;
@@ -180,20 +216,23 @@ JobConfig job_config_from_json(const json& document) {
   Scene scene = Scene::kSplash;
   auto scene_it = document.find("scene");
   if (scene_it == document.end()) {
-    errors.add("/scene", "is required (one of collision, settling, bed, splash, saltation)");
+    errors.add("/scene",
+               "is required (one of collision, settling, bed, splash, saltation, "
+               "splash_calibration)");
     errors.throw_if_any();
   }
   {
     bool found = false;
-    for (Scene s :
-         {Scene::kCollision, Scene::kSettling, Scene::kBed, Scene::kSplash, Scene::kSaltation}) {
+    for (Scene s : {Scene::kCollision, Scene::kSettling, Scene::kBed, Scene::kSplash,
+                    Scene::kSaltation, Scene::kSplashCalibration}) {
       if (scene_it->is_string() && scene_it->get<std::string>() == scene_name(s)) {
         scene = s;
         found = true;
       }
     }
     if (!found) {
-      errors.add("/scene", "must be one of collision, settling, bed, splash, saltation");
+      errors.add("/scene",
+                 "must be one of collision, settling, bed, splash, saltation, splash_calibration");
       errors.throw_if_any();
     }
   }
@@ -220,6 +259,22 @@ JobConfig job_config_from_json(const json& document) {
              {std::pair{"dem", BedModel::kDem},
               std::pair{"splash_function", BedModel::kSplashFunction}});
 
+    if (const json* v = r.find("calibration")) {
+      ObjectReader k(*v, "/calibration", errors);
+      read_number_list(k, "speeds", c.calibration.speeds, 0.0, 1000.0, errors);
+      read_number_list(k, "angles_deg", c.calibration.angles_deg, 0.0, 90.0, errors);
+    }
+    if (const json* v = r.find("splash_function")) {
+      ObjectReader f(*v, "/splash_function", errors);
+      if (const json* t = f.find("calibration"); t && !t->is_null()) {
+        try {
+          c.splash_function.calibration = std::make_shared<const SplashCalibration>(
+              splash_calibration_from_json(*t, "/splash_function/calibration"));
+        } catch (const ConfigError& e) {
+          for (const auto& fe : e.errors()) errors.add(fe.path, fe.message);
+        }
+      }
+    }
     if (const json* v = r.find("material")) {
       ObjectReader m(*v, "/material", errors);
       read_material(m, c.material);
@@ -290,8 +345,43 @@ JobConfig job_config_from_json(const json& document) {
 void validate(const JobConfig& c) {
   FieldErrors errors;
   const auto& m = c.material;
-  if (c.bed_model == BedModel::kSplashFunction)
-    errors.add("/bed_model", "splash_function is not available in this build yet; use dem");
+  if (c.bed_model == BedModel::kSplashFunction && c.scene != Scene::kSaltation)
+    errors.add("/bed_model", "splash_function applies to the saltation scene only; use dem");
+  if (c.bed_model == BedModel::kSplashFunction && !c.splash_function.calibration &&
+      m.cohesion > 0.0)
+    errors.add("/splash_function/calibration",
+               "is required for a cohesive bed (material.cohesion > 0): the Kok & Renno (2009) "
+               "fallback describes loose beds only; embed the calibration of a "
+               "splash_calibration job on this material");
+  if (c.splash_function.calibration) {
+    const SplashCalibration& table = *c.splash_function.calibration;
+    if (table.impacts.empty())
+      errors.add("/splash_function/calibration/impacts", "must contain at least one impact");
+    if (c.bed_model != BedModel::kSplashFunction)
+      errors.add("/splash_function/calibration",
+                 "is only used with bed_model splash_function; remove it or set the bed model");
+    if (std::abs(table.gravity - c.gravity) > 1e-6 * std::max(1.0, c.gravity))
+      errors.add("/splash_function/calibration/gravity",
+                 "must equal the job's gravity " + ObjectReader::fmt(c.gravity) +
+                     " (the table was measured under " + ObjectReader::fmt(table.gravity) + ")");
+    // The table must describe this bed: same grains, and cohesive exactly when the job is
+    // (physics.md §10.4: calibrated at the same fragmentation number).
+    for (std::size_t k = 0; k < table.impacts.size(); ++k) {
+      const SplashImpactRecord& row = table.impacts[k];
+      const std::string at = "/splash_function/calibration/impacts/" + std::to_string(k);
+      if (std::abs(row.mean_diameter - m.diameter_mean) > 0.05 * m.diameter_mean) {
+        errors.add(at + "/mean_diameter",
+                   "must be within 5 % of material.diameter_mean (the table is for another bed)");
+        break;
+      }
+      if (std::isfinite(row.fragmentation_number) != (m.cohesion > 0.0)) {
+        errors.add(at + "/fragmentation_number",
+                   m.cohesion > 0.0 ? "is null (a loose bed) but material.cohesion > 0"
+                                    : "is finite (a cohesive bed) but material.cohesion is 0");
+        break;
+      }
+    }
+  }
   if (m.restitution < 0.2)
     errors.add("/material/restitution",
                "must be >= 0.2 (a clamped linear contact cannot dissipate more)");
@@ -307,8 +397,8 @@ void validate(const JobConfig& c) {
                      " steps); use null for the automatic step or a smaller value");
     }
   }
-  const bool has_bed =
-      c.scene == Scene::kBed || c.scene == Scene::kSplash || c.scene == Scene::kSaltation;
+  const bool has_bed = c.scene == Scene::kBed || c.scene == Scene::kSplash ||
+                       c.scene == Scene::kSaltation || c.scene == Scene::kSplashCalibration;
   if (has_bed) {
     const double d_max = 2.0 * m.diameter_mean;
     if (c.bed.length < 5 * d_max) errors.add("/bed/length", "must be at least 10 mean diameters");
@@ -316,7 +406,8 @@ void validate(const JobConfig& c) {
     if (c.bed.height < 3 * m.diameter_mean)
       errors.add("/bed/height", "must be at least 3 mean diameters");
   }
-  if (c.scene == Scene::kSplash && c.impactor.diameter > 0.5 * std::min(c.bed.length, c.bed.width))
+  if ((c.scene == Scene::kSplash || c.scene == Scene::kSplashCalibration) &&
+      c.impactor.diameter > 0.5 * std::min(c.bed.length, c.bed.width))
     errors.add("/impactor/diameter", "must be smaller than half the bed's length and width");
   if (c.scene != Scene::kSettling && c.output.snapshot_interval < job_time_step(c) &&
       c.output.snapshots)
@@ -359,6 +450,10 @@ json to_json(const JobConfig& c) {
                {"turbulence", c.wind.turbulence},
                {"closure", closure_name(c.wind.closure)}};
   j["bed_model"] = bed_model_name(c.bed_model);
+  j["calibration"] = {{"speeds", c.calibration.speeds}, {"angles_deg", c.calibration.angles_deg}};
+  j["splash_function"] = {{"calibration", c.splash_function.calibration
+                                              ? splash_calibration_to_json(*c.splash_function.calibration)
+                                              : json(nullptr)}};
   const auto& n = c.numerics;
   j["numerics"] = {{"time_step", n.time_step ? json(*n.time_step) : json(nullptr)},
                    {"contact_steps", n.contact_steps},

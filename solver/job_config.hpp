@@ -9,14 +9,16 @@
 #pragma once
 
 #include <cstdint>
+#include <memory>
 #include <optional>
 #include <string>
+#include <vector>
 
 #include <nlohmann/json_fwd.hpp>
 
 namespace saltus::solver {
 
-enum class Scene { kCollision, kSettling, kBed, kSplash, kSaltation };
+enum class Scene { kCollision, kSettling, kBed, kSplash, kSaltation, kSplashCalibration };
 const char* scene_name(Scene scene);
 
 struct MaterialConfig {
@@ -66,6 +68,22 @@ struct WindConfig {
 
 enum class BedModel { kDem, kSplashFunction };
 
+// Scene splash_calibration: DEM splash impacts over this grid of impact speeds and angles,
+// `realizations` impacts per point (splash_calibration_scene.hpp).
+struct CalibrationConfig {
+  std::vector<double> speeds = {0.5, 1.0, 2.0, 3.1};  // V_i (m/s)
+  std::vector<double> angles_deg = {12.0, 30.0};      // θ_i below the horizontal (deg)
+};
+
+struct SplashCalibration;  // solver/splash_function.hpp
+
+// Saltation with bed_model splash_function: the DEM calibration table the splash function
+// resamples (the `calibration` of a splash_calibration job's summary); null = the Kok &
+// Renno (2009) fallback.
+struct SplashFunctionConfig {
+  std::shared_ptr<const SplashCalibration> calibration;
+};
+
 struct NumericsConfig {
   std::optional<double> time_step;  // s; empty = t_c,min / contact_steps
   int contact_steps = 25;
@@ -94,6 +112,8 @@ struct JobConfig {
   int realizations = 1;
   WindConfig wind;
   BedModel bed_model = BedModel::kDem;
+  CalibrationConfig calibration;
+  SplashFunctionConfig splash_function;
   NumericsConfig numerics;
   OutputConfig output;
 };

@@ -19,6 +19,7 @@ JobEstimate estimate_job(const JobConfig& c) {
     case Scene::kSettling: e.particles = 1; break;
     case Scene::kBed:
     case Scene::kSplash:
+    case Scene::kSplashCalibration:
     case Scene::kSaltation: {
       const double volume = c.bed.length * c.bed.width * c.bed.height * (1.0 - c.bed.porosity);
       e.particles = static_cast<std::int64_t>(std::ceil(volume / mean_volume)) + 1;
@@ -29,7 +30,11 @@ JobEstimate estimate_job(const JobConfig& c) {
   const double dt = c.scene == Scene::kSettling ? settling_time_step(c) : job_time_step(c);
   e.steps = static_cast<std::int64_t>(std::ceil(c.numerics.duration / dt));
   e.particle_steps = static_cast<double>(e.particles) * static_cast<double>(e.steps) *
-                     (c.scene == Scene::kSplash ? c.realizations : 1);
+                     (c.scene == Scene::kSplash ? c.realizations : 1) *
+                     (c.scene == Scene::kSplashCalibration
+                          ? static_cast<double>(c.realizations * c.calibration.speeds.size() *
+                                                c.calibration.angles_deg.size())
+                          : 1.0);
   return e;
 }
 

@@ -7,21 +7,15 @@
 #include "solver/air_model.hpp"
 #include "solver/bed_scene.hpp"
 #include "solver/errors.hpp"
-#include "solver/saturation_fit.hpp"
+#include "solver/saltation_summary.hpp"
 #include "solver/scene_setup.hpp"
+#include "solver/splash_function_saltation.hpp"
 #include "solver/thresholds.hpp"
 
 namespace saltus::solver {
 
-namespace {
-
-struct Series {
-  std::vector<double> time, flux, flux_air, shear, height, cloud_velocity, airborne_mass;
-};
-
-}  // namespace
-
 nlohmann::json run_saltation_scene(const JobConfig& c, RunContext& context) {
+  if (c.bed_model == BedModel::kSplashFunction) return run_splash_function_saltation(c, context);
   const auto start = std::chrono::steady_clock::now();
   SettledBed bed = build_settled_bed(
       c, context.threads,
@@ -68,7 +62,7 @@ nlohmann::json run_saltation_scene(const JobConfig& c, RunContext& context) {
       std::max<std::int64_t>(1, std::llround(c.numerics.output_interval / dt));
   const auto snapshot_every =
       std::max<std::int64_t>(1, std::llround(c.output.snapshot_interval / dt));
-  Series series;
+  SaltationSeries series;
   std::vector<double> profile;
   const auto loop_start = std::chrono::steady_clock::now();
   for (std::int64_t s = 1; s <= total; ++s) {
@@ -127,46 +121,14 @@ nlohmann::json run_saltation_scene(const JobConfig& c, RunContext& context) {
   const double loop_seconds =
       std::chrono::duration<double>(std::chrono::steady_clock::now() - loop_start).count();
 
-  // Fits (eq. 6) and thresholds (§7.4-7.6).
-  const SaturationFit fit = fit_saturation(series.time, series.flux, series.cloud_velocity);
-  const ImpactThreshold it =
-      impact_threshold(series.time, series.shear, series.flux, fit.saturated_mass_flux);
-  GrainInAir grain{d, c.material.density, c.wind.air_density, c.gravity};
-  const FluidThresholds fluid = fluid_thresholds(grain, c.material.cohesion);
-  // Mean speed of the saltating cloud over the saturated window (from the impact-threshold
-  // window when valid, else the last half of the run).
-  const std::size_t from = it.valid ? it.window_begin : series.time.size() / 2;
-  double vp = 0.0;
-  for (std::size_t k = from; k < series.cloud_velocity.size(); ++k) vp += series.cloud_velocity[k];
-  vp = series.cloud_velocity.size() > from
-           ? vp / static_cast<double>(series.cloud_velocity.size() - from)
-           : 0.0;
-  const double eta =
-      fragmentation_number(bed.mean_grain_mass, bed.mean_bond_stiffness, vp, c.material.cohesion);
+  // Fits (eq. 6) and thresholds (§7.4-7.6), shared with the splash-function bed.
+  const SaltationFitSummary fitted = saltation_fit_summary(series, c);
+  const double eta = fragmentation_number(bed.mean_grain_mass, bed.mean_bond_stiffness,
+                                          fitted.cloud_velocity, c.material.cohesion);
 
   const auto n = static_cast<std::int64_t>(p.size());
   nlohmann::json s = common_summary(total, dt, n, loop_seconds, eta);
-  s["impact_threshold"] = it.impact_threshold;
-  s["impact_threshold_valid"] = it.valid;
-  s["fluid_threshold"] = {{"shao_lu", fluid.shao_lu}, {"clifton", fluid.clifton}};
-  s["threshold_ratio"] = {{"shao_lu", threshold_ratio(it.impact_threshold, fluid.shao_lu)},
-                          {"clifton", threshold_ratio(it.impact_threshold, fluid.clifton)}};
-  s["saturated_mass_flux"] = fit.saturated_mass_flux;
-  s["saturation_length"] = fit.saturation_length;
-  s["saturation_length_scaled"] =
-      scaled_saturation_length(fit.saturation_length, c.material.density, c.wind.air_density, d);
-  s["fit"] = {{"x0", fit.offset},
-              {"r_squared", fit.r_squared},
-              {"points", fit.points},
-              {"converged", fit.converged},
-              {"failure_reason", fit.failure_reason},
-              {"saturated_mass_flux_error", std::isfinite(fit.saturated_mass_flux_error)
-                                                ? nlohmann::json(fit.saturated_mass_flux_error)
-                                                : nlohmann::json(nullptr)},
-              {"saturation_length_error", std::isfinite(fit.saturation_length_error)
-                                              ? nlohmann::json(fit.saturation_length_error)
-                                              : nlohmann::json(nullptr)}};
-  s["cloud_velocity"] = vp;
+  s.update(fitted.keys);
   s["bed_model"] = "dem";
   const MomentumBudget m = air.momentum();
   s["momentum_budget"] = {{"air_loss_per_area", m.air_loss_per_area},

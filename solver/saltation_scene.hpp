@@ -7,7 +7,8 @@
 // and L_s, takes u_tau,it as the mean of u_tau,0 over the saturated window, and sets them
 // beside the Shao & Lu and Clifton fluid thresholds (thresholds.hpp).
 //
-// bed_model "dem" only: the splash-function bed is not wired yet (validate() refuses it).
+// bed_model "splash_function" runs splash_function_saltation.hpp instead (airborne grains
+// only, no DEM bed); both report their fits through saltation_summary.hpp.
 #pragma once
 
 #include <nlohmann/json.hpp>

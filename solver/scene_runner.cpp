@@ -7,6 +7,7 @@
 #include "solver/errors.hpp"
 #include "solver/saltation_scene.hpp"
 #include "solver/settling_scene.hpp"
+#include "solver/splash_calibration_scene.hpp"
 #include "solver/splash_scene.hpp"
 
 namespace saltus::solver {
@@ -25,6 +26,8 @@ nlohmann::json run_scene(const JobConfig& config, RunContext& context) {
       return run_splash_scene(config, context);
     case Scene::kSaltation:
       return run_saltation_scene(config, context);
+    case Scene::kSplashCalibration:
+      return run_splash_calibration_scene(config, context);
   }
   throw ConfigError({{"/scene", std::string("unknown scene ") + scene_name(config.scene)}});
 }

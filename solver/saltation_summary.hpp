@@ -1,0 +1,43 @@
+// The fitted part of a saltation summary, computed from the observable series that both bed
+// models of the saltation scene record (saltation_scene.cpp with the DEM bed,
+// splash_function_saltation.cpp with the splash-function bed), so that the two report the
+// same quantities the same way (physics.md §7.3-7.6):
+//  * eq. (6) fitted to Q(X), X = ∫ V_p dt: saturated_mass_flux (Q_s), saturation_length
+//    (L_s), saturation_length_scaled, fit {x0, r_squared, points, converged, ...};
+//  * impact_threshold (u_tau,it, mean u_tau,0 over the saturated window) and its validity;
+//  * the Shao & Lu and Clifton fluid thresholds of the job's grain and cohesion, and the
+//    ratios u_tau,it / u*_ft;
+//  * cloud_velocity: mean V_p over the saturated window (the last half of the run when the
+//    window is not valid), which the caller turns into η_f.
+// Pure function; no I/O.
+#pragma once
+
+#include <vector>
+
+#include <nlohmann/json.hpp>
+
+#include "solver/job_config.hpp"
+
+namespace saltus::solver {
+
+// One entry per output time.
+struct SaltationSeries {
+  std::vector<double> time;            // s
+  std::vector<double> flux;            // Q, all moving grains (kg m^-1 s^-1)
+  std::vector<double> flux_air;        // Q of airborne grains only
+  std::vector<double> shear;           // u_tau,0 (m/s)
+  std::vector<double> height;          // h (m)
+  std::vector<double> cloud_velocity;  // V_p (m/s)
+  std::vector<double> airborne_mass;   // kg/m²
+};
+
+struct SaltationFitSummary {
+  nlohmann::json keys;          // the summary keys listed in the header
+  double cloud_velocity = 0.0;  // the summary's cloud_velocity (m/s)
+  bool saturated = false;       // the impact-threshold (saturated) window is valid
+  std::size_t saturated_from = 0;  // index of its first sample
+};
+
+SaltationFitSummary saltation_fit_summary(const SaltationSeries& series, const JobConfig& config);
+
+}  // namespace saltus::solver

@@ -1,0 +1,183 @@
+#include "solver/splash_calibration_scene.hpp"
+
+#include <chrono>
+#include <cmath>
+#include <limits>
+
+#include "solver/scene_setup.hpp"
+#include "solver/splash_function.hpp"
+#include "solver/splash_scene.hpp"
+#include "solver/version.hpp"
+
+namespace saltus::solver {
+
+namespace {
+
+// Keeps the splashed grains and rebounds of one inner splash run; drops frames and rows.
+class SplashRowCapture final : public OutputSink {
+ public:
+  void begin(const RunDescription&) override {}
+  void frame(std::int64_t, double, const Particles&, const std::vector<std::int32_t>&) override {}
+  void observables(const ObservableRow&) override {}
+  void splash(const std::vector<SplashGrainRow>& grains,
+              const std::vector<ReboundRow>& rebounds) override {
+    grains_.insert(grains_.end(), grains.begin(), grains.end());
+    rebounds_.insert(rebounds_.end(), rebounds.begin(), rebounds.end());
+  }
+  void flush() override {}
+  void finish(const nlohmann::json&) override {}
+
+  const std::vector<SplashGrainRow>& grains() const { return grains_; }
+  const std::vector<ReboundRow>& rebounds() const { return rebounds_; }
+
+ private:
+  std::vector<SplashGrainRow> grains_;
+  std::vector<ReboundRow> rebounds_;
+};
+
+double number_or_infinity(const nlohmann::json& value) {
+  return value.is_number() ? value.get<double>() : std::numeric_limits<double>::infinity();
+}
+
+}  // namespace
+
+nlohmann::json run_splash_calibration_scene(const JobConfig& c, RunContext& context) {
+  const auto& speeds = c.calibration.speeds;
+  const auto& angles = c.calibration.angles_deg;
+  const std::size_t point_count = speeds.size() * angles.size();
+
+  SplashCalibration table;
+  table.source = "saltus " + saltus_version() + " splash_calibration seed " +
+                 std::to_string(c.seed) + (c.name.empty() ? "" : " (" + c.name + ")");
+  table.gravity = c.gravity;
+  nlohmann::json points = nlohmann::json::array();
+  std::int64_t steps = 0, particles = 0;
+  double time_step = 0.0, stepping_seconds = 0.0, simulated = 0.0;
+  double eta_per_speed = std::numeric_limits<double>::infinity();  // η_f / V_i (eq. 5)
+  std::size_t done = 0;
+
+  // Resume: the points already run come back from the checkpoint (their rows and stats).
+  if (context.resume && context.checkpoints) {
+    if (auto state = context.checkpoints->load()) {
+      const auto& h = state->header;
+      table = splash_calibration_from_json(h.at("table"));
+      points = h.at("points");
+      done = h.at("points_done").get<std::size_t>();
+      steps = h.at("steps").get<std::int64_t>();
+      particles = h.at("particles").get<std::int64_t>();
+      time_step = h.at("time_step").get<double>();
+      stepping_seconds = h.at("stepping_seconds").get<double>();
+      simulated = h.at("simulated_time").get<double>();
+      eta_per_speed = number_or_infinity(h.at("eta_per_speed"));
+    }
+  }
+
+  for (std::size_t k = done; k < point_count; ++k) {
+    const double angle = angles[k / speeds.size()];
+    const double speed = speeds[k % speeds.size()];
+    JobConfig point = c;
+    point.scene = Scene::kSplash;
+    point.impactor.speed = speed;
+    point.impactor.angle_deg = angle;
+    point.output.snapshots = false;
+    SplashRowCapture capture;
+    RunContext inner;
+    inner.sink = &capture;
+    inner.threads = context.threads;
+    inner.on_progress = [&](const Progress& p) {
+      if (context.on_progress)
+        context.on_progress({(static_cast<double>(k) + p.fraction) / point_count,
+                             simulated + p.simulated_time, steps + p.step});
+    };
+    const nlohmann::json s = run_splash_scene(point, inner);
+
+    const double eta = number_or_infinity(s.at("fragmentation_number"));
+    eta_per_speed = eta / speed;
+    const int first_row = static_cast<int>(table.impacts.size());
+    for (const ReboundRow& r : capture.rebounds()) {
+      SplashImpactRecord row;
+      row.impact_speed = speed;
+      row.impact_angle_deg = angle;
+      row.impactor_diameter = c.impactor.diameter;
+      row.mean_diameter = c.material.diameter_mean;
+      row.fragmentation_number = eta;
+      row.rebounded = r.rebounded;
+      row.rebound_speed = r.rebounded ? r.speed : 0.0;
+      row.rebound_angle_deg = r.rebounded ? r.angle_deg : 0.0;
+      for (const SplashGrainRow& g : capture.grains())
+        if (g.realization == r.realization) row.ejecta.push_back({g.speed, g.angle_deg, g.diameter});
+      table.impacts.push_back(std::move(row));
+    }
+    if (context.sink) {
+      // Every DEM impact of the job is one realization of /splash, numbered across points.
+      std::vector<SplashGrainRow> grains = capture.grains();
+      std::vector<ReboundRow> rebounds = capture.rebounds();
+      for (auto& g : grains) g.realization += first_row;
+      for (auto& r : rebounds) r.realization += first_row;
+      context.sink->splash(grains, rebounds);
+      ObservableRow row;
+      row.step = static_cast<std::int64_t>(k);
+      row.time = simulated + s.at("simulated_time").get<double>();
+      row.values = {{"impact_speed", speed},
+                    {"impact_angle_deg", angle},
+                    {"splashed_count", s.at("splashed_count").at("mean").get<double>()},
+                    {"rebound_probability", s.at("rebound_probability").get<double>()}};
+      context.sink->observables(row);
+      context.sink->flush();
+    }
+    points.push_back({{"impact_speed", speed},
+                      {"impact_angle_deg", angle},
+                      {"realizations", capture.rebounds().size()},
+                      {"splashed_count", s.at("splashed_count")},
+                      {"splashed_per_froude", s.at("splashed_per_froude")},
+                      {"splash_speed_ratio", s.at("splash_speed_ratio")},
+                      {"rebound_restitution", s.at("rebound_restitution")},
+                      {"rebound_probability", s.at("rebound_probability")},
+                      {"froude_number", s.at("froude_number")},
+                      {"fragmentation_number", s.at("fragmentation_number")},
+                      {"bonds_broken", s.at("bonds_broken")},
+                      {"bed", s.at("bed")}});
+    const auto point_steps = s.at("steps").get<std::int64_t>();
+    particles = s.at("particles").get<std::int64_t>();
+    time_step = s.at("time_step").get<double>();
+    const double rate = s.at("particle_steps_per_second").get<double>();
+    if (rate > 0.0)
+      stepping_seconds +=
+          static_cast<double>(point_steps) * static_cast<double>(particles) / rate;
+    steps += point_steps;
+    simulated += s.at("simulated_time").get<double>();
+
+    if (context.checkpoints && k + 1 < point_count) {
+      SolverState state;
+      state.header = {{"scene", "splash_calibration"},
+                      {"points_done", k + 1},
+                      {"table", splash_calibration_to_json(table)},
+                      {"points", points},
+                      {"steps", steps},
+                      {"particles", particles},
+                      {"time_step", time_step},
+                      {"stepping_seconds", stepping_seconds},
+                      {"simulated_time", simulated},
+                      {"eta_per_speed", std::isfinite(eta_per_speed)
+                                            ? nlohmann::json(eta_per_speed)
+                                            : nlohmann::json(nullptr)},
+                      {"config", to_json(c)}};
+      context.checkpoints->save(state);
+    }
+    if (context.stop_requested && context.stop_requested->load() && k + 1 < point_count)
+      throw RunStopped();
+  }
+
+  // η_f is linear in the impact speed (eq. 5): quote it at the job's impactor.speed.
+  nlohmann::json s = common_summary(steps, time_step, particles, stepping_seconds,
+                                    eta_per_speed * c.impactor.speed);
+  s["calibration"] = splash_calibration_to_json(table);
+  s["points"] = points;
+  s["realizations_per_point"] = c.realizations;
+  s["impacts"] = table.impacts.size();
+  s["simulated_time"] = simulated;
+  s["splash_criterion"] = "bottom of the grain reaches h + <d>";
+  return s;
+}
+
+}  // namespace saltus::solver

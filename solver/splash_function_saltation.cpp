@@ -1,0 +1,396 @@
+#include "solver/splash_function_saltation.hpp"
+
+#include <algorithm>
+#include <chrono>
+#include <cmath>
+#include <limits>
+#include <numbers>
+#include <random>
+
+#include "solver/air_model.hpp"
+#include "solver/errors.hpp"
+#include "solver/lagrangian_turbulence.hpp"
+#include "solver/saltation_summary.hpp"
+#include "solver/scene_setup.hpp"
+#include "solver/size_distribution.hpp"
+#include "solver/splash_function.hpp"
+#include "solver/thresholds.hpp"
+#include "solver/wind_profile.hpp"
+
+namespace saltus::solver {
+
+namespace {
+
+constexpr double kDegree = std::numbers::pi / 180.0;
+// A run whose airborne grains grow past this is stopped: far beyond any saturated state of
+// the paper's box (about 10^3 grains at u* = 0.25 m/s), it means runaway transport.
+constexpr std::size_t kMaxGrains = 2'000'000;
+constexpr double kStressRelaxationTime = 5e-3;  // T_r (s), physics.md §5.3
+
+// Cumulative bookkeeping of the grain list (counts and kg).
+struct GrainBudget {
+  std::int64_t impacts = 0, rebounds = 0, ejected = 0, deposited = 0, not_lifted = 0;
+  double ejected_mass = 0.0, deposited_mass = 0.0;
+};
+
+class SplashFunctionRun {
+ public:
+  SplashFunctionRun(const JobConfig& c, RunContext& context)
+      : c_(c),
+        context_(context),
+        splash_(c.splash_function.calibration
+                    ? SplashFunction::from_calibration(*c.splash_function.calibration)
+                    : SplashFunction::kok_renno_2009(c.material.diameter_mean, c.gravity)),
+        area_(c.bed.length * c.bed.width),
+        surface_(c.bed.height),
+        min_liftoff_speed_(std::sqrt(2.0 * c.gravity * c.material.diameter_mean)),
+        rng_(c.seed ^ 0x5f1a54ull),
+        air_(c, c.bed.length, c.bed.width, c.seed, air_options(c, context)) {}
+
+  nlohmann::json run() {
+    const double dt = splash_function_time_step(c_);
+    const auto total = static_cast<std::int64_t>(std::ceil(c_.numerics.duration / dt));
+    const auto output_every =
+        std::max<std::int64_t>(1, std::llround(c_.numerics.output_interval / dt));
+
+    // The trigger, as with the DEM bed: one impactor at x = 0 whose bottom starts d_i above
+    // the surface (physics.md §10.2).
+    const double theta = c_.impactor.angle_deg * kDegree;
+    const std::size_t trigger =
+        p_.add({0.0, 0.5 * c_.bed.width, surface_ + 1.5 * c_.impactor.diameter},
+               0.5 * c_.impactor.diameter, c_.material.density);
+    p_.velocity[trigger] = {c_.impactor.speed * std::cos(theta), 0.0,
+                            -c_.impactor.speed * std::sin(theta)};
+    initial_mass_ = p_.mass[trigger];
+    airborne_.assign(1, 1);
+    air_.initialize(0.0, p_, airborne_);
+    air_.add_forces(p_, airborne_, 0.0);  // forces only: no draw, no budget
+
+    const double d = c_.material.diameter_mean;
+    std::vector<double> wind_z;
+    const double z0 = d / 30.0;
+    for (int k = 0; k < 60; ++k) wind_z.push_back(z0 * std::pow(0.1 / z0, k / 59.0));
+    if (context_.sink) {
+      Particles none;
+      RunDescription desc = describe_run(c_, none, {c_.bed.length, c_.bed.width, 0.1}, dt);
+      desc.wind_z = wind_z;
+      context_.sink->begin(desc);
+    }
+
+    SaltationSeries series;
+    std::vector<double> wall_at_output;
+    std::vector<double> profile;
+    const auto loop_start = std::chrono::steady_clock::now();
+    double time = 0.0;
+    double grain_steps = 0.0;
+    std::size_t most_grains = 1;
+    for (std::int64_t s = 1; s <= total; ++s) {
+      grain_steps += static_cast<double>(live_);
+      step(dt, time);
+      time = static_cast<double>(s) * dt;
+      most_grains = std::max(most_grains, live_);
+      if (p_.size() > kMaxGrains)
+        throw SimulationError(s, static_cast<std::int64_t>(p_.size()),
+                              "more than " + std::to_string(kMaxGrains) +
+                                  " airborne grains: runaway transport; lower wind.shear_velocity");
+      if (s % output_every != 0 && s != total) continue;
+
+      compact();
+      double momentum = 0.0, mass = 0.0, kinetic = 0.0;
+      for (std::size_t i = 0; i < p_.size(); ++i) {
+        momentum += p_.mass[i] * p_.velocity[i].x;
+        mass += p_.mass[i];
+        kinetic += 0.5 * p_.mass[i] * norm2(p_.velocity[i]);
+      }
+      series.time.push_back(time);
+      series.flux.push_back(momentum / area_);  // Q = Σ m V_x / (L_x L_y): all grains airborne
+      series.flux_air.push_back(momentum / area_);
+      series.shear.push_back(air_.surface_shear_velocity());
+      series.height.push_back(surface_);
+      series.cloud_velocity.push_back(mass > 0.0 ? momentum / mass : 0.0);
+      series.airborne_mass.push_back(mass / area_);
+      wall_at_output.push_back(
+          std::chrono::duration<double>(std::chrono::steady_clock::now() - loop_start).count());
+      if (context_.sink) {
+        const MomentumBudget m = air_.momentum();
+        ObservableRow row;
+        row.step = s;
+        row.time = time;
+        row.values = {{"kinetic_energy", kinetic},
+                      {"airborne_count", static_cast<double>(p_.size())},
+                      {"bonds_broken_tension", 0.0},  // no bonds in this bed model
+                      {"bonds_broken_shear", 0.0},
+                      {"mass_flux", series.flux.back()},
+                      {"mass_flux_airborne", series.flux_air.back()},
+                      {"surface_shear_velocity", series.shear.back()},
+                      {"bed_height", surface_},
+                      {"cloud_velocity", series.cloud_velocity.back()},
+                      {"airborne_mass", series.airborne_mass.back()},
+                      {"air_momentum_loss", m.air_loss_per_area},
+                      {"grain_momentum_gain", m.grain_gain_per_area},
+                      {"impact_count", static_cast<double>(budget_.impacts)},
+                      {"ejected_count", static_cast<double>(budget_.ejected)},
+                      {"deposited_count", static_cast<double>(budget_.deposited)}};
+        air_.sample_wind(wind_z, profile);
+        row.wind_profile = profile;
+        context_.sink->observables(row);
+        context_.sink->flush();
+      }
+      if (context_.on_progress)
+        context_.on_progress({static_cast<double>(s) / static_cast<double>(total), time, s});
+      if (context_.stop_requested && context_.stop_requested->load()) throw RunStopped();
+    }
+    const double loop_seconds =
+        std::chrono::duration<double>(std::chrono::steady_clock::now() - loop_start).count();
+    return summarize(series, wall_at_output, total, dt, time, loop_seconds, grain_steps,
+                     most_grains);
+  }
+
+ private:
+  static AirModelOptions air_options(const JobConfig& c, const RunContext& context) {
+    AirModelOptions options;
+    options.initial_bed_height = c.bed.height;
+    options.measure_bed_height = false;  // the flat surface stays at h
+    // Without relaxation the lagged air-grain coupling diverges once a few hundred grains
+    // are airborne (air_model.hpp); T_r = 5 ms is physics.md §5.3's upper value, still
+    // much shorter than a hop (~40 ms).
+    options.stress_relaxation_time = kStressRelaxationTime;
+    options.threads = context.threads;
+    return options;
+  }
+
+  // One trajectory step from `time` (physics.md §1 item 5 with the air as the only force).
+  void step(double dt, double time) {
+    const Vec3 gravity{0.0, 0.0, -c_.gravity};
+    const std::size_t n = p_.size();
+    for (std::size_t i = 0; i < n; ++i) {
+      if (!airborne_[i]) continue;
+      p_.velocity[i] += (0.5 * dt) * (p_.inv_mass[i] * p_.force[i] + gravity);
+      p_.position[i] += dt * p_.velocity[i];
+    }
+    // Impacts in grain order, one random stream: deterministic. New grains go to the end
+    // and are not tested in this step (they start on the surface, moving up).
+    for (std::size_t i = 0; i < n; ++i) {
+      if (airborne_[i] && p_.velocity[i].z < 0.0 &&
+          p_.position[i].z - p_.radius[i] <= surface_)
+        impact(i, dt);
+    }
+    for (std::size_t i = 0; i < p_.size(); ++i) {
+      Vec3& x = p_.position[i];
+      x.x -= c_.bed.length * std::floor(x.x / c_.bed.length);
+      x.y -= c_.bed.width * std::floor(x.y / c_.bed.width);
+    }
+    std::fill(p_.force.begin(), p_.force.end(), Vec3{});
+    air_.maybe_update_wind(time + dt, p_, airborne_);
+    air_.add_forces(p_, airborne_, dt);
+    for (std::size_t i = 0; i < p_.size(); ++i) {
+      if (!airborne_[i]) continue;
+      p_.velocity[i] += (0.5 * dt) * (p_.inv_mass[i] * p_.force[i] + gravity);
+    }
+  }
+
+  void impact(std::size_t i, double dt) {
+    const Vec3 v = p_.velocity[i];
+    const double radius = p_.radius[i];
+    const double horizontal = std::hypot(v.x, v.y);
+    // Back along the path to where the bottom crossed the surface.
+    const double back = std::clamp((surface_ + radius - p_.position[i].z) / -v.z, 0.0, dt);
+    const Vec3 at{p_.position[i].x - back * v.x, p_.position[i].y - back * v.y, surface_};
+    const double direction = v.x >= 0.0 ? 1.0 : -1.0;
+    if (!std::isfinite(norm2(v)) || norm(v) > 1e3)
+      throw SimulationError(0, static_cast<std::int64_t>(i),
+                            "impact at " + std::to_string(norm(v)) + " m/s (z = " +
+                                std::to_string(p_.position[i].z) + " m): unphysical velocity");
+    SplashImpact hit;
+    hit.speed = norm(v);
+    hit.angle_deg = std::atan2(-v.z, horizontal) / kDegree;
+    hit.diameter = 2.0 * radius;
+    splash_.draw(hit, rng_, outcome_);
+
+    ++budget_.impacts;
+    remove(i);
+    if (outcome_.rebounded && launch(at, radius, outcome_.rebound_speed,
+                                     outcome_.rebound_angle_deg, direction)) {
+      ++budget_.rebounds;
+    } else {
+      ++budget_.deposited;
+      budget_.deposited_mass += p_.mass[i];
+    }
+    for (const SplashEjectum& e : outcome_.ejecta) {
+      if (launch(at, 0.5 * e.diameter, e.speed, e.angle_deg, direction)) {
+        ++budget_.ejected;
+        budget_.ejected_mass += p_.mass.back();
+      } else {
+        ++budget_.not_lifted;
+      }
+    }
+  }
+
+  // A grain leaving the surface at `at` with speed V and angle α in the x–z plane; false
+  // (and nothing added) if it cannot lift its bottom by <d>.
+  bool launch(const Vec3& at, double radius, double speed, double angle_deg, double direction) {
+    const double vz = speed * std::sin(angle_deg * kDegree);
+    if (!(vz >= min_liftoff_speed_)) return false;
+    const std::size_t k =
+        p_.add({at.x, at.y, at.z + radius}, radius, c_.material.density);
+    p_.velocity[k] = {direction * speed * std::cos(angle_deg * kDegree), 0.0, vz};
+    airborne_.push_back(1);
+    ++live_;
+    return true;
+  }
+
+  // The slot stays until compact(); the air model sees it as "not airborne" (no force,
+  // u_z reset) and its mass leaves the air now.
+  void remove(std::size_t i) {
+    airborne_[i] = 0;
+    p_.set_fixed(i, true);
+    p_.velocity[i] = {};
+    --live_;
+  }
+
+  // Drops removed slots, keeping order; the air model's per-grain state (u_z, airborne
+  // history) follows its grains through its own checkpoint form.
+  void compact() {
+    if (live_ == p_.size()) return;
+    SolverState state;
+    air_.save(state);
+    auto& uz = state.reals.at("air/vertical_velocity");
+    auto& was = state.integers.at("air/was_airborne");
+    std::size_t next = 0;
+    for (std::size_t i = 0; i < p_.size(); ++i) {
+      if (!airborne_[i]) continue;
+      if (next != i) {
+        p_.position[next] = p_.position[i];
+        p_.velocity[next] = p_.velocity[i];
+        p_.angular_velocity[next] = p_.angular_velocity[i];
+        p_.force[next] = p_.force[i];
+        p_.torque[next] = p_.torque[i];
+        p_.radius[next] = p_.radius[i];
+        p_.mass[next] = p_.mass[i];
+        p_.inv_mass[next] = p_.inv_mass[i];
+        p_.inv_inertia[next] = p_.inv_inertia[i];
+        p_.flags[next] = p_.flags[i];
+        p_.image_x[next] = p_.image_x[i];
+        p_.image_y[next] = p_.image_y[i];
+        if (i < uz.size()) uz[next] = uz[i];
+        if (i < was.size()) was[next] = was[i];
+      }
+      ++next;
+    }
+    const auto resize = [next](auto& v) { v.resize(next); };
+    resize(p_.position), resize(p_.velocity), resize(p_.angular_velocity), resize(p_.force);
+    resize(p_.torque), resize(p_.radius), resize(p_.mass), resize(p_.inv_mass);
+    resize(p_.inv_inertia), resize(p_.flags), resize(p_.image_x), resize(p_.image_y);
+    uz.resize(next, 0.0);
+    was.resize(next, 0);
+    airborne_.assign(next, 1);
+    air_.load(state);
+  }
+
+  double fragmentation_number_at(double cloud_velocity) const {
+    // η_f is linear in the impact speed (eq. 5); the table gives η_f / V_i of the DEM bed.
+    if (!(c_.material.cohesion > 0.0) || !c_.splash_function.calibration)
+      return std::numeric_limits<double>::infinity();
+    double sum = 0.0;
+    std::size_t count = 0;
+    for (const SplashImpactRecord& row : c_.splash_function.calibration->impacts) {
+      if (!std::isfinite(row.fragmentation_number)) continue;
+      sum += row.fragmentation_number / row.impact_speed;
+      ++count;
+    }
+    return count > 0 ? sum / static_cast<double>(count) * cloud_velocity
+                     : std::numeric_limits<double>::infinity();
+  }
+
+  nlohmann::json summarize(const SaltationSeries& series, const std::vector<double>& wall,
+                           std::int64_t total, double dt, double time, double loop_seconds,
+                           double grain_steps, std::size_t most_grains) const {
+    const SaltationFitSummary fitted = saltation_fit_summary(series, c_);
+    nlohmann::json s = common_summary(total, dt, static_cast<std::int64_t>(p_.size()),
+                                      loop_seconds, fragmentation_number_at(fitted.cloud_velocity));
+    s["particle_steps_per_second"] = loop_seconds > 0.0 ? grain_steps / loop_seconds : 0.0;
+    s.update(fitted.keys);
+    s["bed_model"] = "splash_function";
+    const bool calibrated = c_.splash_function.calibration != nullptr;
+    s["splash_function"] = {
+        {"source", calibrated ? "calibration" : "kok_renno_2009"},
+        {"calibration_source", calibrated ? c_.splash_function.calibration->source : ""},
+        {"calibration_impacts", calibrated ? c_.splash_function.calibration->impacts.size() : 0},
+        {"calibration_points", splash_.points().size()},
+        {"note", calibrated ? "impacts resampled from the embedded DEM calibration table"
+                            : "no calibration given: Kok & Renno (2009) loose-bed fallback"}};
+    const MomentumBudget m = air_.momentum();
+    s["momentum_budget"] = {{"air_loss_per_area", m.air_loss_per_area},
+                            {"grain_gain_per_area", m.grain_gain_per_area}};
+    double airborne_mass = 0.0;
+    for (std::size_t i = 0; i < p_.size(); ++i)
+      if (airborne_[i]) airborne_mass += p_.mass[i];
+    s["grain_budget"] = {{"initial", 1},
+                         {"impacts", budget_.impacts},
+                         {"rebounds", budget_.rebounds},
+                         {"deposited", budget_.deposited},
+                         {"ejected", budget_.ejected},
+                         {"not_lifted", budget_.not_lifted},
+                         {"airborne_final", live_},
+                         {"airborne_most", most_grains}};
+    s["mass_budget"] = {{"initial", initial_mass_},
+                        {"ejected", budget_.ejected_mass},
+                        {"deposited", budget_.deposited_mass},
+                        {"airborne_final", airborne_mass},
+                        {"bed_change_per_area",
+                         (budget_.deposited_mass - budget_.ejected_mass) / area_}};
+    s["simulated_time"] = time;
+    s["bed"] = {{"height", surface_}, {"model", "flat surface at bed.height, unlimited reservoir"}};
+    s["wall_seconds_to_saturation"] =
+        fitted.saturated && fitted.saturated_from < wall.size()
+            ? nlohmann::json(wall[fitted.saturated_from])
+            : nlohmann::json(nullptr);
+    s["simulated_time_to_saturation"] = fitted.saturated && fitted.saturated_from < wall.size()
+                                            ? nlohmann::json(series.time[fitted.saturated_from])
+                                            : nlohmann::json(nullptr);
+    return s;
+  }
+
+  const JobConfig& c_;
+  RunContext& context_;
+  SplashFunction splash_;
+  double area_;
+  double surface_;            // h (m)
+  double min_liftoff_speed_;  // sqrt(2 g <d>) (m/s)
+  std::mt19937_64 rng_;
+  AirModel air_;
+  Particles p_;
+  std::vector<std::uint8_t> airborne_;  // 1 = in the air, 0 = removed slot until compact()
+  std::size_t live_ = 1;
+  SplashOutcome outcome_;
+  GrainBudget budget_;
+  double initial_mass_ = 0.0;
+};
+
+}  // namespace
+
+double splash_function_time_step(const JobConfig& c) {
+  if (c.numerics.time_step) return *c.numerics.time_step;
+  const double window = c.numerics.wind_interval;
+  double bound = 0.5 * window;
+  const AirProperties air{c.wind.air_density, c.wind.air_viscosity};
+  const double d_min = SizeDistribution(c.material.diameter_mean, c.material.diameter_std)
+                           .min_diameter();
+  // The largest slip a grain meets: at rest in the wind 0.1 m above the bed (§5.2).
+  const double z0 = c.material.diameter_mean / 30.0;
+  const double slip = c.wind.shear_velocity / kVonKarman * std::log(0.1 / z0) + 1.0;
+  const double response =
+      drag_response_time(drag_grain(d_min, air), sphere_mass(d_min, c.material.density), slip);
+  bound = std::min(bound, response / 20.0);
+  const double sigma = kVerticalTurbulenceRatio * c.wind.shear_velocity;
+  if (c.wind.turbulence && sigma > 0.0)
+    bound = std::min(bound, kLagrangianTimeFactor * c.material.diameter_mean / sigma / 4.0);
+  return window / std::ceil(window / bound);
+}
+
+nlohmann::json run_splash_function_saltation(const JobConfig& config, RunContext& context) {
+  SplashFunctionRun run(config, context);
+  return run.run();
+}
+
+}  // namespace saltus::solver

@@ -1,0 +1,199 @@
+// The saltation scene with bed_model "splash_function" (splash_function_saltation.hpp):
+// mass bookkeeping, the air-grain momentum budget, a saturated state at the paper's
+// u* = 0.25 m/s in literature ranges (physics.md §8), determinism, and config validation.
+#include <cmath>
+#include <string>
+#include <vector>
+
+#include <gtest/gtest.h>
+#include <nlohmann/json.hpp>
+
+#include "solver/errors.hpp"
+#include "solver/job_config.hpp"
+#include "solver/scene_runner.hpp"
+#include "solver/splash_function.hpp"
+#include "solver/splash_function_saltation.hpp"
+#include "solver/time_step.hpp"
+
+namespace saltus::solver {
+namespace {
+
+class RowSink : public OutputSink {
+ public:
+  void begin(const RunDescription& run) override { begun = run.diameter.empty(); }
+  void frame(std::int64_t, double, const Particles&, const std::vector<std::int32_t>&) override {
+    ++frames;
+  }
+  void observables(const ObservableRow& row) override { rows.push_back(row); }
+  void splash(const std::vector<SplashGrainRow>&, const std::vector<ReboundRow>&) override {}
+  void flush() override {}
+  void finish(const nlohmann::json&) override {}
+
+  bool begun = false;
+  int frames = 0;
+  std::vector<ObservableRow> rows;
+};
+
+JobConfig splash_function_job(double duration, std::uint64_t seed = 1) {
+  JobConfig c = default_job_config(Scene::kSaltation);
+  c.bed_model = BedModel::kSplashFunction;
+  c.numerics.duration = duration;
+  c.numerics.threads = 1;
+  c.seed = seed;
+  validate(c);
+  return c;
+}
+
+nlohmann::json run(const JobConfig& c, RowSink* sink = nullptr) {
+  RunContext context;
+  context.sink = sink;
+  context.threads = 1;
+  return run_scene(c, context);
+}
+
+// One run shared by the budget tests (1.2 s from the single trigger: ~800 impacts).
+const nlohmann::json& short_run(RowSink** rows = nullptr) {
+  static RowSink sink;
+  static const nlohmann::json summary = run(splash_function_job(1.2), &sink);
+  if (rows) *rows = &sink;
+  return summary;
+}
+
+TEST(SplashFunctionSaltation, GrainsOnlyAppearAsEjectaAndLeaveAsDeposits) {
+  RowSink* sink = nullptr;
+  const nlohmann::json& s = short_run(&sink);
+  const auto& g = s.at("grain_budget");
+  const auto impacts = g.at("impacts").get<std::int64_t>();
+  const auto rebounds = g.at("rebounds").get<std::int64_t>();
+  const auto deposited = g.at("deposited").get<std::int64_t>();
+  const auto ejected = g.at("ejected").get<std::int64_t>();
+  const auto airborne = g.at("airborne_final").get<std::int64_t>();
+  ASSERT_GT(impacts, 100);
+  ASSERT_GT(ejected, 10);
+  // Every impact either rebounds or deposits its grain.
+  EXPECT_EQ(impacts, rebounds + deposited);
+  // Counts: the trigger, plus ejecta, minus deposits.
+  EXPECT_EQ(airborne, 1 + ejected - deposited);
+  EXPECT_EQ(s.at("particles").get<std::int64_t>(), airborne);
+  // Masses: the airborne mass summed over the grains left equals the trigger's plus what
+  // the ejecta took from the bed minus what the deposits gave it.
+  const auto& m = s.at("mass_budget");
+  const double expected = m.at("initial").get<double>() + m.at("ejected").get<double>() -
+                          m.at("deposited").get<double>();
+  EXPECT_NEAR(m.at("airborne_final").get<double>(), expected, 1e-12 * expected);
+  EXPECT_GT(m.at("airborne_final").get<double>(), m.at("initial").get<double>());
+  // And at every output time, from the observables.
+  ASSERT_FALSE(sink->rows.empty());
+  EXPECT_TRUE(sink->begun);
+  EXPECT_EQ(sink->frames, 0);  // no particle frames: the grain list changes
+  for (const ObservableRow& row : sink->rows) {
+    EXPECT_EQ(row.values.at("airborne_count"),
+              1 + row.values.at("ejected_count") - row.values.at("deposited_count"))
+        << "t = " << row.time;
+  }
+  EXPECT_EQ(s.at("bed_model"), "splash_function");
+  EXPECT_EQ(s.at("splash_function").at("source"), "kok_renno_2009");
+}
+
+TEST(SplashFunctionSaltation, AirMomentumLossEqualsGrainGain) {
+  const nlohmann::json& s = short_run();
+  const double loss = s.at("momentum_budget").at("air_loss_per_area").get<double>();
+  const double gain = s.at("momentum_budget").at("grain_gain_per_area").get<double>();
+  EXPECT_GT(gain, 0.0);
+  EXPECT_NEAR(loss, gain, 1e-9 * gain);
+}
+
+TEST(SplashFunctionSaltation, TimeStepFollowsTheAirNotTheContacts) {
+  const JobConfig c = splash_function_job(0.01);
+  const double dt = splash_function_time_step(c);
+  // Whole steps per wind window, and far above the contact step of the DEM bed.
+  const double per_window = c.numerics.wind_interval / dt;
+  EXPECT_NEAR(per_window, std::round(per_window), 1e-9);
+  EXPECT_LE(dt, 0.5 * c.numerics.wind_interval * (1 + 1e-12));
+  EXPECT_GT(dt, 100.0 * job_time_step(c));
+}
+
+TEST(SplashFunctionSaltation, SameSeedSameRunOtherSeedOtherRun) {
+  RowSink a, b, other;
+  const nlohmann::json sa = run(splash_function_job(0.6, 7), &a);
+  const nlohmann::json sb = run(splash_function_job(0.6, 7), &b);
+  const nlohmann::json so = run(splash_function_job(0.6, 8), &other);
+  ASSERT_EQ(a.rows.size(), b.rows.size());
+  ASSERT_GT(sa.at("grain_budget").at("impacts").get<int>(), 10);
+  for (std::size_t k = 0; k < a.rows.size(); ++k) {
+    EXPECT_EQ(a.rows[k].values, b.rows[k].values) << k;
+    EXPECT_EQ(a.rows[k].wind_profile, b.rows[k].wind_profile) << k;
+  }
+  EXPECT_EQ(sa.at("grain_budget"), sb.at("grain_budget"));
+  EXPECT_EQ(sa.at("mass_budget"), sb.at("mass_budget"));
+  EXPECT_NE(sa.at("grain_budget"), so.at("grain_budget"));
+}
+
+// The paper's saltation box at u* = 0.25 m/s over a loose bed (Kok & Renno fallback):
+// transport saturates (after ~1.7 s from the single trigger) and the fits land in the
+// literature ranges of physics.md §8.
+TEST(SplashFunctionSaltation, SaturatesAtTheReferenceShearVelocityInLiteratureRanges) {
+  const nlohmann::json s = run(splash_function_job(4.0));
+  ASSERT_TRUE(s.at("fit").at("converged").get<bool>()) << s.at("fit").dump();
+  ASSERT_TRUE(s.at("impact_threshold_valid").get<bool>());
+  const double qs = s.at("saturated_mass_flux").get<double>();
+  const double ls = s.at("saturation_length").get<double>();
+  const double scaled = s.at("saturation_length_scaled").get<double>();
+  const double it = s.at("impact_threshold").get<double>();
+  EXPECT_TRUE(std::isfinite(qs) && std::isfinite(ls));
+  // F1: Q ≈ 3.7e-3 kg/m/s, factor 3.
+  EXPECT_GT(qs, 3.7e-3 / 3.0);
+  EXPECT_LT(qs, 3.7e-3 * 3.0);
+  // L1: L_s / (s <d>) of order 1-5, factor 3.
+  EXPECT_GT(scaled, 1.0 / 3.0);
+  EXPECT_LT(scaled, 15.0);
+  EXPECT_GT(ls, 0.0);
+  // T2: loose-snow impact threshold 0.09-0.19 m/s; T3: u_tau,0 dropped below u*.
+  EXPECT_GT(it, 0.09);
+  EXPECT_LT(it, 0.19);
+  EXPECT_LT(it, 0.25);
+}
+
+JobConfig parse(const std::string& text) { return job_config_from_json(nlohmann::json::parse(text)); }
+
+std::string first_path(const std::string& text) {
+  try {
+    parse(text);
+  } catch (const ConfigError& e) {
+    return e.errors().front().path;
+  }
+  return "";
+}
+
+TEST(SplashFunctionSaltation, ConfigRefusesWhatTheModelCannotRun) {
+  EXPECT_EQ(first_path(R"({"scene": "splash", "bed_model": "splash_function"})"), "/bed_model");
+  EXPECT_EQ(first_path(R"({"scene": "saltation", "bed_model": "splash_function",
+                            "material": {"cohesion": 1e-6}})"),
+            "/splash_function/calibration");
+  const std::string table =
+      R"({"format": "saltus.splash_calibration", "version": 1, "gravity": 3.71, "impacts": [
+          {"impact_speed": 1.0, "impact_angle_deg": 12, "impactor_diameter": 2e-4,
+           "mean_diameter": 2e-4, "fragmentation_number": null, "rebounded": true,
+           "rebound_speed": 0.5, "rebound_angle_deg": 30, "ejecta": []}]})";
+  EXPECT_EQ(first_path(R"({"scene": "saltation", "bed_model": "splash_function",
+                            "splash_function": {"calibration": )" + table + "}}"),
+            "/splash_function/calibration/gravity");
+  EXPECT_EQ(first_path(R"({"scene": "saltation", "splash_function": {"calibration": )" + table +
+                       R"(}, "gravity": 3.71})"),
+            "/splash_function/calibration");  // given, but bed_model is dem
+  const JobConfig c = parse(R"({"scene": "saltation", "bed_model": "splash_function",
+                                 "gravity": 3.71, "splash_function": {"calibration": )" +
+                            table + "}}");
+  ASSERT_TRUE(c.splash_function.calibration);
+  EXPECT_EQ(c.splash_function.calibration->impacts.size(), 1u);
+  // Round trip through to_json keeps the embedded table.
+  const JobConfig again = job_config_from_json(to_json(c));
+  EXPECT_EQ(*again.splash_function.calibration, *c.splash_function.calibration);
+  EXPECT_EQ(first_path(R"({"scene": "splash_calibration", "calibration": {"speeds": [1, -2]}})"),
+            "/calibration/speeds/1");
+  EXPECT_EQ(first_path(R"({"scene": "splash_calibration", "calibration": {"angles_deg": []}})"),
+            "/calibration/angles_deg");
+}
+
+}  // namespace
+}  // namespace saltus::solver
