@@ -6,6 +6,7 @@
 #include <nlohmann/json.hpp>
 
 #include "solver/errors.hpp"
+#include "solver/preflight.hpp"
 #include "solver/splash_function.hpp"
 #include "solver/time_step.hpp"
 
@@ -414,6 +415,7 @@ void validate(const JobConfig& c) {
     errors.add("/output/snapshot_interval", "must be at least one time step");
   if (c.scene != Scene::kSettling && c.numerics.output_interval < job_time_step(c))
     errors.add("/numerics/output_interval", "must be at least one time step");
+  preflight_checks(c, errors);
   errors.throw_if_any();
 }
 

@@ -1,0 +1,361 @@
+// Hard cases (issue #7 item 6): each either runs stably (bounded energy, overlap below 5 % of
+// d) or is refused before it starts with a message that says why and what to change.
+// Small boxes and short runs keep the file to about a minute on 2 cores.
+#include <algorithm>
+#include <cmath>
+#include <limits>
+#include <numbers>
+#include <string>
+#include <vector>
+
+#include <gtest/gtest.h>
+#include <nlohmann/json.hpp>
+
+#include "solver/bed_scene.hpp"
+#include "solver/collision_scene.hpp"
+#include "solver/errors.hpp"
+#include "solver/job_config.hpp"
+#include "solver/preflight.hpp"
+#include "solver/scene_runner.hpp"
+#include "solver/size_distribution.hpp"
+#include "solver/time_step.hpp"
+
+namespace saltus::solver {
+namespace {
+
+constexpr double kD = 2.0e-4;           // <d> (m)
+constexpr double kOverlapLimit = 0.05;  // of d
+
+// The field errors of a config document, or an empty list when it is accepted.
+std::vector<FieldError> refusals(const nlohmann::json& document) {
+  try {
+    job_config_from_json(document);
+  } catch (const ConfigError& e) {
+    return e.errors();
+  }
+  return {};
+}
+
+const FieldError* find_error(const std::vector<FieldError>& errors, const std::string& path) {
+  for (const auto& e : errors)
+    if (e.path == path) return &e;
+  return nullptr;
+}
+
+bool contains(const std::string& text, const std::string& part) {
+  return text.find(part) != std::string::npos;
+}
+
+JobConfig collision_at(double speed, CollisionTarget target = CollisionTarget::kParticle) {
+  JobConfig c = default_job_config(Scene::kCollision);
+  c.collision = {speed, 90.0, target};
+  c.output.snapshots = false;
+  return c;
+}
+
+// Mechanical energy of the free grains: kinetic plus gravitational (the elastic energy of a
+// settled bed is ~1e-7 of an impactor's kinetic energy). Contacts and bonds only dissipate
+// or store it, so it may never rise above its start.
+double mechanical_energy(const DemSystem& system, double gravity) {
+  const auto& p = system.particles();
+  double e = p.kinetic_energy();
+  for (std::size_t i = 0; i < p.size(); ++i)
+    if (!p.is_fixed(i)) e += p.mass[i] * gravity * p.position[i].z;
+  return e;
+}
+
+JobConfig small_bed(Scene scene, double cohesion, double youngs_modulus = 1.0e7) {
+  JobConfig c = default_job_config(scene);
+  c.material.cohesion = cohesion;
+  c.material.youngs_modulus = youngs_modulus;
+  c.bed.length = 10 * kD;
+  c.bed.width = 10 * kD;
+  c.bed.height = 4 * kD;
+  c.output.snapshots = false;
+  validate(c);
+  return c;
+}
+
+struct ImpactRecord {
+  double max_overlap_ratio = 0.0;
+  double max_energy_rise = 0.0;  // max (E_mech(t) - E_mech(0)) / impactor kinetic energy
+  double final_kinetic_ratio = 0.0;
+  std::int64_t bonds_before = 0, bonds_broken = 0;
+};
+
+// One impact of c.impactor at 30 degrees onto the middle of the settled bed of c, stepped by
+// hand so every step's largest overlap is seen (the splash scene reports statistics only).
+ImpactRecord impact_on_bed(const JobConfig& c, std::int64_t steps) {
+  SettledBed bed = build_settled_bed(c, 1);
+  DemSystem& system = *bed.system;
+  const double theta = c.impactor.angle_deg * std::numbers::pi / 180.0;
+  const double radius = 0.5 * c.impactor.diameter, rise = c.impactor.diameter + radius;
+  const std::size_t impactor = system.add_particle(
+      {0.5 * c.bed.length - rise / std::tan(theta), 0.5 * c.bed.width, bed.height + rise}, radius,
+      c.material.density, 0);
+  system.particles().velocity[impactor] = {c.impactor.speed * std::cos(theta), 0.0,
+                                           -c.impactor.speed * std::sin(theta)};
+  system.rebuild_neighbors();
+  system.refresh_forces();
+  ImpactRecord r;
+  r.bonds_before = system.bonds().intact;
+  const double e0 = mechanical_energy(system, c.gravity);
+  const double k0 = system.particles().kinetic_energy();
+  for (std::int64_t s = 0; s < steps; ++s) {
+    system.step();
+    r.max_overlap_ratio = std::max(r.max_overlap_ratio, system.max_overlap_ratio_last_step());
+    r.max_energy_rise =
+        std::max(r.max_energy_rise, (mechanical_energy(system, c.gravity) - e0) / k0);
+  }
+  r.final_kinetic_ratio = system.particles().kinetic_energy() / k0;
+  const BondCounts b = system.bonds();
+  r.bonds_broken = b.broken_tension + b.broken_shear;
+  ::testing::Test::RecordProperty("grains", std::to_string(system.particles().size()));
+  ::testing::Test::RecordProperty("max_overlap_ratio", std::to_string(r.max_overlap_ratio));
+  ::testing::Test::RecordProperty("max_energy_rise", std::to_string(r.max_energy_rise));
+  ::testing::Test::RecordProperty("final_kinetic_ratio", std::to_string(r.final_kinetic_ratio));
+  ::testing::Test::RecordProperty(
+      "bonds", std::to_string(r.bonds_before) + " broken " + std::to_string(r.bonds_broken));
+  return r;
+}
+
+// --- contacts at the stability limit ------------------------------------------------------
+
+TEST(HardCases, TimeStepExactlyAtTheStabilityLimitRunsAndKeepsTheContactLaw) {
+  for (auto target : {CollisionTarget::kParticle, CollisionTarget::kWall}) {
+    JobConfig c = collision_at(1.0, target);
+    const TimeStepLimits limits = time_step_limits(c);
+    EXPECT_DOUBLE_EQ(limits.stability_limit, limits.min_contact_duration / kMinContactSteps);
+    c.numerics.time_step = limits.stability_limit;  // t_c,min / 20 exactly
+    ASSERT_TRUE(refusals(to_json(c)).empty());
+    const CollisionResult r = simulate_collision(c);
+    // 20 steps per contact still resolve the clamped law: restitution within 1 %, duration
+    // within 3 %, overlap as the closed form, and no energy gained inside the contact.
+    EXPECT_NEAR(r.restitution, 0.9, 0.01 * 0.9);
+    EXPECT_NEAR(r.contact_duration, r.contact_duration_expected,
+                0.03 * r.contact_duration_expected);
+    EXPECT_LT(r.contact_duration / r.time_step, kMinContactSteps + 1.5);
+    EXPECT_LT(r.max_overlap_ratio, kOverlapLimit);
+    EXPECT_LE(r.max_energy_ratio, 1.0 + 1e-6);
+  }
+}
+
+TEST(HardCases, TimeStepJustAboveTheStabilityLimitIsRefusedSayingWhatToChange) {
+  JobConfig c = collision_at(1.0);
+  const double limit = time_step_limits(c).stability_limit;
+  c.numerics.time_step = limit * (1.0 + 1e-9);
+  const auto errors = refusals(to_json(c));
+  const FieldError* e = find_error(errors, "/numerics/time_step");
+  ASSERT_NE(e, nullptr);
+  EXPECT_TRUE(contains(e->message, "stability limit")) << e->message;
+  EXPECT_TRUE(contains(e->message, "use null")) << e->message;  // what to change
+  // The same step on the bed of a polydisperse splash, whose lightest pair is 0.5 <d>: its
+  // limit is twice as strict, so the step that ran the monodisperse collision is refused.
+  JobConfig splash = default_job_config(Scene::kSplash);
+  splash.numerics.time_step = limit;
+  EXPECT_NE(find_error(refusals(to_json(splash)), "/numerics/time_step"), nullptr);
+}
+
+// --- impacts at 10x the reference speed ---------------------------------------------------
+
+TEST(HardCases, TenTimesTheReferenceImpactIsRefusedNamingSpeedAndStiffness) {
+  // The reference impact (3.1 m/s) passes; 31 m/s on E = 1e7 Pa overlaps ~16 % of d.
+  EXPECT_TRUE(refusals({{"scene", "splash"}}).empty());
+  const auto errors = refusals({{"scene", "splash"}, {"impactor", {{"speed", 31.0}}}});
+  const FieldError* e = find_error(errors, "/impactor/speed");
+  ASSERT_NE(e, nullptr);
+  EXPECT_TRUE(contains(e->message, "material.youngs_modulus")) << e->message;
+  EXPECT_TRUE(contains(e->message, "impactor.speed")) << e->message;
+  JobConfig c = default_job_config(Scene::kSplash);
+  c.impactor.speed = 31.0;
+  const ImpactOverlapEstimate estimate = impact_overlap_estimate(c);
+  EXPECT_NEAR(estimate.overlap_ratio, 0.16, 0.01);
+  // E_min = E (overlap / 5 %)^2 ~ 1.05e8 Pa, named in the message (rounded up).
+  EXPECT_NEAR(estimate.min_youngs_modulus, 1.05e8, 0.02e8);
+  EXPECT_TRUE(contains(e->message, "1.1e+08")) << e->message;
+  // The calibration grid's fastest impact, by its index.
+  EXPECT_NE(find_error(refusals({{"scene", "splash_calibration"},
+                                 {"calibration", {{"speeds", {1.0, 31.0, 2.0}}}}}),
+                       "/calibration/speeds/1"),
+            nullptr);
+  // The collision scene is refused the same way.
+  EXPECT_NE(find_error(refusals({{"scene", "collision"}, {"collision", {{"speed", 31.0}}}}),
+                       "/collision/speed"),
+            nullptr);
+}
+
+TEST(HardCases, TenTimesTheReferenceImpactWouldHaveStoppedMidRun) {
+  // Why it is refused: run anyway (validation bypassed), the contact passes the solver's
+  // 10 % overlap guard within a few steps and the run fails after it started.
+  const JobConfig c = collision_at(31.0);
+  EXPECT_THROW(simulate_collision(c), SimulationError);
+}
+
+TEST(HardCases, TenTimesTheReferenceImpactRunsWithTheSuggestedStiffness) {
+  JobConfig c = small_bed(Scene::kSplash, 0.0);
+  c.impactor.speed = 31.0;
+  const double suggested = 1.1e8;  // the message's E for this impact
+  ASSERT_GE(suggested, impact_overlap_estimate(c).min_youngs_modulus);
+  c.material.youngs_modulus = suggested;
+  ASSERT_TRUE(refusals(to_json(c)).empty());
+  // Binary, head-on: the estimate itself.
+  JobConfig pair = collision_at(31.0);
+  pair.material.youngs_modulus = suggested;
+  const CollisionResult binary = simulate_collision(pair);
+  EXPECT_LT(binary.max_overlap_ratio, kOverlapLimit);
+  EXPECT_NEAR(binary.restitution, 0.9, 0.01 * 0.9);
+  // On the bed (measured 4.4 %): the oblique impact overlaps less than the head-on estimate.
+  const ImpactRecord r = impact_on_bed(c, 4000);
+  EXPECT_LT(r.max_overlap_ratio, kOverlapLimit);
+  EXPECT_GT(r.max_overlap_ratio, 0.02);  // the impact did reach the bed
+  EXPECT_LT(r.max_energy_rise, 1e-3);
+  EXPECT_LT(r.final_kinetic_ratio, 1.0);
+}
+
+// --- F_phi = 1e-3 N beds ------------------------------------------------------------------
+
+TEST(HardCases, StrongBondBedTakesTheReferenceImpactStably) {
+  // F_phi = 1e-3 N is the paper's most cohesive bed (eta_f ~ 7): ~2.5e4 grain weights per
+  // bond, stretched F_phi / k_n ~ 0.3 % of d before it breaks.
+  const JobConfig c = small_bed(Scene::kSplash, 1.0e-3);
+  const ImpactRecord r = impact_on_bed(c, 4000);
+  EXPECT_GT(r.bonds_before, 300);
+  EXPECT_LT(r.max_overlap_ratio, kOverlapLimit);
+  EXPECT_GT(r.max_overlap_ratio, 0.005);
+  EXPECT_LT(r.max_energy_rise, 1e-3);              // no energy from nowhere (bond release included)
+  EXPECT_LT(r.final_kinetic_ratio, 1.0);           // the impact lost energy to the bed
+  EXPECT_LT(r.bonds_broken, r.bonds_before / 10);  // the bed held
+}
+
+// --- the smallest grains the size distribution allows -------------------------------------
+
+TEST(HardCases, SmallestGrainsCollideWithTheirRestitutionAtTheJobsTimeStep) {
+  const JobConfig splash = default_job_config(Scene::kSplash);
+  const TimeStepLimits limits = time_step_limits(splash);
+  EXPECT_DOUBLE_EQ(limits.smallest_diameter, 0.5 * kD);
+  EXPECT_DOUBLE_EQ(SizeDistribution(kD, 5e-5).min_diameter(), 0.5 * kD);
+  // Two grains of 0.5 <d> (the lightest pair, which sets the job's step), head-on at the
+  // job's automatic step: still contact_steps steps per contact and the prescribed e.
+  for (double speed : {0.5, 3.1}) {
+    for (auto target : {CollisionTarget::kParticle, CollisionTarget::kWall}) {
+      JobConfig c = collision_at(speed, target);
+      c.material.diameter_mean = limits.smallest_diameter;
+      c.numerics.time_step = job_time_step(splash);
+      ASSERT_TRUE(refusals(to_json(c)).empty());
+      const CollisionResult r = simulate_collision(c);
+      EXPECT_NEAR(r.restitution, 0.9, 0.01 * 0.9) << speed;
+      EXPECT_NEAR(r.contact_duration / r.time_step, splash.numerics.contact_steps, 1.5);
+      EXPECT_LT(r.max_overlap_ratio, kOverlapLimit);
+      EXPECT_LE(r.max_energy_ratio, 1.0 + 1e-6);
+    }
+  }
+}
+
+// --- u* = 1 m/s ---------------------------------------------------------------------------
+
+// Keeps what a saltation run reports: every frame's fastest grain and highest grain.
+class RecordingSink : public OutputSink {
+ public:
+  void begin(const RunDescription&) override {}
+  void frame(std::int64_t, double, const Particles& p, const std::vector<std::int32_t>&) override {
+    for (std::size_t i = 0; i < p.size(); ++i) {
+      finite = finite && std::isfinite(norm2(p.velocity[i])) && std::isfinite(p.position[i].z);
+      max_speed = std::max(max_speed, norm(p.velocity[i]));
+    }
+    ++frames;
+  }
+  void observables(const ObservableRow& row) override {
+    for (const auto& [name, value] : row.values) finite = finite && std::isfinite(value);
+    kinetic_energy.push_back(row.values.at("kinetic_energy"));
+  }
+  void splash(const std::vector<SplashGrainRow>&, const std::vector<ReboundRow>&) override {}
+  void flush() override {}
+  void finish(const nlohmann::json&) override {}
+
+  bool finite = true;
+  double max_speed = 0.0;
+  int frames = 0;
+  std::vector<double> kinetic_energy;
+};
+
+TEST(HardCases, StrongWindSaltationStaysFiniteAndBounded) {
+  JobConfig c = small_bed(Scene::kSaltation, 0.0);
+  c.bed.length = 12 * kD;  // the trigger grain needs room beside the surface's highest grains
+  c.wind.shear_velocity = 1.0;
+  c.numerics.duration = 1.0e-3;
+  c.numerics.output_interval = 1.0e-4;
+  c.output.snapshots = true;
+  c.output.snapshot_interval = 1.0e-4;
+  ASSERT_TRUE(refusals(to_json(c)).empty());
+  RecordingSink sink;
+  RunContext context;
+  context.sink = &sink;
+  context.threads = 1;
+  const nlohmann::json s = run_scene(c, context);  // a SimulationError (overlap > 10 %) fails
+  EXPECT_TRUE(sink.finite);
+  EXPECT_GE(sink.frames, 9);
+  // No grain outruns the log-law wind at the top of the domain (0.1 m): drag cannot drive a
+  // grain past the air, and the trigger starts at 3.1 m/s.
+  const double z0 = kD / 30.0;
+  const double wind_top = c.wind.shear_velocity / 0.4 * std::log(0.1 / z0);
+  EXPECT_LT(sink.max_speed, std::max(wind_top, c.impactor.speed));
+  // The kinetic energy stays below the trigger's plus what the wind can have done.
+  ASSERT_FALSE(sink.kinetic_energy.empty());
+  for (double k : sink.kinetic_energy) EXPECT_TRUE(std::isfinite(k));
+  EXPECT_TRUE(std::isfinite(s["saturated_mass_flux"].get<double>()));
+}
+
+// --- an undisturbed bed over a long run ---------------------------------------------------
+
+struct RestRecord {
+  double max_displacement = 0.0;       // of any free grain, in <d>
+  double max_kinetic_per_grain = 0.0;  // in <m> g <d>
+  double final_kinetic_per_grain = 0.0;
+  double max_overlap_ratio = 0.0;
+};
+
+RestRecord leave_alone(DemSystem system, double mean_mass, std::int64_t steps) {
+  auto& p = system.particles();
+  const auto start = p.position;
+  const double unit = mean_mass * 9.81 * kD;
+  std::size_t free_grains = 0;
+  for (std::size_t i = 0; i < p.size(); ++i) free_grains += p.is_fixed(i) ? 0 : 1;
+  RestRecord r;
+  for (std::int64_t s = 0; s < steps; ++s) {
+    system.step();
+    r.max_overlap_ratio = std::max(r.max_overlap_ratio, system.max_overlap_ratio_last_step());
+    if (s % 1000 == 999) {
+      const double k = p.kinetic_energy() / static_cast<double>(free_grains) / unit;
+      r.max_kinetic_per_grain = std::max(r.max_kinetic_per_grain, k);
+      r.final_kinetic_per_grain = k;
+    }
+  }
+  const PeriodicBox& box = system.settings().box;
+  for (std::size_t i = 0; i < p.size(); ++i) {
+    Vec3 dx = p.position[i] - start[i];
+    dx.x -= box.length * std::round(dx.x / box.length);
+    dx.y -= box.width * std::round(dx.y / box.width);
+    r.max_displacement = std::max(r.max_displacement, norm(dx) / kD);
+  }
+  return r;
+}
+
+TEST(HardCases, UndisturbedBedWithoutActiveSetStaysBoundedButCreeps) {
+  const JobConfig c = small_bed(Scene::kBed, 0.0);
+  const SettledBed bed = build_settled_bed(c, 1);
+  const RestRecord r = leave_alone(*bed.system, bed.mean_grain_mass, 100000);
+  RecordProperty("max_displacement_d", std::to_string(r.max_displacement));
+  RecordProperty("max_kinetic_per_grain_mgd", std::to_string(r.max_kinetic_per_grain));
+  RecordProperty("final_kinetic_per_grain_mgd", std::to_string(r.final_kinetic_per_grain));
+  // Bounded: no collapse or explosion (a grain falling one <d> would give ~1e-2 m g <d> per
+  // grain over the bed), overlaps at the weight's scale.
+  EXPECT_LT(r.max_kinetic_per_grain, 1e-3);
+  EXPECT_LT(r.max_displacement, 0.2);
+  EXPECT_LT(r.max_overlap_ratio, 1e-3);
+  // Measured (seed 1, 10 x 10 x 4 <d>): the marginally stable grains of a rolling deposit
+  // creep, ~0.06 <d> over 1e5 steps, so the 1e-3 <d> target is not met without the active
+  // set; the kinetic energy does not decay over this window either.
+}
+
+}  // namespace
+}  // namespace saltus::solver
