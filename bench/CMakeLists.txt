@@ -6,3 +6,15 @@ foreach(source ${BENCH_PROGRAMS})
   add_executable(${name} ${source})
   target_link_libraries(${name} PRIVATE saltus_storage saltus_warnings)
 endforeach()
+
+# Speed against error (issue #7): every shortcut against its most faithful setting.
+add_executable(speed_error_report speed_error_report.cpp)
+target_link_libraries(speed_error_report PRIVATE saltus_solver saltus_warnings)
+if(SALTUS_BUILD_TESTS)
+  find_program(SALTUS_BENCH_PYTHON NAMES python3 PATHS /usr/bin NO_DEFAULT_PATH)
+  add_test(NAME Bench.SpeedErrorReportQuickWritesWellFormedFiles
+           COMMAND ${SALTUS_BENCH_PYTHON} ${CMAKE_CURRENT_SOURCE_DIR}/check_speed_error_report.py
+                   $<TARGET_FILE:speed_error_report> ${CMAKE_CURRENT_BINARY_DIR}/speed_error_quick)
+  set_tests_properties(Bench.SpeedErrorReportQuickWritesWellFormedFiles PROPERTIES
+                       LABELS default TIMEOUT 600)
+endif()

@@ -1,0 +1,76 @@
+#!/usr/bin/env python3
+"""Runs speed_error_report --quick into a scratch folder and checks its three files.
+
+usage: check_speed_error_report.py SPEED_ERROR_REPORT OUT_DIR
+The JSON must hold a row per shortcut setting with the fields the README table shows, every
+faithful row must have run, the Markdown must be a table with one line per row, and the SVG
+must parse as XML with one marker per non-faithful row that has a speed-up and an error.
+"""
+import json
+import math
+import pathlib
+import shutil
+import subprocess
+import sys
+import xml.etree.ElementTree as ET
+
+
+def fail(message):
+    print("FAIL:", message)
+    sys.exit(1)
+
+
+def main():
+    binary, out = sys.argv[1], pathlib.Path(sys.argv[2])
+    shutil.rmtree(out, ignore_errors=True)
+    # Two shortcuts whose settings run, and the multirate key, which is skipped if unknown.
+    subprocess.run([binary, "--quick", "--out", str(out), "--threads", "1",
+                    "--cases", "contact_steps,active_set,multirate"], check=True)
+    report = json.loads((out / "speed_error.json").read_text())
+    rows = report["rows"]
+    if report["mode"] != "quick" or not rows:
+        fail("no rows in quick mode")
+    keys = {"shortcut", "key", "setting", "scene", "faithful", "status", "wall_seconds",
+            "speedup", "metrics", "within_10_percent"}
+    for row in rows:
+        if not keys <= row.keys():
+            fail(f"row lacks {keys - row.keys()}")
+        if row["status"] not in ("ok", "forced", "skipped", "failed"):
+            fail(f"bad status {row['status']}")
+        if row["status"] == "skipped" and not row["reason"]:
+            fail("a skipped row must say why")
+    for shortcut in ("contact_steps", "active_set"):
+        for scene in ("splash", "saltation"):
+            group = [r for r in rows if r["shortcut"] == shortcut and r["scene"] == scene]
+            if not group or not group[0]["faithful"]:
+                fail(f"{shortcut}/{scene}: no faithful row first")
+            for r in group:
+                if r["status"] != "ok":
+                    fail(f"{shortcut}={r['setting']}/{scene}: {r['status']} {r['reason']}")
+                if not (r["wall_seconds"] > 0 and math.isfinite(r["speedup"])):
+                    fail(f"{shortcut}={r['setting']}/{scene}: no wall time or speed-up")
+                if len(r["metrics"]) != 3:
+                    fail(f"{shortcut}/{scene}: expected 3 metrics")
+            if abs(group[0]["speedup"] - 1.0) > 1e-12:
+                fail("the faithful row's speed-up must be 1")
+            if any(abs(m["relative_error"]) > 0 for m in group[0]["metrics"]
+                   if m["relative_error"] is not None):
+                fail("the faithful row's error must be 0")
+    if not [r for r in rows if r["shortcut"] == "multirate"]:
+        fail("multirate rows missing (run or skipped)")
+    md = (out / "speed_error.md").read_text().splitlines()
+    table = [line for line in md if line.startswith("| ")]
+    if len(table) != len(rows) + 1:
+        fail(f"markdown has {len(table) - 1} rows for {len(rows)}")
+    svg = ET.parse(out / "speed_error.svg").getroot()
+    markers = [e for e in svg.iter() if e.tag.endswith("circle") or
+               (e.tag.endswith("rect") and e.find("{http://www.w3.org/2000/svg}title") is not None)]
+    expected = [r for r in rows if not r["faithful"] and r["speedup"] is not None and
+                any(m["relative_error"] is not None for m in r["metrics"])]
+    if len(markers) != len(expected):
+        fail(f"svg has {len(markers)} markers for {len(expected)} rows")
+    print(f"ok: {len(rows)} rows, {len(markers)} markers")
+
+
+if __name__ == "__main__":
+    main()

@@ -1,0 +1,522 @@
+// speed_error_report: what each shortcut costs in accuracy and what it saves in time
+// (issue #7 item 5). For every shortcut it runs the splash scene (N_s, V_s/V_i, rebound e)
+// and the saltation scene (Q_s, L_s, u_tau,it) with the most faithful setting and with each
+// cheaper one, on the same seeds and boxes, and writes
+//   OUT/speed_error.json  every row, with values, standard errors and relative errors
+//   OUT/speed_error.md    the table
+//   OUT/speed_error.svg   speed-up (log x) against the largest relative error (y)
+// Shortcuts whose key this build does not know (e.g. numerics.multirate before it exists)
+// or that the solver refuses for a reason other than the pre-flight overlap check are
+// listed as skipped with the reason. A setting the pre-flight check refuses (material
+// youngs_modulus too soft for the impact) is run anyway with validation bypassed, and the
+// row says so: the report is where that error is measured.
+//
+//   speed_error_report [--quick] [--out DIR] [--cases a,b] [--scenes splash,saltation]
+//                      [--realizations N] [--reps N] [--threads N]
+//                      [--splash-duration S] [--saltation-duration S]
+#include <algorithm>
+#include <chrono>
+#include <cmath>
+#include <cstdio>
+#include <filesystem>
+#include <fstream>
+#include <iostream>
+#include <map>
+#include <set>
+#include <sstream>
+#include <string>
+#include <vector>
+
+#include <nlohmann/json.hpp>
+#include <spdlog/spdlog.h>
+
+#include "solver/errors.hpp"
+#include "solver/job_config.hpp"
+#include "solver/scene_runner.hpp"
+#include "solver/version.hpp"
+
+namespace {
+
+using nlohmann::json;
+using saltus::solver::ConfigError;
+using saltus::solver::JobConfig;
+
+constexpr double kD = 2.0e-4;  // <d> of the defaults (m)
+
+struct Options {
+  bool quick = false;
+  std::filesystem::path out = "bench/results";
+  std::set<std::string> cases = {"contact_steps", "youngs_modulus", "active_set", "multirate",
+                                 "bed_model"};
+  std::set<std::string> scenes = {"splash", "saltation"};
+  int realizations = 4;
+  int reps = 1;
+  int threads = 2;
+  double splash_duration = 0.05;
+  double saltation_duration = 0.02;
+};
+
+struct Setting {
+  std::string label;  // e.g. "25"
+  json patch;         // merged into the scene's base document
+};
+
+struct Shortcut {
+  std::string name;               // e.g. "contact_steps"
+  std::string key;                // the config key it sets
+  std::vector<Setting> settings;  // settings[0] is the faithful one
+  std::set<std::string> scenes;   // scenes it applies to
+};
+
+std::vector<Shortcut> shortcuts() {
+  auto numerics = [](const char* key, json value) { return json{{"numerics", {{key, value}}}}; };
+  auto material = [](const char* key, json value) { return json{{"material", {{key, value}}}}; };
+  return {
+      {"contact_steps",
+       "numerics.contact_steps",
+       {{"50", numerics("contact_steps", 50)},
+        {"25", numerics("contact_steps", 25)},
+        {"20", numerics("contact_steps", 20)}},
+       {"splash", "saltation"}},
+      {"youngs_modulus",
+       "material.youngs_modulus",
+       {{"1e8", material("youngs_modulus", 1e8)},
+        {"1e7", material("youngs_modulus", 1e7)},
+        {"1e6", material("youngs_modulus", 1e6)}},
+       {"splash", "saltation"}},
+      {"active_set",
+       "numerics.active_set",
+       {{"off", numerics("active_set", false)}, {"on", numerics("active_set", true)}},
+       {"splash", "saltation"}},
+      {"multirate",
+       "numerics.multirate",
+       {{"off", numerics("multirate", false)}, {"on", numerics("multirate", true)}},
+       {"splash", "saltation"}},
+      {"bed_model",
+       "bed_model",
+       {{"dem", json{{"bed_model", "dem"}}},
+        {"splash_function", json{{"bed_model", "splash_function"}}}},
+       {"saltation"}},
+  };
+}
+
+// The scenes' base documents: the contract defaults in a box that fits the mode.
+json base_document(const std::string& scene, const Options& o) {
+  json doc = {{"scene", scene}, {"seed", 1}, {"output", {{"snapshots", false}}}};
+  if (scene == "splash") {
+    doc["realizations"] = o.realizations;
+    doc["numerics"] = {{"duration", o.splash_duration}};
+    if (o.quick) doc["bed"] = {{"length", 10 * kD}, {"width", 10 * kD}, {"height", 4 * kD}};
+  } else {
+    doc["numerics"] = {{"duration", o.saltation_duration}, {"output_interval", 2.5e-4}};
+    doc["bed"] = o.quick ? json{{"length", 12 * kD}, {"width", 10 * kD}, {"height", 4 * kD}}
+                         : json{{"length", 40 * kD}, {"width", 10 * kD}, {"height", 6 * kD}};
+  }
+  return doc;
+}
+
+struct Metric {
+  std::string name;
+  double value = NAN;
+  double stderr_ = NAN;  // NAN where the scene gives none (or from one sample)
+  bool valid = true;     // false: the scene says the value is not a measurement (fit failed)
+};
+
+std::vector<Metric> metrics_of(const std::string& scene, const json& s) {
+  auto number = [](const json& j) { return j.is_number() ? j.get<double>() : NAN; };
+  if (scene == "splash") {
+    auto stat = [&](const char* key) {
+      const json& j = s.at(key);
+      // One sample has no standard error, whatever the summary writes for it.
+      const bool spread = j.value("count", 0) >= 2;
+      return Metric{key, number(j.at("mean")), spread ? number(j.at("stderr")) : NAN,
+                    j.value("count", 0) >= 1};
+    };
+    return {stat("splashed_count"), stat("splash_speed_ratio"), stat("rebound_restitution")};
+  }
+  const json fit = s.value("fit", json::object());
+  const bool converged = fit.value("converged", false);
+  return {{"saturated_mass_flux", number(s.at("saturated_mass_flux")),
+           number(fit.value("saturated_mass_flux_error", json())), converged},
+          {"saturation_length", number(s.at("saturation_length")),
+           number(fit.value("saturation_length_error", json())), converged},
+          {"impact_threshold", number(s.at("impact_threshold")), NAN,
+           s.value("impact_threshold_valid", false)}};
+}
+
+struct Run {
+  std::string status;  // "ok", "forced", "skipped", "failed"
+  std::string reason;
+  double wall_seconds = NAN;  // median over reps
+  std::vector<Metric> metrics;
+};
+
+double median(std::vector<double> v) {
+  std::sort(v.begin(), v.end());
+  const std::size_t n = v.size();
+  return n == 0 ? NAN : (n % 2 ? v[n / 2] : 0.5 * (v[n / 2 - 1] + v[n / 2]));
+}
+
+bool unknown_key(const ConfigError& e) {
+  for (const auto& f : e.errors())
+    if (f.message.find("not a known key") != std::string::npos) return true;
+  return false;
+}
+
+std::string describe(const ConfigError& e) {
+  std::string text;
+  for (const auto& f : e.errors()) text += (text.empty() ? "" : "; ") + f.path + " " + f.message;
+  return text;
+}
+
+// Runs one document `reps` times (the same config and seed, so only the wall time varies).
+Run run_document(const json& doc, const Options& o) {
+  Run run;
+  JobConfig config;
+  try {
+    config = saltus::solver::job_config_from_json(doc);
+    run.status = "ok";
+  } catch (const ConfigError& e) {
+    run.reason = describe(e);
+    // Only the pre-flight overlap refusal of a soft material is run anyway: its error is
+    // what this report measures. Unknown keys and other refusals are skipped.
+    const bool preflight =
+        !unknown_key(e) && std::all_of(e.errors().begin(), e.errors().end(), [](const auto& f) {
+          return f.message.find("overlaps") != std::string::npos;
+        });
+    const json* material = doc.contains("material") ? &doc.at("material") : nullptr;
+    if (!preflight || !material || !material->contains("youngs_modulus")) {
+      run.status = "skipped";
+      return run;
+    }
+    json base = doc;
+    const double modulus = base["material"]["youngs_modulus"].get<double>();
+    base["material"].erase("youngs_modulus");
+    config = saltus::solver::job_config_from_json(base);
+    config.material.youngs_modulus = modulus;  // validation bypassed on purpose
+    run.status = "forced";
+  }
+  std::vector<double> walls;
+  for (int rep = 0; rep < o.reps; ++rep) {
+    saltus::solver::RunContext context;
+    context.threads = o.threads;
+    const auto start = std::chrono::steady_clock::now();
+    try {
+      const json summary = saltus::solver::run_scene(config, context);
+      walls.push_back(
+          std::chrono::duration<double>(std::chrono::steady_clock::now() - start).count());
+      run.metrics = metrics_of(doc.at("scene").get<std::string>(), summary);
+    } catch (const std::exception& e) {
+      run.status = "failed";
+      run.reason += (run.reason.empty() ? "" : "; ") + std::string(e.what());
+      return run;
+    }
+  }
+  run.wall_seconds = median(walls);
+  return run;
+}
+
+struct Row {
+  std::string shortcut, key, setting, scene;
+  bool faithful = false;
+  Run run;
+  double speedup = NAN;
+  std::vector<double> relative_error, relative_noise;
+  bool within_10_percent = false;
+  double worst_error = NAN;  // largest |relative error| over the metrics
+};
+
+std::string number_text(double x, const char* pattern = "%.3g") {
+  if (!std::isfinite(x)) return "-";
+  char buffer[64];
+  std::snprintf(buffer, sizeof buffer, pattern, x);
+  return buffer;
+}
+
+json finite_or_null(double x) {
+  return std::isfinite(x) ? json(x) : json(nullptr);
+}
+
+void write_json(const std::vector<Row>& rows, const Options& o, const std::string& command) {
+  json out = {{"program", "speed_error_report"},
+              {"saltus_version", saltus::solver::saltus_version()},
+              {"command", command},
+              {"mode", o.quick ? "quick" : "full"},
+              {"realizations", o.realizations},
+              {"reps", o.reps},
+              {"threads", o.threads},
+              {"rows", json::array()}};
+  for (const Row& r : rows) {
+    json metrics = json::array();
+    for (std::size_t k = 0; k < r.run.metrics.size(); ++k) {
+      const Metric& m = r.run.metrics[k];
+      metrics.push_back({{"name", m.name},
+                         {"value", finite_or_null(m.value)},
+                         {"stderr", finite_or_null(m.stderr_)},
+                         {"valid", m.valid},
+                         {"relative_error", finite_or_null(r.relative_error[k])},
+                         {"relative_noise", finite_or_null(r.relative_noise[k])}});
+    }
+    out["rows"].push_back({{"shortcut", r.shortcut},
+                           {"key", r.key},
+                           {"setting", r.setting},
+                           {"scene", r.scene},
+                           {"faithful", r.faithful},
+                           {"status", r.run.status},
+                           {"reason", r.run.reason},
+                           {"wall_seconds", finite_or_null(r.run.wall_seconds)},
+                           {"speedup", finite_or_null(r.speedup)},
+                           {"metrics", metrics},
+                           {"within_10_percent", r.within_10_percent}});
+  }
+  std::ofstream(o.out / "speed_error.json") << out.dump(2) << "\n";
+}
+
+void write_markdown(const std::vector<Row>& rows, const Options& o, const std::string& command) {
+  std::ostringstream md;
+  md << "# Speed against error\n\n`" << command << "` (" << (o.quick ? "quick" : "full")
+     << " mode, " << o.realizations << " splash realizations, " << o.threads
+     << " threads). Relative error against the faithful setting of the same shortcut, same "
+        "seed and box; +- is the combined standard error of the two runs where the scene "
+        "gives one.\n\n";
+  md << "| shortcut | setting | scene | wall s | speed-up | metric 1 | metric 2 | metric 3 | "
+        "within 10 % |\n|---|---|---|---|---|---|---|---|---|\n";
+  for (const Row& r : rows) {
+    md << "| " << r.key << " | " << r.setting << (r.faithful ? " (faithful)" : "") << " | "
+       << r.scene << " | ";
+    if (r.run.status == "skipped" || r.run.status == "failed") {
+      md << "- | - | " << r.run.status << ": " << r.run.reason << " | | | - |\n";
+      continue;
+    }
+    md << number_text(r.run.wall_seconds) << " | " << number_text(r.speedup, "%.2f") << " | ";
+    for (std::size_t k = 0; k < 3; ++k) {
+      if (k < r.run.metrics.size()) {
+        const Metric& m = r.run.metrics[k];
+        md << m.name << " " << number_text(m.value) << (m.valid ? "" : " (no fit)");
+        if (std::isfinite(m.stderr_)) md << " +- " << number_text(m.stderr_, "%.2g");
+        if (!r.faithful && std::isfinite(r.relative_error[k]))
+          md << " (" << number_text(100.0 * r.relative_error[k], "%+.1f") << " % +- "
+             << number_text(100.0 * r.relative_noise[k], "%.1f") << ")";
+      }
+      md << " | ";
+    }
+    md << (r.faithful ? "reference" : (r.within_10_percent ? "yes" : "no"))
+       << (r.run.status == "forced" ? " (refused by pre-flight; run with validation bypassed)" : "")
+       << " |\n";
+  }
+  std::ofstream(o.out / "speed_error.md") << md.str();
+}
+
+void write_svg(const std::vector<Row>& rows, const Options& o) {
+  const double width = 720, height = 440, left = 70, right = 190, top = 30, bottom = 60;
+  const double plot_w = width - left - right, plot_h = height - top - bottom;
+  double x_min = 0.5, x_max = 2.0, y_max = 0.2;
+  for (const Row& r : rows) {
+    if (r.faithful || !std::isfinite(r.speedup) || !std::isfinite(r.worst_error)) continue;
+    x_min = std::min(x_min, r.speedup / 1.5);
+    x_max = std::max(x_max, r.speedup * 1.5);
+    y_max = std::max(y_max, std::min(r.worst_error * 1.15, 5.0));
+  }
+  const double lx_min = std::log10(x_min), lx_max = std::log10(x_max);
+  auto px = [&](double x) { return left + (std::log10(x) - lx_min) / (lx_max - lx_min) * plot_w; };
+  auto py = [&](double y) { return top + plot_h - std::min(y, y_max) / y_max * plot_h; };
+  const std::map<std::string, std::string> colors = {{"contact_steps", "#1f77b4"},
+                                                     {"youngs_modulus", "#d62728"},
+                                                     {"active_set", "#2ca02c"},
+                                                     {"multirate", "#9467bd"},
+                                                     {"bed_model", "#ff7f0e"}};
+  std::ostringstream svg;
+  svg << "<svg xmlns=\"http://www.w3.org/2000/svg\" width=\"" << width << "\" height=\"" << height
+      << "\" font-family=\"sans-serif\" font-size=\"12\">\n"
+      << "<rect width=\"100%\" height=\"100%\" fill=\"white\"/>\n"
+      << "<rect x=\"" << left << "\" y=\"" << top << "\" width=\"" << plot_w << "\" height=\""
+      << plot_h << "\" fill=\"none\" stroke=\"black\"/>\n";
+  // Decade and 1-2-5 ticks on the log axis.
+  for (int e = static_cast<int>(std::floor(lx_min)); e <= static_cast<int>(std::ceil(lx_max));
+       ++e) {
+    for (double m : {1.0, 2.0, 5.0}) {
+      const double x = m * std::pow(10.0, e);
+      if (x < x_min || x > x_max) continue;
+      svg << "<line x1=\"" << px(x) << "\" y1=\"" << top << "\" x2=\"" << px(x) << "\" y2=\""
+          << top + plot_h << "\" stroke=\"#ddd\"/>\n"
+          << "<text x=\"" << px(x) << "\" y=\"" << top + plot_h + 16 << "\" text-anchor=\"middle\">"
+          << number_text(x, "%g") << "</text>\n";
+    }
+  }
+  for (int k = 0; k <= 4; ++k) {
+    const double y = y_max * k / 4.0;
+    svg << "<text x=\"" << left - 6 << "\" y=\"" << py(y) + 4 << "\" text-anchor=\"end\">"
+        << number_text(100 * y, "%.0f") << " %</text>\n";
+  }
+  svg << "<line x1=\"" << left << "\" y1=\"" << py(0.1) << "\" x2=\"" << left + plot_w << "\" y2=\""
+      << py(0.1) << "\" stroke=\"#888\" stroke-dasharray=\"4 3\"/>\n"
+      << "<text x=\"" << left + plot_w - 4 << "\" y=\"" << py(0.1) - 4
+      << "\" text-anchor=\"end\" fill=\"#888\">10 %</text>\n"
+      << "<text x=\"" << left + plot_w / 2 << "\" y=\"" << height - 18
+      << "\" text-anchor=\"middle\">speed-up against the faithful setting (log)</text>\n"
+      << "<text transform=\"translate(18," << top + plot_h / 2
+      << ") rotate(-90)\" text-anchor=\"middle\">largest relative error of the scene's "
+         "metrics</text>\n";
+  for (const Row& r : rows) {
+    if (r.faithful || !std::isfinite(r.speedup) || !std::isfinite(r.worst_error)) continue;
+    const std::string color = colors.count(r.shortcut) ? colors.at(r.shortcut) : "black";
+    const double x = px(r.speedup), y = py(r.worst_error);
+    if (r.scene == "splash")
+      svg << "<circle cx=\"" << x << "\" cy=\"" << y << "\" r=\"5\" fill=\"" << color
+          << "\"><title>";
+    else
+      svg << "<rect x=\"" << x - 5 << "\" y=\"" << y - 5 << "\" width=\"10\" height=\"10\" fill=\""
+          << color << "\"><title>";
+    svg << r.key << " = " << r.setting << " (" << r.scene << ")</title>"
+        << (r.scene == "splash" ? "</circle>" : "</rect>") << "\n"
+        << "<text x=\"" << x + 7 << "\" y=\"" << y - 6 << "\" font-size=\"10\">" << r.setting
+        << "</text>\n";
+  }
+  double legend_y = top + 10;
+  for (const auto& [name, color] : colors) {
+    svg << "<rect x=\"" << left + plot_w + 15 << "\" y=\"" << legend_y - 9
+        << "\" width=\"10\" height=\"10\" fill=\"" << color << "\"/><text x=\""
+        << left + plot_w + 30 << "\" y=\"" << legend_y << "\">" << name << "</text>\n";
+    legend_y += 18;
+  }
+  svg << "<text x=\"" << left + plot_w + 15 << "\" y=\"" << legend_y + 8
+      << "\">circle: splash</text>\n<text x=\"" << left + plot_w + 15 << "\" y=\"" << legend_y + 26
+      << "\">square: saltation</text>\n</svg>\n";
+  std::ofstream(o.out / "speed_error.svg") << svg.str();
+}
+
+std::set<std::string> split(const std::string& list) {
+  std::set<std::string> items;
+  std::stringstream stream(list);
+  std::string item;
+  while (std::getline(stream, item, ','))
+    if (!item.empty()) items.insert(item);
+  return items;
+}
+
+int usage(const char* message) {
+  std::cerr << message
+            << "\nusage: speed_error_report [--quick] [--out DIR] [--cases a,b] "
+               "[--scenes splash,saltation] [--realizations N] [--reps N] [--threads N] "
+               "[--splash-duration S] [--saltation-duration S]\n";
+  return 2;
+}
+
+}  // namespace
+
+int main(int argc, char** argv) {
+  Options o;
+  std::string command = "speed_error_report";
+  std::vector<std::string> args(argv + 1, argv + argc);
+  for (const auto& a : args) command += " " + a;
+  // --quick first, so explicit options given with it win.
+  if (std::find(args.begin(), args.end(), "--quick") != args.end()) {
+    o.quick = true;
+    o.realizations = 1;
+    o.splash_duration = 0.005;
+    o.saltation_duration = 0.002;
+  }
+  try {
+    for (std::size_t i = 0; i < args.size(); ++i) {
+      const std::string& a = args[i];
+      auto value = [&]() -> std::string {
+        if (i + 1 >= args.size()) throw std::invalid_argument(a + " needs a value");
+        return args[++i];
+      };
+      if (a == "--quick") continue;
+      if (a == "--out")
+        o.out = value();
+      else if (a == "--cases")
+        o.cases = split(value());
+      else if (a == "--scenes")
+        o.scenes = split(value());
+      else if (a == "--realizations")
+        o.realizations = std::stoi(value());
+      else if (a == "--reps")
+        o.reps = std::stoi(value());
+      else if (a == "--threads")
+        o.threads = std::stoi(value());
+      else if (a == "--splash-duration")
+        o.splash_duration = std::stod(value());
+      else if (a == "--saltation-duration")
+        o.saltation_duration = std::stod(value());
+      else
+        throw std::invalid_argument("unknown option " + a);
+    }
+    if (o.realizations < 1 || o.reps < 1 || o.threads < 1)
+      throw std::invalid_argument("--realizations, --reps and --threads must be >= 1");
+  } catch (const std::exception& e) {
+    return usage(e.what());
+  }
+  spdlog::set_level(spdlog::level::warn);
+  std::filesystem::create_directories(o.out);
+
+  std::map<std::string, Run> done;
+  std::vector<Row> rows;
+  for (const Shortcut& shortcut : shortcuts()) {
+    if (!o.cases.count(shortcut.name)) continue;
+    for (const std::string& scene : {std::string("splash"), std::string("saltation")}) {
+      if (!o.scenes.count(scene) || !shortcut.scenes.count(scene)) continue;
+      std::vector<Row> group;
+      for (std::size_t k = 0; k < shortcut.settings.size(); ++k) {
+        json doc = base_document(scene, o);
+        doc.merge_patch(shortcut.settings[k].patch);
+        // Identical jobs (a default shared by two shortcuts) are the same filled-in config.
+        std::string id = doc.dump();
+        try {
+          id = saltus::solver::to_json(saltus::solver::job_config_from_json(doc)).dump();
+        } catch (const ConfigError&) {
+        }
+        if (!done.count(id)) {
+          std::cerr << shortcut.key << " = " << shortcut.settings[k].label << " (" << scene
+                    << ") ..." << std::flush;
+          done[id] = run_document(doc, o);
+          std::cerr << " " << done[id].status << " " << number_text(done[id].wall_seconds)
+                    << " s\n";
+        }
+        Row row;
+        row.shortcut = shortcut.name;
+        row.key = shortcut.key;
+        row.setting = shortcut.settings[k].label;
+        row.scene = scene;
+        row.faithful = k == 0;
+        row.run = done[id];
+        group.push_back(row);
+      }
+      const Row& ref = group.front();
+      const bool ref_ok = ref.run.status == "ok" && std::isfinite(ref.run.wall_seconds);
+      for (Row& row : group) {
+        const std::size_t n = row.run.metrics.size();
+        row.relative_error.assign(n, NAN);
+        row.relative_noise.assign(n, NAN);
+        if (!ref_ok || row.run.metrics.size() != ref.run.metrics.size()) continue;
+        row.speedup = ref.run.wall_seconds / row.run.wall_seconds;
+        bool within = true;
+        int compared = 0;
+        row.worst_error = 0.0;
+        for (std::size_t m = 0; m < n; ++m) {
+          const double a = row.run.metrics[m].value, b = ref.run.metrics[m].value;
+          const bool valid = row.run.metrics[m].valid && ref.run.metrics[m].valid;
+          const double err = valid && b != 0.0 ? (a - b) / std::abs(b) : NAN;
+          const double sa = row.run.metrics[m].stderr_, sb = ref.run.metrics[m].stderr_;
+          row.relative_error[m] = err;
+          row.relative_noise[m] = b != 0.0 ? std::hypot(sa, sb) / std::abs(b) : NAN;
+          // Metrics that are no measurement in either run (a fit that did not converge)
+          // are shown but do not decide; a row with none left is not within.
+          if (!std::isfinite(err)) continue;
+          ++compared;
+          within = within && std::abs(err) <= 0.1;
+          row.worst_error = std::max(row.worst_error, std::abs(err));
+        }
+        row.within_10_percent = within && compared > 0;
+        if (compared == 0) row.worst_error = NAN;
+      }
+      for (Row& row : group) rows.push_back(std::move(row));
+    }
+  }
+  write_json(rows, o, command);
+  write_markdown(rows, o, command);
+  write_svg(rows, o);
+  std::cout << "wrote " << (o.out / "speed_error.json").string() << ", .md, .svg\n";
+  return 0;
+}
