@@ -3,9 +3,15 @@
 #include <chrono>
 #include <cmath>
 #include <numbers>
+#include <stdexcept>
+#include <string>
+
+#include <spdlog/spdlog.h>
 
 #include "solver/air_model.hpp"
 #include "solver/bed_scene.hpp"
+#include "solver/checkpoint.hpp"
+#include "solver/dem_state.hpp"
 #include "solver/errors.hpp"
 #include "solver/saltation_summary.hpp"
 #include "solver/scene_setup.hpp"
@@ -13,6 +19,80 @@
 #include "solver/thresholds.hpp"
 
 namespace saltus::solver {
+
+namespace {
+
+// Checkpoints are taken only at the end of a step that rebuilt the neighbour list: the
+// rebuild wraps positions and sets the reference positions that decide the next rebuild,
+// neither of which DemSystem exposes, and after a rebuild both are the current positions.
+// A resumed run rebuilds at those positions again and so continues bit for bit.
+constexpr const char* kDemPrefix = "dem/";
+
+// The Q(X) series that the final fit needs, column by column: f(name, column).
+template <class Series, class F>
+void for_each_column(Series& s, F f) {
+  f("time", s.time);
+  f("flux", s.flux);
+  f("flux_air", s.flux_air);
+  f("shear", s.shear);
+  f("height", s.height);
+  f("cloud_velocity", s.cloud_velocity);
+  f("airborne_mass", s.airborne_mass);
+}
+
+void save_series(const SaltationSeries& series, SolverState& state) {
+  for_each_column(series, [&](const char* name, const std::vector<double>& column) {
+    state.reals[std::string("series/") + name] = column;
+  });
+}
+
+void load_series(const SolverState& state, SaltationSeries& series) {
+  const auto time = state.reals.find("series/time");
+  for_each_column(series, [&](const char* name, std::vector<double>& column) {
+    const auto it = state.reals.find(std::string("series/") + name);
+    if (time == state.reals.end() || it == state.reals.end() ||
+        it->second.size() != time->second.size())
+      throw std::invalid_argument(std::string("saltation checkpoint: series/") + name +
+                                  " is missing or of the wrong length");
+    column = it->second;
+  });
+}
+
+// Puts the checkpointed DEM state into `dem`, the same bed and trigger rebuilt from the seed.
+void resume_dem(DemSystem& dem, const SolverState& state) {
+  DemSystem saved = restore_dem_state(state, dem.settings(), kDemPrefix);
+  if (saved.particles().size() != dem.particles().size())
+    throw std::invalid_argument(
+        "saltation checkpoint holds " + std::to_string(saved.particles().size()) +
+        " grains, the bed of this config " + std::to_string(dem.particles().size()));
+  dem.particles() = saved.particles();
+  dem.neighbors() = saved.neighbors();
+  dem.wall_contacts() = saved.wall_contacts();
+  dem.set_step_count(saved.step_count());
+  // The rebuild the checkpointed step did, at the same positions (wrapping is a no-op on
+  // wrapped positions), then a force evaluation for the per-grain contact counts that the
+  // air model reads at the next step. Without external forces: the air is restored apart.
+  dem.invalidate_neighbors();
+  dem.refresh_forces();
+  // The refresh evaluated the contacts with a zero step (velocities V^n, not the step's
+  // prediction) and may have touched their history: put the saved state back.
+  NeighborList& list = dem.neighbors();
+  const NeighborList& from = saved.neighbors();
+  if (list.first != from.first || list.second != from.second)
+    throw std::invalid_argument(
+        "saltation checkpoint: the neighbour list rebuilt from its positions differs from the "
+        "saved one (not taken right after a rebuild)");
+  list.state = from.state;
+  list.pair_force = from.pair_force;
+  dem.particles() = saved.particles();
+  dem.wall_contacts() = saved.wall_contacts();
+}
+
+void save_dem_checkpoint(const DemSystem& dem, SolverState& state) {
+  save_dem_state(dem, state, kDemPrefix);
+}
+
+}  // namespace
 
 nlohmann::json run_saltation_scene(const JobConfig& c, RunContext& context) {
   if (c.bed_model == BedModel::kSplashFunction) return run_splash_function_saltation(c, context);
@@ -42,6 +122,34 @@ nlohmann::json run_saltation_scene(const JobConfig& c, RunContext& context) {
   options.threads = context.threads;
   AirModel air(c, c.bed.length, c.bed.width, c.seed, options);
   AirExternalForces air_forces(air, dem);
+
+  // Resume: the bed and trigger above are rebuilt from the seed (deterministic); the moving
+  // state, the air and the recorded series come from the checkpoint.
+  SaltationSeries series;
+  std::int64_t first_step = 1;
+  BondCounts bond_offset;  // cumulative breaks at the checkpoint minus those of the rebuilt bed
+  if (context.resume && context.checkpoints) {
+    if (auto state = context.checkpoints->load()) {
+      if (state->header.value("scene", std::string()) != "saltation")
+        throw std::invalid_argument("the checkpoint is not of a saltation run");
+      resume_dem(dem, *state);
+      air.load(*state);
+      load_series(*state, series);
+      first_step = state->header.at("step").get<std::int64_t>() + 1;
+      spdlog::info("saltation: resuming at step {} (t = {} s)", first_step - 1, dem.time());
+      const BondCounts now = dem.bonds();
+      bond_offset.broken_tension =
+          state->header.at("bonds_broken_tension").get<std::int64_t>() - now.broken_tension;
+      bond_offset.broken_shear =
+          state->header.at("bonds_broken_shear").get<std::int64_t>() - now.broken_shear;
+    }
+  }
+  const auto bonds_broken = [&] {
+    BondCounts b = dem.bonds();
+    b.broken_tension += bond_offset.broken_tension;
+    b.broken_shear += bond_offset.broken_shear;
+    return b;
+  };
   dem.set_external_forces(&air_forces);
 
   // A fixed grid for the wind_profile observable: log-spaced from z0 to 0.1 m above the bed.
@@ -62,14 +170,35 @@ nlohmann::json run_saltation_scene(const JobConfig& c, RunContext& context) {
       std::max<std::int64_t>(1, std::llround(c.numerics.output_interval / dt));
   const auto snapshot_every =
       std::max<std::int64_t>(1, std::llround(c.output.snapshot_interval / dt));
-  SaltationSeries series;
+  const auto checkpoint_every =
+      c.numerics.checkpoint_interval > 0.0
+          ? std::max<std::int64_t>(1, std::llround(c.numerics.checkpoint_interval / dt))
+          : std::int64_t{0};
+  const auto save_checkpoint = [&](std::int64_t at) {
+    if (context.sink) context.sink->flush();  // the file holds every row up to the checkpoint
+    const BondCounts b = bonds_broken();
+    SolverState state;
+    state.header = {{"scene", "saltation"},
+                    {"step", at},
+                    {"time", dem.time()},
+                    {"total_steps", total},
+                    {"bonds_broken_tension", b.broken_tension},
+                    {"bonds_broken_shear", b.broken_shear},
+                    {"config", to_json(c)}};
+    save_dem_checkpoint(dem, state);
+    air.save(state);
+    save_series(series, state);
+    context.checkpoints->save(state);
+  };
+  // A checkpoint falls due every checkpoint_every steps or on a stop request (at an output
+  // time) and is taken at the end of the next step that rebuilds the neighbour list; one
+  // output interval without a rebuild forces one. Periodic checkpoints fall due whether or
+  // not a store is given, so that the trajectory does not depend on it.
+  bool checkpoint_due = false, stopping = false;
+  std::int64_t due_since = 0;
   std::vector<double> profile;
-  const auto loop_start = std::chrono::steady_clock::now();
-  for (std::int64_t s = 1; s <= total; ++s) {
-    dem.step();
-    if (context.sink && c.output.snapshots && s % snapshot_every == 0)
-      context.sink->frame(s, dem.time(), p, {});
-    if (s % output_every != 0 && s != total) continue;
+  // One row of observables at step s (every output interval and at the end).
+  const auto record = [&](std::int64_t s) {
     const auto& airborne = air_forces.airborne();
     double momentum = 0.0, momentum_air = 0.0, mass_air = 0.0;
     std::int64_t count_air = 0;
@@ -92,7 +221,7 @@ nlohmann::json run_saltation_scene(const JobConfig& c, RunContext& context) {
     series.cloud_velocity.push_back(mass_air > 0 ? momentum_air / mass_air : 0.0);
     series.airborne_mass.push_back(mass_air / area);
     if (context.sink) {
-      const BondCounts b = dem.bonds();
+      const BondCounts b = bonds_broken();
       const MomentumBudget m = air.momentum();
       ObservableRow row;
       row.step = s;
@@ -116,7 +245,31 @@ nlohmann::json run_saltation_scene(const JobConfig& c, RunContext& context) {
     }
     if (context.on_progress)
       context.on_progress({0.1 + 0.9 * static_cast<double>(s) / static_cast<double>(total), t, s});
-    if (context.stop_requested && context.stop_requested->load()) throw RunStopped();
+  };
+  const auto loop_start = std::chrono::steady_clock::now();
+  for (std::int64_t s = first_step; s <= total; ++s) {
+    const std::int64_t rebuilds = dem.neighbor_rebuilds();
+    if (checkpoint_due && s - due_since > output_every) dem.invalidate_neighbors();
+    dem.step();
+    const bool rebuilt = dem.neighbor_rebuilds() != rebuilds;
+    if (checkpoint_every > 0 && s % checkpoint_every == 0 && !checkpoint_due) {
+      checkpoint_due = true;
+      due_since = s;
+    }
+    if (context.sink && c.output.snapshots && s % snapshot_every == 0)
+      context.sink->frame(s, dem.time(), p, {});
+    if (s % output_every == 0 || s == total) record(s);
+    if (!stopping && context.stop_requested && context.stop_requested->load() &&
+        (s % output_every == 0)) {
+      stopping = true;
+      if (!checkpoint_due) due_since = s;
+      checkpoint_due = true;
+    }
+    if (checkpoint_due && rebuilt && s < total) {
+      if (context.checkpoints) save_checkpoint(s);
+      checkpoint_due = false;
+      if (stopping) throw RunStopped();
+    }
   }
   const double loop_seconds =
       std::chrono::duration<double>(std::chrono::steady_clock::now() - loop_start).count();

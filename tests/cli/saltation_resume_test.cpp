@@ -1,0 +1,125 @@
+// Saltation checkpoints through the real `saltus run` (issue 5): a run killed with SIGKILL
+// after a checkpoint leaves a readable result.h5.partial, and `--resume` continues from the
+// checkpoint (not from the start) to the summary and observables of an uninterrupted run.
+#include <cstdlib>
+#include <filesystem>
+#include <fstream>
+#include <sstream>
+#include <string>
+
+#include <gtest/gtest.h>
+#include <nlohmann/json.hpp>
+#include <signal.h>
+#include <sys/wait.h>
+#include <unistd.h>
+
+#include "storage/hdf5_checkpoint_store.hpp"
+#include "storage/hdf5_result_reader.hpp"
+
+namespace {
+
+namespace fs = std::filesystem;
+
+fs::path scratch(const std::string& name) {
+  return fs::temp_directory_path() / "saltus_saltation_resume_test" / name;
+}
+
+// Writes `config` beside `out` and runs `saltus run` on it; returns the exit status.
+int run_saltus(const std::string& config, const fs::path& out, bool resume, std::string* log) {
+  fs::create_directories(out.parent_path());
+  const fs::path config_path = out.string() + ".json";
+  if (!resume) {
+    fs::remove_all(out);
+    std::ofstream(config_path) << config;
+  }
+  const fs::path log_path = out.string() + (resume ? ".resume.log" : ".log");
+  const std::string command = std::string(SALTUS_BINARY) + " run " + config_path.string() +
+                              " --out " + out.string() + (resume ? " --resume" : "") +
+                              " --quiet > " + log_path.string() + " 2>&1";
+  const int raw = std::system(command.c_str());
+  if (log) {
+    std::stringstream text;
+    text << std::ifstream(log_path).rdbuf();
+    *log = text.str();
+  }
+  return WIFEXITED(raw) ? WEXITSTATUS(raw) : -1;
+}
+
+// A small cohesive bed (20 x 10 x 4 <d>) so that bonds break and their history matters;
+// checkpoints every 0.5 ms of 1.5 ms.
+const char* const kConfig =
+    R"({"scene": "saltation", "seed": 11, "material": {"cohesion": 1e-6},
+        "bed": {"length": 4.0e-3, "width": 2.0e-3, "height": 0.8e-3},
+        "numerics": {"duration": 0.0015, "output_interval": 1.0e-4,
+                     "checkpoint_interval": 5.0e-4, "threads": 2},
+        "output": {"snapshots": false}})";
+
+TEST(SaltationResume, KilledWithSigkillResumesToTheSameSummary) {
+  const fs::path whole = scratch("whole");
+  std::string log;
+  ASSERT_EQ(run_saltus(kConfig, whole, false, &log), 0) << log;
+
+  const fs::path out = scratch("killed");
+  fs::remove_all(out);
+  fs::create_directories(out);
+  const fs::path config_path = out.string() + ".json";
+  std::ofstream(config_path) << kConfig;
+  const pid_t child = fork();
+  ASSERT_GE(child, 0);
+  if (child == 0) {
+    execl(SALTUS_BINARY, SALTUS_BINARY, "run", config_path.c_str(), "--out", out.c_str(), "--quiet",
+          static_cast<char*>(nullptr));
+    _exit(127);
+  }
+  // Kill it hard as soon as the first checkpoint exists.
+  for (int i = 0; i < 30000 && !fs::exists(out / "checkpoint.h5"); ++i) usleep(10000);
+  ASSERT_TRUE(fs::exists(out / "checkpoint.h5"));
+  kill(child, SIGKILL);
+  int status = 0;
+  waitpid(child, &status, 0);
+  ASSERT_TRUE(WIFSIGNALED(status)) << "the run ended before it could be killed";
+  ASSERT_TRUE(fs::exists(out / "result.h5.partial"));
+  {
+    saltus::storage::Hdf5ResultReader partial(out / "result.h5.partial");  // readable after SIGKILL
+    EXPECT_FALSE(partial.observable_names().empty());
+  }
+  std::int64_t checkpoint_step = 0;
+  {
+    saltus::storage::Hdf5CheckpointStore store(out);
+    const auto state = store.load();
+    ASSERT_TRUE(state.has_value());
+    EXPECT_EQ(state->header.at("scene"), "saltation");
+    checkpoint_step = state->header.at("step").get<std::int64_t>();
+    EXPECT_GT(checkpoint_step, 0);
+    EXPECT_LT(checkpoint_step, state->header.at("total_steps").get<std::int64_t>());
+    // The whole state travels: grains, contact history, bonds, air and the Q(X) series.
+    for (const char* name : {"dem/position", "dem/pair_shear_force", "air/vertical_velocity",
+                             "series/flux", "series/cloud_velocity"})
+      EXPECT_EQ(state->reals.count(name), 1u) << name;
+    EXPECT_EQ(state->integers.count("dem/pair_flags"), 1u);
+  }
+
+  ASSERT_EQ(run_saltus(kConfig, out, true, &log), 0) << log;
+  // It continued from the checkpoint rather than starting over.
+  EXPECT_NE(log.find("resuming at step " + std::to_string(checkpoint_step)), std::string::npos)
+      << log;
+
+  nlohmann::json a, b;
+  std::ifstream(whole / "summary.json") >> a;
+  std::ifstream(out / "summary.json") >> b;
+  for (const auto& [key, value] : a.items()) {
+    if (key == "job_id" || key.rfind("wall_seconds", 0) == 0 || key == "particle_steps_per_second")
+      continue;
+    EXPECT_EQ(value, b[key]) << key;
+  }
+  // The observable rows: those kept from the .partial up to the checkpoint and those written
+  // after it together equal the uninterrupted run's.
+  saltus::storage::Hdf5ResultReader ra(whole / "result.h5"), rb(out / "result.h5");
+  for (const char* name : {"mass_flux", "surface_shear_velocity", "bonds_broken_tension"}) {
+    const auto va = ra.observable(name), vb = rb.observable(name);
+    EXPECT_EQ(va.step, vb.step) << name;
+    EXPECT_EQ(va.value, vb.value) << name;
+  }
+}
+
+}  // namespace
