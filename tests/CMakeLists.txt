@@ -4,6 +4,7 @@
 include(GoogleTest)
 find_program(SYSTEM_PYTHON NAMES python3 PATHS /usr/bin NO_DEFAULT_PATH)
 
+# Extra arguments after the label are test properties of every discovered test (e.g. TIMEOUT).
 function(saltus_test_suite name folder library label)
   file(GLOB sources CONFIGURE_DEPENDS ${CMAKE_CURRENT_SOURCE_DIR}/${folder}/*_test.cpp)
   if(NOT sources)
@@ -18,7 +19,7 @@ function(saltus_test_suite name folder library label)
     target_compile_definitions(${name} PRIVATE SALTUS_BINARY="$<TARGET_FILE:saltus>")
     add_dependencies(${name} saltus)
   endif()
-  gtest_discover_tests(${name} PROPERTIES LABELS ${label} DISCOVERY_TIMEOUT 60)
+  gtest_discover_tests(${name} PROPERTIES LABELS ${label} ${ARGN} DISCOVERY_TIMEOUT 60)
 endfunction()
 
 saltus_test_suite(saltus_solver_tests solver saltus_solver default)
@@ -28,7 +29,9 @@ endif()
 saltus_test_suite(saltus_storage_tests storage saltus_storage default)
 saltus_test_suite(saltus_server_tests server saltus_server default)
 saltus_test_suite(saltus_cli_tests cli saltus_server default)
-saltus_test_suite(saltus_validation_tests validation saltus_server validation)
+# Each validation run uses both cores (numerics.threads 2): one at a time, 45 min at most.
+saltus_test_suite(saltus_validation_tests validation saltus_server validation
+                  TIMEOUT 2700 RUN_SERIAL TRUE)
 
 add_test(NAME Foundation.PackageListMatchesDockerfile
          COMMAND ${SYSTEM_PYTHON} ${CMAKE_CURRENT_SOURCE_DIR}/foundation/package_list_test.py ${PROJECT_SOURCE_DIR})

@@ -1,0 +1,153 @@
+// Validation (label `validation`, issue 5): the paper's splash claims (physics.md §9 P1, P3,
+// P5, P6, and §8 S3/S5 for the loose bed) from two real `saltus run` splash jobs, the paper's
+// reference impact (contract defaults: V_i = 70 sqrt(g<d>) at 30 deg, d_i = <d>) on
+//   * a loose bed, cohesion 0 (eta_f = infinity), and
+//   * a cohesive bed, F_phi = 1e-4 N,
+// 20 realizations each. The claims are directions between the two beds; a direction counts
+// only when the difference exceeds twice its standard error (from the summaries), so that
+// noise cannot pass for the effect. ~30 min on 2 cores.
+//
+// The two summaries stay in the scratch folder printed by the test (copied to
+// bench/results/validation_splash_{loose,cohesive}.json with the command that ran them).
+#include <cmath>
+#include <cstdlib>
+#include <filesystem>
+#include <fstream>
+#include <iostream>
+#include <sstream>
+#include <string>
+
+#include <gtest/gtest.h>
+#include <nlohmann/json.hpp>
+#include <sys/wait.h>
+
+namespace {
+
+namespace fs = std::filesystem;
+
+constexpr int kRealizations = 20;
+
+struct Stat {
+  double mean = 0.0, stderr_ = 0.0;
+  long count = 0;
+};
+
+Stat stat(const nlohmann::json& summary, const char* key) {
+  const auto& s = summary.at(key);
+  return {s.at("mean").get<double>(),
+          s.at("stderr").is_number() ? s.at("stderr").get<double>() : NAN,
+          s.at("count").get<long>()};
+}
+
+// Runs one splash job through the binary; returns its summary.json.
+nlohmann::json run_splash(const std::string& name, double cohesion) {
+  const fs::path out = fs::temp_directory_path() / "saltus_validation" / name;
+  fs::remove_all(out);
+  fs::create_directories(out.parent_path());
+  const nlohmann::json config = {{"scene", "splash"},
+                                 {"realizations", kRealizations},
+                                 {"material", {{"cohesion", cohesion}}},
+                                 {"numerics", {{"threads", 2}}},
+                                 {"output", {{"snapshots", false}}}};
+  const fs::path config_path = out.string() + ".json";
+  std::ofstream(config_path) << config.dump(2);
+  const fs::path log = out.string() + ".log";
+  const std::string command = std::string(SALTUS_BINARY) + " run " + config_path.string() +
+                              " --out " + out.string() + " --quiet > " + log.string() + " 2>&1";
+  const int raw = std::system(command.c_str());
+  std::stringstream text;
+  text << std::ifstream(log).rdbuf();
+  EXPECT_TRUE(WIFEXITED(raw) && WEXITSTATUS(raw) == 0) << text.str();
+  nlohmann::json summary;
+  std::ifstream(out / "summary.json") >> summary;
+  std::cout << "summary: " << (out / "summary.json").string() << "\n";
+  return summary;
+}
+
+// Share of the pooled ejecta with V_s/V_i below `limit` (a histogram edge).
+double fraction_below(const nlohmann::json& summary, double limit) {
+  const auto& h = summary.at("splash_speed_histogram");
+  const auto edges = h.at("edges").get<std::vector<double>>();
+  const auto counts = h.at("counts").get<std::vector<double>>();
+  double below = 0.0, total = h.at("above").get<double>();
+  for (std::size_t k = 0; k < counts.size(); ++k) {
+    total += counts[k];
+    if (edges[k + 1] <= limit + 1e-12) below += counts[k];
+  }
+  return total > 0.0 ? below / total : NAN;
+}
+
+struct Peak {
+  double low = 0.0, high = 0.0;  // V_s/V_i limits of the most populated bin
+  double share = 0.0;            // its share of the ejecta
+};
+
+Peak histogram_peak(const nlohmann::json& summary) {
+  const auto& h = summary.at("splash_speed_histogram");
+  const auto edges = h.at("edges").get<std::vector<double>>();
+  const auto counts = h.at("counts").get<std::vector<double>>();
+  double total = h.at("above").get<double>();
+  std::size_t mode = 0;
+  for (std::size_t k = 0; k < counts.size(); ++k) {
+    total += counts[k];
+    if (counts[k] > counts[mode]) mode = k;
+  }
+  return {edges[mode], edges[mode + 1], total > 0.0 ? counts[mode] / total : NAN};
+}
+
+// a > b by more than twice the standard error of the difference.
+::testing::AssertionResult significantly_greater(const Stat& a, const Stat& b) {
+  const double se = std::hypot(a.stderr_, b.stderr_);
+  std::ostringstream m;
+  m << a.mean << " +- " << a.stderr_ << " (n " << a.count << ") vs " << b.mean << " +- "
+    << b.stderr_ << " (n " << b.count << "): difference " << a.mean - b.mean << " +- " << se;
+  if (std::isfinite(se) && a.mean - b.mean > 2.0 * se)
+    return ::testing::AssertionSuccess() << m.str();
+  return ::testing::AssertionFailure() << m.str();
+}
+
+TEST(SplashValidation, LooseAndCohesiveBedsFollowThePaperClaims) {
+  const nlohmann::json loose = run_splash("splash_loose", 0.0);
+  const nlohmann::json cohesive = run_splash("splash_cohesive", 1e-4);
+  ASSERT_EQ(loose.at("realizations").get<int>(), kRealizations);
+  ASSERT_EQ(cohesive.at("realizations").get<int>(), kRealizations);
+  EXPECT_TRUE(loose.at("fragmentation_number").is_null());  // eta_f = infinity
+  ASSERT_TRUE(cohesive.at("fragmentation_number").is_number());
+  std::cout << "cohesive bed: eta_f = " << cohesive.at("fragmentation_number") << "\n";
+
+  // Loose bed. §8 S3: rebound restitution V_r/V_i within 0.4-0.7.
+  const Stat e_loose = stat(loose, "rebound_restitution");
+  EXPECT_GE(e_loose.mean, 0.4) << "loose rebound restitution " << e_loose.mean << " +- "
+                               << e_loose.stderr_;
+  EXPECT_LE(e_loose.mean, 0.7) << "loose rebound restitution " << e_loose.mean;
+  // Issue 5 / §8 S5: most ejecta below 0.1 V_i; P6: the distribution peaks below 0.05 V_i.
+  EXPECT_GT(fraction_below(loose, 0.1), 0.5);
+  const Peak peak_loose = histogram_peak(loose);
+  EXPECT_LE(peak_loose.high, 0.05 + 1e-12)
+      << "loose peak at " << peak_loose.low << "-" << peak_loose.high << " V_i";
+
+  // P1: N_s / Fr_i increases with eta_f: the cohesive bed ejects fewer grains.
+  EXPECT_TRUE(significantly_greater(stat(loose, "splashed_per_froude"),
+                                    stat(cohesive, "splashed_per_froude")))
+      << "P1, N_s/Fr_i loose vs cohesive";
+  // P3: the mean V_s/V_i decreases with eta_f: the cohesive bed's ejecta are faster.
+  EXPECT_TRUE(significantly_greater(stat(cohesive, "splash_speed_ratio"),
+                                    stat(loose, "splash_speed_ratio")))
+      << "P3, V_s/V_i cohesive vs loose";
+  // P5: the rebound restitution increases with cohesion.
+  EXPECT_TRUE(significantly_greater(stat(cohesive, "rebound_restitution"), e_loose))
+      << "P5, V_r/V_i cohesive vs loose";
+  // P6: with more cohesion the peak of the V_s distribution lowers and moves to larger V_s.
+  const Peak peak_cohesive = histogram_peak(cohesive);
+  EXPECT_GT(peak_cohesive.low, peak_loose.low)
+      << "P6, peak at " << peak_cohesive.low << " (cohesive) vs " << peak_loose.low << " V_i";
+  EXPECT_LT(peak_cohesive.share, peak_loose.share)
+      << "P6, peak share " << peak_cohesive.share << " (cohesive) vs " << peak_loose.share;
+  std::cout << "loose: " << fraction_below(loose, 0.1) << " of ejecta below 0.1 V_i, peak "
+            << peak_loose.low << "-" << peak_loose.high << " V_i holding " << peak_loose.share
+            << "\ncohesive: " << fraction_below(cohesive, 0.1) << " below 0.1 V_i, peak "
+            << peak_cohesive.low << "-" << peak_cohesive.high << " V_i holding "
+            << peak_cohesive.share << "\n";
+}
+
+}  // namespace
