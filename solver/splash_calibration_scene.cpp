@@ -7,6 +7,7 @@
 #include "solver/scene_setup.hpp"
 #include "solver/splash_function.hpp"
 #include "solver/splash_scene.hpp"
+#include "solver/time_step.hpp"
 #include "solver/version.hpp"
 
 namespace saltus::solver {
@@ -72,6 +73,14 @@ nlohmann::json run_splash_calibration_scene(const JobConfig& c, RunContext& cont
     }
   }
 
+  if (context.sink) {
+    // The result file describes the impactor; the beds live inside the inner splash runs.
+    Particles impactor;
+    impactor.add({0.0, 0.0, 0.0}, 0.5 * c.impactor.diameter, c.material.density, kImpactor);
+    context.sink->begin(describe_run(
+        c, impactor, {c.bed.length, c.bed.width, c.bed.height + 60 * c.material.diameter_mean},
+        job_time_step(c)));
+  }
   for (std::size_t k = done; k < point_count; ++k) {
     const double angle = angles[k / speeds.size()];
     const double speed = speeds[k % speeds.size()];
@@ -84,6 +93,7 @@ nlohmann::json run_splash_calibration_scene(const JobConfig& c, RunContext& cont
     RunContext inner;
     inner.sink = &capture;
     inner.threads = context.threads;
+    inner.bed_cache = context.bed_cache;  // every point runs on the same bed
     inner.on_progress = [&](const Progress& p) {
       if (context.on_progress)
         context.on_progress({(static_cast<double>(k) + p.fraction) / point_count,

@@ -11,7 +11,8 @@
 // table as `calibration`, the JSON document a saltation job embeds as
 // `splash_function.calibration`, and per point the pooled splash statistics (`points`).
 //
-// Every point runs on the same settled bed (built from the seed, so identical) and the
+// Every point runs on the same settled bed (built from the seed, so identical; with a
+// RunContext::bed_cache it is built once and restored for the other points) and the
 // same sequence of impact points: the points differ only by V_i and θ_i (common random
 // numbers, so trends in V_i are not blurred by bed-to-bed noise).
 //

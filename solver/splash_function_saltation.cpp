@@ -71,8 +71,8 @@ class SplashFunctionRun {
     const double z0 = d / 30.0;
     for (int k = 0; k < 60; ++k) wind_z.push_back(z0 * std::pow(0.1 / z0, k / 59.0));
     if (context_.sink) {
-      Particles none;
-      RunDescription desc = describe_run(c_, none, {c_.bed.length, c_.bed.width, 0.1}, dt);
+      // The grains at the start (the trigger); the list changes at every impact, so no frames.
+      RunDescription desc = describe_run(c_, p_, {c_.bed.length, c_.bed.width, 0.1}, dt);
       desc.wind_z = wind_z;
       context_.sink->begin(desc);
     }

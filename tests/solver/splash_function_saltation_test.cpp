@@ -20,7 +20,7 @@ namespace {
 
 class RowSink : public OutputSink {
  public:
-  void begin(const RunDescription& run) override { begun = run.diameter.empty(); }
+  void begin(const RunDescription& run) override { begun = run.diameter.size() == 1; }
   void frame(std::int64_t, double, const Particles&, const std::vector<std::int32_t>&) override {
     ++frames;
   }
