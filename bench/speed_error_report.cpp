@@ -14,6 +14,7 @@
 //   speed_error_report [--quick] [--out DIR] [--cases a,b] [--scenes splash,saltation]
 //                      [--realizations N] [--reps N] [--threads N]
 //                      [--splash-duration S] [--saltation-duration S]
+//                      [--splash-box LxWxH] [--saltation-box LxWxH]   (boxes in <d>)
 #include <algorithm>
 #include <chrono>
 #include <cmath>
@@ -54,6 +55,8 @@ struct Options {
   int threads = 2;
   double splash_duration = 0.05;
   double saltation_duration = 0.02;
+  std::vector<double> splash_box;     // L, W, H in <d>; empty = the contract's 20 x 10 x 12
+  std::vector<double> saltation_box;  // L, W, H in <d>
 };
 
 struct Setting {
@@ -103,14 +106,16 @@ std::vector<Shortcut> shortcuts() {
 // The scenes' base documents: the contract defaults in a box that fits the mode.
 json base_document(const std::string& scene, const Options& o) {
   json doc = {{"scene", scene}, {"seed", 1}, {"output", {{"snapshots", false}}}};
+  auto box = [](const std::vector<double>& b) {
+    return json{{"length", b[0] * kD}, {"width", b[1] * kD}, {"height", b[2] * kD}};
+  };
   if (scene == "splash") {
     doc["realizations"] = o.realizations;
     doc["numerics"] = {{"duration", o.splash_duration}};
-    if (o.quick) doc["bed"] = {{"length", 10 * kD}, {"width", 10 * kD}, {"height", 4 * kD}};
+    if (!o.splash_box.empty()) doc["bed"] = box(o.splash_box);
   } else {
     doc["numerics"] = {{"duration", o.saltation_duration}, {"output_interval", 2.5e-4}};
-    doc["bed"] = o.quick ? json{{"length", 12 * kD}, {"width", 10 * kD}, {"height", 4 * kD}}
-                         : json{{"length", 40 * kD}, {"width", 10 * kD}, {"height", 6 * kD}};
+    doc["bed"] = box(o.saltation_box);
   }
   return doc;
 }
@@ -394,11 +399,23 @@ std::set<std::string> split(const std::string& list) {
   return items;
 }
 
+// "20x10x12" -> {20, 10, 12} (<d>).
+std::vector<double> parse_box(const std::string& text) {
+  std::vector<double> box;
+  std::stringstream stream(text);
+  std::string item;
+  while (std::getline(stream, item, 'x')) box.push_back(std::stod(item));
+  if (box.size() != 3 || *std::min_element(box.begin(), box.end()) <= 0)
+    throw std::invalid_argument("a box is LxWxH in mean diameters, e.g. 20x10x4");
+  return box;
+}
+
 int usage(const char* message) {
   std::cerr << message
             << "\nusage: speed_error_report [--quick] [--out DIR] [--cases a,b] "
                "[--scenes splash,saltation] [--realizations N] [--reps N] [--threads N] "
-               "[--splash-duration S] [--saltation-duration S]\n";
+               "[--splash-duration S] [--saltation-duration S] [--splash-box LxWxH] "
+               "[--saltation-box LxWxH]\n";
   return 2;
 }
 
@@ -406,6 +423,7 @@ int usage(const char* message) {
 
 int main(int argc, char** argv) {
   Options o;
+  o.saltation_box = {40, 10, 6};
   std::string command = "speed_error_report";
   std::vector<std::string> args(argv + 1, argv + argc);
   for (const auto& a : args) command += " " + a;
@@ -415,6 +433,8 @@ int main(int argc, char** argv) {
     o.realizations = 1;
     o.splash_duration = 0.005;
     o.saltation_duration = 0.002;
+    o.splash_box = {10, 10, 4};
+    o.saltation_box = {12, 10, 4};
   }
   try {
     for (std::size_t i = 0; i < args.size(); ++i) {
@@ -440,6 +460,10 @@ int main(int argc, char** argv) {
         o.splash_duration = std::stod(value());
       else if (a == "--saltation-duration")
         o.saltation_duration = std::stod(value());
+      else if (a == "--splash-box")
+        o.splash_box = parse_box(value());
+      else if (a == "--saltation-box")
+        o.saltation_box = parse_box(value());
       else
         throw std::invalid_argument("unknown option " + a);
     }

@@ -354,7 +354,8 @@ TEST(HardCases, UndisturbedBedWithoutActiveSetStaysBoundedButCreeps) {
   EXPECT_LT(r.max_overlap_ratio, 1e-3);
   // Measured (seed 1, 10 x 10 x 4 <d>): the marginally stable grains of a rolling deposit
   // creep, ~0.06 <d> over 1e5 steps, so the 1e-3 <d> target is not met without the active
-  // set; the kinetic energy does not decay over this window either.
+  // set; the kinetic energy does not decay over this window either (2.4e-4 at its peak,
+  // 1.1e-4 m g <d> per grain at the end). With the active set the same bed stays put.
 }
 
 }  // namespace
