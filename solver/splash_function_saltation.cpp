@@ -134,7 +134,13 @@ class SplashFunctionRun {
         air_.sample_wind(wind_z, profile);
         row.wind_profile = profile;
         context_.sink->observables(row);
-        context_.sink->flush();
+        // A flush syncs the file; rows come every few ms of wall time here, so flush at most
+        // once a wall second (a crash loses at most that).
+        const auto now = std::chrono::steady_clock::now();
+        if (now - last_flush_ > std::chrono::seconds(1) || s == total) {
+          context_.sink->flush();
+          last_flush_ = now;
+        }
       }
       if (context_.on_progress)
         context_.on_progress({static_cast<double>(s) / static_cast<double>(total), time, s});
@@ -365,6 +371,7 @@ class SplashFunctionRun {
   SplashOutcome outcome_;
   GrainBudget budget_;
   double initial_mass_ = 0.0;
+  std::chrono::steady_clock::time_point last_flush_{};
 };
 
 }  // namespace
