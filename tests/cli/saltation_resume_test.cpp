@@ -122,4 +122,56 @@ TEST(SaltationResume, KilledWithSigkillResumesToTheSameSummary) {
   }
 }
 
+// SIGTERM: the run stops at the next output time after a checkpoint (exit 3) and resumes
+// from it to the uninterrupted summary. No periodic checkpoints here: the stop makes the only one.
+TEST(SaltationResume, StoppedWithSigtermResumesToTheSameSummary) {
+  std::string config = kConfig;
+  const std::string periodic = R"("checkpoint_interval": 5.0e-4, )";
+  config.erase(config.find(periodic), periodic.size());
+  const fs::path whole = scratch("whole_term");
+  std::string log;
+  ASSERT_EQ(run_saltus(config, whole, false, &log), 0) << log;
+
+  const fs::path out = scratch("terminated");
+  fs::remove_all(out);
+  fs::create_directories(out);
+  const fs::path config_path = out.string() + ".json";
+  const fs::path progress = out.string() + ".progress.json";
+  fs::remove(progress);
+  std::ofstream(config_path) << config;
+  const pid_t child = fork();
+  ASSERT_GE(child, 0);
+  if (child == 0) {
+    execl(SALTUS_BINARY, SALTUS_BINARY, "run", config_path.c_str(), "--out", out.c_str(), "--quiet",
+          "--progress", progress.c_str(), static_cast<char*>(nullptr));
+    _exit(127);
+  }
+  // Stop it once the step loop has begun (the progress file reports a step > 0).
+  for (int i = 0; i < 30000; ++i) {
+    nlohmann::json p;
+    std::ifstream in(progress);
+    if (in && (p = nlohmann::json::parse(in, nullptr, false)).is_object() &&
+        p.value("step", std::int64_t{0}) > 0)
+      break;
+    usleep(10000);
+  }
+  kill(child, SIGTERM);
+  int status = 0;
+  waitpid(child, &status, 0);
+  ASSERT_TRUE(WIFEXITED(status));
+  ASSERT_EQ(WEXITSTATUS(status), 3) << "the run ended before the stop request";
+  ASSERT_TRUE(fs::exists(out / "checkpoint.h5"));
+
+  ASSERT_EQ(run_saltus(config, out, true, &log), 0) << log;
+  EXPECT_NE(log.find("resuming at step"), std::string::npos) << log;
+  nlohmann::json a, b;
+  std::ifstream(whole / "summary.json") >> a;
+  std::ifstream(out / "summary.json") >> b;
+  for (const auto& [key, value] : a.items()) {
+    if (key == "job_id" || key.rfind("wall_seconds", 0) == 0 || key == "particle_steps_per_second")
+      continue;
+    EXPECT_EQ(value, b[key]) << key;
+  }
+}
+
 }  // namespace
