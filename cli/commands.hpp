@@ -12,6 +12,8 @@ struct RunOptions {
   std::string progress_path;
   bool resume = false;
   bool quiet = false;
+  std::string bed_cache_dir;         // settled beds kept here (storage/hdf5_bed_cache.hpp)
+  long long bed_cache_max_mb = 0;    // 0 = no size cap
 };
 int run_command(const RunOptions& options);
 

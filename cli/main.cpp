@@ -21,6 +21,11 @@ int main(int argc, char** argv) {
   run_cmd->add_option("--progress", run.progress_path,
                       "write progress JSON here (used by the daemon)");
   run_cmd->add_flag("--quiet", run.quiet, "no progress bar");
+  run_cmd->add_option("--bed-cache", run.bed_cache_dir,
+                      "reuse settled beds stored in this folder, and store new ones there");
+  run_cmd->add_option("--bed-cache-max-mb", run.bed_cache_max_mb,
+                      "size cap of the bed cache (least recently used beds go first; 0 = none)")
+      ->check(CLI::NonNegativeNumber);
 
   saltus::cli::ServeOptions serve;
   auto* serve_cmd = app.add_subcommand("serve", "start the daemon");

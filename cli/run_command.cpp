@@ -11,6 +11,7 @@
 #include <filesystem>
 #include <fstream>
 #include <iostream>
+#include <optional>
 
 #include <nlohmann/json.hpp>
 #include <spdlog/spdlog.h>
@@ -23,6 +24,7 @@
 #include "solver/scene_runner.hpp"
 #include "solver/version.hpp"
 #include "storage/atomic_file.hpp"
+#include "storage/hdf5_bed_cache.hpp"
 #include "storage/hdf5_checkpoint_store.hpp"
 #include "storage/hdf5_result_writer.hpp"
 
@@ -180,6 +182,12 @@ int run_command(const RunOptions& options) {
   context.stop_requested = &g_stop;
   context.resume = options.resume;
   context.on_progress = [&](const solver::Progress& p) { progress.report(p); };
+  std::optional<storage::Hdf5BedCache> bed_cache;
+  if (!options.bed_cache_dir.empty()) {
+    bed_cache.emplace(options.bed_cache_dir,
+                      static_cast<std::uintmax_t>(options.bed_cache_max_mb) << 20);
+    context.bed_cache = &*bed_cache;
+  }
 
   spdlog::info("saltus {} running scene {} into {}", solver::saltus_version(),
                solver::scene_name(config.scene), out.string());

@@ -113,6 +113,7 @@ Daemon::Daemon(DaemonOptions options) : impl_(std::make_unique<Impl>()) {
   w.workers = d.options.workers;
   w.command = worker_command(d.options);
   w.jobs_dir = d.jobs_dir;
+  w.bed_cache_dir = d.options.data_dir / "bed-cache";  // repeated jobs reuse their beds
   w.cancel_grace = d.options.cancel_grace;
   d.pool = std::make_unique<WorkerPool>(*d.store, w, [&d] { d.changes.notify(); });
   d.context = std::make_unique<ApiContext>(ApiContext{

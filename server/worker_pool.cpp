@@ -208,6 +208,9 @@ void WorkerPool::run_job(storage::JobRecord job) {
   args.insert(args.end(), {paths.config.string(), "--out", paths.dir.string(), "--progress",
                            paths.progress.string(), "--quiet"});
   if (job.resume) args.push_back("--resume");
+  if (!options_.bed_cache_dir.empty())
+    args.insert(args.end(), {"--bed-cache", options_.bed_cache_dir.string(), "--bed-cache-max-mb",
+                             std::to_string(options_.bed_cache_max_mb)});
   append_job_log(paths.log, "attempt " + std::to_string(job.attempt) +
                                 (job.resume ? " (resuming)" : "") + " started");
   const pid_t pid = spawn_child(args, paths.log);

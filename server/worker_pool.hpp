@@ -34,6 +34,9 @@ struct WorkerOptions {
   // The program and its first arguments; the pool appends CONFIG --out DIR --progress FILE.
   std::vector<std::string> command;
   std::filesystem::path jobs_dir;  // one folder per job: jobs_dir/<id>/
+  // Settled beds shared by the jobs (passed as --bed-cache; empty = none) and its size cap.
+  std::filesystem::path bed_cache_dir;
+  long long bed_cache_max_mb = 1024;
   std::chrono::milliseconds cancel_grace{10000};
   std::chrono::milliseconds poll_interval{250};
 };

@@ -178,6 +178,13 @@ nlohmann::json run_bed_scene(const JobConfig& c, RunContext& context) {
   const double wall =
       std::chrono::duration<double>(std::chrono::steady_clock::now() - start).count();
   const auto n = static_cast<std::int64_t>(bed.system->particles().size());
+  if (context.sink) {  // the result holds the settled bed as its one frame
+    const auto& p = bed.system->particles();
+    context.sink->begin(describe_run(
+        c, p, {c.bed.length, c.bed.width, bed.height + c.material.diameter_mean},
+        bed.system->time_step()));
+    context.sink->frame(bed.settle_steps, 0.0, p, {});
+  }
   nlohmann::json s = common_summary(bed.settle_steps, bed.system->time_step(), n, wall,
                                     std::numeric_limits<double>::infinity());
   s["porosity"] = bed.porosity;

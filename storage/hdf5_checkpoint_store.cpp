@@ -112,10 +112,18 @@ Hdf5CheckpointStore::Hdf5CheckpointStore(std::filesystem::path folder)
     : folder_(std::move(folder)) {}
 
 void Hdf5CheckpointStore::save(const solver::SolverState& state) {
-  Hdf5QuietErrors quiet;
   std::filesystem::create_directories(folder_);
-  const std::filesystem::path final_path = path();
-  const std::filesystem::path tmp = final_path.string() + ".tmp";
+  write_solver_state_file(path(), path().string() + ".tmp", state);
+}
+
+std::optional<solver::SolverState> Hdf5CheckpointStore::load() {
+  if (!std::filesystem::exists(path())) return std::nullopt;
+  return read_solver_state_file(path());
+}
+
+void write_solver_state_file(const std::filesystem::path& final_path,
+                             const std::filesystem::path& tmp, const solver::SolverState& state) {
+  Hdf5QuietErrors quiet;
   try {
     {
       Hid fapl(H5Pcreate(H5P_FILE_ACCESS), "create file access list");
@@ -156,10 +164,8 @@ void Hdf5CheckpointStore::save(const solver::SolverState& state) {
   }
 }
 
-std::optional<solver::SolverState> Hdf5CheckpointStore::load() {
+solver::SolverState read_solver_state_file(const std::filesystem::path& p) {
   Hdf5QuietErrors quiet;
-  const std::filesystem::path p = path();
-  if (!std::filesystem::exists(p)) return std::nullopt;
   Hid file(H5Fopen(p.c_str(), H5F_ACC_RDONLY, H5P_DEFAULT), "open " + p.string());
   if (!attribute_exists(file.get(), "format") ||
       read_string_attribute(file.get(), "format") != kFormat) {

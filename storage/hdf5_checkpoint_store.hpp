@@ -23,6 +23,14 @@
 
 namespace saltus::storage {
 
+// The file format above at any path (the bed cache, hdf5_bed_cache.hpp, keeps one per bed):
+// `tmp` is written, closed, fsynced and renamed over `path` (removed on failure). Throws
+// Hdf5Error, std::system_error or std::invalid_argument like save().
+void write_solver_state_file(const std::filesystem::path& path, const std::filesystem::path& tmp,
+                             const solver::SolverState& state);
+// Throws Hdf5Error when `path` is missing, unreadable or not in this format.
+solver::SolverState read_solver_state_file(const std::filesystem::path& path);
+
 class Hdf5CheckpointStore final : public solver::CheckpointStore {
  public:
   // `folder` is created on the first save if missing.
