@@ -278,7 +278,12 @@ class RecordingSink : public OutputSink {
   std::vector<double> kinetic_energy;
 };
 
-TEST(HardCases, StrongWindSaltationStaysFiniteAndBounded) {
+// Only the first millisecond: longer, this box fails (measured with saltus run, 20 x 10 x 4
+// <d>, u* = 1 m/s: grains reach 62 m/s, far above the wind, and the overlap guard stops the
+// run at 7.8 ms; u* = 0.25 m/s fails the same way at 6.9 ms in 12 x 10 x 4 <d>). The cause is
+// the lagged tau_p coupling of AirModel, whose loop gain grows as airborne grains per bed
+// area (air_model.hpp): the DEM saltation scene runs it without stress relaxation.
+TEST(HardCases, StrongWindSaltationStaysFiniteAndBoundedOverTheFirstMillisecond) {
   JobConfig c = small_bed(Scene::kSaltation, 0.0);
   c.bed.length = 12 * kD;  // the trigger grain needs room beside the surface's highest grains
   c.wind.shear_velocity = 1.0;
