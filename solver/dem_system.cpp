@@ -1,6 +1,7 @@
 #include "solver/dem_system.hpp"
 
 #include <algorithm>
+#include <atomic>
 #include <cmath>
 #include <limits>
 #include <string>
@@ -19,6 +20,11 @@ double stiffness_callback(const void* context, double ri, double rj) {
 double damping_callback(const void* context, double k, double mi, double mj) {
   return static_cast<const DemSystem*>(context)->pair_damping(k, mi, mj);
 }
+
+// Below these sizes a loop runs on one thread: with a small active set the fork and the
+// barrier of a parallel region cost more than the work (and far more on a busy machine).
+constexpr std::ptrdiff_t kParallelGrains = 1024;
+constexpr std::ptrdiff_t kParallelPairs = 4096;
 
 // Effective mass of a pair where a fixed grain (infinite mass) takes the other's mass.
 double pair_effective_mass(double mi, double mj, bool fixed_i, bool fixed_j) {
@@ -49,6 +55,11 @@ DemSystem::DemSystem(Particles particles, const DemSettings& settings)
   contact_count_.assign(n, 0);
   wall_state_.assign(n, ContactState{});
   external_force_.assign(n, Vec3{});
+  still_steps_.assign(n, 0);
+  still_force_.assign(n, Vec3{});
+  sleep_force_.assign(n, Vec3{});
+  wake_.assign(n, 0);
+  set_active_set(settings_.active_set);
 }
 
 double DemSystem::pair_stiffness(double ri, double rj) const {
@@ -93,14 +104,21 @@ void DemSystem::rebuild_neighbors() {
     }
   }
   reference_position_ = particles_.position;
+  free_count_ = 0;
+  for (std::size_t i = 0; i < particles_.size(); ++i) free_count_ += !particles_.is_fixed(i);
   max_displacement2_ = 0.0;
   rebuild_pending_ = false;
+  lists_dirty_ = true;
   ++rebuilds_;
 }
 
 void DemSystem::kick_and_drift() {
   auto& p = particles_;
-  const std::ptrdiff_t n = static_cast<std::ptrdiff_t>(p.size());
+  const bool compact = settings_.active_set.enabled;
+  if (compact && lists_dirty_) update_active_lists();
+  const std::ptrdiff_t n =
+      static_cast<std::ptrdiff_t>(compact ? awake_.size() : p.size());
+  const std::uint32_t* awake = awake_.data();
   const double dt = settings_.time_step, half = 0.5 * dt;
   const double g = settings_.gravity;
   double max_d2 = 0.0;
@@ -114,10 +132,10 @@ void DemSystem::kick_and_drift() {
   const std::uint8_t* flags = p.flags.data();
   const Vec3* x0 = reference_position_.data();
   const bool freeze = settings_.freeze_rotation;
-#pragma omp parallel for schedule(static) reduction(max       \
-                                                    : max_d2) \
+#pragma omp parallel for schedule(static) reduction(max : max_d2) if (n >= kParallelGrains) \
     num_threads(settings_.threads > 0 ? settings_.threads : omp_get_max_threads())
-  for (std::ptrdiff_t i = 0; i < n; ++i) {
+  for (std::ptrdiff_t m = 0; m < n; ++m) {
+    const std::ptrdiff_t i = compact ? static_cast<std::ptrdiff_t>(awake[m]) : m;
     if (flags[i] & (kFixed | kAsleep)) continue;
     v[i] += (half * im[i]) * f[i];
     v[i].z -= half * g;
@@ -152,8 +170,15 @@ void DemSystem::refresh_forces() {
 void DemSystem::compute_forces() {
   auto& p = particles_;
   auto& L = list_;
-  const std::ptrdiff_t pairs = static_cast<std::ptrdiff_t>(L.size());
+  const bool compact = settings_.active_set.enabled;
+  if (compact && lists_dirty_) update_active_lists();
+  const std::ptrdiff_t pairs =
+      static_cast<std::ptrdiff_t>(compact ? active_pairs_.size() : L.size());
   const std::ptrdiff_t n = static_cast<std::ptrdiff_t>(p.size());
+  const std::ptrdiff_t gathered = compact ? static_cast<std::ptrdiff_t>(gather_.size()) : n;
+  const std::uint32_t* active_pairs = active_pairs_.data();
+  const std::uint32_t* gather = gather_.data();
+  std::uint8_t* wake = wake_.data();
   const int threads = settings_.threads > 0 ? settings_.threads : omp_get_max_threads();
   const ContactLaw law = law_;
   const Vec3* x = p.position.data();
@@ -174,8 +199,10 @@ void DemSystem::compute_forces() {
     return u;
   };
 
-#pragma omp parallel for schedule(static) reduction(+ : broken_tension, broken_shear) reduction(max : worst_ratio) num_threads(threads)
-  for (std::ptrdiff_t k = 0; k < pairs; ++k) {
+#pragma omp parallel for schedule(static) reduction(+ : broken_tension, broken_shear) \
+    reduction(max : worst_ratio) if (pairs >= kParallelPairs) num_threads(threads)
+  for (std::ptrdiff_t m = 0; m < pairs; ++m) {
+    const std::size_t k = compact ? active_pairs[m] : static_cast<std::size_t>(m);
     ContactState& state = L.state[k];
     const std::uint32_t i = L.first[k], j = L.second[k];
     const Vec3 d = x[j] + L.shift[k] - x[i];
@@ -199,8 +226,14 @@ void DemSystem::compute_forces() {
     Vec3 f;
     const BondBreak broken =
         law.force(normal, overlap, contact_velocity, L.stiffness[k], L.damping[k], state, f);
-    broken_tension += broken == BondBreak::kTension;
-    broken_shear += broken == BondBreak::kShear;
+    if (broken != BondBreak::kNone) {
+      broken_tension += broken == BondBreak::kTension;
+      broken_shear += broken == BondBreak::kShear;
+      if (compact) {  // a bond break wakes both grains
+        std::atomic_ref<std::uint8_t>(wake[i]).store(1, std::memory_order_relaxed);
+        std::atomic_ref<std::uint8_t>(wake[j]).store(1, std::memory_order_relaxed);
+      }
+    }
     const Vec3 nxf = cross(normal, f);
     L.pair_force[k] = {f, -arm_i * nxf, -arm_j * nxf};
     worst_ratio = std::max(worst_ratio, overlap / (2.0 * std::min(r[i], r[j])));
@@ -217,6 +250,8 @@ void DemSystem::compute_forces() {
   const bool wall = settings_.box.wall_at_bottom;
   const bool has_external = external_ != nullptr;
   const bool freeze = settings_.freeze_rotation;
+  const double wake_speed = settings_.active_set.wake_speed;
+  const double wake_force = settings_.active_set.wake_force;
   std::ptrdiff_t first_bad = n;
   Vec3* f_out = p.force.data();
   Vec3* t_out = p.torque.data();
@@ -224,12 +259,14 @@ void DemSystem::compute_forces() {
   Vec3* w_out = p.angular_velocity.data();
   const double* mass = p.mass.data();
   const std::uint8_t* flags = p.flags.data();
+  const Vec3* sleep_force = sleep_force_.data();
 
-#pragma omp parallel for schedule(static) reduction(min                                   \
-                                                    : first_bad) reduction(max            \
-                                                                           : worst_ratio) \
-    num_threads(threads)
-  for (std::ptrdiff_t i = 0; i < n; ++i) {
+#pragma omp parallel for schedule(static) reduction(min : first_bad) \
+    reduction(max : worst_ratio) if (gathered >= kParallelGrains) num_threads(threads)
+  for (std::ptrdiff_t m = 0; m < gathered; ++m) {
+    const std::ptrdiff_t i = compact ? static_cast<std::ptrdiff_t>(gather[m]) : m;
+    const bool asleep = (flags[i] & kAsleep) != 0;
+    bool touched_by_mover = false;
     Vec3 f, t;
     std::uint16_t contacts = 0;
     for (std::uint32_t e = L.incident_offset[i]; e < L.incident_offset[i + 1]; ++e) {
@@ -244,6 +281,12 @@ void DemSystem::compute_forces() {
       } else {
         f -= pf.force_on_second;
         t += pf.torque_first;
+      }
+      if (asleep) {
+        const std::uint32_t other = (code & 1u) ? L.first[k] : L.second[k];
+        if (!(flags[other] & (kAsleep | kFixed)) &&
+            norm(v[other]) + r[other] * norm(w[other]) > wake_speed)
+          touched_by_mover = true;
       }
     }
     if (wall) {
@@ -271,7 +314,12 @@ void DemSystem::compute_forces() {
     contact_count_[i] = contacts;
     f_out[i] = f;
     t_out[i] = t;
-    if (flags[i] & (kFixed | kAsleep)) continue;
+    if (asleep) {
+      const double limit = wake_force * mass[i] * g;
+      if (touched_by_mover || norm2(f - sleep_force[i]) > limit * limit) wake[i] = 1;
+      continue;
+    }
+    if (flags[i] & kFixed) continue;
     v_out[i] += (half * im[i]) * f;
     v_out[i].z -= half * g;
     if (!freeze) w_out[i] += (half * ii[i]) * t;
@@ -306,6 +354,157 @@ void DemSystem::compute_forces() {
                               std::to_string(settings_.max_overlap_ratio) +
                               " (time step too large or impact too fast for the stiffness)");
   }
+
+  if (compact) {
+    // Wake serially in index order (deterministic), then let the still ones fall asleep.
+    for (const std::uint32_t i : gather_) {
+      if (!wake_[i]) continue;
+      wake_[i] = 0;
+      if (p.flags[i] & kAsleep) {
+        p.flags[i] = static_cast<std::uint8_t>(p.flags[i] & ~kAsleep);
+        still_steps_[i] = 0;
+        still_force_[i] = {};
+        ++wake_events_;
+        lists_dirty_ = true;
+      }
+    }
+    if ((step_ + 1) % settings_.active_set.check_interval == 0) check_sleep();
+    if (lists_dirty_) update_active_lists();
+  }
+}
+
+bool DemSystem::slow(std::size_t i) const {
+  const auto& p = particles_;
+  const double vs2 = settings_.active_set.sleep_speed * settings_.active_set.sleep_speed;
+  return contact_count_[i] > 0 && norm2(p.velocity[i]) <= vs2 &&
+         p.radius[i] * p.radius[i] * norm2(p.angular_velocity[i]) <= vs2;
+}
+
+bool DemSystem::balanced(std::size_t i, const Vec3& mean_force) const {
+  const double weight = particles_.mass[i] * settings_.gravity;
+  const double limit = settings_.active_set.rest_force * weight;
+  return norm2(mean_force - Vec3{0.0, 0.0, weight}) <= limit * limit;
+}
+
+void DemSystem::put_to_sleep(std::size_t i) {
+  auto& p = particles_;
+  p.flags[i] |= kAsleep;
+  p.velocity[i] = {};
+  p.angular_velocity[i] = {};
+  sleep_force_[i] = p.force[i];
+  still_steps_[i] = 0;
+  still_force_[i] = {};
+  ++sleep_events_;
+  lists_dirty_ = true;
+}
+
+void DemSystem::check_sleep() {
+  const int interval = settings_.active_set.check_interval;
+  const int needed = settings_.active_set.sleep_steps;
+  for (const std::uint32_t i : awake_) {
+    if (!slow(i)) {
+      still_steps_[i] = 0;
+      still_force_[i] = {};
+      continue;
+    }
+    still_steps_[i] += interval;
+    still_force_[i] += particles_.force[i];
+    if (still_steps_[i] < needed) continue;
+    const double checks = static_cast<double>(still_steps_[i] / interval);
+    if (balanced(i, (1.0 / checks) * still_force_[i])) {
+      put_to_sleep(i);
+    } else {  // slow but not at rest (rolling off, or pushed): start a new window
+      still_steps_[i] = 0;
+      still_force_[i] = {};
+    }
+  }
+}
+
+void DemSystem::update_active_lists() {
+  const auto& p = particles_;
+  const auto& L = list_;
+  const std::size_t n = p.size();
+  auto moving = [&](std::uint32_t i) { return !(p.flags[i] & (kFixed | kAsleep)); };
+  awake_.clear();
+  for (std::uint32_t i = 0; i < n; ++i)
+    if (moving(i)) awake_.push_back(i);
+  if (L.incident_offset.size() != n + 1) {  // no list yet: the first step rebuilds it
+    active_pairs_.clear();
+    gather_ = awake_;
+    lists_dirty_ = true;
+    return;
+  }
+  active_pairs_.clear();
+  for (std::uint32_t k = 0; k < L.size(); ++k)
+    if (moving(L.first[k]) || moving(L.second[k])) active_pairs_.push_back(k);
+  gather_.clear();
+  for (std::uint32_t i = 0; i < n; ++i) {
+    if (p.flags[i] & kFixed) continue;
+    bool needed = moving(i);
+    for (std::uint32_t e = L.incident_offset[i]; !needed && e < L.incident_offset[i + 1]; ++e) {
+      const std::uint32_t k = L.incident[e] >> 1;
+      needed = moving(L.first[k]) || moving(L.second[k]);
+    }
+    if (needed) gather_.push_back(i);
+  }
+  lists_dirty_ = false;
+}
+
+void DemSystem::set_active_set(const ActiveSetSettings& settings) {
+  ActiveSetSettings a = settings;
+  const auto& p = particles_;
+  double mean_d = 0.0, mean_m = 0.0;
+  std::size_t free = 0;
+  for (std::size_t i = 0; i < p.size(); ++i) {
+    if (p.is_fixed(i)) continue;
+    mean_d += 2.0 * p.radius[i];
+    mean_m += p.mass[i];
+    ++free;
+  }
+  if (free > 0) {
+    mean_d /= static_cast<double>(free);
+    mean_m /= static_cast<double>(free);
+  }
+  if (a.sleep_speed <= 0.0) a.sleep_speed = 5e-2 * std::sqrt(std::max(settings_.gravity, 1e-3) * mean_d);
+  if (a.wake_speed <= 0.0) a.wake_speed = 10.0 * a.sleep_speed;
+  if (a.sleep_steps <= 0 && free > 0 && settings_.time_step > 0.0) {
+    const double k = pair_stiffness(0.5 * mean_d, 0.5 * mean_d);
+    const double contact = clamped_contact_duration(k, 0.5 * mean_m, zeta_);
+    a.sleep_steps = static_cast<int>(std::ceil(10.0 * contact / settings_.time_step));
+  }
+  a.check_interval = std::max(1, a.check_interval);
+  a.sleep_steps = std::max(a.sleep_steps, a.check_interval);
+  const bool was_enabled = settings_.active_set.enabled;
+  settings_.active_set = a;
+  if (was_enabled && !a.enabled) wake_all();
+  lists_dirty_ = true;
+}
+
+std::size_t DemSystem::sleep_resting_grains() {
+  if (!settings_.active_set.enabled) return 0;
+  std::size_t count = 0;
+  for (std::size_t i = 0; i < particles_.size(); ++i) {
+    if (particles_.flags[i] & (kFixed | kAsleep)) continue;
+    if (slow(i)) {
+      put_to_sleep(i);
+      ++count;
+    }
+  }
+  if (lists_dirty_) update_active_lists();
+  return count;
+}
+
+void DemSystem::wake_all() {
+  for (auto& f : particles_.flags) f = static_cast<std::uint8_t>(f & ~kAsleep);
+  std::fill(still_steps_.begin(), still_steps_.end(), 0);
+  std::fill(still_force_.begin(), still_force_.end(), Vec3{});
+  lists_dirty_ = true;
+}
+
+std::size_t DemSystem::awake_count() const {
+  std::size_t n = 0;
+  for (auto f : particles_.flags) n += !(f & (kFixed | kAsleep));
+  return n;
 }
 
 std::int64_t DemSystem::install_bonds(double gap_tolerance) {
@@ -336,7 +535,12 @@ std::size_t DemSystem::add_particle(const Vec3& position, double radius, double 
   wall_state_.push_back({});
   external_force_.push_back({});
   reference_position_.push_back(position);
+  still_steps_.push_back(0);
+  still_force_.push_back({});
+  sleep_force_.push_back({});
+  wake_.push_back(0);
   rebuild_pending_ = true;
+  lists_dirty_ = true;
   return i;
 }
 

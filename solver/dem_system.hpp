@@ -3,6 +3,9 @@
 // spring-dashpot contacts, Coulomb friction and breakable bonds, advanced by velocity
 // Verlet (translation and rotation, J = m d^2 / 10).
 //
+// With the active set on (active_set.hpp) the loops run over compact lists of the grains
+// that move, the pairs that involve one, and the grains whose forces are gathered.
+//
 // One step: half kick and drift (skipping fixed and sleeping grains) -> neighbour rebuild
 // when any grain has moved more than half the skin -> pair forces (OpenMP over pairs) ->
 // external forces (air, when a scene has wind) -> per-grain gather of pair and wall
@@ -16,6 +19,7 @@
 #include <cstdint>
 #include <vector>
 
+#include "solver/active_set.hpp"
 #include "solver/box.hpp"
 #include "solver/contact_law.hpp"
 #include "solver/contact_parameters.hpp"
@@ -42,6 +46,7 @@ struct DemSettings {
   // Grains do not rotate (bed settling: a bonded deposit whose grains could roll about
   // single contact bonds, which carry no moment, stays rigid while it settles).
   bool freeze_rotation = false;
+  ActiveSetSettings active_set;  // resting grains sleep (active_set.hpp); off by default
 };
 
 // Forces other than contacts and gravity, added once per step after the pair forces.
@@ -119,10 +124,36 @@ class DemSystem {
   // Wall contact history (one entry per grain; flags 0 when not touching).
   std::vector<ContactState>& wall_contacts() { return wall_state_; }
 
+  // Active set (active_set.hpp). Defaults of `settings` left at 0 are resolved from the
+  // grains and the time step; enabling it does not put anyone to sleep by itself.
+  void set_active_set(const ActiveSetSettings& settings);
+  const ActiveSetSettings& active_set() const { return settings_.active_set; }
+  // Puts every free grain that touches something and is slower than sleep_speed to sleep
+  // at once, without the sleep window: for a bed that has just been settled to rest (its
+  // instantaneous forces swing with its residual vibration). Returns the count.
+  std::size_t sleep_resting_grains();
+  void wake_all();
+  std::size_t awake_count() const;  // free grains that are not asleep
+  // The same, from the active lists (O(1)); all free grains when the active set is off.
+  std::size_t awake_count_cached() const {
+    return settings_.active_set.enabled ? awake_.size() : free_count_;
+  }
+  std::int64_t wake_events() const { return wake_events_; }
+  std::int64_t sleep_events() const { return sleep_events_; }
+  // Per-grain sleep bookkeeping, for checkpoints (the asleep flag itself is in flags).
+  std::vector<Vec3>& sleep_forces() { return sleep_force_; }
+  std::vector<std::int32_t>& still_steps() { return still_steps_; }
+  std::vector<Vec3>& still_forces() { return still_force_; }
+
  private:
   void kick_and_drift();
   void compute_forces();
   void wrap_positions();
+  bool slow(std::size_t i) const;
+  bool balanced(std::size_t i, const Vec3& mean_force) const;
+  void put_to_sleep(std::size_t i);
+  void check_sleep();
+  void update_active_lists();
 
   Particles particles_;
   DemSettings settings_;
@@ -142,6 +173,19 @@ class DemSystem {
   double max_displacement2_ = 0.0;
   double max_overlap_ratio_ = 0.0;
   bool rebuild_pending_ = true;
+  // Active set: grains that move, pairs with at least one of them, and the grains whose
+  // forces are gathered (movers and their sleeping neighbours). Indices in ascending order.
+  std::vector<std::uint32_t> awake_;
+  std::vector<std::uint32_t> active_pairs_;
+  std::vector<std::uint32_t> gather_;
+  std::vector<std::int32_t> still_steps_;
+  std::vector<Vec3> still_force_;  // sum of the net force over the current still window
+  std::vector<Vec3> sleep_force_;
+  std::vector<std::uint8_t> wake_;
+  std::int64_t wake_events_ = 0;
+  std::int64_t sleep_events_ = 0;
+  std::size_t free_count_ = 0;
+  bool lists_dirty_ = true;
 };
 
 }  // namespace saltus::solver

@@ -87,7 +87,7 @@ std::size_t CellListBuilder::rebuild(const Particles& p, const PeriodicBox& box,
   list.state.assign(pairs, ContactState{});
   list.stiffness.resize(pairs);
   list.damping.resize(pairs);
-  list.pair_force.resize(pairs);
+  list.pair_force.assign(pairs, PairForce{});
   std::size_t bonds_lost = 0;
   // Grains are only ever appended, so the old list covers the first old_n grains.
   const std::size_t old_n = previous_.offset.empty() ? 0 : std::min(n, previous_.offset.size() - 1);
@@ -107,7 +107,12 @@ std::size_t CellListBuilder::rebuild(const Particles& p, const PeriodicBox& box,
         if (previous_.state[old_k].flags & kBonded) ++bonds_lost;
         ++old_k;
       }
-      if (old_k < old_end && previous_.second[old_k] == j) list.state[k] = previous_.state[old_k++];
+      if (old_k < old_end && previous_.second[old_k] == j) {
+        // The last pair force travels too: a pair of two sleeping grains is not
+        // re-evaluated (active_set.hpp), and its force is still what its grains feel.
+        list.state[k] = previous_.state[old_k];
+        list.pair_force[k] = previous_.pair_force[old_k++];
+      }
     }
     for (; old_k < old_end; ++old_k) {
       if (previous_.state[old_k].flags & kBonded) ++bonds_lost;

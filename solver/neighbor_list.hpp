@@ -4,9 +4,9 @@
 //
 // Pairs are grouped by their first grain i < j (CSR, sorted by j within i); a rebuild
 // carries every pair's ContactState over from the previous list by merging the two sorted
-// lists, so tangential springs and bonds survive rebuilds. The incidence lists give each
-// grain the pairs it belongs to, which lets the force gather run in a fixed order per
-// grain: results are bit-identical for any thread count.
+// lists, so tangential springs, bonds and the last pair force survive rebuilds. The
+// incidence lists give each grain the pairs it belongs to, which lets the force gather
+// run in a fixed order per grain: results are bit-identical for any thread count.
 //
 // Not thread-safe: rebuild() from one thread between steps.
 #pragma once

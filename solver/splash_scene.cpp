@@ -43,6 +43,13 @@ class SplashRun {
     settled.particles().set_fixed(impactor_, true);  // parked until its impact starts
     settled.rebuild_neighbors();
     settled.refresh_forces();
+    if (c_.numerics.active_set) {
+      // The settled bed sleeps; the impact wakes what it reaches (active_set.hpp).
+      ActiveSetSettings active;
+      active.enabled = true;
+      settled.set_active_set(active);
+      settled.sleep_resting_grains();
+    }
     grains_ = static_cast<std::int64_t>(settled.particles().size());
     surface_ = bed_.height;
     threshold_ = surface_ + c_.material.diameter_mean;
@@ -174,8 +181,9 @@ class SplashRun {
       simulated_ += dt;
       const auto& contacts = system.contact_count();
       const double t = system.time();
+      awake_steps_ += static_cast<double>(system.awake_count_cached());
       for (std::size_t i = 0; i < p.size(); ++i) {
-        if (p.is_fixed(i)) continue;
+        if (p.flags[i] & (kFixed | kAsleep)) continue;  // a sleeping grain's track is unchanged
         const bool touching = contacts[i] > 0;
         GrainTrack& g = track[i];
         if (g.in_contact && !touching) {
@@ -226,6 +234,7 @@ class SplashRun {
     result.bonds_broken_tension = after.broken_tension - bonds_before.broken_tension;
     result.bonds_broken_shear = after.broken_shear - bonds_before.broken_shear;
     total_steps_ += s;
+    wake_events_ += system.wake_events();
     return result;
   }
 
@@ -324,6 +333,11 @@ class SplashRun {
                 {"seconds", bed_seconds},
                 {"shared_by_realizations", true}};
     s["simulated_time"] = simulated_;
+    s["active_set"] = {
+        {"enabled", c_.numerics.active_set},
+        {"awake_fraction",
+         total_steps_ > 0 ? awake_steps_ / (static_cast<double>(total_steps_) * grains_) : 1.0},
+        {"wake_events", wake_events_}};
     s["splash_criterion"] = "bottom of the grain reaches h + <d>";
     add_bed_cache_summary(s, bed_);
     return s;
@@ -337,6 +351,8 @@ class SplashRun {
   double surface_ = 0.0, threshold_ = 0.0;
   std::int64_t global_step_ = 0, total_steps_ = 0;
   double simulated_ = 0.0;
+  double awake_steps_ = 0.0;  // sum over steps of the grains that moved
+  std::int64_t wake_events_ = 0;
 };
 
 }  // namespace

@@ -154,7 +154,7 @@ std::uint64_t state_hash(const Particles& p) {
   return h;
 }
 
-std::uint64_t run_dense(int threads) {
+std::uint64_t run_dense(int threads, bool active_set = false) {
   const double d = 200e-6;
   const PeriodicBox box{12 * d, 12 * d, true};
   static const Particles initial = random_grains(1200, box, 10 * d, 21, d, 0.0);
@@ -164,8 +164,22 @@ std::uint64_t run_dense(int threads) {
   for (auto& v : p.velocity) v = {normal(rng), normal(rng), normal(rng)};
   DemSystem system(std::move(p), dense_settings(box, threads));
   system.install_bonds(0.0);
+  if (active_set) {
+    // Thresholds at the speeds of this cloud, so that grains fall asleep and wake often.
+    ActiveSetSettings a;
+    a.enabled = true;
+    a.sleep_speed = 0.3;
+    a.rest_force = 1e9;
+    a.sleep_steps = 20;
+    a.check_interval = 5;
+    system.set_active_set(a);
+  }
   system.run(2000);
   EXPECT_GT(system.neighbor_rebuilds(), 1);
+  if (active_set) {
+    EXPECT_GT(system.sleep_events(), 100);
+    EXPECT_GT(system.wake_events(), 10);
+  }
   return state_hash(system.particles());
 }
 
@@ -173,6 +187,13 @@ TEST(DemSystem, DeterminismHashIsIdenticalAcrossRunsAndThreadCounts) {
   const std::uint64_t one = run_dense(1);
   EXPECT_EQ(one, run_dense(1));
   EXPECT_EQ(one, run_dense(2));
+}
+
+TEST(DemSystem, DeterminismHashWithTheActiveSetIsIdenticalAcrossRunsAndThreadCounts) {
+  const std::uint64_t one = run_dense(1, true);
+  EXPECT_EQ(one, run_dense(1, true));
+  EXPECT_EQ(one, run_dense(2, true));
+  EXPECT_NE(one, run_dense(1, false));  // the active set did change the run
 }
 
 }  // namespace

@@ -1,0 +1,41 @@
+// Active set (issue #7): grains at rest sleep. A sleeping grain is not integrated, and a
+// pair of two grains that are each asleep or fixed is not evaluated: its last force and
+// history stay as they were, which is exact while neither grain moves.
+//
+// A free grain falls asleep when, for `sleep_steps` consecutive steps (checked every
+// `check_interval` steps), it touches something, its speed and its rim speed R|w| stay
+// below `sleep_speed`, and its net force (contacts + gravity + external) averaged over
+// those checks is below `rest_force` x m g. The average matters: in a settled bed a grain
+// vibrating at 1e-4 m/s against k_n ~ 1e3 N/m feels contact forces that swing by several
+// m g, while its mean force balances its weight. A grain at the apex of a hop is slow for
+// a moment but touches nothing and is not in equilibrium, so it stays awake. Falling
+// asleep zeroes its velocity and records its net force.
+//
+// A sleeping grain wakes when
+//   * an awake neighbour touches it with a contact-point speed above `wake_speed`,
+//   * its net force (recomputed every step while any neighbour is awake) differs from the
+//     one it fell asleep with by more than `wake_force` x m g. Contacts are stiff: a
+//     neighbour vibrating at 2e-3 m/s swings the force by ~100 m g without moving
+//     anything, while the force chain of a 3 m/s impact carries ~1e5 m g,
+//   * one of its bonds breaks.
+// Waking is decided in the fixed-order gather and applied serially, so results stay
+// bit-identical whatever the thread count.
+//
+// The error this makes is the response of sleeping grains to forces below the wake
+// threshold; bench/speed_error_report measures it against the same run with the active
+// set off.
+#pragma once
+
+namespace saltus::solver {
+
+struct ActiveSetSettings {
+  bool enabled = false;
+  double sleep_speed = 0.0;  // m/s; <= 0: 0.05 sqrt(g <d>) (such a grain rises < 2e-3 <d>)
+  double wake_speed = 0.0;   // m/s; <= 0: 10 x sleep_speed
+  double rest_force = 0.5;   // x m g: largest mean net force of a grain that may fall asleep
+  double wake_force = 1e3;   // x m g: net-force change that wakes a sleeping grain
+  int sleep_steps = 0;       // <= 0: 10 contact durations of the mean pair
+  int check_interval = 10;   // steps between sleep checks
+};
+
+}  // namespace saltus::solver

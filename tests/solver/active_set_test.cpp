@@ -1,0 +1,152 @@
+// Active set (active_set.hpp): a settled bed sleeps and stays put, an impact wakes what it
+// reaches and the bed falls asleep again, a bond break wakes both grains, and the impact
+// itself is the one the full solver computes.
+#include <algorithm>
+#include <cmath>
+
+#include <gtest/gtest.h>
+
+#include "solver/bed_scene.hpp"
+#include "solver/dem_system.hpp"
+
+namespace saltus::solver {
+namespace {
+
+JobConfig small_bed(double cohesion) {
+  JobConfig c = default_job_config(Scene::kBed);
+  const double d = c.material.diameter_mean;
+  c.material.cohesion = cohesion;
+  c.bed.length = 10 * d;
+  c.bed.width = 6 * d;
+  c.bed.height = 6 * d;
+  c.seed = 5;
+  return c;
+}
+
+ActiveSetSettings on() {
+  ActiveSetSettings a;
+  a.enabled = true;
+  return a;
+}
+
+double max_displacement(const Particles& a, const Particles& b, const PeriodicBox& box) {
+  double worst = 0.0;
+  for (std::size_t i = 0; i < a.size(); ++i)
+    worst = std::max(worst, norm(box.separation(a.position[i], b.position[i])));
+  return worst;
+}
+
+// Adds a grain of the mean diameter above the middle of the bed, moving down at 30 degrees.
+std::size_t launch(DemSystem& system, const JobConfig& c, double height, double speed) {
+  const double d = c.material.diameter_mean;
+  const double theta = 30.0 * 3.14159265358979 / 180.0;
+  const std::size_t i = system.add_particle({0.3 * c.bed.length, 0.5 * c.bed.width, height + d},
+                                            0.5 * d, c.material.density, kImpactor);
+  system.particles().velocity[i] = {speed * std::cos(theta), 0.0, -speed * std::sin(theta)};
+  system.rebuild_neighbors();
+  system.refresh_forces();
+  return i;
+}
+
+TEST(ActiveSet, SettledBedSleepsAndNoGrainMovesInAHundredThousandSteps) {
+  for (const double cohesion : {0.0, 1e-6}) {
+    const JobConfig c = small_bed(cohesion);
+    SettledBed bed = build_settled_bed(c, 2);
+    DemSystem& system = *bed.system;
+    system.set_active_set(on());
+    const std::size_t asleep = system.sleep_resting_grains();
+    EXPECT_GT(asleep, system.particles().size() / 2) << "cohesion " << cohesion;
+    const Particles before = system.particles();
+    system.run(100000);
+    const double d = c.material.diameter_mean;
+    EXPECT_LT(max_displacement(before, system.particles(), system.settings().box), 1e-3 * d)
+        << "cohesion " << cohesion;
+    EXPECT_LT(system.awake_count(), system.particles().size() / 20) << "cohesion " << cohesion;
+  }
+}
+
+TEST(ActiveSet, ImpactWakesTheBedNearItAndTheBedFallsAsleepAgain) {
+  const JobConfig c = small_bed(0.0);
+  SettledBed bed = build_settled_bed(c, 2);
+  DemSystem& system = *bed.system;
+  system.set_active_set(on());
+  system.sleep_resting_grains();
+  const std::size_t awake_before = system.awake_count();
+  launch(system, c, bed.height, 1.0);
+  std::size_t most_awake = 0;
+  for (int s = 0; s < 20000; ++s) {
+    system.step();
+    most_awake = std::max(most_awake, system.awake_count_cached());
+  }
+  EXPECT_GT(system.wake_events(), 10);
+  EXPECT_GT(most_awake, awake_before + 10);
+  system.run(200000);  // 10 ms: most of the crater settles and sleeps again
+  EXPECT_LT(system.awake_count(), most_awake / 2);
+}
+
+TEST(ActiveSet, ImpactorReboundMatchesTheFullSolver) {
+  const JobConfig c = small_bed(0.0);
+  SettledBed bed = build_settled_bed(c, 2);
+  DemSystem full = *bed.system;
+  DemSystem active = *bed.system;
+  active.set_active_set(on());
+  active.sleep_resting_grains();
+  const std::size_t i = launch(full, c, bed.height, 2.0);
+  launch(active, c, bed.height, 2.0);
+  // 0.5 ms: the impactor has struck the bed and left it.
+  full.run(10000);
+  active.run(10000);
+  const Vec3 vf = full.particles().velocity[i], va = active.particles().velocity[i];
+  EXPECT_GT(vf.z, 0.0);  // it rebounds
+  EXPECT_LT(norm(va - vf), 0.02 * norm(vf));
+  EXPECT_LT(norm(active.particles().position[i] - full.particles().position[i]),
+            0.02 * c.material.diameter_mean);
+}
+
+// Pulls grain 1 away from grain 0 with a constant force.
+class Pull : public ExternalForces {
+ public:
+  explicit Pull(Vec3 force) : force_(force) {}
+  void add(const Particles&, const std::vector<std::uint16_t>&, double,
+           std::vector<Vec3>& force) override {
+    force[1] += force_;
+  }
+
+ private:
+  Vec3 force_;
+};
+
+TEST(ActiveSet, BondBreakWakesTheSleepingGrain) {
+  const double r = 1e-4;
+  Particles p;
+  p.add({1e-3, 1e-3, r}, r, 910.0);
+  p.add({1e-3 + 2 * r, 1e-3, r}, r, 910.0);
+  DemSettings s;
+  s.box = {2e-3, 2e-3, true};
+  s.stiffness.youngs_modulus = 1e7;
+  s.cohesion = 1e-6;
+  s.time_step = 5e-8;
+  s.friction = 0.5;
+  DemSystem system(std::move(p), s);
+  system.install_bonds();
+  system.refresh_forces();
+  ActiveSetSettings a = on();
+  a.wake_speed = 1e9;  // only the bond break may wake grain 0
+  a.wake_force = 1e9;
+  system.set_active_set(a);
+  system.sleep_resting_grains();
+  ASSERT_EQ(system.awake_count(), 0u);
+  // Wake grain 1 alone by hand: the pull acts on it, grain 0 sleeps on the wall.
+  system.particles().flags[1] = 0;
+  system.set_active_set(a);
+  Pull pull({2e-6, 0.0, 0.0});
+  system.set_external_forces(&pull);
+  for (int step = 0; step < 20000 && system.bonds().broken_tension == 0; ++step) system.step();
+  ASSERT_EQ(system.bonds().broken_tension, 1);
+  system.step();
+  EXPECT_FALSE(system.particles().flags[0] & kAsleep);
+  EXPECT_EQ(system.wake_events(), 1);
+}
+
+}  // namespace
+}  // namespace saltus::solver
