@@ -363,5 +363,28 @@ TEST(HardCases, UndisturbedBedWithoutActiveSetStaysBoundedButCreeps) {
   // 1.1e-4 m g <d> per grain at the end). With the active set the same bed stays put.
 }
 
+TEST(HardCases, UndisturbedBedWithActiveSetStaysPutAndDecays) {
+  const JobConfig c = small_bed(Scene::kBed, 0.0);
+  const SettledBed bed = build_settled_bed(c, 1);
+  DemSystem system = *bed.system;
+  ActiveSetSettings active;
+  active.enabled = true;
+  system.set_active_set(active);
+  const std::size_t asleep = system.sleep_resting_grains();
+  const RestRecord r = leave_alone(system, bed.mean_grain_mass, 100000);
+  RecordProperty("asleep_at_start", std::to_string(asleep));
+  RecordProperty("max_displacement_d", std::to_string(r.max_displacement));
+  RecordProperty("max_kinetic_per_grain_mgd", std::to_string(r.max_kinetic_per_grain));
+  RecordProperty("final_kinetic_per_grain_mgd", std::to_string(r.final_kinetic_per_grain));
+  // The target: no grain moves more than 1e-3 <d> over 1e5 steps, and the kinetic
+  // energy is bounded and ends no higher than it peaked.
+  EXPECT_GT(asleep, 0u);
+  EXPECT_LT(r.max_displacement, 1e-3);
+  EXPECT_LT(r.max_kinetic_per_grain, 1e-6);
+  EXPECT_LE(r.final_kinetic_per_grain, r.max_kinetic_per_grain);
+  EXPECT_LT(r.max_overlap_ratio, 1e-3);
+}
+
+
 }  // namespace
 }  // namespace saltus::solver
