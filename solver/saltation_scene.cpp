@@ -86,10 +86,33 @@ void resume_dem(DemSystem& dem, const SolverState& state) {
   list.pair_force = from.pair_force;
   dem.particles() = saved.particles();
   dem.wall_contacts() = saved.wall_contacts();
+  // Active-set bookkeeping (the asleep flags travel with the grains).
+  const auto still_it = state.integers.find(std::string(kDemPrefix) + "still_steps");
+  const auto sleep_it = state.reals.find(std::string(kDemPrefix) + "sleep_force");
+  if (still_it == state.integers.end() || sleep_it == state.reals.end()) {
+    if (dem.active_set().enabled)
+      throw std::invalid_argument("saltation checkpoint: no active-set state (saved without it)");
+    return;
+  }
+  const auto& still = still_it->second;
+  const auto& sleep = sleep_it->second;
+  if (still.size() != dem.still_steps().size() || sleep.size() != 3 * still.size())
+    throw std::invalid_argument("saltation checkpoint: active-set arrays of the wrong size");
+  for (std::size_t i = 0; i < still.size(); ++i) {
+    dem.still_steps()[i] = static_cast<std::int32_t>(still[i]);
+    dem.sleep_forces()[i] = {sleep[3 * i], sleep[3 * i + 1], sleep[3 * i + 2]};
+  }
+  dem.set_active_set(dem.active_set());  // recompute the active lists from the flags
 }
 
 void save_dem_checkpoint(const DemSystem& dem, SolverState& state) {
   save_dem_state(dem, state, kDemPrefix);
+  DemSystem& d = const_cast<DemSystem&>(dem);  // the accessors below have no const overload
+  auto& still = state.integers[std::string(kDemPrefix) + "still_steps"];
+  still.assign(d.still_steps().begin(), d.still_steps().end());
+  auto& sleep = state.reals[std::string(kDemPrefix) + "sleep_force"];
+  sleep.clear();
+  for (const Vec3& f : d.sleep_forces()) sleep.insert(sleep.end(), {f.x, f.y, f.z});
 }
 
 }  // namespace
