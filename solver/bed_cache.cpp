@@ -21,8 +21,8 @@ constexpr const char* kDem = "dem/";
 
 BedCacheKey bed_cache_key(const JobConfig& config) {
   nlohmann::json fields = to_json(config);
-  for (const char* scene_only :
-       {"scene", "name", "impactor", "collision", "realizations", "wind", "bed_model", "output"})
+  for (const char* scene_only : {"scene", "name", "impactor", "collision", "realizations", "wind",
+                                 "bed_model", "calibration", "splash_function", "output"})
     fields.erase(scene_only);
   nlohmann::json& numerics = fields["numerics"];
   for (const char* scene_only : {"time_step", "contact_steps", "duration", "output_interval",

@@ -3,8 +3,9 @@
 // reference bed). A bed is looked up by a content key: the SHA-256 of a canonical JSON of
 // everything build_settled_bed's result depends on, namely
 //   - the whole config (to_json) except the fields that only the scene after the bed reads:
-//     scene, name, impactor, collision, realizations, wind, bed_model, output, and the
-//     numerics duration, output/wind/checkpoint intervals and threads;
+//     scene, name, impactor, collision, realizations, wind, bed_model, calibration,
+//     splash_function, output, and the numerics duration, output/wind/checkpoint intervals
+//     and threads;
 //   - the time step the bed is settled with, resolved (numerics.time_step or
 //     t_c,min / contact_steps, which depends on the scene through the impactor's diameter);
 //   - kBedRecipeVersion.

@@ -170,6 +170,11 @@ TEST(BedCacheKey, IgnoresWhatOnlyTheSceneAfterTheBedReads) {
       {"collision.speed", [](JobConfig& c) { c.collision.speed = 2.0; }},
       {"wind.shear_velocity", [](JobConfig& c) { c.wind.shear_velocity = 0.4; }},
       {"bed_model", [](JobConfig& c) { c.bed_model = BedModel::kSplashFunction; }},
+      {"calibration.speeds",
+       [](JobConfig& c) {
+         c.calibration.speeds = {1.0, 2.0};
+       }},
+      {"scene splash_calibration", [](JobConfig& c) { c.scene = Scene::kSplashCalibration; }},
       {"numerics.duration", [](JobConfig& c) { c.numerics.duration = 1.0; }},
       {"numerics.output_interval", [](JobConfig& c) { c.numerics.output_interval = 5e-4; }},
       {"numerics.wind_interval", [](JobConfig& c) { c.numerics.wind_interval = 5e-4; }},
