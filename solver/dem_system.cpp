@@ -179,6 +179,8 @@ void DemSystem::compute_forces() {
   const std::uint32_t* active_pairs = active_pairs_.data();
   const std::uint32_t* gather = gather_.data();
   std::uint8_t* wake = wake_.data();
+  const std::uint8_t* flags = p.flags.data();
+  const double wake_speed = settings_.active_set.wake_speed;
   const int threads = settings_.threads > 0 ? settings_.threads : omp_get_max_threads();
   const ContactLaw law = law_;
   const Vec3* x = p.position.data();
@@ -226,6 +228,17 @@ void DemSystem::compute_forces() {
     Vec3 f;
     const BondBreak broken =
         law.force(normal, overlap, contact_velocity, L.stiffness[k], L.damping[k], state, f);
+    if (compact && (state.flags & kTouching)) {
+      // A sleeper touched by a fast mover wakes. Decided here, where no velocity is being
+      // written (the gather kicks grains while others read them).
+      const bool asleep_i = flags[i] & kAsleep, asleep_j = flags[j] & kAsleep;
+      if (asleep_i != asleep_j) {
+        const std::uint32_t mover = asleep_i ? j : i, sleeper = asleep_i ? i : j;
+        if (!(flags[mover] & kFixed) &&
+            norm(v[mover]) + r[mover] * norm(w[mover]) > wake_speed)
+          std::atomic_ref<std::uint8_t>(wake[sleeper]).store(1, std::memory_order_relaxed);
+      }
+    }
     if (broken != BondBreak::kNone) {
       broken_tension += broken == BondBreak::kTension;
       broken_shear += broken == BondBreak::kShear;
@@ -250,7 +263,6 @@ void DemSystem::compute_forces() {
   const bool wall = settings_.box.wall_at_bottom;
   const bool has_external = external_ != nullptr;
   const bool freeze = settings_.freeze_rotation;
-  const double wake_speed = settings_.active_set.wake_speed;
   const double wake_force = settings_.active_set.wake_force;
   std::ptrdiff_t first_bad = n;
   Vec3* f_out = p.force.data();
@@ -258,7 +270,6 @@ void DemSystem::compute_forces() {
   Vec3* v_out = p.velocity.data();
   Vec3* w_out = p.angular_velocity.data();
   const double* mass = p.mass.data();
-  const std::uint8_t* flags = p.flags.data();
   const Vec3* sleep_force = sleep_force_.data();
 
 #pragma omp parallel for schedule(static) reduction(min : first_bad) \
@@ -266,7 +277,6 @@ void DemSystem::compute_forces() {
   for (std::ptrdiff_t m = 0; m < gathered; ++m) {
     const std::ptrdiff_t i = compact ? static_cast<std::ptrdiff_t>(gather[m]) : m;
     const bool asleep = (flags[i] & kAsleep) != 0;
-    bool touched_by_mover = false;
     Vec3 f, t;
     std::uint16_t contacts = 0;
     for (std::uint32_t e = L.incident_offset[i]; e < L.incident_offset[i + 1]; ++e) {
@@ -281,12 +291,6 @@ void DemSystem::compute_forces() {
       } else {
         f -= pf.force_on_second;
         t += pf.torque_first;
-      }
-      if (asleep) {
-        const std::uint32_t other = (code & 1u) ? L.first[k] : L.second[k];
-        if (!(flags[other] & (kAsleep | kFixed)) &&
-            norm(v[other]) + r[other] * norm(w[other]) > wake_speed)
-          touched_by_mover = true;
       }
     }
     if (wall) {
@@ -316,7 +320,7 @@ void DemSystem::compute_forces() {
     t_out[i] = t;
     if (asleep) {
       const double limit = wake_force * mass[i] * g;
-      if (touched_by_mover || norm2(f - sleep_force[i]) > limit * limit) wake[i] = 1;
+      if (norm2(f - sleep_force[i]) > limit * limit) wake[i] = 1;
       continue;
     }
     if (flags[i] & kFixed) continue;

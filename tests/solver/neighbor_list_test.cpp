@@ -169,6 +169,7 @@ std::uint64_t run_dense(int threads, bool active_set = false) {
     ActiveSetSettings a;
     a.enabled = true;
     a.sleep_speed = 0.3;
+    a.wake_speed = 0.6;  // many sleepers are woken by a fast neighbour's contact
     a.rest_force = 1e9;
     a.sleep_steps = 20;
     a.check_interval = 5;
