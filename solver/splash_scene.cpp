@@ -52,6 +52,10 @@ class SplashRun {
     }
     grains_ = static_cast<std::int64_t>(settled.particles().size());
     surface_ = bed_.height;
+    top_ = surface_;
+    for (std::size_t i = 0; i < settled.particles().size(); ++i)
+      if (i != impactor_)
+        top_ = std::max(top_, settled.particles().position[i].z + settled.particles().radius[i]);
     threshold_ = surface_ + c_.material.diameter_mean;
 
     if (context_.sink)
@@ -152,7 +156,8 @@ class SplashRun {
     const double ri = 0.5 * c_.impactor.diameter;
     // Aim at a random point of the surface; start with the impactor's bottom d_i above it.
     const Vec3 target = draw_impact_point(rng);
-    const double rise = c_.impactor.diameter + ri;
+    // Grains stand up to 2 <d> above h: start clear of the highest top, on the same line.
+    const double rise = std::max(c_.impactor.diameter + ri, top_ + ri + 0.1 * ri - surface_);
     const Vec3 start{target.x - rise / std::tan(theta), target.y, surface_ + rise};
     p.set_fixed(impactor_, false);
     p.position[impactor_] = start;
@@ -349,6 +354,7 @@ class SplashRun {
   std::size_t impactor_ = 0;
   std::int64_t grains_ = 0;
   double surface_ = 0.0, threshold_ = 0.0;
+  double top_ = 0.0;  // highest grain top of the settled bed (m)
   std::int64_t global_step_ = 0, total_steps_ = 0;
   double simulated_ = 0.0;
   double awake_steps_ = 0.0;  // sum over steps of the grains that moved
