@@ -1,5 +1,6 @@
 #include "solver/saltation_scene.hpp"
 
+#include <algorithm>
 #include <chrono>
 #include <cmath>
 #include <numbers>
@@ -96,11 +97,17 @@ void resume_dem(DemSystem& dem, const SolverState& state) {
   }
   const auto& still = still_it->second;
   const auto& sleep = sleep_it->second;
-  if (still.size() != dem.still_steps().size() || sleep.size() != 3 * still.size())
+  const auto window_it = state.reals.find(std::string(kDemPrefix) + "still_force");
+  if (window_it == state.reals.end())
+    throw std::invalid_argument("saltation checkpoint: no active-set still-window forces");
+  const auto& window = window_it->second;
+  if (still.size() != dem.still_steps().size() || sleep.size() != 3 * still.size() ||
+      window.size() != sleep.size())
     throw std::invalid_argument("saltation checkpoint: active-set arrays of the wrong size");
   for (std::size_t i = 0; i < still.size(); ++i) {
     dem.still_steps()[i] = static_cast<std::int32_t>(still[i]);
     dem.sleep_forces()[i] = {sleep[3 * i], sleep[3 * i + 1], sleep[3 * i + 2]};
+    dem.still_forces()[i] = {window[3 * i], window[3 * i + 1], window[3 * i + 2]};
   }
   dem.set_active_set(dem.active_set());  // recompute the active lists from the flags
 }
@@ -113,6 +120,9 @@ void save_dem_checkpoint(const DemSystem& dem, SolverState& state) {
   auto& sleep = state.reals[std::string(kDemPrefix) + "sleep_force"];
   sleep.clear();
   for (const Vec3& f : d.sleep_forces()) sleep.insert(sleep.end(), {f.x, f.y, f.z});
+  auto& window = state.reals[std::string(kDemPrefix) + "still_force"];
+  window.clear();
+  for (const Vec3& f : d.still_forces()) window.insert(window.end(), {f.x, f.y, f.z});
 }
 
 }  // namespace
@@ -130,19 +140,34 @@ nlohmann::json run_saltation_scene(const JobConfig& c, RunContext& context) {
   const double area = c.bed.length * c.bed.width;
   const double d = c.material.diameter_mean;
 
-  // The trigger: one grain of the impactor config striking the bed at x = 0.
+  // The trigger: one grain of the impactor config striking the bed at x = 0, started clear
+  // of the highest grain top (grains stand up to 2 <d> above the surface h, so a start at
+  // a fixed height over h could overlap one).
   const double theta = c.impactor.angle_deg * std::numbers::pi / 180.0;
-  const std::size_t trigger =
-      dem.add_particle({0.0, 0.5 * c.bed.width, bed.height + 1.5 * c.impactor.diameter},
-                       0.5 * c.impactor.diameter, c.material.density, 0);
+  double top = bed.height;
+  for (std::size_t i = 0; i < dem.particles().size(); ++i)
+    top = std::max(top, dem.particles().position[i].z + dem.particles().radius[i]);
+  const std::size_t trigger = dem.add_particle(
+      {0.0, 0.5 * c.bed.width, std::max(bed.height + 1.5 * c.impactor.diameter, top + c.impactor.diameter)},
+      0.5 * c.impactor.diameter, c.material.density, 0);
   dem.particles().velocity[trigger] = {c.impactor.speed * std::cos(theta), 0.0,
                                        -c.impactor.speed * std::sin(theta)};
   dem.rebuild_neighbors();
   dem.refresh_forces();
+  if (c.numerics.active_set) {  // the resting bed sleeps until transport reaches it
+    ActiveSetSettings active;
+    active.enabled = true;
+    dem.set_active_set(active);
+    dem.sleep_resting_grains();
+  }
 
   AirModelOptions options;
   options.initial_bed_height = bed.height;
   options.threads = context.threads;
+  // tau_p relaxed over 5 ms as in the splash-function bed: the lagged explicit coupling has a
+  // loop gain ~ N / (L_x L_y) (air_model.hpp) above 1 in small boxes, where the profile then
+  // oscillates, grains outrun the wind and the run stops on the overlap guard at ~7 ms.
+  options.stress_relaxation_time = 5e-3;
   AirModel air(c, c.bed.length, c.bed.width, c.seed, options);
   AirExternalForces air_forces(air, dem);
 
@@ -150,7 +175,12 @@ nlohmann::json run_saltation_scene(const JobConfig& c, RunContext& context) {
   // state, the air and the recorded series come from the checkpoint.
   SaltationSeries series;
   std::int64_t first_step = 1;
-  BondCounts bond_offset;  // cumulative breaks at the checkpoint minus those of the rebuilt bed
+  // Breaks are counted from the start of the wind: a freshly settled bed carries those of
+  // its settling, a bed from the cache none. On resume: the checkpoint's count minus those
+  // of the rebuilt bed.
+  BondCounts bond_offset;
+  bond_offset.broken_tension = -dem.bonds().broken_tension;
+  bond_offset.broken_shear = -dem.bonds().broken_shear;
   if (context.resume && context.checkpoints) {
     if (auto state = context.checkpoints->load()) {
       if (state->header.value("scene", std::string()) != "saltation")

@@ -46,12 +46,13 @@ int run_saltus(const std::string& config, const fs::path& out, bool resume, std:
 }
 
 // A small cohesive bed (20 x 10 x 4 <d>) so that bonds break and their history matters;
-// checkpoints every 0.5 ms of 1.5 ms.
+// checkpoints every 1 ms of 4 ms (the active set makes this box fast: a shorter run could
+// end before the stop request of the SIGTERM test arrives).
 const char* const kConfig =
     R"({"scene": "saltation", "seed": 11, "material": {"cohesion": 1e-6},
         "bed": {"length": 4.0e-3, "width": 2.0e-3, "height": 0.8e-3},
-        "numerics": {"duration": 0.0015, "output_interval": 1.0e-4,
-                     "checkpoint_interval": 5.0e-4, "threads": 2},
+        "numerics": {"duration": 0.004, "output_interval": 1.0e-4,
+                     "checkpoint_interval": 1.0e-3, "threads": 2},
         "output": {"snapshots": false}})";
 
 TEST(SaltationResume, KilledWithSigkillResumesToTheSameSummary) {
@@ -126,7 +127,7 @@ TEST(SaltationResume, KilledWithSigkillResumesToTheSameSummary) {
 // from it to the uninterrupted summary. No periodic checkpoints here: the stop makes the only one.
 TEST(SaltationResume, StoppedWithSigtermResumesToTheSameSummary) {
   std::string config = kConfig;
-  const std::string periodic = R"("checkpoint_interval": 5.0e-4, )";
+  const std::string periodic = R"("checkpoint_interval": 1.0e-3, )";
   config.erase(config.find(periodic), periodic.size());
   const fs::path whole = scratch("whole_term");
   std::string log;
