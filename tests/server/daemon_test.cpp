@@ -37,7 +37,7 @@ TEST(Service, HealthReadinessMetricsAndDocuments) {
   auto scenes = s.client->Get("/v1/scenes");
   ASSERT_TRUE(scenes);
   const auto scenes_json = json::parse(scenes->body);
-  EXPECT_EQ(scenes_json["scenes"].size(), 5u);
+  EXPECT_EQ(scenes_json["scenes"].size(), 6u);  // the contract's five and splash_calibration
   EXPECT_MATCHES_OPENAPI("SceneList", scenes_json);
   auto limits = s.client->Get("/v1/limits");
   ASSERT_TRUE(limits);

@@ -134,6 +134,12 @@ inline json openapi_to_draft7(const json& s) {
   json out = json::object();
   for (const auto& [k, v] : s.items()) {
     if (k == "nullable" || k == "exclusiveMinimum" || k == "example" || k == "format") continue;
+    if (k == "properties" && v.is_object()) {  // property names are not keywords
+      json props = json::object();
+      for (const auto& [name, schema] : v.items()) props[name] = openapi_to_draft7(schema);
+      out[k] = props;
+      continue;
+    }
     out[k] = openapi_to_draft7(v);
   }
   if (s.value("nullable", false)) {
