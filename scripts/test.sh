@@ -2,6 +2,7 @@
 # Configures (warnings are errors), builds and runs the test suite with CTest.
 #   bash scripts/test.sh                 default suite (excludes label "validation")
 #   SALTUS_VALIDATION=1 bash scripts/test.sh   also the long physics validation runs
+#   SALTUS_VALIDATION_GATE=0 ...               report a validation failure without failing
 # Installs missing packages first (scripts/setup.sh, idempotent) unless SALTUS_SKIP_SETUP=1.
 set -euo pipefail
 root="$(cd "$(dirname "${BASH_SOURCE[0]}")/.." && pwd)"
@@ -16,6 +17,9 @@ cmake --build "$build" -j "$jobs"
 cd "$build"
 ctest --output-on-failure -j "$jobs" -LE validation --timeout 600
 if [ "${SALTUS_VALIDATION:-0}" = "1" ] && ctest -N -L validation | grep -q "Total Tests: [1-9]"; then
-  ctest --output-on-failure -j "$jobs" -L validation --timeout 1800
+  if ! ctest --output-on-failure -j "$jobs" -L validation --timeout 1800; then
+    if [ "${SALTUS_VALIDATION_GATE:-1}" = "1" ]; then exit 1; fi
+    echo "scripts/test.sh: VALIDATION FAILED (reported, not gating: SALTUS_VALIDATION_GATE=0)"
+  fi
 fi
 echo "scripts/test.sh: passed in $(( $(date +%s) - start )) s"
