@@ -141,6 +141,85 @@ void AirModel::update_wind(double time, const Particles& particles,
   ++wind_updates_;
 }
 
+// Drag + lift on airborne grain i over `time_step` [§4, §6]; updates its u_z (when
+// advancing), drag_x_ and cell_.
+Vec3 AirModel::grain_force(const Particles& particles, std::size_t i, double time_step,
+                           std::uint64_t counter, bool advance) {
+  const Vec3 v = particles.velocity[i];
+  const double radius = particles.radius[i];
+  const double height = particles.position[i].z - bed_height_;  // ζ of the centre
+  const WindProfile::Lookup centre = profile_.lookup(height);
+
+  double uz = 0.0;
+  if (!advance) {
+    uz = was_airborne_[i] ? vertical_velocity_[i] : 0.0;
+  } else if (turbulence_on_) {
+    if (!was_airborne_[i]) {
+      uz = turbulence_.draw(i, counter);  // fresh u_z ~ N(0, σ_w²) on lift-off [§6.4]
+    } else {
+      uz = vertical_velocity_[i];
+      const double slip = norm(Vec3{centre.velocity, 0.0, uz} - v);
+      const double time_scale =
+          turbulence_.particle_time(turbulence_.lagrangian_time(height, radius), slip);
+      uz = turbulence_.step(uz, time_scale, time_step, i, counter);
+    }
+  }
+  if (advance) {
+    vertical_velocity_[i] = uz;
+    was_airborne_[i] = 1;
+  }
+
+  const DragGrain& grain = drag_grain_[i];
+  const Vec3 air_velocity{centre.velocity, 0.0, uz};
+  const StepDrag step_drag = drag_over_step(grain, particles.mass[i], air_velocity, v, time_step);
+  const Vec3& drag = step_drag.force;
+  const double lift =
+      lift_force(grain, step_drag.slip_speed, step_drag.drag_per_slip,
+                 profile_.velocity_at(height + radius), profile_.velocity_at(height - radius),
+                 v.x);  // [§4.3]
+  drag_x_[i] = drag.x;
+  cell_[i] = centre.cell;
+  return {drag.x, drag.y, drag.z + lift};
+}
+
+double AirModel::free_flight_limit(const Particles& particles, std::size_t i) const {
+  if (!initialized_ || i >= drag_grain_.size()) return 0.0;
+  const double height = particles.position[i].z - bed_height_;
+  if (height - particles.radius[i] <= 0.0) return 0.0;  // not airborne: no flight
+  const Vec3 air{profile_.velocity_at(height), 0.0, vertical_velocity_[i]};
+  double limit = 0.1 * drag_response_time(drag_grain_[i], particles.mass[i],
+                                          norm(air - particles.velocity[i]));
+  if (turbulence_on_)
+    limit = std::min(limit, 0.1 * turbulence_.lagrangian_time(height, particles.radius[i]));
+  return limit;
+}
+
+void AirModel::add_free_flight_forces(const Particles& particles,
+                                      const std::vector<std::uint32_t>& grains,
+                                      const std::vector<double>& steps, std::vector<Vec3>& force) {
+  assert(initialized_ && grains.size() == steps.size() && force.size() == grains.size());
+  resize_for(particles);
+  // Draws keyed apart from the per-step ones: a grain lands at most once per step.
+  const std::uint64_t counter = step_counter_ | (1ull << 63);
+  for (std::size_t k = 0; k < grains.size(); ++k) {
+    const std::size_t i = grains[k];
+    const bool airborne = !particles.is_fixed(i) &&
+                          particles.position[i].z - particles.radius[i] > bed_height_;
+    if (!airborne) {
+      vertical_velocity_[i] = 0.0;
+      was_airborne_[i] = 0;
+      drag_x_[i] = 0.0;
+      cell_[i] = kNoCell;
+      continue;
+    }
+    force[k] += grain_force(particles, i, steps[k], counter, true);
+    // Its drag over the whole flight enters τ_p and the momentum budget now.
+    const double dp = drag_x_[i] * steps[k];
+    impulse_bins_[static_cast<std::size_t>(cell_[i] + 1)] += dp;
+    grain_impulse_ += dp;
+  }
+}
+
 void AirModel::classify_airborne(const Particles& particles,
                                  const std::vector<std::uint16_t>& contact_count,
                                  std::vector<std::uint8_t>& airborne) const {
@@ -148,7 +227,7 @@ void AirModel::classify_airborne(const Particles& particles,
   airborne.resize(n);
   const double h = bed_height_;
   for (std::size_t i = 0; i < n; ++i) {
-    const bool free = (particles.flags[i] & (kFixed | kAsleep)) == 0;
+    const bool free = (particles.flags[i] & (kFixed | kAsleep)) == 0;  // flyers are airborne
     const bool touching = i < contact_count.size() && contact_count[i] > 0;
     airborne[i] = free && !touching && particles.position[i].z - particles.radius[i] > h ? 1 : 0;
   }
@@ -169,15 +248,11 @@ void AirModel::add_forces(const Particles& particles, const std::vector<std::uin
   if (advance) ++step_counter_;
   const std::uint64_t counter = step_counter_;
   const auto n = static_cast<std::int64_t>(particles.size());
-  const double h = bed_height_;
-  const bool turbulent = turbulence_on_;
-  const WindProfile& profile = profile_;
-  const LagrangianTurbulence& turbulence = turbulence_;
-
   const int threads = options_.threads > 0 ? options_.threads : omp_get_max_threads();
 #pragma omp parallel for schedule(static) if (n >= kParallelGrainThreshold) num_threads(threads)
   for (std::int64_t k = 0; k < n; ++k) {
     const auto i = static_cast<std::size_t>(k);
+    if (particles.flags[i] & kFlying) continue;  // in a free-flight step: add_free_flight_forces
     if (!airborne[i] || particles.is_fixed(i)) {
       if (was_airborne_[i]) {  // landed: in the bed u_z = 0 [§6.4]; untouched otherwise (cheap)
         vertical_velocity_[i] = 0.0;
@@ -187,50 +262,13 @@ void AirModel::add_forces(const Particles& particles, const std::vector<std::uin
       }
       continue;
     }
-    const Vec3 v = particles.velocity[i];
-    const double radius = particles.radius[i];
-    const double height = particles.position[i].z - h;  // ζ of the centre
-    const WindProfile::Lookup centre = profile.lookup(height);
-
-    double uz = 0.0;
-    if (!advance) {
-      uz = was_airborne_[i] ? vertical_velocity_[i] : 0.0;
-    } else if (turbulent) {
-      if (!was_airborne_[i]) {
-        uz = turbulence.draw(i, counter);  // fresh u_z ~ N(0, σ_w²) on lift-off [§6.4]
-      } else {
-        uz = vertical_velocity_[i];
-        const double slip = norm(Vec3{centre.velocity, 0.0, uz} - v);
-        const double time_scale =
-            turbulence.particle_time(turbulence.lagrangian_time(height, radius), slip);
-        uz = turbulence.step(uz, time_scale, time_step, i, counter);
-      }
-    }
-    if (advance) {
-      vertical_velocity_[i] = uz;
-      was_airborne_[i] = 1;
-    }
-
-    const DragGrain& grain = drag_grain_[i];
-    const Vec3 air_velocity{centre.velocity, 0.0, uz};
-    const StepDrag step_drag = drag_over_step(grain, particles.mass[i], air_velocity, v, time_step);
-    const Vec3& drag = step_drag.force;
-    const double lift =
-        lift_force(grain, step_drag.slip_speed, step_drag.drag_per_slip,
-                   profile.velocity_at(height + radius), profile.velocity_at(height - radius),
-                   v.x);  // [§4.3]
-    Vec3& f = force[i];
-    f.x += drag.x;
-    f.y += drag.y;
-    f.z += drag.z + lift;
-    drag_x_[i] = drag.x;
-    cell_[i] = centre.cell;
+    force[i] += grain_force(particles, i, time_step, counter, advance);
   }
 
   // Fixed-order reduction into the τ_p bins: independent of the thread count.
   double impulse = 0.0;
   for (std::size_t i = 0; i < particles.size(); ++i) {
-    if (!airborne[i] || cell_[i] == kNoCell) continue;
+    if (!airborne[i] || cell_[i] == kNoCell || (particles.flags[i] & kFlying)) continue;
     const double dp = drag_x_[i] * time_step;
     impulse_bins_[static_cast<std::size_t>(cell_[i] + 1)] += dp;
     impulse += dp;

@@ -103,6 +103,15 @@ class AirModel {
                          const std::vector<std::uint16_t>& contact_count,
                          std::vector<std::uint8_t>& airborne) const;
 
+  // Multirate (free_flight.hpp): the longest free-flight step of grain i the air allows (s),
+  // a tenth of its drag response time and of the Lagrangian time scale at its height; 0 if
+  // it is not airborne. add_forces skips grains in flight; their drag and lift over the
+  // flight (steps[k] seconds, with the exact drag relaxation and OU step) are added into
+  // force[k] when they land, and their impulse enters τ_p then.
+  double free_flight_limit(const Particles& particles, std::size_t i) const;
+  void add_free_flight_forces(const Particles& particles, const std::vector<std::uint32_t>& grains,
+                              const std::vector<double>& steps, std::vector<Vec3>& force);
+
   bool initialized() const { return initialized_; }
   double bed_height() const { return bed_height_; }  // h (m, absolute z)
   // u_τ,0 = sqrt(max(0, u*² − τ_p(h)/ρ_f)) [§5.5].
@@ -137,6 +146,8 @@ class AirModel {
 
  private:
   void resize_for(const Particles& particles);
+  Vec3 grain_force(const Particles& particles, std::size_t i, double time_step,
+                   std::uint64_t counter, bool advance);
   void update_wind(double time, const Particles& particles,
                    const std::vector<std::uint8_t>& airborne);
 
@@ -191,6 +202,15 @@ class AirExternalForces final : public ExternalForces {
   }
   // The last classification (1 = airborne), e.g. for the airborne_count observable.
   const std::vector<std::uint8_t>& airborne() const { return airborne_; }
+
+  bool supports_free_flight() const override { return true; }
+  double free_flight_limit(const Particles& particles, std::size_t i) const override {
+    return air_.free_flight_limit(particles, i);
+  }
+  void add_free_flight(const Particles& particles, const std::vector<std::uint32_t>& grains,
+                       const std::vector<double>& steps, std::vector<Vec3>& force) override {
+    air_.add_free_flight_forces(particles, grains, steps, force);
+  }
 
  private:
   AirModel& air_;

@@ -59,6 +59,9 @@ DemSystem::DemSystem(Particles particles, const DemSettings& settings)
   still_force_.assign(n, Vec3{});
   sleep_force_.assign(n, Vec3{});
   wake_.assign(n, 0);
+  flight_start_.assign(n, 0);
+  flight_length_.assign(n, 0);
+  flight_force_.assign(n, Vec3{});
   set_active_set(settings_.active_set);
 }
 
@@ -136,7 +139,7 @@ void DemSystem::kick_and_drift() {
     num_threads(settings_.threads > 0 ? settings_.threads : omp_get_max_threads())
   for (std::ptrdiff_t m = 0; m < n; ++m) {
     const std::ptrdiff_t i = compact ? static_cast<std::ptrdiff_t>(awake[m]) : m;
-    if (flags[i] & (kFixed | kAsleep)) continue;
+    if (flags[i] & (kFixed | kAsleep | kFlying)) continue;
     v[i] += (half * im[i]) * f[i];
     v[i].z -= half * g;
     if (!freeze) w[i] += (half * ii[i]) * t[i];
@@ -148,14 +151,19 @@ void DemSystem::kick_and_drift() {
 
 void DemSystem::step() {
   if (reference_position_.size() != particles_.size()) rebuild_neighbors();
+  if (multirate_on()) advance_flights();
   kick_and_drift();
   const double half_skin = 0.5 * settings_.skin;
-  if (rebuild_pending_ || max_displacement2_ > half_skin * half_skin) rebuild_neighbors();
+  if (rebuild_pending_ || max_displacement2_ > half_skin * half_skin) {
+    if (!flyers_.empty()) land_flyers_for_rebuild();
+    rebuild_neighbors();
+  }
   compute_forces();
   ++step_;
 }
 
 void DemSystem::refresh_forces() {
+  land_all_flyers();
   if (rebuild_pending_) rebuild_neighbors();
   // Evaluate forces at the current state with a zero time step so that no history moves.
   const double dt = law_.time_step;
@@ -323,7 +331,7 @@ void DemSystem::compute_forces() {
       if (norm2(f - sleep_force[i]) > limit * limit) wake[i] = 1;
       continue;
     }
-    if (flags[i] & kFixed) continue;
+    if (flags[i] & (kFixed | kFlying)) continue;
     v_out[i] += (half * im[i]) * f;
     v_out[i].z -= half * g;
     if (!freeze) w_out[i] += (half * ii[i]) * t;
@@ -543,6 +551,9 @@ std::size_t DemSystem::add_particle(const Vec3& position, double radius, double 
   still_force_.push_back({});
   sleep_force_.push_back({});
   wake_.push_back(0);
+  flight_start_.push_back(0);
+  flight_length_.push_back(0);
+  flight_force_.push_back({});
   rebuild_pending_ = true;
   lists_dirty_ = true;
   return i;

@@ -47,6 +47,9 @@ struct DemSettings {
   // single contact bonds, which carry no moment, stays rigid while it settles).
   bool freeze_rotation = false;
   ActiveSetSettings active_set;  // resting grains sleep (active_set.hpp); off by default
+  // Multirate (free_flight.hpp): the most contact steps one free-flight step of a grain
+  // clear of every neighbour may span; 1 = off.
+  int multirate = 1;
 };
 
 // Forces other than contacts and gravity, added once per step after the pair forces.
@@ -57,6 +60,19 @@ class ExternalForces {
   // contact_count[i] is the number of contacts grain i had at this step.
   virtual void add(const Particles& particles, const std::vector<std::uint16_t>& contact_count,
                    double time_step, std::vector<Vec3>& force) = 0;
+
+  // Multirate (free_flight.hpp). Forces that can follow grains in free flight say so, bound
+  // the flight step of grain i by their own time scales (s), and add the force on grains
+  // that flew steps[k] seconds since their last evaluation into force[k]. add() must leave
+  // grains flagged kFlying alone. Forces that do not support it turn multirate off.
+  virtual bool supports_free_flight() const { return false; }
+  virtual double free_flight_limit(const Particles& /*particles*/, std::size_t /*i*/) const {
+    return 0.0;
+  }
+  virtual void add_free_flight(const Particles& /*particles*/,
+                               const std::vector<std::uint32_t>& /*grains*/,
+                               const std::vector<double>& /*steps*/,
+                               std::vector<Vec3>& /*force*/) {}
 };
 
 struct BondCounts {
@@ -91,6 +107,11 @@ class DemSystem {
   // settles, then gives them the job's cohesion).
   void set_bond_strength(double strength) { law_.bond_strength = strength; }
   void set_freeze_rotation(bool freeze) { settings_.freeze_rotation = freeze; }
+  // Multirate (free_flight.hpp): the longest free-flight step in contact steps, 1 = off.
+  void set_multirate(int max_ratio) {
+    if (max_ratio <= 1) land_all_flyers();
+    settings_.multirate = max_ratio < 1 ? 1 : max_ratio;
+  }
   // Removes every bond (a cohesionless bed after settling).
   void clear_bonds();
   // Appends a grain (e.g. the impactor); neighbours are rebuilt at the next step and the
@@ -145,6 +166,14 @@ class DemSystem {
   std::vector<std::int32_t>& still_steps() { return still_steps_; }
   std::vector<Vec3>& still_forces() { return still_force_; }
 
+  // Multirate (free_flight.hpp). Brings every grain in free flight to the current time (a
+  // scene calls it before it reads positions and velocities for output); grains take off
+  // again at the next step. Grains in flight stand where their flight began until then.
+  void land_all_flyers();
+  std::size_t flyer_count() const { return flyers_.size(); }
+  std::int64_t flights() const { return flights_; }
+  std::int64_t flight_steps_saved() const { return flight_steps_saved_; }
+
  private:
   void kick_and_drift();
   void compute_forces();
@@ -154,6 +183,12 @@ class DemSystem {
   void put_to_sleep(std::size_t i);
   void check_sleep();
   void update_active_lists();
+  // free_flight.cpp
+  bool multirate_on() const;
+  void advance_flights();
+  void launch_flyers();
+  void land_flyers(const std::vector<std::uint32_t>& grains);
+  void land_flyers_for_rebuild();
 
   Particles particles_;
   DemSettings settings_;
@@ -186,6 +221,18 @@ class DemSystem {
   std::int64_t sleep_events_ = 0;
   std::size_t free_count_ = 0;
   bool lists_dirty_ = true;
+  // Multirate: grains in flight (ascending index), when each took off and for how many
+  // steps, and the force (external only) it took off with.
+  std::vector<std::uint32_t> flyers_;
+  std::vector<std::int64_t> flight_start_;
+  std::vector<std::int32_t> flight_length_;
+  std::vector<Vec3> flight_force_;
+  std::vector<std::uint32_t> landing_;   // scratch, no allocation once grown
+  std::vector<std::uint32_t> scratch_grains_;
+  std::vector<double> landing_time_;
+  std::vector<Vec3> landing_force_;
+  std::int64_t flights_ = 0;
+  std::int64_t flight_steps_saved_ = 0;
 };
 
 }  // namespace saltus::solver

@@ -331,6 +331,8 @@ JobConfig job_config_from_json(const json& document) {
       n.number("checkpoint_interval", c.numerics.checkpoint_interval, 0.0, kHuge);
       n.integer("threads", c.numerics.threads, 0, 1024);
       n.boolean("active_set", c.numerics.active_set);
+      n.boolean("multirate", c.numerics.multirate);
+      n.integer("multirate_max_ratio", c.numerics.multirate_max_ratio, 2, 100000);
     }
     if (const json* v = r.find("output")) {
       ObjectReader o(*v, "/output", errors);
@@ -464,7 +466,9 @@ json to_json(const JobConfig& c) {
                    {"wind_interval", n.wind_interval},
                    {"checkpoint_interval", n.checkpoint_interval},
                    {"threads", n.threads},
-                   {"active_set", n.active_set}};
+                   {"active_set", n.active_set},
+                   {"multirate", n.multirate},
+                   {"multirate_max_ratio", n.multirate_max_ratio}};
   j["output"] = {{"snapshots", c.output.snapshots},
                  {"snapshot_interval", c.output.snapshot_interval}};
   return j;

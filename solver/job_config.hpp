@@ -93,6 +93,8 @@ struct NumericsConfig {
   double checkpoint_interval = 0.0; // s of simulated time between checkpoints, 0 = none
   int threads = 0;                  // OpenMP threads, 0 = all available
   bool active_set = true;           // resting grains sleep (solver/active_set.hpp)
+  bool multirate = false;           // grains clear of all others take longer steps (free_flight.hpp)
+  int multirate_max_ratio = 100;    // the longest such step in contact steps
 };
 
 struct OutputConfig {

@@ -21,6 +21,7 @@ enum ParticleFlag : std::uint8_t {
   kFixed = 1u << 0,      // never moves (bottom layer); excluded from integration
   kImpactor = 1u << 1,   // the splash scene's projectile; never bonded
   kAsleep = 1u << 2,     // active set: at rest, not integrated (see active_set.hpp)
+  kFlying = 1u << 3,     // multirate: in a free-flight step (see free_flight.hpp)
 };
 
 struct Particles {

@@ -160,6 +160,7 @@ nlohmann::json run_saltation_scene(const JobConfig& c, RunContext& context) {
     dem.set_active_set(active);
     dem.sleep_resting_grains();
   }
+  if (c.numerics.multirate) dem.set_multirate(c.numerics.multirate_max_ratio);
 
   AirModelOptions options;
   options.initial_bed_height = bed.height;
@@ -229,6 +230,7 @@ nlohmann::json run_saltation_scene(const JobConfig& c, RunContext& context) {
           : std::int64_t{0};
   const auto save_checkpoint = [&](std::int64_t at) {
     if (context.sink) context.sink->flush();  // the file holds every row up to the checkpoint
+    dem.land_all_flyers();  // none after a rebuild step; kept for safety
     const BondCounts b = bonds_broken();
     SolverState state;
     state.header = {{"scene", "saltation"},
@@ -309,9 +311,11 @@ nlohmann::json run_saltation_scene(const JobConfig& c, RunContext& context) {
       checkpoint_due = true;
       due_since = s;
     }
-    if (context.sink && c.output.snapshots && s % snapshot_every == 0)
-      context.sink->frame(s, dem.time(), p, {});
-    if (s % output_every == 0 || s == total) record(s);
+    const bool frame = context.sink && c.output.snapshots && s % snapshot_every == 0;
+    const bool row = s % output_every == 0 || s == total;
+    if (frame || row) dem.land_all_flyers();  // multirate: everyone at the same time
+    if (frame) context.sink->frame(s, dem.time(), p, {});
+    if (row) record(s);
     if (!stopping && context.stop_requested && context.stop_requested->load() &&
         (s % output_every == 0)) {
       stopping = true;

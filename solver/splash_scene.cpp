@@ -50,6 +50,7 @@ class SplashRun {
       settled.set_active_set(active);
       settled.sleep_resting_grains();
     }
+    if (c_.numerics.multirate) settled.set_multirate(c_.numerics.multirate_max_ratio);
     grains_ = static_cast<std::int64_t>(settled.particles().size());
     surface_ = bed_.height;
     top_ = surface_;
@@ -226,8 +227,10 @@ class SplashRun {
           impactor_resolved = true;
         }
       }
-      if (context_.sink && realization == 0 && c_.output.snapshots && s % snapshot_every == 0)
-        context_.sink->frame(global_step_, simulated_, p, {});
+      const bool frame =
+          context_.sink && realization == 0 && c_.output.snapshots && s % snapshot_every == 0;
+      if (frame || s % output_every == 0) system.land_all_flyers();  // multirate
+      if (frame) context_.sink->frame(global_step_, simulated_, p, {});
       if (s % output_every == 0) {
         observe(system, result, bonds_before);
         if (impactor_resolved && quiet(system, track)) break;
