@@ -110,6 +110,7 @@ void DemSystem::rebuild_neighbors() {
   free_count_ = 0;
   for (std::size_t i = 0; i < particles_.size(); ++i) free_count_ += !particles_.is_fixed(i);
   max_displacement2_ = 0.0;
+  reanchored_.clear();
   rebuild_pending_ = false;
   lists_dirty_ = true;
   ++rebuilds_;
@@ -149,12 +150,49 @@ void DemSystem::kick_and_drift() {
   max_displacement2_ = max_d2;
 }
 
+// A grain that moved half a skin since the last rebuild but has no pair in the list (an
+// airborne grain, far from everything) does not need a rebuild of the whole list: if no
+// grain is within two skins of it now, its reference position moves to where it is. The
+// list stays valid: the others have moved less than a skin since the rebuild and a flying
+// grain stands at most a quarter skin from its true position (free_flight.hpp), so the gap
+// stays above 2 - 1 - 1/2 - 1/4 skins until one of them moves half a skin again. Any other
+// grain over the limit, or too many re-anchored grains, means a rebuild.
+bool DemSystem::try_reanchor() {
+  constexpr std::size_t kMaxReanchored = 256;
+  auto& p = particles_;
+  const auto& L = list_;
+  const std::size_t n = p.size();
+  if (L.incident_offset.size() != n + 1) return false;
+  const double half = 0.5 * settings_.skin;
+  const bool compact = settings_.active_set.enabled;
+  const std::size_t count = compact ? awake_.size() : n;
+  reanchor_candidates_.clear();
+  for (std::size_t m = 0; m < count; ++m) {
+    const std::uint32_t i = compact ? awake_[m] : static_cast<std::uint32_t>(m);
+    if (p.flags[i] & (kFixed | kAsleep | kFlying)) continue;
+    if (norm2(p.position[i] - reference_position_[i]) <= half * half) continue;
+    if (L.incident_offset[i + 1] != L.incident_offset[i] || contact_count_[i] > 0) return false;
+    reanchor_candidates_.push_back(i);
+    if (reanchor_candidates_.size() + reanchored_.size() > kMaxReanchored) return false;
+  }
+  for (const std::uint32_t i : reanchor_candidates_)
+    if (!builder_.clear_of_all(p, settings_.box, i, 4.0 * half, half, reanchored_)) return false;
+  for (const std::uint32_t i : reanchor_candidates_) {
+    p.image_x[i] += PeriodicBox::wrap(p.position[i].x, settings_.box.length);
+    p.image_y[i] += PeriodicBox::wrap(p.position[i].y, settings_.box.width);
+    reference_position_[i] = p.position[i];
+    reanchored_.push_back(i);
+    ++reanchors_;
+  }
+  return true;
+}
+
 void DemSystem::step() {
   if (reference_position_.size() != particles_.size()) rebuild_neighbors();
   if (multirate_on()) advance_flights();
   kick_and_drift();
   const double half_skin = 0.5 * settings_.skin;
-  if (rebuild_pending_ || max_displacement2_ > half_skin * half_skin) {
+  if (rebuild_pending_ || (max_displacement2_ > half_skin * half_skin && !try_reanchor())) {
     if (!flyers_.empty()) land_flyers_for_rebuild();
     rebuild_neighbors();
   }

@@ -127,6 +127,8 @@ class DemSystem {
   std::int64_t touching_pairs() const;
   double max_overlap_ratio_last_step() const { return max_overlap_ratio_; }
   std::int64_t neighbor_rebuilds() const { return rebuilds_; }
+  // Isolated grains that moved half a skin and were re-anchored instead of a rebuild.
+  std::int64_t neighbor_reanchors() const { return reanchors_; }
 
   // Normal stiffness and dashpot of a grain pair or of a grain on the wall.
   double pair_stiffness(double radius_i, double radius_j) const;
@@ -189,6 +191,7 @@ class DemSystem {
   void launch_flyers();
   void land_flyers(const std::vector<std::uint32_t>& grains);
   void land_flyers_for_rebuild();
+  bool try_reanchor();
 
   Particles particles_;
   DemSettings settings_;
@@ -231,6 +234,10 @@ class DemSystem {
   std::vector<std::uint32_t> scratch_grains_;
   std::vector<double> landing_time_;
   std::vector<Vec3> landing_force_;
+  // Isolated grains re-anchored since the last rebuild (try_reanchor), and scratch.
+  std::vector<std::uint32_t> reanchored_;
+  std::vector<std::uint32_t> reanchor_candidates_;
+  std::int64_t reanchors_ = 0;
   std::int64_t flights_ = 0;
   std::int64_t flight_steps_saved_ = 0;
 };

@@ -23,6 +23,8 @@ std::size_t CellListBuilder::rebuild(const Particles& p, const PeriodicBox& box,
   const int nz = std::max(1, static_cast<int>((z_max - z_min) / reach) + 1);
   const double cx = box.length / nx, cy = box.width / ny;
   const std::size_t cells = static_cast<std::size_t>(nx) * ny * nz;
+  nx_ = nx, ny_ = ny, nz_ = nz;
+  cell_x_ = cx, cell_y_ = cy, cell_z_ = reach, z_min_ = z_min, max_radius_ = max_radius;
 
   // Counting sort of grains into cells.
   cell_start_.assign(cells + 1, 0);
@@ -133,6 +135,42 @@ std::size_t CellListBuilder::rebuild(const Particles& p, const PeriodicBox& box,
     list.incident[scratch_[list.second[k]]++] = static_cast<std::uint32_t>(2 * k + 1);
   }
   return bonds_lost;
+}
+
+bool CellListBuilder::clear_of_all(const Particles& p, const PeriodicBox& box, std::size_t i,
+                                   double clearance, double slack,
+                                   const std::vector<std::uint32_t>& others) const {
+  const Vec3& x = p.position[i];
+  const double ri = p.radius[i];
+  auto clear = [&](std::uint32_t j) {
+    if (j == i) return true;
+    const double cutoff = ri + p.radius[j] + clearance;
+    return norm2(box.separation(x, p.position[j])) >= cutoff * cutoff;
+  };
+  for (const std::uint32_t j : others)
+    if (!clear(j)) return false;
+  if (nx_ == 0 || cell_start_.empty()) return false;
+  // Cells whose grains (at their positions of the last rebuild) can come within the cutoff.
+  const double range = ri + max_radius_ + clearance + slack;
+  const int x_lo = static_cast<int>(std::floor((x.x - range) / cell_x_));
+  const int x_hi = static_cast<int>(std::floor((x.x + range) / cell_x_));
+  const int y_lo = static_cast<int>(std::floor((x.y - range) / cell_y_));
+  const int y_hi = static_cast<int>(std::floor((x.y + range) / cell_y_));
+  const int z_lo = std::max(0, static_cast<int>(std::floor((x.z - range - z_min_) / cell_z_)));
+  const int z_hi = std::min(nz_ - 1, static_cast<int>(std::floor((x.z + range - z_min_) / cell_z_)));
+  const int x_count = std::min(nx_, x_hi - x_lo + 1), y_count = std::min(ny_, y_hi - y_lo + 1);
+  for (int z = std::min(z_lo, nz_ - 1); z <= std::max(z_hi, 0); ++z) {
+    for (int b = 0; b < y_count; ++b) {
+      const int cy = ((y_lo + b) % ny_ + ny_) % ny_;
+      for (int a = 0; a < x_count; ++a) {
+        const int cx = ((x_lo + a) % nx_ + nx_) % nx_;
+        const std::size_t cell = (static_cast<std::size_t>(z) * ny_ + cy) * nx_ + cx;
+        for (std::uint32_t k = cell_start_[cell]; k < cell_start_[cell + 1]; ++k)
+          if (!clear(cell_grains_[k])) return false;
+      }
+    }
+  }
+  return true;
 }
 
 }  // namespace saltus::solver

@@ -60,12 +60,23 @@ class CellListBuilder {
   std::size_t rebuild(const Particles& particles, const PeriodicBox& box,
                       const NeighborListSettings& settings, NeighborList& list);
 
+  // Whether grain i, at its current position, is farther than `clearance` (gap, m) from
+  // every other grain: those in the cell grid of the last rebuild, which have moved at most
+  // `slack` (m) since, and those in `others` (grains that may have moved any distance since,
+  // checked at their current positions). For re-anchoring an isolated grain without a
+  // rebuild (DemSystem::try_reanchor).
+  bool clear_of_all(const Particles& particles, const PeriodicBox& box, std::size_t i,
+                    double clearance, double slack, const std::vector<std::uint32_t>& others) const;
+
  private:
   std::vector<std::uint32_t> cell_start_;
   std::vector<std::uint32_t> cell_grains_;
   std::vector<std::uint32_t> grain_cell_;
   std::vector<std::uint32_t> scratch_;
   NeighborList previous_;
+  // The grid of the last rebuild.
+  int nx_ = 0, ny_ = 0, nz_ = 0;
+  double cell_x_ = 0.0, cell_y_ = 0.0, cell_z_ = 0.0, z_min_ = 0.0, max_radius_ = 0.0;
 };
 
 }  // namespace saltus::solver

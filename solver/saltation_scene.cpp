@@ -182,6 +182,17 @@ nlohmann::json run_saltation_scene(const JobConfig& c, RunContext& context) {
   BondCounts bond_offset;
   bond_offset.broken_tension = -dem.bonds().broken_tension;
   bond_offset.broken_shear = -dem.bonds().broken_shear;
+  // Solver counters (rebuilds, flights) since the start of the wind, across resumes.
+  struct Counters {
+    std::int64_t rebuilds = 0, reanchors = 0, flights = 0, saved = 0;
+  } counter_offset{-dem.neighbor_rebuilds(), -dem.neighbor_reanchors(), -dem.flights(),
+                   -dem.flight_steps_saved()};
+  const auto counters = [&] {
+    return Counters{dem.neighbor_rebuilds() + counter_offset.rebuilds,
+                    dem.neighbor_reanchors() + counter_offset.reanchors,
+                    dem.flights() + counter_offset.flights,
+                    dem.flight_steps_saved() + counter_offset.saved};
+  };
   if (context.resume && context.checkpoints) {
     if (auto state = context.checkpoints->load()) {
       if (state->header.value("scene", std::string()) != "saltation")
@@ -196,6 +207,11 @@ nlohmann::json run_saltation_scene(const JobConfig& c, RunContext& context) {
           state->header.at("bonds_broken_tension").get<std::int64_t>() - now.broken_tension;
       bond_offset.broken_shear =
           state->header.at("bonds_broken_shear").get<std::int64_t>() - now.broken_shear;
+      const auto& h = state->header;
+      counter_offset = {h.value("neighbor_rebuilds", std::int64_t{0}) - dem.neighbor_rebuilds(),
+                        h.value("neighbor_reanchors", std::int64_t{0}) - dem.neighbor_reanchors(),
+                        h.value("flights", std::int64_t{0}) - dem.flights(),
+                        h.value("flight_steps_saved", std::int64_t{0}) - dem.flight_steps_saved()};
     }
   }
   const auto bonds_broken = [&] {
@@ -240,6 +256,11 @@ nlohmann::json run_saltation_scene(const JobConfig& c, RunContext& context) {
                     {"bonds_broken_tension", b.broken_tension},
                     {"bonds_broken_shear", b.broken_shear},
                     {"config", to_json(c)}};
+    const Counters k = counters();
+    state.header["neighbor_rebuilds"] = k.rebuilds;
+    state.header["neighbor_reanchors"] = k.reanchors;
+    state.header["flights"] = k.flights;
+    state.header["flight_steps_saved"] = k.saved;
     save_dem_checkpoint(dem, state);
     air.save(state);
     save_series(series, state);
@@ -340,6 +361,11 @@ nlohmann::json run_saltation_scene(const JobConfig& c, RunContext& context) {
   nlohmann::json s = common_summary(total, dt, n, loop_seconds, eta);
   s.update(fitted.keys);
   s["bed_model"] = "dem";
+  const Counters k = counters();
+  s["neighbor_list"] = {{"rebuilds", k.rebuilds}, {"reanchored_grains", k.reanchors}};
+  s["multirate"] = {{"enabled", c.numerics.multirate},
+                    {"flights", k.flights},
+                    {"flight_steps_saved", k.saved}};
   const MomentumBudget m = air.momentum();
   s["momentum_budget"] = {{"air_loss_per_area", m.air_loss_per_area},
                           {"grain_gain_per_area", m.grain_gain_per_area}};

@@ -4,6 +4,7 @@
 #include <cmath>
 #include <map>
 #include <random>
+#include <set>
 #include <utility>
 
 #include <gtest/gtest.h>
@@ -108,6 +109,60 @@ TEST(FreeFlight, DenseCloudHasTheSameContactsAsSingleRate) {
   EXPECT_EQ(a.first_touch.size(), b.first_touch.size());
   // Every contact starts at the contact step: no deeper first overlap than single-rate's.
   EXPECT_LE(b.worst_first_overlap, 1.01 * a.worst_first_overlap + 1e-12);
+}
+
+// Isolated grains that moved half a skin are re-anchored instead of rebuilding the list
+// (DemSystem::try_reanchor): the list must still hold every pair that touches. Checked by
+// brute force against all pairs, with and without multirate.
+TEST(FreeFlight, ReanchoredListStillHoldsEveryTouchingPair) {
+  const double side = 16 * kD;
+  const Particles start = cloud(1500, side, 3);
+  for (const int multirate : {1, 1000}) {
+    DemSystem dem(start, cloud_settings(side, multirate, 1));
+    dem.refresh_forces();
+    const auto& p = dem.particles();
+    const PeriodicBox& box = dem.settings().box;
+    std::size_t checked = 0;
+    for (int s = 1; s <= 8000; ++s) {
+      dem.step();
+      if (s % 50) continue;
+      dem.land_all_flyers();
+      const auto& L = dem.neighbors();
+      std::set<std::pair<std::uint32_t, std::uint32_t>> listed;
+      for (std::size_t k = 0; k < L.size(); ++k) listed.insert({L.first[k], L.second[k]});
+      for (std::uint32_t i = 0; i < p.size(); ++i) {
+        for (std::uint32_t j = i + 1; j < p.size(); ++j) {
+          const double reach = p.radius[i] + p.radius[j];
+          if (norm2(box.separation(p.position[i], p.position[j])) >= reach * reach) continue;
+          ++checked;
+          ASSERT_TRUE(listed.count({i, j})) << "pair " << i << "-" << j << " at step " << s;
+        }
+      }
+    }
+    EXPECT_GT(checked, 20u);
+    EXPECT_GT(dem.neighbor_reanchors(), 200) << "multirate " << multirate;
+  }
+}
+
+// Two grains far apart, head-on at 1 m/s each, nothing else moving: they are re-anchored
+// again and again without rebuilds, and must still meet and rebound (restitution 0.9).
+TEST(FreeFlight, FarApartGrainsOnCollisionCourseStillCollide) {
+  for (const int multirate : {1, 1000}) {
+    Particles p;
+    p.add({1e-3, 2e-3, 2e-3}, kD / 2, 910.0);
+    p.add({5e-3, 2e-3, 2e-3}, kD / 2, 910.0);
+    p.add({8e-3, 6e-3, 6e-3}, kD / 2, 910.0);  // a bystander at rest
+    p.velocity[0] = {1.0, 0.0, 0.0};
+    p.velocity[1] = {-1.0, 0.0, 0.0};
+    DemSystem dem(p, cloud_settings(10e-3, multirate, 1));
+    dem.refresh_forces();
+    dem.run(50000);  // they meet after 1.9 ms = 38,000 steps
+    dem.land_all_flyers();
+    EXPECT_NEAR(dem.particles().velocity[0].x, -0.9, 0.01) << "multirate " << multirate;
+    EXPECT_NEAR(dem.particles().velocity[1].x, 0.9, 0.01) << "multirate " << multirate;
+    EXPECT_GT(dem.neighbor_reanchors(), 100);
+    EXPECT_LT(dem.neighbor_rebuilds(), 20);
+  }
 }
 
 TEST(FreeFlight, BitIdenticalForAnyThreadCount) {
