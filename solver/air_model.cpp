@@ -222,11 +222,15 @@ void AirModel::add_free_flight_forces(const Particles& particles,
 
 void AirModel::classify_airborne(const Particles& particles,
                                  const std::vector<std::uint16_t>& contact_count,
-                                 std::vector<std::uint8_t>& airborne) const {
+                                 std::vector<std::uint8_t>& airborne,
+                                 const std::vector<std::uint32_t>* moving) const {
   const std::size_t n = particles.size();
+  if (moving && airborne.size() != n) moving = nullptr;  // first call: classify everyone
   airborne.resize(n);
   const double h = bed_height_;
-  for (std::size_t i = 0; i < n; ++i) {
+  const std::size_t count = moving ? moving->size() : n;
+  for (std::size_t k = 0; k < count; ++k) {
+    const std::size_t i = moving ? (*moving)[k] : k;
     const bool free = (particles.flags[i] & (kFixed | kAsleep)) == 0;  // flyers are airborne
     const bool touching = i < contact_count.size() && contact_count[i] > 0;
     airborne[i] = free && !touching && particles.position[i].z - particles.radius[i] > h ? 1 : 0;
@@ -239,7 +243,8 @@ void AirModel::add_forces(Particles& particles, const std::vector<std::uint8_t>&
 }
 
 void AirModel::add_forces(const Particles& particles, const std::vector<std::uint8_t>& airborne,
-                          double time_step, std::vector<Vec3>& force) {
+                          double time_step, std::vector<Vec3>& force,
+                          const std::vector<std::uint32_t>* moving) {
   assert(initialized_ && airborne.size() == particles.size() && force.size() == particles.size());
   resize_for(particles);
   // Δt = 0 (DemSystem::refresh_forces after a resume or a placement) evaluates forces only:
@@ -247,11 +252,12 @@ void AirModel::add_forces(const Particles& particles, const std::vector<std::uin
   const bool advance = time_step > 0.0;
   if (advance) ++step_counter_;
   const std::uint64_t counter = step_counter_;
-  const auto n = static_cast<std::int64_t>(particles.size());
+  const auto n = static_cast<std::int64_t>(moving ? moving->size() : particles.size());
+  const std::uint32_t* subset = moving ? moving->data() : nullptr;
   const int threads = options_.threads > 0 ? options_.threads : omp_get_max_threads();
 #pragma omp parallel for schedule(static) if (n >= kParallelGrainThreshold) num_threads(threads)
   for (std::int64_t k = 0; k < n; ++k) {
-    const auto i = static_cast<std::size_t>(k);
+    const auto i = subset ? static_cast<std::size_t>(subset[k]) : static_cast<std::size_t>(k);
     if (particles.flags[i] & kFlying) continue;  // in a free-flight step: add_free_flight_forces
     if (!airborne[i] || particles.is_fixed(i)) {
       if (was_airborne_[i]) {  // landed: in the bed u_z = 0 [§6.4]; untouched otherwise (cheap)
@@ -267,7 +273,8 @@ void AirModel::add_forces(const Particles& particles, const std::vector<std::uin
 
   // Fixed-order reduction into the τ_p bins: independent of the thread count.
   double impulse = 0.0;
-  for (std::size_t i = 0; i < particles.size(); ++i) {
+  for (std::int64_t k = 0; k < n; ++k) {
+    const auto i = subset ? static_cast<std::size_t>(subset[k]) : static_cast<std::size_t>(k);
     if (!airborne[i] || cell_[i] == kNoCell || (particles.flags[i] & kFlying)) continue;
     const double dp = drag_x_[i] * time_step;
     impulse_bins_[static_cast<std::size_t>(cell_[i] + 1)] += dp;

@@ -94,14 +94,21 @@ class AirModel {
   void add_forces(Particles& particles, const std::vector<std::uint8_t>& airborne,
                   double time_step);
   // The same, adding into `force` (size N) instead, e.g. DemSystem's external-force array.
+  // `moving` (ascending indices), if given, holds every grain that can be airborne (the
+  // active set's awake grains): the per-step passes then skip the sleeping bed. Results are
+  // the same either way.
   void add_forces(const Particles& particles, const std::vector<std::uint8_t>& airborne,
-                  double time_step, std::vector<Vec3>& force);
+                  double time_step, std::vector<Vec3>& force,
+                  const std::vector<std::uint32_t>* moving = nullptr);
 
   // airborne[i] = 1 for a grain that is not fixed or asleep, has no contact, and whose bottom
   // z_c − R is above the current bed height h [§6.4]; resized to N.
+  // With `moving` (as in add_forces), only those grains are classified; the others keep 0
+  // (a grain falls asleep only after many steps in contact, so its entry is already 0).
   void classify_airborne(const Particles& particles,
                          const std::vector<std::uint16_t>& contact_count,
-                         std::vector<std::uint8_t>& airborne) const;
+                         std::vector<std::uint8_t>& airborne,
+                         const std::vector<std::uint32_t>* moving = nullptr) const;
 
   // Multirate (free_flight.hpp): the longest free-flight step of grain i the air allows (s),
   // a tenth of its drag response time and of the Lagrangian time scale at its height; 0 if
@@ -195,10 +202,11 @@ class AirExternalForces final : public ExternalForces {
   void add(const Particles& particles, const std::vector<std::uint16_t>& contact_count,
            double time_step, std::vector<Vec3>& force) override {
     const bool first = !air_.initialized();
-    air_.classify_airborne(particles, contact_count, airborne_);
+    const std::vector<std::uint32_t>* moving = first ? nullptr : dem_.moving_grains();
+    air_.classify_airborne(particles, contact_count, airborne_, moving);
     air_.maybe_update_wind(dem_.time() + time_step, particles, airborne_);
     if (first) air_.classify_airborne(particles, contact_count, airborne_);  // with the measured h
-    air_.add_forces(particles, airborne_, time_step, force);
+    air_.add_forces(particles, airborne_, time_step, force, moving);
   }
   // The last classification (1 = airborne), e.g. for the airborne_count observable.
   const std::vector<std::uint8_t>& airborne() const { return airborne_; }

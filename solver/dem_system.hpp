@@ -158,6 +158,10 @@ class DemSystem {
   void wake_all();
   std::size_t awake_count() const;  // free grains that are not asleep
   // The same, from the active lists (O(1)); all free grains when the active set is off.
+  // The grains that move (ascending), when the active set keeps such a list; else null.
+  const std::vector<std::uint32_t>* moving_grains() const {
+    return settings_.active_set.enabled && !lists_dirty_ ? &awake_ : nullptr;
+  }
   std::size_t awake_count_cached() const {
     return settings_.active_set.enabled ? awake_.size() : free_count_;
   }
