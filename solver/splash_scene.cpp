@@ -76,6 +76,13 @@ class SplashRun {
         global_step_ = state->header.at("step").get<std::int64_t>();
         simulated_ = state->header.at("time").get<double>();
         total_steps_ = state->header.at("total_steps").get<std::int64_t>();
+        const auto& h = state->header;
+        awake_steps_ = h.value("awake_steps", 0.0);
+        wake_events_ = h.value("wake_events", std::int64_t{0});
+        rebuilds_ = h.value("neighbor_rebuilds", std::int64_t{0});
+        reanchors_ = h.value("neighbor_reanchors", std::int64_t{0});
+        flights_ = h.value("flights", std::int64_t{0});
+        flight_steps_saved_ = h.value("flight_steps_saved", std::int64_t{0});
         for (std::size_t r = 0; r < results.size(); ++r) draw_impact_point(rng);
       }
     }
@@ -115,6 +122,12 @@ class SplashRun {
                     {"step", global_step_},
                     {"time", simulated_},
                     {"total_steps", total_steps_},
+                    {"awake_steps", awake_steps_},
+                    {"wake_events", wake_events_},
+                    {"neighbor_rebuilds", rebuilds_},
+                    {"neighbor_reanchors", reanchors_},
+                    {"flights", flights_},
+                    {"flight_steps_saved", flight_steps_saved_},
                     {"splash_realizations", results.size()},
                     {"impacts", impacts},
                     {"config", to_json(c_)}};
@@ -166,6 +179,9 @@ class SplashRun {
     system.invalidate_neighbors();
     system.refresh_forces();
     const BondCounts bonds_before = system.bonds();
+    const std::int64_t rebuilds_before = system.neighbor_rebuilds(),
+                       reanchors_before = system.neighbor_reanchors(),
+                       flights_before = system.flights(), saved_before = system.flight_steps_saved();
 
     SplashImpactResult result;
     result.realization = realization;
@@ -243,6 +259,10 @@ class SplashRun {
     result.bonds_broken_shear = after.broken_shear - bonds_before.broken_shear;
     total_steps_ += s;
     wake_events_ += system.wake_events();
+    rebuilds_ += system.neighbor_rebuilds() - rebuilds_before;
+    reanchors_ += system.neighbor_reanchors() - reanchors_before;
+    flights_ += system.flights() - flights_before;
+    flight_steps_saved_ += system.flight_steps_saved() - saved_before;
     return result;
   }
 
@@ -346,6 +366,10 @@ class SplashRun {
         {"awake_fraction",
          total_steps_ > 0 ? awake_steps_ / (static_cast<double>(total_steps_) * grains_) : 1.0},
         {"wake_events", wake_events_}};
+    s["neighbor_list"] = {{"rebuilds", rebuilds_}, {"reanchored_grains", reanchors_}};
+    s["multirate"] = {{"enabled", c_.numerics.multirate},
+                      {"flights", flights_},
+                      {"flight_steps_saved", flight_steps_saved_}};
     s["splash_criterion"] = "bottom of the grain reaches h + <d>";
     add_bed_cache_summary(s, bed_);
     return s;
@@ -362,6 +386,7 @@ class SplashRun {
   double simulated_ = 0.0;
   double awake_steps_ = 0.0;  // sum over steps of the grains that moved
   std::int64_t wake_events_ = 0;
+  std::int64_t rebuilds_ = 0, reanchors_ = 0, flights_ = 0, flight_steps_saved_ = 0;
 };
 
 }  // namespace
