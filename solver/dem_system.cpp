@@ -109,15 +109,26 @@ void DemSystem::rebuild_neighbors() {
   max_displacement2_ = 0.0;
   rebuild_pending_ = false;
   lists_dirty_ = true;
+  partition_dirty_ = true;
   ++rebuilds_;
 }
 
 void DemSystem::kick_and_drift() {
+  if (settings_.active_set.enabled) {
+    if (lists_dirty_) update_active_lists();
+    kick_and_drift_over<true>();
+  } else {
+    if (predicted_velocity_.size() != particles_.size()) resize_step_buffers();
+    kick_and_drift_over<false>();
+  }
+}
+
+// Active: over the awake list only. Otherwise over every grain, and the full-step
+// velocities of the dashpots are predicted here, where v, F and T are already loaded.
+template <bool Active>
+void DemSystem::kick_and_drift_over() {
   auto& p = particles_;
-  const bool compact = settings_.active_set.enabled;
-  if (compact && lists_dirty_) update_active_lists();
-  const std::ptrdiff_t n =
-      static_cast<std::ptrdiff_t>(compact ? awake_.size() : p.size());
+  const std::ptrdiff_t n = static_cast<std::ptrdiff_t>(Active ? awake_.size() : p.size());
   const std::uint32_t* awake = awake_.data();
   const double dt = settings_.time_step, half = 0.5 * dt;
   const double g = settings_.gravity;
@@ -131,19 +142,85 @@ void DemSystem::kick_and_drift() {
   const double* ii = p.inv_inertia.data();
   const std::uint8_t* flags = p.flags.data();
   const Vec3* x0 = reference_position_.data();
+  Vec3* v_pred = predicted_velocity_.data();
+  Vec3* w_pred = predicted_angular_velocity_.data();
   const bool freeze = settings_.freeze_rotation;
 #pragma omp parallel for schedule(static) reduction(max : max_d2) if (n >= kParallelGrains) \
     num_threads(settings_.threads > 0 ? settings_.threads : omp_get_max_threads())
   for (std::ptrdiff_t m = 0; m < n; ++m) {
-    const std::ptrdiff_t i = compact ? static_cast<std::ptrdiff_t>(awake[m]) : m;
-    if (flags[i] & (kFixed | kAsleep)) continue;
-    v[i] += (half * im[i]) * f[i];
-    v[i].z -= half * g;
-    if (!freeze) w[i] += (half * ii[i]) * t[i];
-    x[i] += dt * v[i];
-    max_d2 = std::max(max_d2, norm2(x[i] - x0[i]));
+    const std::ptrdiff_t i = Active ? static_cast<std::ptrdiff_t>(awake[m]) : m;
+    if (!(flags[i] & (kFixed | kAsleep))) {
+      v[i] += (half * im[i]) * f[i];
+      v[i].z -= half * g;
+      if (!freeze) w[i] += (half * ii[i]) * t[i];
+      x[i] += dt * v[i];
+      max_d2 = std::max(max_d2, norm2(x[i] - x0[i]));
+    }
+    if constexpr (!Active) {
+      // The same expressions as predict_velocities().
+      Vec3 u = v[i] + (half * im[i]) * f[i];
+      if (im[i] > 0.0) u.z -= half * g;
+      v_pred[i] = u;
+      w_pred[i] = w[i] + (half * ii[i]) * t[i];
+    }
   }
   max_displacement2_ = max_d2;
+}
+
+void DemSystem::predict_velocities() {
+  auto& p = particles_;
+  if (predicted_velocity_.size() != p.size()) resize_step_buffers();
+  const double half = 0.5 * settings_.time_step, g = settings_.gravity;
+  for (std::size_t i = 0; i < p.size(); ++i) {
+    Vec3 u = p.velocity[i] + (half * p.inv_mass[i]) * p.force[i];
+    if (p.inv_mass[i] > 0.0) u.z -= half * g;
+    predicted_velocity_[i] = u;
+    predicted_angular_velocity_[i] = p.angular_velocity[i] + (half * p.inv_inertia[i]) * p.torque[i];
+  }
+}
+
+void DemSystem::resize_step_buffers() {
+  const std::size_t n = particles_.size();
+  predicted_velocity_.resize(n);
+  predicted_angular_velocity_.resize(n);
+  pair_force_sum_.resize(n);
+  pair_torque_sum_.resize(n);
+  pair_contacts_.resize(n);
+  partition_dirty_ = true;
+}
+
+void DemSystem::partition_pairs(int chunks) {
+  const auto& L = list_;
+  const std::size_t n = particles_.size();
+  const std::size_t pairs = L.size();
+  resize_step_buffers();
+  chunks = std::max(1, chunks);
+  chunk_first_.assign(static_cast<std::size_t>(chunks) + 1, 0);
+  for (int c = 1; c < chunks; ++c) {
+    const std::size_t target = pairs * static_cast<std::size_t>(c) / static_cast<std::size_t>(chunks);
+    const auto at = std::lower_bound(L.offset.begin(), L.offset.end(), target);
+    chunk_first_[c] = std::max(chunk_first_[c - 1],
+                               static_cast<std::uint32_t>(std::min<std::ptrdiff_t>(
+                                   at - L.offset.begin(), static_cast<std::ptrdiff_t>(n))));
+  }
+  chunk_first_[chunks] = static_cast<std::uint32_t>(n);
+  // A grain is shared when a pair of an earlier chunk reaches it; its first incident pair
+  // (the lowest pair index) has the lowest first grain.
+  shared_.assign(n, 0);
+  shared_grains_.clear();
+  int c = 0;
+  for (std::uint32_t i = 0; i < n; ++i) {
+    while (i >= chunk_first_[c + 1]) ++c;
+    const std::uint32_t e = L.incident_offset[i];
+    if (e == L.incident_offset[i + 1]) continue;
+    const std::uint32_t code = L.incident[e];
+    if ((code & 1u) && L.first[code >> 1] < chunk_first_[c]) {
+      shared_[i] = 1;
+      shared_grains_.push_back(i);
+    }
+  }
+  chunks_ = chunks;
+  partition_dirty_ = false;
 }
 
 void DemSystem::step() {
@@ -162,20 +239,237 @@ void DemSystem::refresh_forces() {
   law_.time_step = 0.0;
   const double saved_dt = settings_.time_step;
   settings_.time_step = 0.0;
+  if (!settings_.active_set.enabled) predict_velocities();
   compute_forces();
   settings_.time_step = saved_dt;
   law_.time_step = dt;
 }
 
 void DemSystem::compute_forces() {
+  if (settings_.active_set.enabled)
+    compute_forces_active();
+  else
+    compute_forces_all();
+}
+
+// The active set off: every pair, then every grain. Each chunk of the pair list (pairs of
+// consecutive first grains, one chunk per thread) adds its pair forces straight into the
+// sums of the grains whose pairs all lie in it, in pair order: the order the gather over
+// the incidence lists uses, so the sums are bit for bit the gather's. Such a grain is then
+// finished by the same thread without waiting for the others (when no external force
+// needs all contact counts first); the few shared grains, reached from two chunks, gather
+// the stored pair forces after a barrier.
+void DemSystem::compute_forces_all() {
   auto& p = particles_;
   auto& L = list_;
-  const bool compact = settings_.active_set.enabled;
-  if (compact && lists_dirty_) update_active_lists();
+  const std::size_t n = p.size();
+  const std::ptrdiff_t pairs = static_cast<std::ptrdiff_t>(L.size());
+  const int threads = settings_.threads > 0 ? settings_.threads : omp_get_max_threads();
+  const bool parallel = pairs >= kParallelPairs;
+  const int chunks = parallel ? threads : 1;
+  if (partition_dirty_ || chunks != chunks_ || shared_.size() != n) partition_pairs(chunks);
+  if (predicted_velocity_.size() != n) resize_step_buffers();
+
+  const ContactLaw law = law_;
+  const Vec3* x = p.position.data();
+  const double* r = p.radius.data();
+  const Vec3* v_pred = predicted_velocity_.data();
+  const Vec3* w_pred = predicted_angular_velocity_.data();
+  const std::uint8_t* flags = p.flags.data();
+  const std::uint8_t* shared = shared_.data();
+  const std::uint32_t* chunk_first = chunk_first_.data();
+  const std::uint32_t* shared_grains = shared_grains_.data();
+  const std::ptrdiff_t shared_count = static_cast<std::ptrdiff_t>(shared_grains_.size());
+  const std::uint32_t* offset = L.offset.data();
+  const std::uint32_t* first = L.first.data();
+  const std::uint32_t* second = L.second.data();
+  const Vec3* shift = L.shift.data();
+  const double* stiffness = L.stiffness.data();
+  const double* damping = L.damping.data();
+  ContactState* state = L.state.data();
+  PairForce* pair_force = L.pair_force.data();
+  Vec3* force_sum = pair_force_sum_.data();
+  Vec3* torque_sum = pair_torque_sum_.data();
+  std::uint16_t* contact_sum = pair_contacts_.data();
+
+  const bool wall = settings_.box.wall_at_bottom;
+  const bool freeze = settings_.freeze_rotation;
+  const double half = 0.5 * settings_.time_step;
+  const double g = settings_.gravity;
+  const double wake_force = settings_.active_set.wake_force;
+  Vec3* f_out = p.force.data();
+  Vec3* t_out = p.torque.data();
+  Vec3* v_out = p.velocity.data();
+  Vec3* w_out = p.angular_velocity.data();
+  const double* mass = p.mass.data();
+  const double* im = p.inv_mass.data();
+  const double* ii = p.inv_inertia.data();
+  const Vec3* sleep_force = sleep_force_.data();
+  const Vec3* external = external_force_.data();
+  std::uint8_t* wake = wake_.data();
+  std::uint16_t* contact_count = contact_count_.data();
+  ContactState* wall_state = wall_state_.data();
+  const bool has_external = external_ != nullptr;
+  const bool fused = !has_external;
+
+  // Grain i after its pair forces are summed: wall contact, external force, second half
+  // kick (as in compute_forces_active's gather).
+  auto finish = [&](std::size_t i, double& worst, std::ptrdiff_t& bad) {
+    Vec3 f, t;
+    std::uint16_t contacts = 0;
+    if (shared[i]) {
+      for (std::uint32_t e = L.incident_offset[i]; e < L.incident_offset[i + 1]; ++e) {
+        const std::uint32_t code = L.incident[e];
+        const std::uint32_t k = code >> 1;
+        if (!(state[k].flags & kTouching)) continue;
+        const PairForce& pf = pair_force[k];
+        ++contacts;
+        if (code & 1u) {
+          f += pf.force_on_second;
+          t += pf.torque_second;
+        } else {
+          f -= pf.force_on_second;
+          t += pf.torque_first;
+        }
+      }
+    } else {
+      f = force_sum[i];
+      t = torque_sum[i];
+      contacts = contact_sum[i];
+    }
+    if (wall) {
+      ContactState& ws = wall_state[i];
+      const double overlap = r[i] - x[i].z;
+      if (overlap > 0.0 && !(flags[i] & kFixed)) {
+        const Vec3 normal{0.0, 0.0, 1.0};  // from the wall to the grain
+        const double arm = r[i] - 0.5 * overlap;
+        const Vec3 contact_velocity = v_pred[i] - arm * cross(w_pred[i], normal);
+        const double k_wall = wall_normal_stiffness(settings_.stiffness, r[i]);
+        const double c_wall = dashpot_coefficient(zeta_, mass[i], k_wall);
+        Vec3 fw;
+        law.force(normal, overlap, contact_velocity, k_wall, c_wall, ws, fw);
+        f += fw;
+        t += -arm * cross(normal, fw);
+        ++contacts;
+        worst = std::max(worst, overlap / (2.0 * r[i]));
+      } else {
+        ws = {};
+      }
+    }
+    if (has_external) f += external[i];
+    contact_count[i] = contacts;
+    f_out[i] = f;
+    t_out[i] = t;
+    if (flags[i] & kAsleep) {
+      const double limit = wake_force * mass[i] * g;
+      if (norm2(f - sleep_force[i]) > limit * limit) wake[i] = 1;
+      return;
+    }
+    if (flags[i] & kFixed) return;
+    v_out[i] += (half * im[i]) * f;
+    v_out[i].z -= half * g;
+    if (!freeze) w_out[i] += (half * ii[i]) * t;
+    if (!std::isfinite(v_out[i].x + v_out[i].y + v_out[i].z + w_out[i].x + w_out[i].y +
+                       w_out[i].z))
+      bad = std::min(bad, static_cast<std::ptrdiff_t>(i));
+  };
+
+  std::int64_t broken_tension = 0, broken_shear = 0;
+  double worst_ratio = 0.0;
+  const std::ptrdiff_t none = static_cast<std::ptrdiff_t>(n);
+  std::ptrdiff_t first_bad = none;
+#pragma omp parallel reduction(+ : broken_tension, broken_shear) reduction(max : worst_ratio) \
+    reduction(min : first_bad) if (parallel) num_threads(threads)
+  {
+    const int team = omp_get_num_threads(), me = omp_get_thread_num();
+    for (int c = me; c < chunks; c += team) {
+      const std::uint32_t row_begin = chunk_first[c], row_end = chunk_first[c + 1];
+      for (std::uint32_t i = row_begin; i < row_end; ++i) {
+        force_sum[i] = {};
+        torque_sum[i] = {};
+        contact_sum[i] = 0;
+      }
+      for (std::uint32_t k = offset[row_begin]; k < offset[row_end]; ++k) {
+        ContactState& s = state[k];
+        const std::uint32_t i = first[k], j = second[k];
+        const Vec3 d = x[j] + shift[k] - x[i];
+        const double reach = r[i] + r[j];
+        const double dist2 = norm2(d);
+        if (dist2 >= reach * reach && !(s.flags & kBonded)) {
+          if (s.flags) s.flags = 0;
+          continue;
+        }
+        const double dist = std::sqrt(dist2);
+        const Vec3 normal = (1.0 / dist) * d;
+        const double overlap = reach - dist;
+        const double arm_i = r[i] - 0.5 * overlap, arm_j = r[j] - 0.5 * overlap;
+        // Dashpots see the full-step velocity predicted from the last acceleration
+        // (kick_and_drift_over, predict_velocities).
+        const Vec3 contact_velocity = (v_pred[j] - arm_j * cross(w_pred[j], normal)) -
+                                      (v_pred[i] + arm_i * cross(w_pred[i], normal));
+        Vec3 f;
+        const BondBreak broken =
+            law.force(normal, overlap, contact_velocity, stiffness[k], damping[k], s, f);
+        if (broken != BondBreak::kNone) {
+          broken_tension += broken == BondBreak::kTension;
+          broken_shear += broken == BondBreak::kShear;
+        }
+        const Vec3 nxf = cross(normal, f);
+        const PairForce pf{f, -arm_i * nxf, -arm_j * nxf};
+        pair_force[k] = pf;
+        worst_ratio = std::max(worst_ratio, overlap / (2.0 * std::min(r[i], r[j])));
+        if (!(s.flags & kTouching)) continue;
+        if (!shared[i]) {
+          force_sum[i] -= pf.force_on_second;
+          torque_sum[i] += pf.torque_first;
+          ++contact_sum[i];
+        }
+        if (!shared[j]) {
+          force_sum[j] += pf.force_on_second;
+          torque_sum[j] += pf.torque_second;
+          ++contact_sum[j];
+        }
+      }
+      if (fused) {
+        for (std::uint32_t i = row_begin; i < row_end; ++i)
+          if (!shared[i]) finish(i, worst_ratio, first_bad);
+      }
+    }
+    if (fused) {
+#pragma omp barrier
+#pragma omp for schedule(static)
+      for (std::ptrdiff_t m = 0; m < shared_count; ++m)
+        finish(shared_grains[m], worst_ratio, first_bad);
+    }
+  }
+  broken_tension_ += broken_tension;
+  broken_shear_ += broken_shear;
+
+  if (has_external) {
+    std::fill(external_force_.begin(), external_force_.end(), Vec3{});
+    external_->add(p, contact_count_, settings_.time_step, external_force_);
+    const std::ptrdiff_t grains = static_cast<std::ptrdiff_t>(n);
+#pragma omp parallel for schedule(static) reduction(min : first_bad) \
+    reduction(max : worst_ratio) if (grains >= kParallelGrains) num_threads(threads)
+    for (std::ptrdiff_t i = 0; i < grains; ++i)
+      finish(static_cast<std::size_t>(i), worst_ratio, first_bad);
+  }
+  max_overlap_ratio_ = worst_ratio;
+
+  if (first_bad < none) throw SimulationError(step_ + 1, first_bad, "non-finite velocity");
+  if (max_overlap_ratio_ > settings_.max_overlap_ratio) throw_overlap_error();
+}
+
+// The active set on: pairs over the compact active list, and a gather of the stored pair
+// forces for the grains that need it.
+void DemSystem::compute_forces_active() {
+  auto& p = particles_;
+  auto& L = list_;
+  if (lists_dirty_) update_active_lists();
   const std::ptrdiff_t pairs =
-      static_cast<std::ptrdiff_t>(compact ? active_pairs_.size() : L.size());
+      static_cast<std::ptrdiff_t>(active_pairs_.size());
   const std::ptrdiff_t n = static_cast<std::ptrdiff_t>(p.size());
-  const std::ptrdiff_t gathered = compact ? static_cast<std::ptrdiff_t>(gather_.size()) : n;
+  const std::ptrdiff_t gathered = static_cast<std::ptrdiff_t>(gather_.size());
   const std::uint32_t* active_pairs = active_pairs_.data();
   const std::uint32_t* gather = gather_.data();
   std::uint8_t* wake = wake_.data();
@@ -204,7 +498,7 @@ void DemSystem::compute_forces() {
 #pragma omp parallel for schedule(static) reduction(+ : broken_tension, broken_shear) \
     reduction(max : worst_ratio) if (pairs >= kParallelPairs) num_threads(threads)
   for (std::ptrdiff_t m = 0; m < pairs; ++m) {
-    const std::size_t k = compact ? active_pairs[m] : static_cast<std::size_t>(m);
+    const std::size_t k = active_pairs[m];
     ContactState& state = L.state[k];
     const std::uint32_t i = L.first[k], j = L.second[k];
     const Vec3 d = x[j] + L.shift[k] - x[i];
@@ -228,7 +522,7 @@ void DemSystem::compute_forces() {
     Vec3 f;
     const BondBreak broken =
         law.force(normal, overlap, contact_velocity, L.stiffness[k], L.damping[k], state, f);
-    if (compact && (state.flags & kTouching)) {
+    if (state.flags & kTouching) {
       // A sleeper touched by a fast mover wakes. Decided here, where no velocity is being
       // written (the gather kicks grains while others read them).
       const bool asleep_i = flags[i] & kAsleep, asleep_j = flags[j] & kAsleep;
@@ -242,10 +536,9 @@ void DemSystem::compute_forces() {
     if (broken != BondBreak::kNone) {
       broken_tension += broken == BondBreak::kTension;
       broken_shear += broken == BondBreak::kShear;
-      if (compact) {  // a bond break wakes both grains
-        std::atomic_ref<std::uint8_t>(wake[i]).store(1, std::memory_order_relaxed);
-        std::atomic_ref<std::uint8_t>(wake[j]).store(1, std::memory_order_relaxed);
-      }
+      // A bond break wakes both grains.
+      std::atomic_ref<std::uint8_t>(wake[i]).store(1, std::memory_order_relaxed);
+      std::atomic_ref<std::uint8_t>(wake[j]).store(1, std::memory_order_relaxed);
     }
     const Vec3 nxf = cross(normal, f);
     L.pair_force[k] = {f, -arm_i * nxf, -arm_j * nxf};
@@ -275,7 +568,7 @@ void DemSystem::compute_forces() {
 #pragma omp parallel for schedule(static) reduction(min : first_bad) \
     reduction(max : worst_ratio) if (gathered >= kParallelGrains) num_threads(threads)
   for (std::ptrdiff_t m = 0; m < gathered; ++m) {
-    const std::ptrdiff_t i = compact ? static_cast<std::ptrdiff_t>(gather[m]) : m;
+    const std::ptrdiff_t i = static_cast<std::ptrdiff_t>(gather[m]);
     const bool asleep = (flags[i] & kAsleep) != 0;
     Vec3 f, t;
     std::uint16_t contacts = 0;
@@ -333,48 +626,53 @@ void DemSystem::compute_forces() {
   max_overlap_ratio_ = worst_ratio;
 
   if (first_bad < n) throw SimulationError(step_ + 1, first_bad, "non-finite velocity");
-  if (max_overlap_ratio_ > settings_.max_overlap_ratio) {
-    // Name the grain: the first one whose contact exceeds the limit.
-    std::int64_t grain = -1;
-    for (std::size_t k = 0; k < L.size() && grain < 0; ++k) {
-      if (!(L.state[k].flags & kTouching)) continue;
-      const Vec3 d = x[L.second[k]] + L.shift[k] - x[L.first[k]];
-      const double overlap = r[L.first[k]] + r[L.second[k]] - norm(d);
-      if (overlap / (2.0 * std::min(r[L.first[k]], r[L.second[k]])) > settings_.max_overlap_ratio)
-        grain = L.first[k];
-    }
-    if (grain < 0) {
-      for (std::size_t i = 0; i < p.size(); ++i) {
-        if (wall && (r[i] - x[i].z) / (2.0 * r[i]) > settings_.max_overlap_ratio) {
-          grain = static_cast<std::int64_t>(i);
-          break;
-        }
-      }
-    }
-    char ratio[32];
-    std::snprintf(ratio, sizeof ratio, "%.3g", max_overlap_ratio_);
-    throw SimulationError(step_ + 1, grain,
-                          std::string("overlap of ") + ratio + " diameters exceeds the limit of " +
-                              std::to_string(settings_.max_overlap_ratio) +
-                              " (time step too large or impact too fast for the stiffness)");
-  }
+  if (max_overlap_ratio_ > settings_.max_overlap_ratio) throw_overlap_error();
 
-  if (compact) {
-    // Wake serially in index order (deterministic), then let the still ones fall asleep.
-    for (const std::uint32_t i : gather_) {
-      if (!wake_[i]) continue;
-      wake_[i] = 0;
-      if (p.flags[i] & kAsleep) {
-        p.flags[i] = static_cast<std::uint8_t>(p.flags[i] & ~kAsleep);
-        still_steps_[i] = 0;
-        still_force_[i] = {};
-        ++wake_events_;
-        lists_dirty_ = true;
+  // Wake serially in index order (deterministic), then let the still ones fall asleep.
+  for (const std::uint32_t i : gather_) {
+    if (!wake_[i]) continue;
+    wake_[i] = 0;
+    if (p.flags[i] & kAsleep) {
+      p.flags[i] = static_cast<std::uint8_t>(p.flags[i] & ~kAsleep);
+      still_steps_[i] = 0;
+      still_force_[i] = {};
+      ++wake_events_;
+      lists_dirty_ = true;
+    }
+  }
+  if ((step_ + 1) % settings_.active_set.check_interval == 0) check_sleep();
+  if (lists_dirty_) update_active_lists();
+}
+
+void DemSystem::throw_overlap_error() const {
+  const auto& p = particles_;
+  const auto& L = list_;
+  const Vec3* x = p.position.data();
+  const double* r = p.radius.data();
+  const bool wall = settings_.box.wall_at_bottom;
+  // Name the grain: the first one whose contact exceeds the limit.
+  std::int64_t grain = -1;
+  for (std::size_t k = 0; k < L.size() && grain < 0; ++k) {
+    if (!(L.state[k].flags & kTouching)) continue;
+    const Vec3 d = x[L.second[k]] + L.shift[k] - x[L.first[k]];
+    const double overlap = r[L.first[k]] + r[L.second[k]] - norm(d);
+    if (overlap / (2.0 * std::min(r[L.first[k]], r[L.second[k]])) > settings_.max_overlap_ratio)
+      grain = L.first[k];
+  }
+  if (grain < 0) {
+    for (std::size_t i = 0; i < p.size(); ++i) {
+      if (wall && (r[i] - x[i].z) / (2.0 * r[i]) > settings_.max_overlap_ratio) {
+        grain = static_cast<std::int64_t>(i);
+        break;
       }
     }
-    if ((step_ + 1) % settings_.active_set.check_interval == 0) check_sleep();
-    if (lists_dirty_) update_active_lists();
   }
+  char ratio[32];
+  std::snprintf(ratio, sizeof ratio, "%.3g", max_overlap_ratio_);
+  throw SimulationError(step_ + 1, grain,
+                        std::string("overlap of ") + ratio + " diameters exceeds the limit of " +
+                            std::to_string(settings_.max_overlap_ratio) +
+                            " (time step too large or impact too fast for the stiffness)");
 }
 
 bool DemSystem::slow(std::size_t i) const {

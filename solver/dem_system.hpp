@@ -147,7 +147,15 @@ class DemSystem {
 
  private:
   void kick_and_drift();
+  template <bool Active>
+  void kick_and_drift_over();
   void compute_forces();
+  void compute_forces_all();
+  void compute_forces_active();
+  void predict_velocities();
+  void resize_step_buffers();
+  void partition_pairs(int chunks);
+  [[noreturn]] void throw_overlap_error() const;
   void wrap_positions();
   bool slow(std::size_t i) const;
   bool balanced(std::size_t i, const Vec3& mean_force) const;
@@ -186,6 +194,21 @@ class DemSystem {
   std::int64_t sleep_events_ = 0;
   std::size_t free_count_ = 0;
   bool lists_dirty_ = true;
+  // Active set off (compute_forces_all): the full-step velocities the dashpots see, once
+  // per grain and step; the pair list cut into chunks of consecutive first grains, one per
+  // thread; the pair-force sums of the grains whose pairs all lie in their own chunk,
+  // accumulated in pair order by that chunk's thread (the fixed order of the gather). A
+  // grain with a pair in an earlier chunk is `shared` and gathers from pair_force.
+  std::vector<Vec3> predicted_velocity_;
+  std::vector<Vec3> predicted_angular_velocity_;
+  std::vector<Vec3> pair_force_sum_;
+  std::vector<Vec3> pair_torque_sum_;
+  std::vector<std::uint16_t> pair_contacts_;
+  std::vector<std::uint32_t> chunk_first_;  // chunks + 1 boundaries in first-grain index
+  std::vector<std::uint8_t> shared_;
+  std::vector<std::uint32_t> shared_grains_;
+  int chunks_ = 0;
+  bool partition_dirty_ = true;
 };
 
 }  // namespace saltus::solver
