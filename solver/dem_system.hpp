@@ -4,7 +4,9 @@
 // Verlet (translation and rotation, J = m d^2 / 10).
 //
 // With the active set on (active_set.hpp) the loops run over compact lists of the grains
-// that move, the pairs that involve one, and the grains whose forces are gathered.
+// that move, the pairs that involve one, and the grains whose forces are gathered. With it
+// off, each thread's chunk of the pair list sums its forces straight into the grains whose
+// pairs all lie in that chunk, in the gather's order (compute_forces_all).
 //
 // One step: half kick and drift (skipping fixed and sleeping grains) -> neighbour rebuild
 // when any grain has moved more than half the skin -> pair forces (OpenMP over pairs) ->
