@@ -4,7 +4,9 @@
 // Verlet (translation and rotation, J = m d^2 / 10).
 //
 // With the active set on (active_set.hpp) the loops run over compact lists of the grains
-// that move, the pairs that involve one, and the grains whose forces are gathered.
+// that move, the pairs that involve one, and the grains whose forces are gathered. With it
+// off, each thread's chunk of the pair list sums its forces straight into the grains whose
+// pairs all lie in that chunk, in the gather's order (compute_forces_all).
 //
 // One step: half kick and drift (skipping fixed and sleeping grains) -> neighbour rebuild
 // when any grain has moved more than half the skin -> pair forces (OpenMP over pairs) ->
@@ -182,7 +184,15 @@ class DemSystem {
 
  private:
   void kick_and_drift();
+  template <bool Active>
+  void kick_and_drift_over();
   void compute_forces();
+  void compute_forces_all();
+  void compute_forces_active();
+  void predict_velocities();
+  void resize_step_buffers();
+  void partition_pairs(int chunks);
+  [[noreturn]] void throw_overlap_error() const;
   void wrap_positions();
   bool slow(std::size_t i) const;
   bool balanced(std::size_t i, const Vec3& mean_force) const;
@@ -244,6 +254,21 @@ class DemSystem {
   std::int64_t reanchors_ = 0;
   std::int64_t flights_ = 0;
   std::int64_t flight_steps_saved_ = 0;
+  // Active set off (compute_forces_all): the full-step velocities the dashpots see, once
+  // per grain and step; the pair list cut into chunks of consecutive first grains, one per
+  // thread; the pair-force sums of the grains whose pairs all lie in their own chunk,
+  // accumulated in pair order by that chunk's thread (the fixed order of the gather). A
+  // grain with a pair in an earlier chunk is `shared` and gathers from pair_force.
+  std::vector<Vec3> predicted_velocity_;
+  std::vector<Vec3> predicted_angular_velocity_;
+  std::vector<Vec3> pair_force_sum_;
+  std::vector<Vec3> pair_torque_sum_;
+  std::vector<std::uint16_t> pair_contacts_;
+  std::vector<std::uint32_t> chunk_first_;  // chunks + 1 boundaries in first-grain index
+  std::vector<std::uint8_t> shared_;
+  std::vector<std::uint32_t> shared_grains_;
+  int chunks_ = 0;
+  bool partition_dirty_ = true;
 };
 
 }  // namespace saltus::solver

@@ -119,6 +119,17 @@ void DemSystem::land_flyers_for_rebuild() {
     p.velocity[i].z -= half * g;
     p.position[i] += dt * p.velocity[i];
   }
+  // With the active set off the dashpots read the full-step velocities predicted in the
+  // kick (dem_system.cpp); the landed grains took theirs here.
+  if (!settings_.active_set.enabled && predicted_velocity_.size() == p.size()) {
+    for (const std::uint32_t i : landing_) {
+      Vec3 u = p.velocity[i] + (half * p.inv_mass[i]) * p.force[i];
+      if (p.inv_mass[i] > 0.0) u.z -= half * g;
+      predicted_velocity_[i] = u;
+      predicted_angular_velocity_[i] =
+          p.angular_velocity[i] + (half * p.inv_inertia[i]) * p.torque[i];
+    }
+  }
 }
 
 }  // namespace saltus::solver
