@@ -1,9 +1,11 @@
 #include "solver/job_estimate.hpp"
 
+#include <algorithm>
 #include <cmath>
 #include <numbers>
 
 #include "solver/settling_scene.hpp"
+#include "solver/splash_function_saltation.hpp"
 #include "solver/time_step.hpp"
 
 namespace saltus::solver {
@@ -26,8 +28,21 @@ JobEstimate estimate_job(const JobConfig& c) {
       break;
     }
   }
-  // Settling has no contacts: its step follows the drag response time.
-  const double dt = c.scene == Scene::kSettling ? settling_time_step(c) : job_time_step(c);
+  // A splash-function bed simulates airborne grains only: about 6e5 per m^2 of bed at
+  // u* = 0.25 m/s (measured: 673 over the default 700 x 40 <d> box after 2 s), scaled
+  // with u*^2 like the transport rate.
+  const bool splash_function =
+      c.scene == Scene::kSaltation && c.bed_model == BedModel::kSplashFunction;
+  if (splash_function) {
+    const double u = c.wind.shear_velocity / 0.25;
+    e.particles = std::max<std::int64_t>(
+        1, static_cast<std::int64_t>(std::ceil(6e5 * u * u * c.bed.length * c.bed.width)));
+  }
+  // Settling has no contacts: its step follows the drag response time; the splash-function
+  // bed steps its airborne grains at its own step.
+  const double dt = c.scene == Scene::kSettling ? settling_time_step(c)
+                    : splash_function           ? splash_function_time_step(c)
+                                                : job_time_step(c);
   e.steps = static_cast<std::int64_t>(std::ceil(c.numerics.duration / dt));
   e.particle_steps = static_cast<double>(e.particles) * static_cast<double>(e.steps) *
                      (c.scene == Scene::kSplash ? c.realizations : 1) *
