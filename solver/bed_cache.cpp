@@ -25,8 +25,10 @@ BedCacheKey bed_cache_key(const JobConfig& config) {
                                  "bed_model", "calibration", "splash_function", "output"})
     fields.erase(scene_only);
   nlohmann::json& numerics = fields["numerics"];
+  // The bed is settled without the active set or multirate: scenes switch them on after.
   for (const char* scene_only : {"time_step", "contact_steps", "duration", "output_interval",
-                                 "wind_interval", "checkpoint_interval", "threads"})
+                                 "wind_interval", "checkpoint_interval", "threads", "active_set",
+                                 "multirate", "multirate_max_ratio"})
     numerics.erase(scene_only);
   numerics["time_step"] = job_time_step(config);  // as the bed is settled with it
   fields["recipe"] = kBedRecipeVersion;

@@ -180,6 +180,9 @@ TEST(BedCacheKey, IgnoresWhatOnlyTheSceneAfterTheBedReads) {
       {"numerics.wind_interval", [](JobConfig& c) { c.numerics.wind_interval = 5e-4; }},
       {"numerics.checkpoint_interval", [](JobConfig& c) { c.numerics.checkpoint_interval = 0.01; }},
       {"numerics.threads", [](JobConfig& c) { c.numerics.threads = 1; }},
+      {"numerics.active_set", [](JobConfig& c) { c.numerics.active_set = false; }},
+      {"numerics.multirate", [](JobConfig& c) { c.numerics.multirate = true; }},
+      {"numerics.multirate_max_ratio", [](JobConfig& c) { c.numerics.multirate_max_ratio = 7; }},
       {"output.snapshots", [](JobConfig& c) { c.output.snapshots = false; }},
       {"output.snapshot_interval", [](JobConfig& c) { c.output.snapshot_interval = 0.01; }},
       // An explicit step equal to the automatic one settles the same bed.
