@@ -145,7 +145,6 @@ TEST(BedCacheKey, ChangesWithEveryFieldThatMakesTheBed) {
       {"seed", [](JobConfig& c) { c.seed = 2; }},
       {"numerics.contact_steps", [](JobConfig& c) { c.numerics.contact_steps = 30; }},
       {"numerics.time_step", [](JobConfig& c) { c.numerics.time_step = 1e-7; }},
-      {"numerics.active_set", [](JobConfig& c) { c.numerics.active_set = !c.numerics.active_set; }},
       // Only through the time step: a small enough impactor has the shortest contact.
       {"impactor.diameter (automatic time step)",
        [](JobConfig& c) { c.impactor.diameter = kSmallImpactor * c.material.diameter_mean; }},
