@@ -5,6 +5,7 @@
 #include <cmath>
 #include <limits>
 #include <string>
+#include <utility>
 
 #include <omp.h>
 
@@ -25,6 +26,35 @@ double damping_callback(const void* context, double k, double mi, double mj) {
 // barrier of a parallel region cost more than the work (and far more on a busy machine).
 constexpr std::ptrdiff_t kParallelGrains = 1024;
 constexpr std::ptrdiff_t kParallelPairs = 4096;
+
+// The contact of grain i with the flat wall at z = 0, by the same law as grain pairs: adds
+// its force and torque into f and t, counts it and raises `worst` (overlap / diameter); a
+// grain off the wall (or fixed) loses its wall history. `velocities()` gives the full-step
+// velocity and angular velocity the dashpots see, evaluated only for a grain that touches.
+template <class Velocities>
+[[gnu::always_inline]] inline void add_wall_contact(const ContactLaw& law,
+                                                    const StiffnessModel& stiffness, double zeta, double radius, double height,
+                                                    double mass, bool fixed, Velocities velocities,
+                                                    ContactState& history, Vec3& f, Vec3& t,
+                                                    std::uint16_t& contacts, double& worst) {
+  const double overlap = radius - height;
+  if (!(overlap > 0.0) || fixed) {
+    history = {};
+    return;
+  }
+  const Vec3 normal{0.0, 0.0, 1.0};  // from the wall to the grain
+  const double arm = radius - 0.5 * overlap;
+  const auto [v, w] = velocities();
+  const Vec3 contact_velocity = v - arm * cross(w, normal);
+  const double k_wall = wall_normal_stiffness(stiffness, radius);
+  const double c_wall = dashpot_coefficient(zeta, mass, k_wall);
+  Vec3 fw;
+  law.force(normal, overlap, contact_velocity, k_wall, c_wall, history, fw);
+  f += fw;
+  t += -arm * cross(normal, fw);
+  ++contacts;
+  worst = std::max(worst, overlap / (2.0 * radius));
+}
 
 // Effective mass of a pair where a fixed grain (infinite mass) takes the other's mass.
 double pair_effective_mass(double mi, double mj, bool fixed_i, bool fixed_j) {
@@ -383,25 +413,11 @@ void DemSystem::compute_forces_all() {
       t = torque_sum[i];
       contacts = contact_sum[i];
     }
-    if (wall) {
-      ContactState& ws = wall_state[i];
-      const double overlap = r[i] - x[i].z;
-      if (overlap > 0.0 && !(flags[i] & kFixed)) {
-        const Vec3 normal{0.0, 0.0, 1.0};  // from the wall to the grain
-        const double arm = r[i] - 0.5 * overlap;
-        const Vec3 contact_velocity = v_pred[i] - arm * cross(w_pred[i], normal);
-        const double k_wall = wall_normal_stiffness(settings_.stiffness, r[i]);
-        const double c_wall = dashpot_coefficient(zeta_, mass[i], k_wall);
-        Vec3 fw;
-        law.force(normal, overlap, contact_velocity, k_wall, c_wall, ws, fw);
-        f += fw;
-        t += -arm * cross(normal, fw);
-        ++contacts;
-        worst = std::max(worst, overlap / (2.0 * r[i]));
-      } else {
-        ws = {};
-      }
-    }
+    if (wall)
+      add_wall_contact(
+          law, settings_.stiffness, zeta_, r[i], x[i].z, mass[i],
+          (flags[i] & kFixed) != 0, [&] { return std::pair{v_pred[i], w_pred[i]}; },
+          wall_state[i], f, t, contacts, worst);
     if (has_external) f += external[i];
     contact_count[i] = contacts;
     f_out[i] = f;
@@ -632,27 +648,14 @@ void DemSystem::compute_forces_active() {
         t += pf.torque_first;
       }
     }
-    if (wall) {
-      ContactState& ws = wall_state_[i];
-      const double overlap = r[i] - x[i].z;
-      if (overlap > 0.0 && !(flags[i] & kFixed)) {
-        const Vec3 normal{0.0, 0.0, 1.0};  // from the wall to the grain
-        const double arm = r[i] - 0.5 * overlap;
-        const Vec3 wi = w[i] + (half * ii[i]) * tq[i];
-        const Vec3 contact_velocity =
-            predicted_velocity(static_cast<std::uint32_t>(i)) - arm * cross(wi, normal);
-        const double k_wall = wall_normal_stiffness(settings_.stiffness, r[i]);
-        const double c_wall = dashpot_coefficient(zeta_, mass[i], k_wall);
-        Vec3 fw;
-        law.force(normal, overlap, contact_velocity, k_wall, c_wall, ws, fw);
-        f += fw;
-        t += -arm * cross(normal, fw);
-        ++contacts;
-        worst_ratio = std::max(worst_ratio, overlap / (2.0 * r[i]));
-      } else {
-        ws = {};
-      }
-    }
+    if (wall)
+      add_wall_contact(law, settings_.stiffness, zeta_, r[i], x[i].z, mass[i],
+                       (flags[i] & kFixed) != 0,
+                       [&] {
+                         return std::pair{predicted_velocity(static_cast<std::uint32_t>(i)),
+                                          w[i] + (half * ii[i]) * tq[i]};
+                       },
+                       wall_state_[i], f, t, contacts, worst_ratio);
     if (has_external) f += external_force_[i];
     contact_count_[i] = contacts;
     f_out[i] = f;
