@@ -192,9 +192,7 @@ void DemSystem::kick_and_drift_over() {
     }
     if constexpr (!Active) {
       // The same expressions as predict_velocities().
-      Vec3 u = v[i] + (half * im[i]) * f[i];
-      if (im[i] > 0.0) u.z -= half * g;
-      v_pred[i] = u;
+      v_pred[i] = full_step_velocity(v[i], f[i], im[i], half, g);
       w_pred[i] = w[i] + (half * ii[i]) * t[i];
     }
   }
@@ -243,9 +241,7 @@ void DemSystem::predict_velocities() {
   if (predicted_velocity_.size() != p.size()) resize_step_buffers();
   const double half = 0.5 * settings_.time_step, g = settings_.gravity;
   for (std::size_t i = 0; i < p.size(); ++i) {
-    Vec3 u = p.velocity[i] + (half * p.inv_mass[i]) * p.force[i];
-    if (p.inv_mass[i] > 0.0) u.z -= half * g;
-    predicted_velocity_[i] = u;
+    predicted_velocity_[i] = full_step_velocity(p.velocity[i], p.force[i], p.inv_mass[i], half, g);
     predicted_angular_velocity_[i] = p.angular_velocity[i] + (half * p.inv_inertia[i]) * p.torque[i];
   }
 }
@@ -428,11 +424,7 @@ void DemSystem::compute_forces_all() {
       return;
     }
     if (flags[i] & (kFixed | kFlying)) return;
-    v_out[i] += (half * im[i]) * f;
-    v_out[i].z -= half * g;
-    if (!freeze) w_out[i] += (half * ii[i]) * t;
-    if (!std::isfinite(v_out[i].x + v_out[i].y + v_out[i].z + w_out[i].x + w_out[i].y +
-                       w_out[i].z))
+    if (!second_half_kick(v_out[i], w_out[i], f, t, im[i], ii[i], half, g, freeze))
       bad = std::min(bad, static_cast<std::ptrdiff_t>(i));
   };
 
@@ -552,9 +544,7 @@ void DemSystem::compute_forces_active() {
   const double* im = p.inv_mass.data();
   const double* ii = p.inv_inertia.data();
   auto predicted_velocity = [&](std::uint32_t q) {
-    Vec3 u = v[q] + (half * im[q]) * fq[q];
-    if (im[q] > 0.0) u.z -= half * g;
-    return u;
+    return full_step_velocity(v[q], fq[q], im[q], half, g);
   };
 
 #pragma omp parallel for schedule(static) reduction(+ : broken_tension, broken_shear) \
@@ -666,10 +656,7 @@ void DemSystem::compute_forces_active() {
       continue;
     }
     if (flags[i] & (kFixed | kFlying)) continue;
-    v_out[i] += (half * im[i]) * f;
-    v_out[i].z -= half * g;
-    if (!freeze) w_out[i] += (half * ii[i]) * t;
-    if (!std::isfinite(v_out[i].x + v_out[i].y + v_out[i].z + w_out[i].x + w_out[i].y + w_out[i].z))
+    if (!second_half_kick(v_out[i], w_out[i], f, t, im[i], ii[i], half, g, freeze))
       first_bad = std::min(first_bad, i);
   }
   max_overlap_ratio_ = worst_ratio;

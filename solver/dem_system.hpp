@@ -18,6 +18,7 @@
 // the run with SimulationError naming the step, the grain and the cause.
 #pragma once
 
+#include <cmath>
 #include <cstdint>
 #include <vector>
 
@@ -183,6 +184,24 @@ class DemSystem {
   std::int64_t flight_steps_saved() const { return flight_steps_saved_; }
 
  private:
+  // The full-step velocity the dashpots see, v^{n+1/2} + (dt/2) a^n (gravity on free grains
+  // only), and the second half-kick of velocity Verlet; false if the result is not finite.
+  // Shared by both force paths and the free-flight landing, so they stay bit-identical.
+  [[gnu::always_inline]] static Vec3 full_step_velocity(const Vec3& v, const Vec3& f,
+                                                        double inv_mass, double half, double g) {
+    Vec3 u = v + (half * inv_mass) * f;
+    if (inv_mass > 0.0) u.z -= half * g;
+    return u;
+  }
+  [[gnu::always_inline]] static bool second_half_kick(Vec3& v, Vec3& w, const Vec3& f,
+                                                      const Vec3& t, double inv_mass,
+                                                      double inv_inertia, double half, double g,
+                                                      bool freeze) {
+    v += (half * inv_mass) * f;
+    v.z -= half * g;
+    if (!freeze) w += (half * inv_inertia) * t;
+    return std::isfinite(v.x + v.y + v.z + w.x + w.y + w.z);
+  }
   void kick_and_drift();
   template <bool Active>
   void kick_and_drift_over();

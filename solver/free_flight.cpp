@@ -33,7 +33,10 @@ void DemSystem::launch_flyers() {
   const bool wall = settings_.box.wall_at_bottom;
   const bool compact = settings_.active_set.enabled;
   const std::size_t count = compact ? awake_.size() : n;
-  bool launched = false;
+  // Candidates come in ascending index order (awake_ is sorted), so the launched ones merge
+  // into flyers_ without a pass over every grain.
+  std::vector<std::uint32_t>& launched = scratch_grains_;
+  launched.clear();
   for (std::size_t m = 0; m < count; ++m) {
     const std::uint32_t i = compact ? awake_[m] : static_cast<std::uint32_t>(m);
     if ((p.flags[i] & (kFixed | kAsleep | kFlying)) || contact_count_[i] > 0) continue;
@@ -56,12 +59,12 @@ void DemSystem::launch_flyers() {
     flight_length_[i] = length;
     flight_force_[i] = p.force[i];
     ++flights_;
-    launched = true;
+    launched.push_back(i);
   }
-  if (!launched) return;
-  flyers_.clear();  // ascending index order, whatever the order of take-off
-  for (std::uint32_t i = 0; i < n; ++i)
-    if (p.flags[i] & kFlying) flyers_.push_back(i);
+  if (launched.empty()) return;
+  landing_.resize(flyers_.size() + launched.size());  // scratch: flyers_ in ascending order
+  std::merge(flyers_.begin(), flyers_.end(), launched.begin(), launched.end(), landing_.begin());
+  flyers_.swap(landing_);
 }
 
 void DemSystem::land_all_flyers() {
@@ -123,9 +126,8 @@ void DemSystem::land_flyers_for_rebuild() {
   // kick (dem_system.cpp); the landed grains took theirs here.
   if (!settings_.active_set.enabled && predicted_velocity_.size() == p.size()) {
     for (const std::uint32_t i : landing_) {
-      Vec3 u = p.velocity[i] + (half * p.inv_mass[i]) * p.force[i];
-      if (p.inv_mass[i] > 0.0) u.z -= half * g;
-      predicted_velocity_[i] = u;
+      predicted_velocity_[i] =
+          full_step_velocity(p.velocity[i], p.force[i], p.inv_mass[i], half, g);
       predicted_angular_velocity_[i] =
           p.angular_velocity[i] + (half * p.inv_inertia[i]) * p.torque[i];
     }
