@@ -24,6 +24,9 @@ double damping_callback(const void* context, double k, double mi, double mj) {
 
 // Below these sizes a loop runs on one thread: with a small active set the fork and the
 // barrier of a parallel region cost more than the work (and far more on a busy machine).
+// Such a loop runs outside any OpenMP construct, not under if(false): libgomp still wakes
+// its thread pool through a futex for a region it runs on one thread, about 3 us per
+// region here, which was a third of a splash step (strace -c: 3 futex calls per step).
 constexpr std::ptrdiff_t kParallelGrains = 1024;
 constexpr std::ptrdiff_t kParallelPairs = 4096;
 
@@ -179,22 +182,26 @@ void DemSystem::kick_and_drift_over() {
   Vec3* v_pred = predicted_velocity_.data();
   Vec3* w_pred = predicted_angular_velocity_.data();
   const bool freeze = settings_.freeze_rotation;
-#pragma omp parallel for schedule(static) reduction(max : max_d2) if (n >= kParallelGrains) \
-    num_threads(settings_.threads > 0 ? settings_.threads : omp_get_max_threads())
-  for (std::ptrdiff_t m = 0; m < n; ++m) {
+  auto grain = [&](std::ptrdiff_t m, double& moved2) {
     const std::ptrdiff_t i = Active ? static_cast<std::ptrdiff_t>(awake[m]) : m;
     if (!(flags[i] & (kFixed | kAsleep | kFlying))) {
       v[i] += (half * im[i]) * f[i];
       v[i].z -= half * g;
       if (!freeze) w[i] += (half * ii[i]) * t[i];
       x[i] += dt * v[i];
-      max_d2 = std::max(max_d2, norm2(x[i] - x0[i]));
+      moved2 = std::max(moved2, norm2(x[i] - x0[i]));
     }
     if constexpr (!Active) {
       // The same expressions as predict_velocities().
       v_pred[i] = full_step_velocity(v[i], f[i], im[i], half, g);
       w_pred[i] = w[i] + (half * ii[i]) * t[i];
     }
+  };
+  if (n >= kParallelGrains) {
+#pragma omp parallel for schedule(static) reduction(max : max_d2) num_threads(settings_.threads > 0 ? settings_.threads : omp_get_max_threads())
+    for (std::ptrdiff_t m = 0; m < n; ++m) grain(m, max_d2);
+  } else {
+    for (std::ptrdiff_t m = 0; m < n; ++m) grain(m, max_d2);
   }
   max_displacement2_ = max_d2;
 }
@@ -547,9 +554,8 @@ void DemSystem::compute_forces_active() {
     return full_step_velocity(v[q], fq[q], im[q], half, g);
   };
 
-#pragma omp parallel for schedule(static) reduction(+ : broken_tension, broken_shear) \
-    reduction(max : worst_ratio) if (pairs >= kParallelPairs) num_threads(threads)
-  for (std::ptrdiff_t m = 0; m < pairs; ++m) {
+  auto pair = [&](std::ptrdiff_t m, std::int64_t& broken_tension, std::int64_t& broken_shear,
+                  double& worst_ratio) {
     const std::size_t k = active_pairs[m];
     ContactState& state = L.state[k];
     const std::uint32_t i = L.first[k], j = L.second[k];
@@ -558,7 +564,7 @@ void DemSystem::compute_forces_active() {
     const double dist2 = norm2(d);
     if (dist2 >= reach * reach && !(state.flags & kBonded)) {
       state.flags = 0;
-      continue;
+      return;
     }
     const double dist = std::sqrt(dist2);
     const Vec3 normal = (1.0 / dist) * d;
@@ -595,6 +601,13 @@ void DemSystem::compute_forces_active() {
     const Vec3 nxf = cross(normal, f);
     L.pair_force[k] = {f, -arm_i * nxf, -arm_j * nxf};
     worst_ratio = std::max(worst_ratio, overlap / (2.0 * std::min(r[i], r[j])));
+  };
+  if (pairs >= kParallelPairs) {
+#pragma omp parallel for schedule(static) reduction(+ : broken_tension, broken_shear) \
+    reduction(max : worst_ratio) num_threads(threads)
+    for (std::ptrdiff_t m = 0; m < pairs; ++m) pair(m, broken_tension, broken_shear, worst_ratio);
+  } else {
+    for (std::ptrdiff_t m = 0; m < pairs; ++m) pair(m, broken_tension, broken_shear, worst_ratio);
   }
   broken_tension_ += broken_tension;
   broken_shear_ += broken_shear;
@@ -617,9 +630,7 @@ void DemSystem::compute_forces_active() {
   const double* mass = p.mass.data();
   const Vec3* sleep_force = sleep_force_.data();
 
-#pragma omp parallel for schedule(static) reduction(min : first_bad) \
-    reduction(max : worst_ratio) if (gathered >= kParallelGrains) num_threads(threads)
-  for (std::ptrdiff_t m = 0; m < gathered; ++m) {
+  auto gather_grain = [&](std::ptrdiff_t m, std::ptrdiff_t& first_bad, double& worst_ratio) {
     const std::ptrdiff_t i = static_cast<std::ptrdiff_t>(gather[m]);
     const bool asleep = (flags[i] & kAsleep) != 0;
     Vec3 f, t;
@@ -653,11 +664,18 @@ void DemSystem::compute_forces_active() {
     if (asleep) {
       const double limit = wake_force * mass[i] * g;
       if (norm2(f - sleep_force[i]) > limit * limit) wake[i] = 1;
-      continue;
+      return;
     }
-    if (flags[i] & (kFixed | kFlying)) continue;
+    if (flags[i] & (kFixed | kFlying)) return;
     if (!second_half_kick(v_out[i], w_out[i], f, t, im[i], ii[i], half, g, freeze))
       first_bad = std::min(first_bad, i);
+  };
+  if (gathered >= kParallelGrains) {
+#pragma omp parallel for schedule(static) reduction(min : first_bad) \
+    reduction(max : worst_ratio) num_threads(threads)
+    for (std::ptrdiff_t m = 0; m < gathered; ++m) gather_grain(m, first_bad, worst_ratio);
+  } else {
+    for (std::ptrdiff_t m = 0; m < gathered; ++m) gather_grain(m, first_bad, worst_ratio);
   }
   max_overlap_ratio_ = worst_ratio;
 
