@@ -23,9 +23,18 @@ struct PeriodicBox {
   // Minimum-image horizontal separation b - a.
   Vec3 separation(const Vec3& a, const Vec3& b) const {
     Vec3 d = b - a;
-    d.x -= length * std::round(d.x / length);
-    d.y -= width * std::round(d.y / width);
+    d.x = minimum_image(d.x, length);
+    d.y = minimum_image(d.y, width);
     return d;
+  }
+  // d - edge round(d / edge). Grains are wrapped into [0, edge), so |d| < edge and at most
+  // one edge comes off: two compares instead of a division and a call to round (not
+  // inlined without SSE4.1), which was 3 % of a splash. Farther values take the division.
+  static double minimum_image(double d, double edge) {
+    const double half = 0.5 * edge;
+    if (d < half && d > -half) return d;
+    if (d < edge && d > -edge) return d >= half ? d - edge : d + edge;
+    return d - edge * std::round(d / edge);
   }
 };
 

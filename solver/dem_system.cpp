@@ -29,6 +29,9 @@ double damping_callback(const void* context, double k, double mi, double mj) {
 // region here, which was a third of a splash step (strace -c: 3 futex calls per step).
 constexpr std::ptrdiff_t kParallelGrains = 1024;
 constexpr std::ptrdiff_t kParallelPairs = 4096;
+// The loop bodies above are lambdas called from a parallel and a serial loop; GCC would
+// otherwise keep one out-of-line copy and call it per pair.
+#define SALTUS_INLINE __attribute__((always_inline))
 
 // The contact of grain i with the flat wall at z = 0, by the same law as grain pairs: adds
 // its force and torque into f and t, counts it and raises `worst` (overlap / diameter); a
@@ -182,7 +185,7 @@ void DemSystem::kick_and_drift_over() {
   Vec3* v_pred = predicted_velocity_.data();
   Vec3* w_pred = predicted_angular_velocity_.data();
   const bool freeze = settings_.freeze_rotation;
-  auto grain = [&](std::ptrdiff_t m, double& moved2) {
+  auto grain = [&](std::ptrdiff_t m, double& moved2) SALTUS_INLINE {
     const std::ptrdiff_t i = Active ? static_cast<std::ptrdiff_t>(awake[m]) : m;
     if (!(flags[i] & (kFixed | kAsleep | kFlying))) {
       v[i] += (half * im[i]) * f[i];
@@ -555,7 +558,7 @@ void DemSystem::compute_forces_active() {
   };
 
   auto pair = [&](std::ptrdiff_t m, std::int64_t& broken_tension, std::int64_t& broken_shear,
-                  double& worst_ratio) {
+                  double& worst_ratio) SALTUS_INLINE {
     const std::size_t k = active_pairs[m];
     ContactState& state = L.state[k];
     const std::uint32_t i = L.first[k], j = L.second[k];
@@ -630,7 +633,8 @@ void DemSystem::compute_forces_active() {
   const double* mass = p.mass.data();
   const Vec3* sleep_force = sleep_force_.data();
 
-  auto gather_grain = [&](std::ptrdiff_t m, std::ptrdiff_t& first_bad, double& worst_ratio) {
+  auto gather_grain = [&](std::ptrdiff_t m, std::ptrdiff_t& first_bad,
+                          double& worst_ratio) SALTUS_INLINE {
     const std::ptrdiff_t i = static_cast<std::ptrdiff_t>(gather[m]);
     const bool asleep = (flags[i] & kAsleep) != 0;
     Vec3 f, t;
@@ -729,12 +733,14 @@ void DemSystem::throw_overlap_error() const {
                             " (time step too large or impact too fast for the stiffness)");
 }
 
-bool DemSystem::slow(std::size_t i) const {
+bool DemSystem::slow_moving(std::size_t i) const {
   const auto& p = particles_;
   const double vs2 = settings_.active_set.sleep_speed * settings_.active_set.sleep_speed;
-  return contact_count_[i] > 0 && norm2(p.velocity[i]) <= vs2 &&
+  return norm2(p.velocity[i]) <= vs2 &&
          p.radius[i] * p.radius[i] * norm2(p.angular_velocity[i]) <= vs2;
 }
+
+bool DemSystem::slow(std::size_t i) const { return contact_count_[i] > 0 && slow_moving(i); }
 
 bool DemSystem::balanced(std::size_t i, const Vec3& mean_force) const {
   const double weight = particles_.mass[i] * settings_.gravity;
@@ -758,14 +764,17 @@ void DemSystem::check_sleep() {
   const int interval = settings_.active_set.check_interval;
   const int needed = settings_.active_set.sleep_steps;
   for (const std::uint32_t i : awake_) {
-    if (!slow(i)) {
+    if (!slow_moving(i)) {
       still_steps_[i] = 0;
       still_force_[i] = {};
       continue;
     }
     still_steps_[i] += interval;
     still_force_[i] += particles_.force[i];
-    if (still_steps_[i] < needed) continue;
+    // A slow grain out of contact keeps its window: in a stiff bed a grain rattling at
+    // 1e-4 m/s spends most of its time in gaps of ~1e-10 m between bounces. It falls
+    // asleep only at a check where it touches something.
+    if (still_steps_[i] < needed || contact_count_[i] == 0) continue;
     const double checks = static_cast<double>(still_steps_[i] / interval);
     if (balanced(i, (1.0 / checks) * still_force_[i])) {
       put_to_sleep(i);
@@ -821,7 +830,7 @@ void DemSystem::set_active_set(const ActiveSetSettings& settings) {
     mean_d /= static_cast<double>(free);
     mean_m /= static_cast<double>(free);
   }
-  if (a.sleep_speed <= 0.0) a.sleep_speed = 5e-2 * std::sqrt(std::max(settings_.gravity, 1e-3) * mean_d);
+  if (a.sleep_speed <= 0.0) a.sleep_speed = 1e-1 * std::sqrt(std::max(settings_.gravity, 1e-3) * mean_d);
   if (a.wake_speed <= 0.0) a.wake_speed = 10.0 * a.sleep_speed;
   if (a.sleep_steps <= 0 && free > 0 && settings_.time_step > 0.0) {
     const double k = pair_stiffness(0.5 * mean_d, 0.5 * mean_d);

@@ -213,7 +213,8 @@ class DemSystem {
   void partition_pairs(int chunks);
   [[noreturn]] void throw_overlap_error() const;
   void wrap_positions();
-  bool slow(std::size_t i) const;
+  bool slow(std::size_t i) const;         // touching something, and slow_moving
+  bool slow_moving(std::size_t i) const;  // speed and rim speed below sleep_speed
   bool balanced(std::size_t i, const Vec3& mean_force) const;
   void put_to_sleep(std::size_t i);
   void check_sleep();

@@ -102,9 +102,6 @@ std::size_t CellListBuilder::rebuild(const Particles& p, const PeriodicBox& box,
       const Vec3 direct = p.position[j] - p.position[i];
       const Vec3 image = box.separation(p.position[i], p.position[j]);
       list.shift[k] = image - direct;
-      list.stiffness[k] = settings.pair_stiffness(settings.context, p.radius[i], p.radius[j]);
-      list.damping[k] =
-          settings.pair_damping(settings.context, list.stiffness[k], p.mass[i], p.mass[j]);
       while (old_k < old_end && previous_.second[old_k] < j) {
         if (previous_.state[old_k].flags & kBonded) ++bonds_lost;
         ++old_k;
@@ -112,9 +109,16 @@ std::size_t CellListBuilder::rebuild(const Particles& p, const PeriodicBox& box,
       if (old_k < old_end && previous_.second[old_k] == j) {
         // The last pair force travels too: a pair of two sleeping grains is not
         // re-evaluated (active_set.hpp), and its force is still what its grains feel.
+        // The stiffness depends on the two radii only: the same value. (Not the damping:
+        // DemSystem rescales it for pairs with a fixed grain, and a grain can be unfixed.)
         list.state[k] = previous_.state[old_k];
-        list.pair_force[k] = previous_.pair_force[old_k++];
+        list.pair_force[k] = previous_.pair_force[old_k];
+        list.stiffness[k] = previous_.stiffness[old_k++];
+      } else {
+        list.stiffness[k] = settings.pair_stiffness(settings.context, p.radius[i], p.radius[j]);
       }
+      list.damping[k] =
+          settings.pair_damping(settings.context, list.stiffness[k], p.mass[i], p.mass[j]);
     }
     for (; old_k < old_end; ++old_k) {
       if (previous_.state[old_k].flags & kBonded) ++bonds_lost;

@@ -194,6 +194,9 @@ class SplashRun {
         std::max<std::int64_t>(1, std::llround(c_.numerics.output_interval / dt));
     const auto snapshot_every =
         std::max<std::int64_t>(1, std::llround(c_.output.snapshot_interval / dt));
+    // The end of the event is looked for every 0.1 ms of simulated time (a pass over the
+    // grains, cheap next to 1,500 steps): the output interval is too coarse a clock for it.
+    const auto quiet_every = std::max<std::int64_t>(1, std::llround(1e-4 / dt));
     const double slow = 0.05 * std::sqrt(c_.gravity * c_.material.diameter_mean);
     const double d_mean = c_.material.diameter_mean;
     std::int64_t s = 0;
@@ -204,7 +207,12 @@ class SplashRun {
       const auto& contacts = system.contact_count();
       const double t = system.time();
       awake_steps_ += static_cast<double>(system.awake_count_cached());
-      for (std::size_t i = 0; i < p.size(); ++i) {
+      // Only moving grains change their track: the awake list (ascending) when the active
+      // set keeps one, else every grain.
+      const std::vector<std::uint32_t>* moving = system.moving_grains();
+      const std::size_t tracked = moving ? moving->size() : p.size();
+      for (std::size_t m = 0; m < tracked; ++m) {
+        const std::size_t i = moving ? (*moving)[m] : m;
         if (p.flags[i] & (kFixed | kAsleep)) continue;  // a sleeping grain's track is unchanged
         const bool touching = contacts[i] > 0;
         GrainTrack& g = track[i];
@@ -247,10 +255,8 @@ class SplashRun {
           context_.sink && realization == 0 && c_.output.snapshots && s % snapshot_every == 0;
       if (frame || s % output_every == 0) system.land_all_flyers();  // multirate
       if (frame) context_.sink->frame(global_step_, simulated_, p, {});
-      if (s % output_every == 0) {
-        observe(system, result, bonds_before);
-        if (impactor_resolved && quiet(system, track)) break;
-      }
+      if (s % output_every == 0) observe(system, result, bonds_before);
+      if (s % quiet_every == 0 && impactor_resolved && quiet(system, track)) break;
     }
     result.steps = s;
     result.duration = static_cast<double>(s) * dt;

@@ -148,5 +148,38 @@ TEST(ActiveSet, BondBreakWakesTheSleepingGrain) {
   EXPECT_EQ(system.wake_events(), 1);
 }
 
+
+// A grain released at rest above the wall is slow for the first ~1e4 steps of its fall but
+// touches nothing and is not in equilibrium: it must not fall asleep in the air. Once it
+// has landed it sleeps on the wall, while it still bounces below the sleep speed: the rule
+// that asked for a contact at every check of the window waited for the bouncing to die out
+// (365,207 steps here, against 208,367).
+TEST(ActiveSet, AGrainSlowInTheAirStaysAwakeUntilItRestsOnTheWall) {
+  const double r = 1e-4, g = 9.81, gap = 0.05 * r;
+  Particles p;
+  p.add({1e-3, 1e-3, r + gap}, r, 910.0);
+  DemSettings s;
+  s.box = {2e-3, 2e-3, true};
+  s.stiffness.youngs_modulus = 1e7;
+  s.time_step = 5e-8;
+  s.friction = 0.5;
+  s.gravity = g;
+  DemSystem system(std::move(p), s);
+  system.refresh_forces();
+  system.set_active_set(on());
+  const double fall = std::sqrt(2.0 * gap / g);  // time to the wall
+  const auto airborne_steps = static_cast<int>(0.95 * fall / s.time_step);
+  ASSERT_GT(airborne_steps, 10000);
+  for (int step = 0; step < airborne_steps; ++step) {
+    system.step();
+    ASSERT_EQ(system.awake_count(), 1u) << "asleep in the air at step " << step;
+  }
+  EXPECT_LT(system.particles().position[0].z, r + 0.2 * gap);  // it has been falling
+  int steps = 0;
+  for (; steps < 300000 && system.awake_count() > 0; ++steps) system.step();
+  ASSERT_EQ(system.awake_count(), 0u) << "still awake after " << steps << " steps on the wall";
+  EXPECT_NEAR(system.particles().position[0].z, r, 1e-3 * r);  // asleep on the wall
+}
+
 }  // namespace
 }  // namespace saltus::solver
