@@ -196,6 +196,8 @@ class SplashRun {
         std::max<std::int64_t>(1, std::llround(c_.output.snapshot_interval / dt));
     // The end of the event is looked for every 0.1 ms of simulated time (a pass over the
     // grains, cheap next to 1,500 steps): the output interval is too coarse a clock for it.
+    // A multirate flyer is then seen where its flight began; still air without wind only
+    // takes energy from it, so its energy bound there is conservative.
     const auto quiet_every = std::max<std::int64_t>(1, std::llround(1e-4 / dt));
     const double slow = 0.05 * std::sqrt(c_.gravity * c_.material.diameter_mean);
     const double d_mean = c_.material.diameter_mean;
