@@ -5,12 +5,14 @@
 // A free grain falls asleep when, for `sleep_steps` consecutive steps (checked every
 // `check_interval` steps), its speed and its rim speed R|w| stay below `sleep_speed`, it
 // touches something at the check that ends the window, and its net force (contacts +
-// gravity + external) averaged over those checks is below `rest_force` x m g. Contact is
-// not asked of every check: after an impact a stiff bed rattles, each grain bouncing at
-// ~1e-3 m/s through gaps of ~1e-9 m, and spends most checks between two bounces (a
-// contact rule on every check kept 3/4 of the awake grains of a splash awake for 15 ms). The average matters: in a settled bed a grain
-// vibrating at 1e-4 m/s against k_n ~ 1e3 N/m feels contact forces that swing by several
-// m g, while its mean force balances its weight. A grain at the apex of a hop is slow for
+// gravity + external) averaged over those checks is below `rest_force` x m g.
+//
+// Contact is not asked of every check: after an impact a stiff bed rattles, each grain
+// bouncing at ~1e-3 m/s through gaps of ~1e-9 m, and spends most checks between two bounces
+// (a contact rule on every check kept 3/4 of the awake grains of a splash awake for 15 ms).
+// The average matters: in a settled bed a grain vibrating at 1e-4 m/s against
+// k_n ~ 1e3 N/m feels contact forces that swing by several m g, while its mean force
+// balances its weight. A grain at the apex of a hop is slow for
 // a moment but touches nothing and is not in equilibrium, so it stays awake. Falling
 // asleep zeroes its velocity and records its net force.
 //

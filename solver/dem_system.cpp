@@ -185,6 +185,7 @@ void DemSystem::kick_and_drift_over() {
   Vec3* v_pred = predicted_velocity_.data();
   Vec3* w_pred = predicted_angular_velocity_.data();
   const bool freeze = settings_.freeze_rotation;
+  const int threads = settings_.threads > 0 ? settings_.threads : omp_get_max_threads();
   auto grain = [&](std::ptrdiff_t m, double& moved2) SALTUS_INLINE {
     const std::ptrdiff_t i = Active ? static_cast<std::ptrdiff_t>(awake[m]) : m;
     if (!(flags[i] & (kFixed | kAsleep | kFlying))) {
@@ -201,7 +202,7 @@ void DemSystem::kick_and_drift_over() {
     }
   };
   if (n >= kParallelGrains) {
-#pragma omp parallel for schedule(static) reduction(max : max_d2) num_threads(settings_.threads > 0 ? settings_.threads : omp_get_max_threads())
+#pragma omp parallel for schedule(static) reduction(max : max_d2) num_threads(threads)
     for (std::ptrdiff_t m = 0; m < n; ++m) grain(m, max_d2);
   } else {
     for (std::ptrdiff_t m = 0; m < n; ++m) grain(m, max_d2);
@@ -771,9 +772,8 @@ void DemSystem::check_sleep() {
     }
     still_steps_[i] += interval;
     still_force_[i] += particles_.force[i];
-    // A slow grain out of contact keeps its window: in a stiff bed a grain rattling at
-    // 1e-4 m/s spends most of its time in gaps of ~1e-10 m between bounces. It falls
-    // asleep only at a check where it touches something.
+    // A slow grain out of contact keeps its window (a rattling grain, active_set.hpp); it
+    // falls asleep only at a check where it touches something.
     if (still_steps_[i] < needed || contact_count_[i] == 0) continue;
     const double checks = static_cast<double>(still_steps_[i] / interval);
     if (balanced(i, (1.0 / checks) * still_force_[i])) {
