@@ -123,13 +123,27 @@ void DemSystem::wrap_positions() {
   }
 }
 
-void DemSystem::rebuild_neighbors() {
+void DemSystem::rebuild_neighbors(bool full) {
   wrap_positions();
   NeighborListSettings s;
   s.skin = settings_.skin;
   s.pair_stiffness = stiffness_callback;
   s.pair_damping = damping_callback;
   s.context = this;
+  const std::size_t n = particles_.size();
+  if (!full && reference_position_.size() == n && reference_fixed_.size() == n) {
+    // A grain moved if its position (bit for bit) or its fixed flag changed; re-anchored
+    // grains count as moved too (their reference moved without a rebuild).
+    moved_.resize(n);
+    for (std::size_t i = 0; i < n; ++i) {
+      const Vec3& x = particles_.position[i];
+      const Vec3& x0 = reference_position_[i];
+      moved_[i] = x.x != x0.x || x.y != x0.y || x.z != x0.z ||
+                  reference_fixed_[i] != static_cast<std::uint8_t>(particles_.is_fixed(i));
+    }
+    for (const std::uint32_t i : reanchored_) moved_[i] = 1;
+    s.moved = moved_.data();
+  }
   const std::size_t lost = builder_.rebuild(particles_, settings_.box, s, list_);
   broken_tension_ += static_cast<std::int64_t>(lost);
   // A fixed grain acts as an infinitely heavy partner: m_eff is the free grain's mass.
@@ -143,6 +157,9 @@ void DemSystem::rebuild_neighbors() {
     }
   }
   reference_position_ = particles_.position;
+  reference_fixed_.resize(n);
+  for (std::size_t i = 0; i < n; ++i)
+    reference_fixed_[i] = static_cast<std::uint8_t>(particles_.is_fixed(i));
   free_count_ = 0;
   for (std::size_t i = 0; i < particles_.size(); ++i) free_count_ += !particles_.is_fixed(i);
   max_displacement2_ = 0.0;
@@ -308,7 +325,7 @@ void DemSystem::step() {
   const double half_skin = 0.5 * settings_.skin;
   if (rebuild_pending_ || (max_displacement2_ > half_skin * half_skin && !try_reanchor())) {
     if (!flyers_.empty()) land_flyers_for_rebuild();
-    rebuild_neighbors();
+    rebuild_neighbors(rebuild_pending_);
   }
   compute_forces();
   ++step_;
@@ -633,15 +650,20 @@ void DemSystem::compute_forces_active() {
   Vec3* w_out = p.angular_velocity.data();
   const double* mass = p.mass.data();
   const Vec3* sleep_force = sleep_force_.data();
+  const std::uint32_t* gather_offset = gather_offset_.data();
+  const std::uint32_t* gather_codes = gather_codes_.data();
+  const FrozenSum* frozen = frozen_.data();
 
   auto gather_grain = [&](std::ptrdiff_t m, std::ptrdiff_t& first_bad,
                           double& worst_ratio) SALTUS_INLINE {
     const std::ptrdiff_t i = static_cast<std::ptrdiff_t>(gather[m]);
     const bool asleep = (flags[i] & kAsleep) != 0;
-    Vec3 f, t;
-    std::uint16_t contacts = 0;
-    for (std::uint32_t e = L.incident_offset[i]; e < L.incident_offset[i + 1]; ++e) {
-      const std::uint32_t code = L.incident[e];
+    // Frozen pairs first, then the evaluated ones in incidence order: for a moving grain
+    // (no frozen pair) the same sum, bit for bit, as a gather over all its pairs.
+    Vec3 f = frozen[m].force, t = frozen[m].torque;
+    std::uint16_t contacts = frozen[m].contacts;
+    for (std::uint32_t e = gather_offset[m]; e < gather_offset[m + 1]; ++e) {
+      const std::uint32_t code = gather_codes[e];
       const std::uint32_t k = code >> 1;
       if (!(L.state[k].flags & kTouching)) continue;
       const PairForce& pf = L.pair_force[k];
@@ -793,9 +815,14 @@ void DemSystem::update_active_lists() {
   awake_.clear();
   for (std::uint32_t i = 0; i < n; ++i)
     if (moving(i)) awake_.push_back(i);
+  gather_offset_.assign(1, 0);
+  gather_codes_.clear();
+  frozen_.clear();
   if (L.incident_offset.size() != n + 1) {  // no list yet: the first step rebuilds it
     active_pairs_.clear();
     gather_ = awake_;
+    gather_offset_.assign(gather_.size() + 1, 0);
+    frozen_.assign(gather_.size(), FrozenSum{});
     lists_dirty_ = true;
     return;
   }
@@ -805,12 +832,35 @@ void DemSystem::update_active_lists() {
   gather_.clear();
   for (std::uint32_t i = 0; i < n; ++i) {
     if (p.flags[i] & kFixed) continue;
+    const std::uint32_t begin = L.incident_offset[i], end = L.incident_offset[i + 1];
     bool needed = moving(i);
-    for (std::uint32_t e = L.incident_offset[i]; !needed && e < L.incident_offset[i + 1]; ++e) {
+    for (std::uint32_t e = begin; !needed && e < end; ++e) {
       const std::uint32_t k = L.incident[e] >> 1;
       needed = moving(L.first[k]) || moving(L.second[k]);
     }
-    if (needed) gather_.push_back(i);
+    if (!needed) continue;
+    gather_.push_back(i);
+    FrozenSum frozen;
+    for (std::uint32_t e = begin; e < end; ++e) {
+      const std::uint32_t code = L.incident[e];
+      const std::uint32_t k = code >> 1;
+      if (moving(L.first[k]) || moving(L.second[k])) {
+        gather_codes_.push_back(code);
+        continue;
+      }
+      if (!(L.state[k].flags & kTouching)) continue;
+      const PairForce& pf = L.pair_force[k];
+      ++frozen.contacts;
+      if (code & 1u) {
+        frozen.force += pf.force_on_second;
+        frozen.torque += pf.torque_second;
+      } else {
+        frozen.force -= pf.force_on_second;
+        frozen.torque += pf.torque_first;
+      }
+    }
+    frozen_.push_back(frozen);
+    gather_offset_.push_back(static_cast<std::uint32_t>(gather_codes_.size()));
   }
   lists_dirty_ = false;
 }

@@ -141,8 +141,9 @@ class DemSystem {
 
   // Forces a neighbour rebuild at the next step (after grains were moved by hand).
   void invalidate_neighbors() { rebuild_pending_ = true; }
-  // Rebuilds now (wraps positions into the box).
-  void rebuild_neighbors();
+  // Rebuilds now (wraps positions into the box). Only the grains that moved since the last
+  // rebuild are searched for, unless `full` (grains were changed by hand).
+  void rebuild_neighbors(bool full = true);
   // Recomputes forces for the current state without moving grains (after a resume or
   // after grains were placed), so that the next step's first half kick is consistent.
   void refresh_forces();
@@ -234,6 +235,8 @@ class DemSystem {
   NeighborList list_;
   CellListBuilder builder_;
   std::vector<Vec3> reference_position_;  // positions at the last rebuild
+  std::vector<std::uint8_t> reference_fixed_;  // fixed flags at the last rebuild
+  std::vector<std::uint8_t> moved_;            // scratch of the incremental rebuild
   std::vector<std::uint16_t> contact_count_;
   std::vector<ContactState> wall_state_;
   std::vector<Vec3> external_force_;
@@ -250,6 +253,17 @@ class DemSystem {
   std::vector<std::uint32_t> awake_;
   std::vector<std::uint32_t> active_pairs_;
   std::vector<std::uint32_t> gather_;
+  // For gather_[m]: its incident pairs that are evaluated this step (codes as in
+  // NeighborList::incident, in the same order), [gather_offset_[m], gather_offset_[m + 1]),
+  // and the sum of its frozen ones (pairs of two grains each asleep or fixed), which do not
+  // change while the lists stand. A moving grain has no frozen pair.
+  struct FrozenSum {
+    Vec3 force, torque;
+    std::uint16_t contacts = 0;
+  };
+  std::vector<std::uint32_t> gather_offset_;
+  std::vector<std::uint32_t> gather_codes_;
+  std::vector<FrozenSum> frozen_;
   std::vector<std::int32_t> still_steps_;
   std::vector<Vec3> still_force_;  // sum of the net force over the current still window
   std::vector<Vec3> sleep_force_;

@@ -43,16 +43,12 @@ std::size_t CellListBuilder::rebuild(const Particles& p, const PeriodicBox& box,
   for (std::size_t i = 0; i < n; ++i)
     cell_grains_[scratch_[grain_cell_[i]]++] = static_cast<std::uint32_t>(i);
 
-  list.offset.assign(n + 1, 0);
-  list.first.clear();
-  list.second.clear();
-  list.shift.clear();
-
-  for (std::size_t i = 0; i < n; ++i) {
+  // Candidates of grain i within the cutoff (pairs of two fixed grains omitted), over the
+  // 27 stencil cells, each visited once even when the box is only one or two cells wide.
+  auto search = [&](std::size_t i, auto&& visit) {
     const std::uint32_t c = grain_cell_[i];
     const int ix = static_cast<int>(c % nx), iy = static_cast<int>((c / nx) % ny),
               iz = static_cast<int>(c / (nx * ny));
-    // Stencil cells, each visited once even when the box is only one or two cells wide.
     std::array<int, 3> xs{}, ys{};
     int n_xs = 0, n_ys = 0;
     for (int d = -1; d <= 1; ++d) {
@@ -61,7 +57,6 @@ std::size_t CellListBuilder::rebuild(const Particles& p, const PeriodicBox& box,
       const int wy = ((iy + d) % ny + ny) % ny;
       if (std::find(ys.begin(), ys.begin() + n_ys, wy) == ys.begin() + n_ys) ys[n_ys++] = wy;
     }
-    const std::size_t begin = list.second.size();
     const Vec3& xi = p.position[i];
     const bool i_fixed = p.is_fixed(i);
     for (int z = std::max(0, iz - 1); z <= std::min(nz - 1, iz + 1); ++z) {
@@ -70,16 +65,71 @@ std::size_t CellListBuilder::rebuild(const Particles& p, const PeriodicBox& box,
           const std::size_t cell = (static_cast<std::size_t>(z) * ny + ys[a]) * nx + xs[b];
           for (std::uint32_t k = cell_start_[cell]; k < cell_start_[cell + 1]; ++k) {
             const std::uint32_t j = cell_grains_[k];
-            if (j <= i) continue;
-            if (i_fixed && p.is_fixed(j)) continue;
+            if (j == i || (i_fixed && p.is_fixed(j))) continue;
             const Vec3 d = box.separation(xi, p.position[j]);
             const double cutoff = p.radius[i] + p.radius[j] + settings.skin;
-            if (norm2(d) < cutoff * cutoff) list.second.push_back(j);
+            if (norm2(d) < cutoff * cutoff) visit(j);
           }
         }
       }
     }
-    std::sort(list.second.begin() + static_cast<std::ptrdiff_t>(begin), list.second.end());
+  };
+
+  const std::uint8_t* moved = settings.moved;
+  if (moved && previous_.offset.size() != n + 1) moved = nullptr;  // no list to start from
+  if (moved) {
+    // One search per moved grain m: its own row (j > m), and the pairs it forms with
+    // unmoved grains j < m, which belong to j's row.
+    moved_.clear();
+    moved_offset_.assign(1, 0);
+    moved_second_.clear();
+    extras_.clear();
+    for (std::size_t m = 0; m < n; ++m) {
+      if (!moved[m]) continue;
+      const std::size_t begin = moved_second_.size();
+      search(m, [&](std::uint32_t j) {
+        if (j > m)
+          moved_second_.push_back(j);
+        else if (!moved[j])
+          extras_.emplace_back(j, static_cast<std::uint32_t>(m));
+      });
+      std::sort(moved_second_.begin() + static_cast<std::ptrdiff_t>(begin), moved_second_.end());
+      moved_.push_back(static_cast<std::uint32_t>(m));
+      moved_offset_.push_back(static_cast<std::uint32_t>(moved_second_.size()));
+    }
+    std::sort(extras_.begin(), extras_.end());
+  }
+
+  list.offset.assign(n + 1, 0);
+  list.first.clear();
+  list.second.clear();
+  list.shift.clear();
+  std::size_t next_moved = 0, next_extra = 0;
+  for (std::size_t i = 0; i < n; ++i) {
+    const std::size_t begin = list.second.size();
+    if (!moved) {
+      search(i, [&](std::uint32_t j) {
+        if (j > i) list.second.push_back(j);
+      });
+      std::sort(list.second.begin() + static_cast<std::ptrdiff_t>(begin), list.second.end());
+    } else if (moved[i]) {
+      list.second.insert(list.second.end(), moved_second_.begin() + moved_offset_[next_moved],
+                         moved_second_.begin() + moved_offset_[next_moved + 1]);
+      ++next_moved;
+    } else {
+      // The previous row's unmoved partners merged with the moved ones found above.
+      std::uint32_t k = previous_.offset[i];
+      const std::uint32_t k_end = previous_.offset[i + 1];
+      for (;;) {
+        while (k < k_end && moved[previous_.second[k]]) ++k;
+        const bool extra = next_extra < extras_.size() && extras_[next_extra].first == i;
+        if (k == k_end && !extra) break;
+        if (extra && (k == k_end || extras_[next_extra].second < previous_.second[k]))
+          list.second.push_back(extras_[next_extra++].second);
+        else
+          list.second.push_back(previous_.second[k++]);
+      }
+    }
     list.offset[i + 1] = static_cast<std::uint32_t>(list.second.size());
   }
 

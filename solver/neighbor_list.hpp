@@ -12,6 +12,7 @@
 #pragma once
 
 #include <cstdint>
+#include <utility>
 #include <vector>
 
 #include "solver/box.hpp"
@@ -49,6 +50,12 @@ struct NeighborListSettings {
   double (*pair_damping)(const void* context, double stiffness, double mass_i,
                          double mass_j) = nullptr;
   const void* context = nullptr;
+  // Incremental rebuild: moved[i] == 0 promises that grain i has the position, radius and
+  // fixed flag it had at the previous rebuild of this list. Such a grain is not searched
+  // for: its pairs with other unmoved grains are the previous list's (the same distances
+  // give the same test), and those with moved grains are found from the moved side. The
+  // list is the one a full rebuild gives, entry for entry. nullptr: full rebuild.
+  const std::uint8_t* moved = nullptr;
 };
 
 class CellListBuilder {
@@ -73,6 +80,12 @@ class CellListBuilder {
   std::vector<std::uint32_t> cell_grains_;
   std::vector<std::uint32_t> grain_cell_;
   std::vector<std::uint32_t> scratch_;
+  // Incremental rebuild: the rows searched for moved grains (CSR over moved_), and the
+  // pairs (j, m) of an unmoved j < m with a moved m, sorted.
+  std::vector<std::uint32_t> moved_;
+  std::vector<std::uint32_t> moved_offset_;
+  std::vector<std::uint32_t> moved_second_;
+  std::vector<std::pair<std::uint32_t, std::uint32_t>> extras_;
   NeighborList previous_;
   // The grid of the last rebuild.
   int nx_ = 0, ny_ = 0, nz_ = 0;

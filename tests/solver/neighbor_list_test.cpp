@@ -98,6 +98,66 @@ TEST(CellList, KeepsContactHistoryAcrossRebuilds) {
   }
 }
 
+// Moving a few grains (some across the periodic boundary, some fixed ones freed) and
+// rebuilding from the moved ones gives the list a full rebuild gives, entry for entry,
+// with the same carried history; with every grain marked moved as well.
+TEST(CellList, IncrementalRebuildGivesTheFullRebuildsList) {
+  const double d = 200e-6, skin = 0.1 * d;
+  const PeriodicBox box{20.3 * d, 9.6 * d, false};
+  for (const double fraction : {0.0, 0.02, 0.2, 1.0}) {
+    Particles p = random_grains(900, box, 8 * d, 11, d);
+    for (std::size_t i = 0; i < p.size(); i += 7) p.set_fixed(i, true);
+    NeighborListSettings s{skin, constant_stiffness, constant_damping, nullptr};
+    CellListBuilder incremental, full;
+    NeighborList a, b;
+    incremental.rebuild(p, box, s, a);
+    for (std::size_t k = 0; k < a.size(); ++k) {
+      a.state[k].shear_force = {static_cast<double>(a.first[k]), static_cast<double>(a.second[k]),
+                                1.0};
+      a.state[k].flags = kTouching;
+    }
+    b = a;
+    std::mt19937_64 rng(5);
+    std::uniform_real_distribution<double> u(-1.0, 1.0), pick(0.0, 1.0);
+    std::vector<std::uint8_t> moved(p.size(), 0);
+    std::size_t count = 0;
+    for (std::size_t i = 0; i < p.size(); ++i) {
+      if (pick(rng) >= fraction) continue;
+      moved[i] = 1;
+      ++count;
+      p.position[i] += Vec3{2 * d * u(rng), 2 * d * u(rng), 0.5 * d * u(rng)};
+      PeriodicBox::wrap(p.position[i].x, box.length);
+      PeriodicBox::wrap(p.position[i].y, box.width);
+      if (i % 7 == 0 && i % 2 == 0) p.set_fixed(i, false);
+    }
+    s.moved = moved.data();
+    incremental.rebuild(p, box, s, a);
+    s.moved = nullptr;
+    full.rebuild(p, box, s, b);
+    ASSERT_EQ(a.size(), b.size()) << count << " moved";
+    EXPECT_EQ(a.offset, b.offset);
+    EXPECT_EQ(a.second, b.second);
+    EXPECT_EQ(a.incident, b.incident);
+    for (std::size_t k = 0; k < a.size(); ++k) {
+      ASSERT_EQ(a.first[k], b.first[k]);
+      EXPECT_EQ(norm(a.shift[k] - b.shift[k]), 0.0);
+      EXPECT_EQ(a.state[k].flags, b.state[k].flags);
+      EXPECT_EQ(a.state[k].shear_force.x, b.state[k].shear_force.x);
+    }
+    EXPECT_EQ(brute_force(p, box, skin).size() -
+                  [&] {  // pairs of two fixed grains are not in the list
+                    std::size_t fixed_pairs = 0;
+                    for (const auto& [i, j] : brute_force(p, box, skin))
+                      fixed_pairs += p.is_fixed(i) && p.is_fixed(j);
+                    return fixed_pairs;
+                  }(),
+              a.size());
+    if (fraction > 0.0) {
+      EXPECT_GT(count, 0u);
+    }
+  }
+}
+
 DemSettings dense_settings(const PeriodicBox& box, int threads) {
   DemSettings s;
   s.box = box;
