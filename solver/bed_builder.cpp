@@ -418,11 +418,34 @@ Particles deposit_grains(const BedRecipe& r, double sticking_fraction) {
       }
     });
   }
-  Particles bed;
-  bed.reserve(queue.size());
+  // The kept grains in Morton (Z-curve) order of <d>-sized cells: grains that are close in
+  // space are close in memory, and so are their pairs in the neighbour list. A splash or a
+  // saltation impact wakes a compact patch of the bed; in deposition order its grains and
+  // pairs lay scattered over the whole arrays (a cache miss per pair on a 2x10^4 grain bed).
+  auto spread = [](std::uint64_t v) {  // the low 21 bits of v, two zero bits between each
+    v &= 0x1fffffULL;
+    v = (v | v << 32) & 0x1f00000000ffffULL;
+    v = (v | v << 16) & 0x1f0000ff0000ffULL;
+    v = (v | v << 8) & 0x100f00f00f00f00fULL;
+    v = (v | v << 4) & 0x10c30c30c30c30c3ULL;
+    v = (v | v << 2) & 0x1249249249249249ULL;
+    return v;
+  };
+  auto cell = [&](double coordinate) {
+    return static_cast<std::uint64_t>(std::max(0.0, std::floor(coordinate / r.mean_diameter)));
+  };
+  std::vector<std::pair<std::uint64_t, std::uint32_t>> order;
+  order.reserve(queue.size());
   for (std::size_t i = 0; i < n; ++i) {
-    if (keep[i]) bed.add(g.position[i], g.radius[i], r.density, g.flags[i]);
+    if (!keep[i]) continue;
+    const Vec3& x = g.position[i];
+    order.emplace_back(spread(cell(x.x)) | spread(cell(x.y)) << 1 | spread(cell(x.z)) << 2,
+                       static_cast<std::uint32_t>(i));
   }
+  std::sort(order.begin(), order.end());
+  Particles bed;
+  bed.reserve(order.size());
+  for (const auto& [code, i] : order) bed.add(g.position[i], g.radius[i], r.density, g.flags[i]);
   return bed;
 }
 

@@ -635,7 +635,10 @@ void DemSystem::compute_forces_active() {
   max_overlap_ratio_ = worst_ratio;
 
   if (external_) {
-    std::fill(external_force_.begin(), external_force_.end(), Vec3{});
+    // Only the gathered grains' entries are read, so only they are zeroed (a pass over
+    // every grain was 7 % of a 22k-grain saltation step); the others are zeroed whenever
+    // the lists change, so what add() writes outside them cannot pile up.
+    for (const std::uint32_t i : gather_) external_force_[i] = {};
     external_->add(p, contact_count_, settings_.time_step, external_force_);
   }
 
@@ -811,6 +814,7 @@ void DemSystem::update_active_lists() {
   const auto& p = particles_;
   const auto& L = list_;
   const std::size_t n = p.size();
+  std::fill(external_force_.begin(), external_force_.end(), Vec3{});
   auto moving = [&](std::uint32_t i) { return !(p.flags[i] & (kFixed | kAsleep)); };
   awake_.clear();
   for (std::uint32_t i = 0; i < n; ++i)
