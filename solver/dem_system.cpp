@@ -166,6 +166,7 @@ void DemSystem::rebuild_neighbors(bool full) {
   reanchored_.clear();
   rebuild_pending_ = false;
   lists_dirty_ = true;
+  lists_full_ = true;
   partition_dirty_ = true;
   ++rebuilds_;
 }
@@ -721,6 +722,7 @@ void DemSystem::compute_forces_active() {
       still_steps_[i] = 0;
       still_force_[i] = {};
       ++wake_events_;
+      changed_.push_back(i);
       lists_dirty_ = true;
     }
   }
@@ -783,6 +785,7 @@ void DemSystem::put_to_sleep(std::size_t i) {
   still_steps_[i] = 0;
   still_force_[i] = {};
   ++sleep_events_;
+  changed_.push_back(static_cast<std::uint32_t>(i));
   lists_dirty_ = true;
 }
 
@@ -810,15 +813,37 @@ void DemSystem::check_sleep() {
   }
 }
 
+// The lists follow from the moving grains. After a rebuild (or any change the active set
+// did not make itself) they are found by a pass over every grain; after wakes and sleeps
+// only, the moving list is patched with the grains that changed, and the rest is found
+// through the incidence lists of the moving grains: O(moving x neighbours), not O(N).
 void DemSystem::update_active_lists() {
   const auto& p = particles_;
   const auto& L = list_;
   const std::size_t n = p.size();
-  std::fill(external_force_.begin(), external_force_.end(), Vec3{});
   auto moving = [&](std::uint32_t i) { return !(p.flags[i] & (kFixed | kAsleep)); };
-  awake_.clear();
-  for (std::uint32_t i = 0; i < n; ++i)
-    if (moving(i)) awake_.push_back(i);
+  // What add() wrote outside the gathered grains is never read (compute_forces_active);
+  // clear it here so that it cannot pile up.
+  if (lists_full_) {
+    std::fill(external_force_.begin(), external_force_.end(), Vec3{});
+  } else {
+    for (const std::uint32_t i : gather_) external_force_[i] = {};
+  }
+  if (lists_full_ || awake_.size() > n) {
+    awake_.clear();
+    for (std::uint32_t i = 0; i < n; ++i)
+      if (moving(i)) awake_.push_back(i);
+  } else {
+    std::sort(changed_.begin(), changed_.end());
+    changed_.erase(std::unique(changed_.begin(), changed_.end()), changed_.end());
+    scratch_grains_.clear();
+    std::set_union(awake_.begin(), awake_.end(), changed_.begin(), changed_.end(),
+                   std::back_inserter(scratch_grains_));
+    awake_.clear();
+    for (const std::uint32_t i : scratch_grains_)
+      if (moving(i)) awake_.push_back(i);
+  }
+  changed_.clear();
   gather_offset_.assign(1, 0);
   gather_codes_.clear();
   frozen_.clear();
@@ -828,24 +853,35 @@ void DemSystem::update_active_lists() {
     gather_offset_.assign(gather_.size() + 1, 0);
     frozen_.assign(gather_.size(), FrozenSum{});
     lists_dirty_ = true;
+    lists_full_ = true;
     return;
   }
+  // Pairs with a moving grain, each once (from its lower moving grain), in the order of
+  // the moving grains' incidence lists: nearly ascending, and the results of the pair loop
+  // do not depend on its order. The free grains they reach, ascending.
   active_pairs_.clear();
-  for (std::uint32_t k = 0; k < L.size(); ++k)
-    if (moving(L.first[k]) || moving(L.second[k])) active_pairs_.push_back(k);
   gather_.clear();
-  for (std::uint32_t i = 0; i < n; ++i) {
-    if (p.flags[i] & kFixed) continue;
-    const std::uint32_t begin = L.incident_offset[i], end = L.incident_offset[i + 1];
-    bool needed = moving(i);
-    for (std::uint32_t e = begin; !needed && e < end; ++e) {
-      const std::uint32_t k = L.incident[e] >> 1;
-      needed = moving(L.first[k]) || moving(L.second[k]);
-    }
-    if (!needed) continue;
+  if (gather_mark_.size() != n) gather_mark_.assign(n, 0);
+  auto reach = [&](std::uint32_t i) {
+    if (gather_mark_[i]) return;
+    gather_mark_[i] = 1;
     gather_.push_back(i);
+  };
+  for (const std::uint32_t i : awake_) {
+    reach(i);
+    for (std::uint32_t e = L.incident_offset[i]; e < L.incident_offset[i + 1]; ++e) {
+      const std::uint32_t code = L.incident[e];
+      const std::uint32_t k = code >> 1;
+      const std::uint32_t other = (code & 1u) ? L.first[k] : L.second[k];
+      if (!moving(other) || other > i) active_pairs_.push_back(k);
+      if (!(p.flags[other] & kFixed)) reach(other);
+    }
+  }
+  for (const std::uint32_t i : gather_) gather_mark_[i] = 0;
+  std::sort(gather_.begin(), gather_.end());
+  for (const std::uint32_t i : gather_) {
     FrozenSum frozen;
-    for (std::uint32_t e = begin; e < end; ++e) {
+    for (std::uint32_t e = L.incident_offset[i]; e < L.incident_offset[i + 1]; ++e) {
       const std::uint32_t code = L.incident[e];
       const std::uint32_t k = code >> 1;
       if (moving(L.first[k]) || moving(L.second[k])) {
@@ -867,6 +903,7 @@ void DemSystem::update_active_lists() {
     gather_offset_.push_back(static_cast<std::uint32_t>(gather_codes_.size()));
   }
   lists_dirty_ = false;
+  lists_full_ = false;
 }
 
 void DemSystem::set_active_set(const ActiveSetSettings& settings) {
@@ -897,6 +934,7 @@ void DemSystem::set_active_set(const ActiveSetSettings& settings) {
   settings_.active_set = a;
   if (was_enabled && !a.enabled) wake_all();
   lists_dirty_ = true;
+  lists_full_ = true;
 }
 
 std::size_t DemSystem::sleep_resting_grains() {
@@ -918,6 +956,7 @@ void DemSystem::wake_all() {
   std::fill(still_steps_.begin(), still_steps_.end(), 0);
   std::fill(still_force_.begin(), still_force_.end(), Vec3{});
   lists_dirty_ = true;
+  lists_full_ = true;
 }
 
 std::size_t DemSystem::awake_count() const {
@@ -963,6 +1002,7 @@ std::size_t DemSystem::add_particle(const Vec3& position, double radius, double 
   flight_force_.push_back({});
   rebuild_pending_ = true;
   lists_dirty_ = true;
+  lists_full_ = true;
   return i;
 }
 

@@ -261,6 +261,11 @@ class DemSystem {
     Vec3 force, torque;
     std::uint16_t contacts = 0;
   };
+  // Grains woken or put to sleep since the lists were made; lists_full_: something else
+  // changed (a rebuild, flags set by hand), and the lists are made from every grain.
+  std::vector<std::uint32_t> changed_;
+  std::vector<std::uint8_t> gather_mark_;  // scratch, all 0 between updates
+  bool lists_full_ = true;
   std::vector<std::uint32_t> gather_offset_;
   std::vector<std::uint32_t> gather_codes_;
   std::vector<FrozenSum> frozen_;
