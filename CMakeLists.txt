@@ -42,12 +42,6 @@ find_package(CLI11 REQUIRED)
 find_package(valijson REQUIRED)
 find_package(Threads REQUIRED)
 
-# Version string compiled into every result file and summary.
-execute_process(COMMAND git rev-parse --short=10 HEAD WORKING_DIRECTORY ${CMAKE_SOURCE_DIR}
-                OUTPUT_VARIABLE SALTUS_GIT_SHA OUTPUT_STRIP_TRAILING_WHITESPACE ERROR_QUIET)
-if(NOT SALTUS_GIT_SHA)
-  set(SALTUS_GIT_SHA "unknown")
-endif()
 
 add_subdirectory(solver)
 if(NOT SALTUS_SOLVER_ONLY)

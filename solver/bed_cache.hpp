@@ -34,7 +34,7 @@ struct SettledBed;
 // Bump whenever deposition, settling, bonding or the DEM itself change what a config
 // produces (bed_builder.cpp, bed_scene.cpp, dem_system.cpp, contact laws), so that beds
 // cached by an older Saltus are not reused.
-inline constexpr int kBedRecipeVersion = 1;
+inline constexpr int kBedRecipeVersion = 2;  // 2: beds in Morton order
 
 struct BedCacheKey {
   std::string hash;       // 64 hex digits
