@@ -577,7 +577,7 @@ void DemSystem::compute_forces_active() {
   };
 
   auto pair = [&](std::ptrdiff_t m, std::int64_t& broken_tension, std::int64_t& broken_shear,
-                  double& worst_ratio) SALTUS_INLINE {
+                  double& worst_ratio, bool& woke) SALTUS_INLINE {
     const std::size_t k = active_pairs[m];
     ContactState& state = L.state[k];
     const std::uint32_t i = L.first[k], j = L.second[k];
@@ -609,8 +609,10 @@ void DemSystem::compute_forces_active() {
       if (asleep_i != asleep_j) {
         const std::uint32_t mover = asleep_i ? j : i, sleeper = asleep_i ? i : j;
         if (!(flags[mover] & kFixed) &&
-            norm(v[mover]) + r[mover] * norm(w[mover]) > wake_speed)
+            norm(v[mover]) + r[mover] * norm(w[mover]) > wake_speed) {
           std::atomic_ref<std::uint8_t>(wake[sleeper]).store(1, std::memory_order_relaxed);
+          woke = true;
+        }
       }
     }
     if (broken != BondBreak::kNone) {
@@ -619,17 +621,23 @@ void DemSystem::compute_forces_active() {
       // A bond break wakes both grains.
       std::atomic_ref<std::uint8_t>(wake[i]).store(1, std::memory_order_relaxed);
       std::atomic_ref<std::uint8_t>(wake[j]).store(1, std::memory_order_relaxed);
+      woke = true;
     }
     const Vec3 nxf = cross(normal, f);
     L.pair_force[k] = {f, -arm_i * nxf, -arm_j * nxf};
     worst_ratio = std::max(worst_ratio, overlap / (2.0 * std::min(r[i], r[j])));
   };
+  // Whether any grain was flagged to wake: most steps wake none, and then the wake pass
+  // over the gathered grains is skipped.
+  bool woke = false;
   if (pairs >= kParallelPairs) {
 #pragma omp parallel for schedule(static) reduction(+ : broken_tension, broken_shear) \
-    reduction(max : worst_ratio) num_threads(threads)
-    for (std::ptrdiff_t m = 0; m < pairs; ++m) pair(m, broken_tension, broken_shear, worst_ratio);
+    reduction(max : worst_ratio) reduction(|| : woke) num_threads(threads)
+    for (std::ptrdiff_t m = 0; m < pairs; ++m)
+      pair(m, broken_tension, broken_shear, worst_ratio, woke);
   } else {
-    for (std::ptrdiff_t m = 0; m < pairs; ++m) pair(m, broken_tension, broken_shear, worst_ratio);
+    for (std::ptrdiff_t m = 0; m < pairs; ++m)
+      pair(m, broken_tension, broken_shear, worst_ratio, woke);
   }
   broken_tension_ += broken_tension;
   broken_shear_ += broken_shear;
@@ -658,8 +666,8 @@ void DemSystem::compute_forces_active() {
   const std::uint32_t* gather_codes = gather_codes_.data();
   const FrozenSum* frozen = frozen_.data();
 
-  auto gather_grain = [&](std::ptrdiff_t m, std::ptrdiff_t& first_bad,
-                          double& worst_ratio) SALTUS_INLINE {
+  auto gather_grain = [&](std::ptrdiff_t m, std::ptrdiff_t& first_bad, double& worst_ratio,
+                          bool& woke) SALTUS_INLINE {
     const std::ptrdiff_t i = static_cast<std::ptrdiff_t>(gather[m]);
     const bool asleep = (flags[i] & kAsleep) != 0;
     // Frozen pairs first, then the evaluated ones in incidence order: for a moving grain
@@ -694,7 +702,10 @@ void DemSystem::compute_forces_active() {
     t_out[i] = t;
     if (asleep) {
       const double limit = wake_force * mass[i] * g;
-      if (norm2(f - sleep_force[i]) > limit * limit) wake[i] = 1;
+      if (norm2(f - sleep_force[i]) > limit * limit) {
+        wake[i] = 1;
+        woke = true;
+      }
       return;
     }
     if (flags[i] & (kFixed | kFlying)) return;
@@ -703,10 +714,10 @@ void DemSystem::compute_forces_active() {
   };
   if (gathered >= kParallelGrains) {
 #pragma omp parallel for schedule(static) reduction(min : first_bad) \
-    reduction(max : worst_ratio) num_threads(threads)
-    for (std::ptrdiff_t m = 0; m < gathered; ++m) gather_grain(m, first_bad, worst_ratio);
+    reduction(max : worst_ratio) reduction(|| : woke) num_threads(threads)
+    for (std::ptrdiff_t m = 0; m < gathered; ++m) gather_grain(m, first_bad, worst_ratio, woke);
   } else {
-    for (std::ptrdiff_t m = 0; m < gathered; ++m) gather_grain(m, first_bad, worst_ratio);
+    for (std::ptrdiff_t m = 0; m < gathered; ++m) gather_grain(m, first_bad, worst_ratio, woke);
   }
   max_overlap_ratio_ = worst_ratio;
 
@@ -714,7 +725,8 @@ void DemSystem::compute_forces_active() {
   if (max_overlap_ratio_ > settings_.max_overlap_ratio) throw_overlap_error();
 
   // Wake serially in index order (deterministic), then let the still ones fall asleep.
-  for (const std::uint32_t i : gather_) {
+  for (std::size_t m = 0; woke && m < gather_.size(); ++m) {
+    const std::uint32_t i = gather_[m];
     if (!wake_[i]) continue;
     wake_[i] = 0;
     if (p.flags[i] & kAsleep) {
