@@ -62,6 +62,19 @@ template <class Velocities>
   worst = std::max(worst, overlap / (2.0 * radius));
 }
 
+// Adds a pair's force and torque on the grain that `code` names (NeighborList::incident:
+// pair index * 2, + 1 when the grain is the pair's second).
+[[gnu::always_inline]] inline void add_pair_share(std::uint32_t code, const PairForce& pf, Vec3& f,
+                                                  Vec3& t) {
+  if (code & 1u) {
+    f += pf.force_on_second;
+    t += pf.torque_second;
+  } else {
+    f -= pf.force_on_second;
+    t += pf.torque_first;
+  }
+}
+
 // Effective mass of a pair where a fixed grain (infinite mass) takes the other's mass.
 double pair_effective_mass(double mi, double mj, bool fixed_i, bool fixed_j) {
   if (fixed_i) return mj;
@@ -425,13 +438,7 @@ void DemSystem::compute_forces_all() {
         if (!(state[k].flags & kTouching)) continue;
         const PairForce& pf = pair_force[k];
         ++contacts;
-        if (code & 1u) {
-          f += pf.force_on_second;
-          t += pf.torque_second;
-        } else {
-          f -= pf.force_on_second;
-          t += pf.torque_first;
-        }
+        add_pair_share(code, pf, f, t);
       }
     } else {
       f = force_sum[i];
@@ -680,13 +687,7 @@ void DemSystem::compute_forces_active() {
       if (!(L.state[k].flags & kTouching)) continue;
       const PairForce& pf = L.pair_force[k];
       ++contacts;
-      if (code & 1u) {
-        f += pf.force_on_second;
-        t += pf.torque_second;
-      } else {
-        f -= pf.force_on_second;
-        t += pf.torque_first;
-      }
+      add_pair_share(code, pf, f, t);
     }
     if (wall)
       add_wall_contact(law, settings_.stiffness, zeta_, r[i], x[i].z, mass[i],
@@ -903,13 +904,7 @@ void DemSystem::update_active_lists() {
       if (!(L.state[k].flags & kTouching)) continue;
       const PairForce& pf = L.pair_force[k];
       ++frozen.contacts;
-      if (code & 1u) {
-        frozen.force += pf.force_on_second;
-        frozen.torque += pf.torque_second;
-      } else {
-        frozen.force -= pf.force_on_second;
-        frozen.torque += pf.torque_first;
-      }
+      add_pair_share(code, pf, frozen.force, frozen.torque);
     }
     frozen_.push_back(frozen);
     gather_offset_.push_back(static_cast<std::uint32_t>(gather_codes_.size()));
