@@ -913,6 +913,26 @@ void DemSystem::update_active_lists() {
   lists_full_ = false;
 }
 
+bool DemSystem::active_lists_match_a_full_pass() {
+  if (lists_dirty_) update_active_lists();
+  const auto awake = awake_, gather = gather_, codes = gather_codes_, offsets = gather_offset_;
+  auto pairs = active_pairs_;
+  const auto frozen = frozen_;
+  lists_full_ = true;
+  update_active_lists();
+  auto full_pairs = active_pairs_;
+  std::sort(pairs.begin(), pairs.end());
+  std::sort(full_pairs.begin(), full_pairs.end());
+  const auto same_sum = [](const FrozenSum& a, const FrozenSum& b) {
+    return a.contacts == b.contacts && a.force.x == b.force.x && a.force.y == b.force.y &&
+           a.force.z == b.force.z && a.torque.x == b.torque.x && a.torque.y == b.torque.y &&
+           a.torque.z == b.torque.z;
+  };
+  return awake == awake_ && gather == gather_ && codes == gather_codes_ &&
+         offsets == gather_offset_ && pairs == full_pairs &&
+         std::equal(frozen.begin(), frozen.end(), frozen_.begin(), frozen_.end(), same_sum);
+}
+
 void DemSystem::set_active_set(const ActiveSetSettings& settings) {
   ActiveSetSettings a = settings;
   const auto& p = particles_;

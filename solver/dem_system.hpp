@@ -169,6 +169,9 @@ class DemSystem {
   std::size_t awake_count_cached() const {
     return settings_.active_set.enabled ? awake_.size() : free_count_;
   }
+  // Whether the active lists, as patched after wakes and sleeps, are the ones a pass over
+  // every grain makes (for tests); they are remade that way by the call.
+  bool active_lists_match_a_full_pass();
   std::int64_t wake_events() const { return wake_events_; }
   std::int64_t sleep_events() const { return sleep_events_; }
   // Per-grain sleep bookkeeping, for checkpoints (the asleep flag itself is in flags).

@@ -84,6 +84,29 @@ TEST(ActiveSet, ImpactWakesTheBedNearItAndTheBedFallsAsleepAgain) {
   EXPECT_LT(system.awake_count(), most_awake / 2);
 }
 
+// The lists patched after each wake and sleep (DemSystem::update_active_lists) are the
+// ones a pass over every grain makes, through an impact that wakes and puts to sleep
+// hundreds of grains.
+TEST(ActiveSet, PatchedListsAreTheListsOfAFullPass) {
+  const JobConfig c = small_bed(0.0);
+  SettledBed bed = build_settled_bed(c, 2);
+  DemSystem& system = *bed.system;
+  system.set_active_set(on());
+  system.sleep_resting_grains();
+  launch(system, c, bed.height, 1.0);
+  int checks = 0;
+  for (int s = 0; s < 60000; ++s) {
+    const std::int64_t events = system.wake_events() + system.sleep_events();
+    system.step();
+    if (system.wake_events() + system.sleep_events() != events && s % 7 == 0) {
+      ASSERT_TRUE(system.active_lists_match_a_full_pass()) << "step " << s;
+      ++checks;
+    }
+  }
+  EXPECT_GT(checks, 20);
+  EXPECT_GT(system.sleep_events(), 20);
+}
+
 TEST(ActiveSet, ImpactorReboundMatchesTheFullSolver) {
   const JobConfig c = small_bed(0.0);
   SettledBed bed = build_settled_bed(c, 2);

@@ -75,5 +75,31 @@ TEST(Bed, DepositedGrainsNeverOverlap) {
   }
 }
 
+// Grains are stored in Morton order of <d> cells: grains next to each other in memory are
+// next to each other in space (unsorted, in deposition order, two consecutive grains are
+// 12 <d> apart on average in this 40x20 <d> box).
+TEST(Bed, GrainsAreStoredInSpatialOrder) {
+  BedRecipe r;
+  const double d = r.mean_diameter;
+  r.box = {40 * d, 20 * d, false};
+  r.height = 8 * d;
+  const Particles p = deposit_grains(r, 0.0);
+  ASSERT_GT(p.size(), 1000u);
+  double sum = 0.0;
+  for (std::size_t i = 0; i + 1 < p.size(); ++i)
+    sum += norm(r.box.separation(p.position[i], p.position[i + 1]));
+  EXPECT_LT(sum / static_cast<double>(p.size() - 1), 2.0 * d);
+  // Each 64-grain block spans a small patch of the bed.
+  double span = 0.0;
+  std::size_t blocks = 0;
+  for (std::size_t b = 0; b + 64 <= p.size(); b += 64, ++blocks) {
+    double worst = 0.0;
+    for (std::size_t i = b; i < b + 64; ++i)
+      worst = std::max(worst, norm(r.box.separation(p.position[b], p.position[i])));
+    span += worst;
+  }
+  EXPECT_LT(span / static_cast<double>(blocks), 10.0 * d);  // 7.6 <d>; 21 <d> unsorted
+}
+
 }  // namespace
 }  // namespace saltus::solver
