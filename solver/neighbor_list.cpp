@@ -134,12 +134,19 @@ std::size_t CellListBuilder::rebuild(const Particles& p, const PeriodicBox& box,
   }
 
   const std::size_t pairs = list.second.size();
-  list.first.resize(pairs);
-  list.shift.resize(pairs);
-  list.state.assign(pairs, ContactState{});
-  list.stiffness.resize(pairs);
-  list.damping.resize(pairs);
-  list.pair_force.assign(pairs, PairForce{});
+  // Resized without value-initialising what is overwritten below, and grown with 25 %
+  // headroom: a pair count that creeps up would otherwise reallocate (and page-fault in)
+  // ~100 MB of fresh memory at many rebuilds of a 3x10^5-grain bed.
+  auto fit = [](auto& v, std::size_t size) {
+    if (v.capacity() < size) v.reserve(size + size / 4);
+    v.resize(size);
+  };
+  fit(list.first, pairs);
+  fit(list.shift, pairs);
+  fit(list.state, pairs);
+  fit(list.stiffness, pairs);
+  fit(list.damping, pairs);
+  fit(list.pair_force, pairs);
   std::size_t bonds_lost = 0;
   // Grains are only ever appended, so the old list covers the first old_n grains.
   const std::size_t old_n = previous_.offset.empty() ? 0 : std::min(n, previous_.offset.size() - 1);
@@ -165,6 +172,8 @@ std::size_t CellListBuilder::rebuild(const Particles& p, const PeriodicBox& box,
         list.pair_force[k] = previous_.pair_force[old_k];
         list.stiffness[k] = previous_.stiffness[old_k++];
       } else {
+        list.state[k] = ContactState{};
+        list.pair_force[k] = PairForce{};
         list.stiffness[k] = settings.pair_stiffness(settings.context, p.radius[i], p.radius[j]);
       }
       list.damping[k] =
@@ -182,7 +191,7 @@ std::size_t CellListBuilder::rebuild(const Particles& p, const PeriodicBox& box,
     ++list.incident_offset[list.second[k] + 1];
   }
   for (std::size_t i = 0; i < n; ++i) list.incident_offset[i + 1] += list.incident_offset[i];
-  list.incident.resize(2 * pairs);
+  fit(list.incident, 2 * pairs);
   scratch_.assign(list.incident_offset.begin(), list.incident_offset.end() - 1);
   for (std::size_t k = 0; k < pairs; ++k) {
     list.incident[scratch_[list.first[k]]++] = static_cast<std::uint32_t>(2 * k);
