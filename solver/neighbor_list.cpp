@@ -80,7 +80,6 @@ std::size_t CellListBuilder::rebuild(const Particles& p, const PeriodicBox& box,
   if (moved) {
     // One search per moved grain m: its own row (j > m), and the pairs it forms with
     // unmoved grains j < m, which belong to j's row.
-    moved_.clear();
     moved_offset_.assign(1, 0);
     moved_second_.clear();
     extras_.clear();
@@ -94,7 +93,6 @@ std::size_t CellListBuilder::rebuild(const Particles& p, const PeriodicBox& box,
           extras_.emplace_back(j, static_cast<std::uint32_t>(m));
       });
       std::sort(moved_second_.begin() + static_cast<std::ptrdiff_t>(begin), moved_second_.end());
-      moved_.push_back(static_cast<std::uint32_t>(m));
       moved_offset_.push_back(static_cast<std::uint32_t>(moved_second_.size()));
     }
     std::sort(extras_.begin(), extras_.end());

@@ -80,9 +80,8 @@ class CellListBuilder {
   std::vector<std::uint32_t> cell_grains_;
   std::vector<std::uint32_t> grain_cell_;
   std::vector<std::uint32_t> scratch_;
-  // Incremental rebuild: the rows searched for moved grains (CSR over moved_), and the
-  // pairs (j, m) of an unmoved j < m with a moved m, sorted.
-  std::vector<std::uint32_t> moved_;
+  // Incremental rebuild: the rows searched for the moved grains (CSR, in grain order), and
+  // the pairs (j, m) of an unmoved j < m with a moved m, sorted.
   std::vector<std::uint32_t> moved_offset_;
   std::vector<std::uint32_t> moved_second_;
   std::vector<std::pair<std::uint32_t, std::uint32_t>> extras_;
