@@ -256,6 +256,11 @@ class DemSystem {
   std::vector<std::uint32_t> awake_;
   std::vector<std::uint32_t> active_pairs_;
   std::vector<std::uint32_t> gather_;
+  // Grains woken or put to sleep since the lists were made; lists_full_: something else
+  // changed (a rebuild, flags set by hand), and the lists are made from every grain.
+  std::vector<std::uint32_t> changed_;
+  std::vector<std::uint8_t> gather_mark_;  // scratch, all 0 between updates
+  bool lists_full_ = true;
   // For gather_[m]: its incident pairs that are evaluated this step (codes as in
   // NeighborList::incident, in the same order), [gather_offset_[m], gather_offset_[m + 1]),
   // and the sum of its frozen ones (pairs of two grains each asleep or fixed), which do not
@@ -264,11 +269,6 @@ class DemSystem {
     Vec3 force, torque;
     std::uint16_t contacts = 0;
   };
-  // Grains woken or put to sleep since the lists were made; lists_full_: something else
-  // changed (a rebuild, flags set by hand), and the lists are made from every grain.
-  std::vector<std::uint32_t> changed_;
-  std::vector<std::uint8_t> gather_mark_;  // scratch, all 0 between updates
-  bool lists_full_ = true;
   std::vector<std::uint32_t> gather_offset_;
   std::vector<std::uint32_t> gather_codes_;
   std::vector<FrozenSum> frozen_;
