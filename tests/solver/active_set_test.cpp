@@ -65,12 +65,18 @@ TEST(ActiveSet, SettledBedSleepsAndNoGrainMovesInAHundredThousandSteps) {
   }
 }
 
+// The small loose bed, settled, with the active set on and every resting grain asleep.
+SettledBed sleeping_loose_bed(const JobConfig& c) {
+  SettledBed bed = build_settled_bed(c, 2);
+  bed.system->set_active_set(on());
+  bed.system->sleep_resting_grains();
+  return bed;
+}
+
 TEST(ActiveSet, ImpactWakesTheBedNearItAndTheBedFallsAsleepAgain) {
   const JobConfig c = small_bed(0.0);
-  SettledBed bed = build_settled_bed(c, 2);
+  SettledBed bed = sleeping_loose_bed(c);
   DemSystem& system = *bed.system;
-  system.set_active_set(on());
-  system.sleep_resting_grains();
   const std::size_t awake_before = system.awake_count();
   launch(system, c, bed.height, 1.0);
   std::size_t most_awake = 0;
@@ -89,10 +95,8 @@ TEST(ActiveSet, ImpactWakesTheBedNearItAndTheBedFallsAsleepAgain) {
 // hundreds of grains.
 TEST(ActiveSet, PatchedListsAreTheListsOfAFullPass) {
   const JobConfig c = small_bed(0.0);
-  SettledBed bed = build_settled_bed(c, 2);
+  SettledBed bed = sleeping_loose_bed(c);
   DemSystem& system = *bed.system;
-  system.set_active_set(on());
-  system.sleep_resting_grains();
   launch(system, c, bed.height, 1.0);
   int checks = 0;
   for (int s = 0; s < 60000; ++s) {
