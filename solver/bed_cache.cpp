@@ -30,6 +30,8 @@ BedCacheKey bed_cache_key(const JobConfig& config) {
                                  "wind_interval", "checkpoint_interval", "threads", "active_set",
                                  "multirate", "multirate_max_ratio"})
     numerics.erase(scene_only);
+  // Bond moments act only once the settled bed may rotate (it settles with rotation frozen).
+  fields["material"].erase("bond_radius_ratio");
   numerics["time_step"] = job_time_step(config);  // as the bed is settled with it
   fields["recipe"] = kBedRecipeVersion;
   fields["format"] = kFormat;

@@ -55,6 +55,9 @@ class Reader {
     const auto& in = integers(field, n);
     v.assign(in.begin(), in.end());
   }
+  bool has(const std::string& field) const {
+    return s_.reals.count(prefix_ + field) != 0 || s_.integers.count(prefix_ + field) != 0;
+  }
   std::size_t count(const std::string& field) const {
     const auto it = s_.integers.find(prefix_ + field);
     if (it == s_.integers.end() || it->second.size() != 1 || it->second[0] < 0)
@@ -116,6 +119,7 @@ void save_dem_state(const DemSystem& system, SolverState& s, const std::string& 
     flags[k] = L.state[k].flags;
   }
   put(s, prefix + "pair_shear_force", shear);
+  if (!L.bond_moment.empty()) put(s, prefix + "pair_bond_moment", L.bond_moment);
   put(s, prefix + "pair_flags", flags);
   std::vector<Vec3> force(L.size()), torque_first(L.size()), torque_second(L.size());
   for (std::size_t k = 0; k < L.size(); ++k) {
@@ -172,6 +176,9 @@ DemSystem restore_dem_state(const SolverState& s, const DemSettings& settings,
   std::vector<Vec3> shear;
   std::vector<std::uint8_t> flags;
   r.get("pair_shear_force", pairs, shear);
+  // Parallel-bond moments; a state without them (contact bonds) holds none.
+  if (r.has("pair_bond_moment")) r.get("pair_bond_moment", pairs, L.bond_moment);
+  if (settings.bond_radius_ratio > 0.0) L.bond_moment.resize(pairs);
   r.get("pair_flags", pairs, flags);
   // The list is indexed by grain and pair in the force loops: reject one that does not
   // describe n grains and `pairs` pairs before the system can use it.

@@ -54,8 +54,9 @@ template <class Velocities>
   const Vec3 contact_velocity = v - arm * cross(w, normal);
   const double k_wall = wall_normal_stiffness(stiffness, radius);
   const double c_wall = dashpot_coefficient(zeta, mass, k_wall);
-  Vec3 fw;
-  law.force(normal, overlap, contact_velocity, k_wall, c_wall, history, fw);
+  Vec3 fw, moment;  // a wall is never bonded: no moment
+  law.force(normal, overlap, contact_velocity, Vec3{}, radius, k_wall, c_wall, history, nullptr,
+            fw, moment);
   f += fw;
   t += -arm * cross(normal, fw);
   ++contacts;
@@ -94,6 +95,7 @@ DemSystem::DemSystem(Particles particles, const DemSettings& settings)
                                       ? settings_.tangential_damping_ratio
                                       : std::sqrt(law_.tangential_stiffness_ratio);
   law_.bond_strength = settings_.cohesion;
+  law_.bond_radius_ratio = settings_.bond_radius_ratio;
   law_.time_step = settings_.time_step;
   if (settings_.skin <= 0.0) {
     double mean = 0.0;
@@ -143,6 +145,7 @@ void DemSystem::rebuild_neighbors(bool full) {
   s.pair_stiffness = stiffness_callback;
   s.pair_damping = damping_callback;
   s.context = this;
+  s.bond_moments = settings_.bond_radius_ratio > 0.0;
   const std::size_t n = particles_.size();
   if (!full && reference_position_.size() == n && reference_fixed_.size() == n) {
     // A grain moved if its position (bit for bit) or its fixed flag changed; re-anchored
@@ -401,6 +404,7 @@ void DemSystem::compute_forces_all() {
   const double* stiffness = L.stiffness.data();
   const double* damping = L.damping.data();
   ContactState* state = L.state.data();
+  Vec3* moments = L.bond_moment.empty() ? nullptr : L.bond_moment.data();
   PairForce* pair_force = L.pair_force.data();
   Vec3* force_sum = pair_force_sum_.data();
   Vec3* torque_sum = pair_torque_sum_.data();
@@ -497,15 +501,17 @@ void DemSystem::compute_forces_all() {
         // (kick_and_drift_over, predict_velocities).
         const Vec3 contact_velocity = (v_pred[j] - arm_j * cross(w_pred[j], normal)) -
                                       (v_pred[i] + arm_i * cross(w_pred[i], normal));
-        Vec3 f;
+        Vec3 f, m;
         const BondBreak broken =
-            law.force(normal, overlap, contact_velocity, stiffness[k], damping[k], s, f);
+            law.force(normal, overlap, contact_velocity, w_pred[j] - w_pred[i],
+                      std::min(r[i], r[j]), stiffness[k], damping[k], s,
+                      moments ? moments + k : nullptr, f, m);
         if (broken != BondBreak::kNone) {
           broken_tension += broken == BondBreak::kTension;
           broken_shear += broken == BondBreak::kShear;
         }
         const Vec3 nxf = cross(normal, f);
-        const PairForce pf{f, -arm_i * nxf, -arm_j * nxf};
+        const PairForce pf{f, -arm_i * nxf - m, -arm_j * nxf + m};
         pair_force[k] = pf;
         worst_ratio = std::max(worst_ratio, overlap / (2.0 * std::min(r[i], r[j])));
         if (!(s.flags & kTouching)) continue;
@@ -567,6 +573,7 @@ void DemSystem::compute_forces_active() {
   const double wake_speed = settings_.active_set.wake_speed;
   const int threads = settings_.threads > 0 ? settings_.threads : omp_get_max_threads();
   const ContactLaw law = law_;
+  Vec3* moments = L.bond_moment.empty() ? nullptr : L.bond_moment.data();
   const Vec3* x = p.position.data();
   const Vec3* v = p.velocity.data();
   const Vec3* w = p.angular_velocity.data();
@@ -606,9 +613,10 @@ void DemSystem::compute_forces_active() {
     const Vec3 wi = w[i] + (half * ii[i]) * tq[i], wj = w[j] + (half * ii[j]) * tq[j];
     const Vec3 contact_velocity =
         (vj - arm_j * cross(wj, normal)) - (vi + arm_i * cross(wi, normal));
-    Vec3 f;
-    const BondBreak broken =
-        law.force(normal, overlap, contact_velocity, L.stiffness[k], L.damping[k], state, f);
+    Vec3 f, moment;
+    const BondBreak broken = law.force(normal, overlap, contact_velocity, wj - wi,
+                                       std::min(r[i], r[j]), L.stiffness[k], L.damping[k],
+                                       state, moments ? moments + k : nullptr, f, moment);
     if (state.flags & kTouching) {
       // A sleeper touched by a fast mover wakes. Decided here, where no velocity is being
       // written (the gather kicks grains while others read them).
@@ -631,7 +639,7 @@ void DemSystem::compute_forces_active() {
       woke = true;
     }
     const Vec3 nxf = cross(normal, f);
-    L.pair_force[k] = {f, -arm_i * nxf, -arm_j * nxf};
+    L.pair_force[k] = {f, -arm_i * nxf - moment, -arm_j * nxf + moment};
     worst_ratio = std::max(worst_ratio, overlap / (2.0 * std::min(r[i], r[j])));
   };
   // Whether any grain was flagged to wake: most steps wake none, and then the wake pass

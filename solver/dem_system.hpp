@@ -41,6 +41,9 @@ struct DemSettings {
   double friction = 0.5;
   double tangential_damping_ratio = -1.0;  // c_s / c_n; < 0: zeta_s = zeta_n, i.e. sqrt(k_s/k_n)
   double cohesion = 0.0;                   // bond strength F_phi (N)
+  // Parallel bonds of radius ratio lambda that carry moments (bond_law.hpp); 0 = the
+  // paper's contact bond.
+  double bond_radius_ratio = 0.0;
   double gravity = 9.81;                   // m/s^2, along -z
   double time_step = 0.0;                  // s
   double skin = 0.0;                       // m; 0 = 0.1 x the mean diameter

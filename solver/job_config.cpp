@@ -164,6 +164,7 @@ void read_material(ObjectReader& r, MaterialConfig& m) {
   r.number("friction", m.friction, 0.0, 10.0);
   r.number("restitution", m.restitution, 0.0, 1.0, true);
   r.number("cohesion", m.cohesion, 0.0, 1.0);
+  r.number("bond_radius_ratio", m.bond_radius_ratio, 0.0, 1.0);
 }
 
 }  // namespace
@@ -435,7 +436,8 @@ json to_json(const JobConfig& c) {
                    {"stiffness_ratio", m.stiffness_ratio},
                    {"friction", m.friction},
                    {"restitution", m.restitution},
-                   {"cohesion", m.cohesion}};
+                   {"cohesion", m.cohesion},
+                   {"bond_radius_ratio", m.bond_radius_ratio}};
   j["bed"] = {{"length", c.bed.length},
               {"width", c.bed.width},
               {"height", c.bed.height},

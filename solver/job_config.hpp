@@ -30,6 +30,10 @@ struct MaterialConfig {
   double friction = 0.5;            // Coulomb mu
   double restitution = 0.9;         // binary normal restitution e_n
   double cohesion = 0.0;            // F_phi (N), bond tensile and shear strength
+  // Parallel-bond radius ratio lambda: bonds of radius lambda min(R_1, R_2) that also carry
+  // bending and twisting moments (physics.md §3.3, solver/bond_law.hpp); 0 = the paper's
+  // contact bond, which carries none.
+  double bond_radius_ratio = 0.0;
 };
 
 enum class BedBottom { kFixedLayer, kWall };

@@ -145,6 +145,12 @@ std::size_t CellListBuilder::rebuild(const Particles& p, const PeriodicBox& box,
   fit(list.stiffness, pairs);
   fit(list.damping, pairs);
   fit(list.pair_force, pairs);
+  const bool moments = settings.bond_moments;
+  if (moments)
+    fit(list.bond_moment, pairs);
+  else
+    list.bond_moment.clear();
+  const bool old_moments = previous_.bond_moment.size() == previous_.second.size();
   std::size_t bonds_lost = 0;
   // Grains are only ever appended, so the old list covers the first old_n grains.
   const std::size_t old_n = previous_.offset.empty() ? 0 : std::min(n, previous_.offset.size() - 1);
@@ -168,10 +174,12 @@ std::size_t CellListBuilder::rebuild(const Particles& p, const PeriodicBox& box,
         // DemSystem rescales it for pairs with a fixed grain, and a grain can be unfixed.)
         list.state[k] = previous_.state[old_k];
         list.pair_force[k] = previous_.pair_force[old_k];
+        if (moments) list.bond_moment[k] = old_moments ? previous_.bond_moment[old_k] : Vec3{};
         list.stiffness[k] = previous_.stiffness[old_k++];
       } else {
         list.state[k] = ContactState{};
         list.pair_force[k] = PairForce{};
+        if (moments) list.bond_moment[k] = {};
         list.stiffness[k] = settings.pair_stiffness(settings.context, p.radius[i], p.radius[j]);
       }
       list.damping[k] =

@@ -36,6 +36,10 @@ struct NeighborList {
   std::vector<double> stiffness;               // k_n of the pair (N/m)
   std::vector<double> damping;                 // c_n of the pair (N s/m)
   std::vector<PairForce> pair_force;           // filled by the pair loop for touching pairs
+  // Elastic moment of each intact parallel bond on the second grain (N m; bond_law.hpp
+  // BondMomentLaw), kept beside `state` so that the paper's contact bonds, which carry
+  // none, do not pay for it: empty unless NeighborListSettings::bond_moments.
+  std::vector<Vec3> bond_moment;
   std::vector<std::uint32_t> incident_offset;  // size N + 1
   std::vector<std::uint32_t> incident;         // pair index * 2 + (0 if first, 1 if second)
 
@@ -50,6 +54,7 @@ struct NeighborListSettings {
   double (*pair_damping)(const void* context, double stiffness, double mass_i,
                          double mass_j) = nullptr;
   const void* context = nullptr;
+  bool bond_moments = false;  // keep NeighborList::bond_moment (parallel bonds)
   // Incremental rebuild: moved[i] == 0 promises that grain i has the position, radius and
   // fixed flag it had at the previous rebuild of this list. Such a grain is not searched
   // for: its pairs with other unmoved grains are the previous list's (the same distances

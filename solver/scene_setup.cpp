@@ -14,6 +14,7 @@ DemSettings dem_settings(const JobConfig& c, const PeriodicBox& box, int threads
   s.restitution = c.material.restitution;
   s.friction = c.material.friction;
   s.cohesion = c.material.cohesion;
+  s.bond_radius_ratio = c.material.bond_radius_ratio;
   s.gravity = c.gravity;
   s.time_step = job_time_step(c);
   s.skin = 0.1 * c.material.diameter_mean;
