@@ -1,14 +1,19 @@
 // Validation (label `validation`, issue 5): the paper's splash claims (physics.md §9 P1, P3,
-// P5, P6, and §8 S3/S5 for the loose bed) from two real `saltus run` splash jobs, the paper's
-// reference impact (contract defaults: V_i = 70 sqrt(g<d>) at 30 deg, d_i = <d>) on
-//   * a loose bed, cohesion 0 (eta_f = infinity), and
-//   * a cohesive bed, F_phi = 1e-4 N,
-// 20 realizations each. The claims are directions between the two beds; a direction counts
-// only when the difference exceeds twice its standard error (from the summaries), so that
-// noise cannot pass for the effect. ~30 min on 2 cores.
+// P5, P6, and §8 S3/S5 for the loose bed) from three real `saltus run` splash jobs, the
+// paper's reference impact (contract defaults: V_i = 70 sqrt(g<d>) at 30 deg, d_i = <d>) on
+//   * a loose bed, cohesion 0 (eta_f = infinity): a cohesionless bed cannot stand at the
+//     paper's porosity 0.6 and settles to a random loose packing (~0.41),
+//   * a cohesive bed, F_phi = 1e-4 N, at the paper's porosity 0.6, and
+//   * the same cohesive bed at the loose bed's measured porosity: cohesion alone differs.
+// 20 realizations each. The claims are directions between two beds; a direction counts only
+// when the difference exceeds twice its standard error (from the summaries), so that noise
+// cannot pass for the effect. P1, P3 and P6 are asserted against the bed at porosity 0.6;
+// P5 (the rebound) against the bed of equal packing, since at 0.6 against 0.41 the packing
+// lowers the rebound more than cohesion raises it (README, Validation). ~5 min on 2 cores.
 //
-// The two summaries stay in the scratch folder printed by the test (copied to
-// bench/results/validation_splash_{loose,cohesive}.json with the command that ran them).
+// The summaries stay in the scratch folder printed by the test (copied to
+// bench/results/validation_splash_{loose,cohesive,cohesive_dense}.json with the command that
+// ran them).
 #include <cmath>
 #include <cstdlib>
 #include <filesystem>
@@ -40,15 +45,17 @@ Stat stat(const nlohmann::json& summary, const char* key) {
 }
 
 // Runs one splash job through the binary; returns its summary.json.
-nlohmann::json run_splash(const std::string& name, double cohesion) {
+// porosity < 0: the contract's default.
+nlohmann::json run_splash(const std::string& name, double cohesion, double porosity = -1.0) {
   const fs::path out = fs::temp_directory_path() / "saltus_validation" / name;
   fs::remove_all(out);
   fs::create_directories(out.parent_path());
-  const nlohmann::json config = {{"scene", "splash"},
-                                 {"realizations", kRealizations},
-                                 {"material", {{"cohesion", cohesion}}},
-                                 {"numerics", {{"threads", 2}}},
-                                 {"output", {{"snapshots", false}}}};
+  nlohmann::json config = {{"scene", "splash"},
+                           {"realizations", kRealizations},
+                           {"material", {{"cohesion", cohesion}}},
+                           {"numerics", {{"threads", 2}}},
+                           {"output", {{"snapshots", false}}}};
+  if (porosity >= 0.0) config["bed"] = {{"porosity", porosity}};
   const fs::path config_path = out.string() + ".json";
   std::ofstream(config_path) << config.dump(2);
   const fs::path log = out.string() + ".log";
@@ -109,8 +116,17 @@ Peak histogram_peak(const nlohmann::json& summary) {
 TEST(SplashValidation, LooseAndCohesiveBedsFollowThePaperClaims) {
   const nlohmann::json loose = run_splash("splash_loose", 0.0);
   const nlohmann::json cohesive = run_splash("splash_cohesive", 1e-4);
+  const double loose_porosity = loose.at("bed").at("porosity").get<double>();
+  const nlohmann::json dense = run_splash("splash_cohesive_dense", 1e-4, loose_porosity);
   ASSERT_EQ(loose.at("realizations").get<int>(), kRealizations);
   ASSERT_EQ(cohesive.at("realizations").get<int>(), kRealizations);
+  ASSERT_EQ(dense.at("realizations").get<int>(), kRealizations);
+  // The packings the comparisons rest on.
+  EXPECT_NEAR(cohesive.at("bed").at("porosity").get<double>(), 0.6, 0.05);
+  EXPECT_NEAR(dense.at("bed").at("porosity").get<double>(), loose_porosity, 0.03);
+  std::cout << "porosity: loose " << loose_porosity << ", cohesive "
+            << cohesive.at("bed").at("porosity") << ", cohesive at the loose packing "
+            << dense.at("bed").at("porosity") << "\n";
   EXPECT_TRUE(loose.at("fragmentation_number").is_null());  // eta_f = infinity
   ASSERT_TRUE(cohesive.at("fragmentation_number").is_number());
   std::cout << "cohesive bed: eta_f = " << cohesive.at("fragmentation_number") << "\n";
@@ -134,9 +150,22 @@ TEST(SplashValidation, LooseAndCohesiveBedsFollowThePaperClaims) {
   EXPECT_TRUE(significantly_greater(stat(cohesive, "splash_speed_ratio"),
                                     stat(loose, "splash_speed_ratio")))
       << "P3, V_s/V_i cohesive vs loose";
-  // P5: the rebound restitution increases with cohesion.
-  EXPECT_TRUE(significantly_greater(stat(cohesive, "rebound_restitution"), e_loose))
-      << "P5, V_r/V_i cohesive vs loose";
+  // P5: the rebound restitution increases with cohesion, at equal packing.
+  EXPECT_TRUE(significantly_greater(stat(dense, "rebound_restitution"), e_loose))
+      << "P5, V_r/V_i cohesive vs loose at the loose bed's packing";
+  // At equal packing P1 and P3 hold too: the cohesion, not the looser bed, does it.
+  EXPECT_TRUE(significantly_greater(stat(loose, "splashed_per_froude"),
+                                    stat(dense, "splashed_per_froude")))
+      << "P1 at equal packing";
+  EXPECT_TRUE(significantly_greater(stat(dense, "splash_speed_ratio"),
+                                    stat(loose, "splash_speed_ratio")))
+      << "P3 at equal packing";
+  // Reported, not asserted: the rebound at the paper's porosity (lower than the loose bed's).
+  std::cout << "rebound e: loose " << e_loose.mean << " +- " << e_loose.stderr_
+            << ", cohesive at 0.6 " << stat(cohesive, "rebound_restitution").mean << " +- "
+            << stat(cohesive, "rebound_restitution").stderr_ << ", cohesive at the loose packing "
+            << stat(dense, "rebound_restitution").mean << " +- "
+            << stat(dense, "rebound_restitution").stderr_ << "\n";
   // P6: with more cohesion the peak of the V_s distribution lowers and moves to larger V_s.
   const Peak peak_cohesive = histogram_peak(cohesive);
   EXPECT_GT(peak_cohesive.low, peak_loose.low)
