@@ -5,7 +5,15 @@
 // A free grain falls asleep when, for `sleep_steps` consecutive steps (checked every
 // `check_interval` steps), its speed and its rim speed R|w| stay below `sleep_speed`, it
 // touches something at the check that ends the window, and its net force (contacts +
-// gravity + external) averaged over those checks is below `rest_force` x m g.
+// gravity + external) averaged over those checks is below `rest_force` x m g. The
+// horizontal part of that mean must always pass: a grain pushed sideways (by the wind, or
+// down a slope) stays awake. The vertical part may fail if the grain is supported from
+// below at the closing check (contact force up). That is a slow bouncer: after an impact,
+// grains hop on the bed at ~1e-2 m/s, out of contact for most of a window, so their mean
+// force falls short of their weight. At e_n = 0.9 such a hop decays over
+// 2 v / (g (1 - e)) ~ 20 ms. At the sleep speed 0.3 sqrt(g<d>) it lifts the grain less than
+// 0.045 <d>. Sleeping bouncers made the reference splash 1.4x faster, and 6 paired impacts
+// gave the same N_s and rebound (README, Active set).
 //
 // Contact is not asked of every check: after an impact a stiff bed rattles, each grain
 // bouncing at ~1e-3 m/s through gaps of ~1e-9 m, and spends most checks between two bounces
@@ -35,8 +43,8 @@ namespace saltus::solver {
 
 struct ActiveSetSettings {
   bool enabled = false;
-  double sleep_speed = 0.0;  // m/s; <= 0: 0.1 sqrt(g <d>) (such a grain rises < 5e-3 <d>)
-  double wake_speed = 0.0;   // m/s; <= 0: 10 x sleep_speed
+  double sleep_speed = 0.0;  // m/s; <= 0: 0.3 sqrt(g <d>) (such a grain rises < 0.045 <d>)
+  double wake_speed = 0.0;   // m/s; <= 0: sqrt(g <d>)
   double rest_force = 0.5;   // x m g: largest mean net force of a grain that may fall asleep
   double wake_force = 1e3;   // x m g: net-force change that wakes a sleeping grain
   int sleep_steps = 0;       // <= 0: 10 contact durations of the mean pair

@@ -599,7 +599,7 @@ void DemSystem::compute_forces_active() {
     const double reach = r[i] + r[j];
     const double dist2 = norm2(d);
     if (dist2 >= reach * reach && !(state.flags & kBonded)) {
-      state.flags = 0;
+      if (state.flags) state.flags = 0;  // no store for the usual idle pair
       return;
     }
     const double dist = std::sqrt(dist2);
@@ -793,8 +793,14 @@ bool DemSystem::slow(std::size_t i) const { return contact_count_[i] > 0 && slow
 
 bool DemSystem::balanced(std::size_t i, const Vec3& mean_force) const {
   const double weight = particles_.mass[i] * settings_.gravity;
-  const double limit = settings_.active_set.rest_force * weight;
-  return norm2(mean_force - Vec3{0.0, 0.0, weight}) <= limit * limit;
+  const double limit2 = std::pow(settings_.active_set.rest_force * weight, 2);
+  const double sideways2 = mean_force.x * mean_force.x + mean_force.y * mean_force.y;
+  if (sideways2 > limit2) return false;  // pushed or pulled sideways
+  const double vertical = mean_force.z - weight;
+  if (sideways2 + vertical * vertical <= limit2) return true;  // at rest on average
+  // A slow bouncer (active_set.hpp): out of contact most of the window, so its mean force
+  // falls short of its weight, but supported from below at the check.
+  return particles_.force[i].z > 0.0;
 }
 
 void DemSystem::put_to_sleep(std::size_t i) {
@@ -956,8 +962,9 @@ void DemSystem::set_active_set(const ActiveSetSettings& settings) {
     mean_d /= static_cast<double>(free);
     mean_m /= static_cast<double>(free);
   }
-  if (a.sleep_speed <= 0.0) a.sleep_speed = 1e-1 * std::sqrt(std::max(settings_.gravity, 1e-3) * mean_d);
-  if (a.wake_speed <= 0.0) a.wake_speed = 10.0 * a.sleep_speed;
+  const double gd = std::sqrt(std::max(settings_.gravity, 1e-3) * mean_d);
+  if (a.sleep_speed <= 0.0) a.sleep_speed = 0.3 * gd;
+  if (a.wake_speed <= 0.0) a.wake_speed = gd;
   if (a.sleep_steps <= 0 && free > 0 && settings_.time_step > 0.0) {
     const double k = pair_stiffness(0.5 * mean_d, 0.5 * mean_d);
     const double contact = clamped_contact_duration(k, 0.5 * mean_m, zeta_);

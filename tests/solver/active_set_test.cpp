@@ -208,5 +208,70 @@ TEST(ActiveSet, AGrainSlowInTheAirStaysAwakeUntilItRestsOnTheWall) {
   EXPECT_NEAR(system.particles().position[0].z, r, 1e-3 * r);  // asleep on the wall
 }
 
+// The same grain bounces on the wall at 1e-2 m/s, below the sleep speed: out of contact for
+// most of a window, its mean force falls short of its weight, but it is supported from
+// below when it touches. It sleeps at its first bounce. The rule that asked for a balanced
+// mean force let it bounce on for ~10 ms (e = 0.9 decays a hop over 2 v / (g (1 - e))).
+TEST(ActiveSet, ASlowBouncerSleepsAtItsFirstBounce) {
+  const double r = 1e-4, g = 9.81, gap = 0.05 * r;
+  Particles p;
+  p.add({1e-3, 1e-3, r + gap}, r, 910.0);
+  DemSettings s;
+  s.box = {2e-3, 2e-3, true};
+  s.stiffness.youngs_modulus = 1e7;
+  s.time_step = 5e-8;
+  s.friction = 0.5;
+  s.gravity = g;
+  DemSystem system(std::move(p), s);
+  system.refresh_forces();
+  system.set_active_set(on());
+  const double fall = std::sqrt(2.0 * gap / g);
+  ASSERT_LT(g * fall, 0.3 * std::sqrt(g * 2 * r));  // it lands below the sleep speed
+  const auto limit = static_cast<int>(1.2 * fall / s.time_step);
+  int steps = 0;
+  for (; steps < limit && system.awake_count() > 0; ++steps) system.step();
+  EXPECT_EQ(system.awake_count(), 0u) << "still bouncing after " << steps << " steps";
+}
+
+// Pushes grain 0 with a constant force.
+class Push : public ExternalForces {
+ public:
+  explicit Push(Vec3 force) : force_(force) {}
+  void add(const Particles&, const std::vector<std::uint16_t>&, double,
+           std::vector<Vec3>& force) override {
+    force[0] += force_;
+  }
+
+ private:
+  Vec3 force_;
+};
+
+// A grain on the wall pushed sideways by 2 m g (friction holds back 0.5 m g) is slow at
+// first and supported from below, but the horizontal part of its mean force is 1.5 m g: it
+// must stay awake and slide, as a surface grain under the wind must.
+TEST(ActiveSet, AGrainPushedSidewaysStaysAwake) {
+  const double r = 1e-4, g = 9.81;
+  Particles p;
+  p.add({1e-3, 1e-3, r}, r, 910.0);
+  DemSettings s;
+  s.box = {2e-3, 2e-3, true};
+  s.stiffness.youngs_modulus = 1e7;
+  s.time_step = 5e-8;
+  s.friction = 0.5;
+  s.gravity = g;
+  DemSystem system(std::move(p), s);
+  const double weight = system.particles().mass[0] * g;
+  Push push({2.0 * weight, 0.0, 0.0});
+  system.set_external_forces(&push);
+  system.refresh_forces();
+  system.set_active_set(on());
+  const double x0 = system.particles().position[0].x;
+  for (int step = 0; step < 20000; ++step) {
+    system.step();
+    ASSERT_EQ(system.awake_count(), 1u) << "asleep at step " << step;
+  }
+  EXPECT_GT(system.particles().position[0].x - x0, 1e-7);  // it slides (and rolls)
+}
+
 }  // namespace
 }  // namespace saltus::solver
