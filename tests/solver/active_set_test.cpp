@@ -3,6 +3,7 @@
 // itself is the one the full solver computes.
 #include <algorithm>
 #include <cmath>
+#include <numbers>
 
 #include <gtest/gtest.h>
 
@@ -130,16 +131,17 @@ TEST(ActiveSet, ImpactorReboundMatchesTheFullSolver) {
             0.02 * c.material.diameter_mean);
 }
 
-// Pulls grain 1 away from grain 0 with a constant force.
-class Pull : public ExternalForces {
+// A constant force on one grain.
+class ConstantForce : public ExternalForces {
  public:
-  explicit Pull(Vec3 force) : force_(force) {}
+  ConstantForce(std::size_t grain, Vec3 force) : grain_(grain), force_(force) {}
   void add(const Particles&, const std::vector<std::uint16_t>&, double,
            std::vector<Vec3>& force) override {
-    force[1] += force_;
+    force[grain_] += force_;
   }
 
  private:
+  std::size_t grain_;
   Vec3 force_;
 };
 
@@ -166,7 +168,7 @@ TEST(ActiveSet, BondBreakWakesTheSleepingGrain) {
   // Wake grain 1 alone by hand: the pull acts on it, grain 0 sleeps on the wall.
   system.particles().flags[1] = 0;
   system.set_active_set(a);
-  Pull pull({2e-6, 0.0, 0.0});
+  ConstantForce pull(1, {2e-6, 0.0, 0.0});  // pulls grain 1 away from grain 0
   system.set_external_forces(&pull);
   for (int step = 0; step < 20000 && system.bonds().broken_tension == 0; ++step) system.step();
   ASSERT_EQ(system.bonds().broken_tension, 1);
@@ -176,13 +178,10 @@ TEST(ActiveSet, BondBreakWakesTheSleepingGrain) {
 }
 
 
-// A grain released at rest above the wall is slow for the first ~1e4 steps of its fall but
-// touches nothing and is not in equilibrium: it must not fall asleep in the air. Once it
-// has landed it sleeps on the wall, while it still bounces below the sleep speed: the rule
-// that asked for a contact at every check of the window waited for the bouncing to die out
-// (365,207 steps here, against 208,367).
-TEST(ActiveSet, AGrainSlowInTheAirStaysAwakeUntilItRestsOnTheWall) {
-  const double r = 1e-4, g = 9.81, gap = 0.05 * r;
+// One grain of radius 1e-4 m whose bottom is `gap` above the flat wall, at rest, with the
+// active set on.
+DemSystem grain_above_wall(double gap, ExternalForces* external = nullptr) {
+  const double r = 1e-4;
   Particles p;
   p.add({1e-3, 1e-3, r + gap}, r, 910.0);
   DemSettings s;
@@ -190,12 +189,24 @@ TEST(ActiveSet, AGrainSlowInTheAirStaysAwakeUntilItRestsOnTheWall) {
   s.stiffness.youngs_modulus = 1e7;
   s.time_step = 5e-8;
   s.friction = 0.5;
-  s.gravity = g;
+  s.gravity = 9.81;
   DemSystem system(std::move(p), s);
+  if (external) system.set_external_forces(external);
   system.refresh_forces();
   system.set_active_set(on());
+  return system;
+}
+
+// A grain released at rest above the wall is slow for the first ~1e4 steps of its fall but
+// touches nothing and is not in equilibrium: it must not fall asleep in the air. Once it
+// has landed it sleeps on the wall, while it still bounces below the sleep speed: the rule
+// that asked for a contact at every check of the window waited for the bouncing to die out
+// (365,207 steps here, against 208,367).
+TEST(ActiveSet, AGrainSlowInTheAirStaysAwakeUntilItRestsOnTheWall) {
+  const double r = 1e-4, g = 9.81, gap = 0.05 * r;
+  DemSystem system = grain_above_wall(gap);
   const double fall = std::sqrt(2.0 * gap / g);  // time to the wall
-  const auto airborne_steps = static_cast<int>(0.95 * fall / s.time_step);
+  const auto airborne_steps = static_cast<int>(0.95 * fall / system.time_step());
   ASSERT_GT(airborne_steps, 10000);
   for (int step = 0; step < airborne_steps; ++step) {
     system.step();
@@ -214,57 +225,23 @@ TEST(ActiveSet, AGrainSlowInTheAirStaysAwakeUntilItRestsOnTheWall) {
 // mean force let it bounce on for ~10 ms (e = 0.9 decays a hop over 2 v / (g (1 - e))).
 TEST(ActiveSet, ASlowBouncerSleepsAtItsFirstBounce) {
   const double r = 1e-4, g = 9.81, gap = 0.05 * r;
-  Particles p;
-  p.add({1e-3, 1e-3, r + gap}, r, 910.0);
-  DemSettings s;
-  s.box = {2e-3, 2e-3, true};
-  s.stiffness.youngs_modulus = 1e7;
-  s.time_step = 5e-8;
-  s.friction = 0.5;
-  s.gravity = g;
-  DemSystem system(std::move(p), s);
-  system.refresh_forces();
-  system.set_active_set(on());
+  DemSystem system = grain_above_wall(gap);
   const double fall = std::sqrt(2.0 * gap / g);
   ASSERT_LT(g * fall, 0.3 * std::sqrt(g * 2 * r));  // it lands below the sleep speed
-  const auto limit = static_cast<int>(1.2 * fall / s.time_step);
+  const auto limit = static_cast<int>(1.2 * fall / system.time_step());
   int steps = 0;
   for (; steps < limit && system.awake_count() > 0; ++steps) system.step();
   EXPECT_EQ(system.awake_count(), 0u) << "still bouncing after " << steps << " steps";
 }
 
-// Pushes grain 0 with a constant force.
-class Push : public ExternalForces {
- public:
-  explicit Push(Vec3 force) : force_(force) {}
-  void add(const Particles&, const std::vector<std::uint16_t>&, double,
-           std::vector<Vec3>& force) override {
-    force[0] += force_;
-  }
-
- private:
-  Vec3 force_;
-};
-
 // A grain on the wall pushed sideways by 2 m g (friction holds back 0.5 m g) is slow at
 // first and supported from below, but the horizontal part of its mean force is 1.5 m g: it
 // must stay awake and slide, as a surface grain under the wind must.
 TEST(ActiveSet, AGrainPushedSidewaysStaysAwake) {
-  const double r = 1e-4, g = 9.81;
-  Particles p;
-  p.add({1e-3, 1e-3, r}, r, 910.0);
-  DemSettings s;
-  s.box = {2e-3, 2e-3, true};
-  s.stiffness.youngs_modulus = 1e7;
-  s.time_step = 5e-8;
-  s.friction = 0.5;
-  s.gravity = g;
-  DemSystem system(std::move(p), s);
-  const double weight = system.particles().mass[0] * g;
-  Push push({2.0 * weight, 0.0, 0.0});
-  system.set_external_forces(&push);
-  system.refresh_forces();
-  system.set_active_set(on());
+  const double r = 1e-4, density = 910.0, g = 9.81;
+  const double weight = density * (4.0 / 3.0) * std::numbers::pi * r * r * r * g;
+  ConstantForce push(0, {2.0 * weight, 0.0, 0.0});
+  DemSystem system = grain_above_wall(0.0, &push);
   const double x0 = system.particles().position[0].x;
   for (int step = 0; step < 20000; ++step) {
     system.step();
