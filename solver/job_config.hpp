@@ -75,8 +75,12 @@ enum class BedModel { kDem, kSplashFunction };
 // Scene splash_calibration: DEM splash impacts over this grid of impact speeds and angles,
 // `realizations` impacts per point (splash_calibration_scene.hpp).
 struct CalibrationConfig {
-  std::vector<double> speeds = {0.5, 1.0, 2.0, 3.1};  // V_i (m/s)
-  std::vector<double> angles_deg = {12.0, 30.0};      // θ_i below the horizontal (deg)
+  // The grid reaches down to 0.15 m/s: saltation at its impact threshold keeps itself going
+  // through slow impacts, and below the grid a draw takes the slowest point (README, the
+  // splash function against the DEM bed: with the 0.15 and 0.25 m/s points and 12 impacts
+  // a point, u_tau,it came within 8 % of the DEM bed's, against 17 % on 0.5-3.1 m/s x 4).
+  std::vector<double> speeds = {0.15, 0.25, 0.5, 1.0, 2.0, 3.1};  // V_i (m/s)
+  std::vector<double> angles_deg = {12.0, 30.0, 60.0};  // θ_i below the horizontal (deg)
   // Height above h, in <d>, that the bottom of a grain must reach to count as ejected, and
   // the impactor's to count as rebounded, in the DEM impacts of the table. 1 = the splash
   // scene's criterion (Crassous et al. 2007); lower keeps the short hops that a saltation
