@@ -81,11 +81,6 @@ struct CalibrationConfig {
   // a point, u_tau,it came within 8 % of the DEM bed's, against 17 % on 0.5-3.1 m/s x 4).
   std::vector<double> speeds = {0.15, 0.25, 0.5, 1.0, 2.0, 3.1};  // V_i (m/s)
   std::vector<double> angles_deg = {12.0, 30.0, 60.0};  // θ_i below the horizontal (deg)
-  // Height above h, in <d>, that the bottom of a grain must reach to count as ejected, and
-  // the impactor's to count as rebounded, in the DEM impacts of the table. 1 = the splash
-  // scene's criterion (Crassous et al. 2007); lower keeps the short hops that a saltation
-  // bed of the splash function would otherwise lose.
-  double liftoff_height = 1.0;
 };
 
 struct SplashCalibration;  // solver/splash_function.hpp
@@ -131,10 +126,6 @@ struct JobConfig {
   SplashFunctionConfig splash_function;
   NumericsConfig numerics;
   OutputConfig output;
-  // Not a config key: the height above h, in <d>, at which the splash scene counts a grain
-  // as splashed and the impactor as rebounded. A splash job keeps 1 (the contract's N_s);
-  // a splash_calibration job sets calibration.liftoff_height for its inner impacts.
-  double splash_liftoff_height = 1.0;
 };
 
 // The defaults of a scene (the paper's setups; shared/contract.md).

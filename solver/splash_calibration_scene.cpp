@@ -89,7 +89,6 @@ nlohmann::json run_splash_calibration_scene(const JobConfig& c, RunContext& cont
     point.impactor.speed = speed;
     point.impactor.angle_deg = angle;
     point.output.snapshots = false;
-    point.splash_liftoff_height = c.calibration.liftoff_height;
     SplashRowCapture capture;
     RunContext inner;
     inner.sink = &capture;
@@ -187,7 +186,7 @@ nlohmann::json run_splash_calibration_scene(const JobConfig& c, RunContext& cont
   s["realizations_per_point"] = c.realizations;
   s["impacts"] = table.impacts.size();
   s["simulated_time"] = simulated;
-  s["splash_criterion"] = splash_criterion(c.calibration.liftoff_height);
+  s["splash_criterion"] = "bottom of the grain reaches h + <d>";
   return s;
 }
 

@@ -5,7 +5,6 @@
 #include <cmath>
 #include <numbers>
 #include <random>
-#include <sstream>
 
 #include "solver/bed_scene.hpp"
 #include "solver/bed_surface.hpp"
@@ -58,7 +57,7 @@ class SplashRun {
     for (std::size_t i = 0; i < settled.particles().size(); ++i)
       if (i != impactor_)
         top_ = std::max(top_, settled.particles().position[i].z + settled.particles().radius[i]);
-    threshold_ = surface_ + c_.splash_liftoff_height * c_.material.diameter_mean;
+    threshold_ = surface_ + c_.material.diameter_mean;
 
     if (context_.sink)
       context_.sink->begin(
@@ -379,7 +378,7 @@ class SplashRun {
     s["multirate"] = {{"enabled", c_.numerics.multirate},
                       {"flights", flights_},
                       {"flight_steps_saved", flight_steps_saved_}};
-    s["splash_criterion"] = splash_criterion(c_.splash_liftoff_height);
+    s["splash_criterion"] = "bottom of the grain reaches h + <d>";
     add_bed_cache_summary(s, bed_);
     return s;
   }
@@ -399,13 +398,6 @@ class SplashRun {
 };
 
 }  // namespace
-
-std::string splash_criterion(double liftoff_height) {
-  if (liftoff_height == 1.0) return "bottom of the grain reaches h + <d>";
-  std::ostringstream text;
-  text << "bottom of the grain reaches h + " << liftoff_height << " <d>";
-  return text.str();
-}
 
 nlohmann::json run_splash_scene(const JobConfig& config, RunContext& context) {
   SplashRun run(config, context);

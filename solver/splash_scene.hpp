@@ -15,7 +15,6 @@
 // same counts as running the full 50 ms, four times sooner.)
 #pragma once
 
-#include <string>
 #include <vector>
 
 #include <nlohmann/json.hpp>
@@ -37,9 +36,5 @@ struct SplashImpactResult {
 };
 
 nlohmann::json run_splash_scene(const JobConfig& config, RunContext& context);
-
-// The summary's splash_criterion for a lift-off height (in <d> above h):
-// "bottom of the grain reaches h + <d>" at 1, "... h + 0.25 <d>" at 0.25.
-std::string splash_criterion(double liftoff_height);
 
 }  // namespace saltus::solver

@@ -13,7 +13,6 @@
 #include "solver/scene_runner.hpp"
 #include "solver/splash_function.hpp"
 #include "solver/splash_function_saltation.hpp"
-#include "solver/splash_scene.hpp"
 #include "solver/time_step.hpp"
 
 namespace saltus::solver {
@@ -194,15 +193,6 @@ TEST(SplashFunctionSaltation, ConfigRefusesWhatTheModelCannotRun) {
             "/calibration/speeds/1");
   EXPECT_EQ(first_path(R"({"scene": "splash_calibration", "calibration": {"angles_deg": []}})"),
             "/calibration/angles_deg");
-  EXPECT_EQ(
-      first_path(R"({"scene": "splash_calibration", "calibration": {"liftoff_height": 0}})"),
-      "/calibration/liftoff_height");
-  const JobConfig low = job_config_from_json(
-      nlohmann::json::parse(R"({"scene": "splash_calibration", "calibration": {"liftoff_height": 0.25}})"));
-  EXPECT_EQ(low.calibration.liftoff_height, 0.25);
-  EXPECT_EQ(job_config_from_json(to_json(low)).calibration.liftoff_height, 0.25);
-  EXPECT_EQ(splash_criterion(1.0), "bottom of the grain reaches h + <d>");
-  EXPECT_EQ(splash_criterion(0.25), "bottom of the grain reaches h + 0.25 <d>");
 }
 
 }  // namespace
