@@ -78,7 +78,8 @@ struct CalibrationConfig {
   // The grid reaches down to 0.15 m/s: saltation at its impact threshold keeps itself going
   // through slow impacts, and below the grid a draw takes the slowest point (README, the
   // splash function against the DEM bed: with the 0.15 and 0.25 m/s points and 12 impacts
-  // a point, u_tau,it came within 7.4 % of the DEM bed's (3 seeds), against 17 % on 0.5-3.1 m/s x 4).
+  // a point, u_tau,it came within 7.4 % of the DEM bed's over 3 seeds, against 17 % on
+  // 0.5-3.1 m/s x 4).
   std::vector<double> speeds = {0.15, 0.25, 0.5, 1.0, 2.0, 3.1};  // V_i (m/s)
   std::vector<double> angles_deg = {12.0, 30.0, 60.0};  // θ_i below the horizontal (deg)
 };
