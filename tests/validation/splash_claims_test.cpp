@@ -21,6 +21,7 @@
 #include <iostream>
 #include <sstream>
 #include <string>
+#include <utility>
 
 #include <gtest/gtest.h>
 #include <nlohmann/json.hpp>
@@ -133,6 +134,8 @@ TEST(SplashValidation, LooseAndCohesiveBedsFollowThePaperClaims) {
 
   // Loose bed. §8 S3: rebound restitution V_r/V_i within 0.4-0.7.
   const Stat e_loose = stat(loose, "rebound_restitution");
+  const Stat e_cohesive = stat(cohesive, "rebound_restitution");
+  const Stat e_dense = stat(dense, "rebound_restitution");
   EXPECT_GE(e_loose.mean, 0.4) << "loose rebound restitution " << e_loose.mean << " +- "
                                << e_loose.stderr_;
   EXPECT_LE(e_loose.mean, 0.7) << "loose rebound restitution " << e_loose.mean;
@@ -142,30 +145,26 @@ TEST(SplashValidation, LooseAndCohesiveBedsFollowThePaperClaims) {
   EXPECT_LE(peak_loose.high, 0.05 + 1e-12)
       << "loose peak at " << peak_loose.low << "-" << peak_loose.high << " V_i";
 
-  // P1: N_s / Fr_i increases with eta_f: the cohesive bed ejects fewer grains.
-  EXPECT_TRUE(significantly_greater(stat(loose, "splashed_per_froude"),
-                                    stat(cohesive, "splashed_per_froude")))
-      << "P1, N_s/Fr_i loose vs cohesive";
-  // P3: the mean V_s/V_i decreases with eta_f: the cohesive bed's ejecta are faster.
-  EXPECT_TRUE(significantly_greater(stat(cohesive, "splash_speed_ratio"),
-                                    stat(loose, "splash_speed_ratio")))
-      << "P3, V_s/V_i cohesive vs loose";
+  // P1 (N_s / Fr_i increases with eta_f: the cohesive bed ejects fewer grains) and P3 (the
+  // mean V_s/V_i decreases with eta_f: its ejecta are faster), at the paper's porosity and,
+  // so that the cohesion and not the looser bed does it, at equal packing.
+  for (const auto& [bed, what] : {std::pair{&cohesive, "cohesive"},
+                                  std::pair{&dense, "cohesive at equal packing"}}) {
+    EXPECT_TRUE(significantly_greater(stat(loose, "splashed_per_froude"),
+                                      stat(*bed, "splashed_per_froude")))
+        << "P1, N_s/Fr_i loose vs " << what;
+    EXPECT_TRUE(significantly_greater(stat(*bed, "splash_speed_ratio"),
+                                      stat(loose, "splash_speed_ratio")))
+        << "P3, V_s/V_i " << what << " vs loose";
+  }
   // P5: the rebound restitution increases with cohesion, at equal packing.
-  EXPECT_TRUE(significantly_greater(stat(dense, "rebound_restitution"), e_loose))
+  EXPECT_TRUE(significantly_greater(e_dense, e_loose))
       << "P5, V_r/V_i cohesive vs loose at the loose bed's packing";
-  // At equal packing P1 and P3 hold too: the cohesion, not the looser bed, does it.
-  EXPECT_TRUE(significantly_greater(stat(loose, "splashed_per_froude"),
-                                    stat(dense, "splashed_per_froude")))
-      << "P1 at equal packing";
-  EXPECT_TRUE(significantly_greater(stat(dense, "splash_speed_ratio"),
-                                    stat(loose, "splash_speed_ratio")))
-      << "P3 at equal packing";
   // Reported, not asserted: the rebound at the paper's porosity (lower than the loose bed's).
   std::cout << "rebound e: loose " << e_loose.mean << " +- " << e_loose.stderr_
-            << ", cohesive at 0.6 " << stat(cohesive, "rebound_restitution").mean << " +- "
-            << stat(cohesive, "rebound_restitution").stderr_ << ", cohesive at the loose packing "
-            << stat(dense, "rebound_restitution").mean << " +- "
-            << stat(dense, "rebound_restitution").stderr_ << "\n";
+            << ", cohesive at 0.6 " << e_cohesive.mean << " +- " << e_cohesive.stderr_
+            << ", cohesive at the loose packing " << e_dense.mean << " +- " << e_dense.stderr_
+            << "\n";
   // P6: with more cohesion the peak of the V_s distribution lowers and moves to larger V_s.
   const Peak peak_cohesive = histogram_peak(cohesive);
   EXPECT_GT(peak_cohesive.low, peak_loose.low)
