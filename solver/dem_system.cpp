@@ -10,6 +10,7 @@
 #include <omp.h>
 
 #include "solver/errors.hpp"
+#include "solver/pair_kernel.hpp"
 
 namespace saltus::solver {
 
@@ -429,6 +430,11 @@ void DemSystem::compute_forces_all() {
   ContactState* wall_state = wall_state_.data();
   const bool has_external = external_ != nullptr;
   const bool fused = !has_external;
+  static const bool kernel_available = pair_kernel_available();
+  const bool vector = settings_.vector_pairs && moments == nullptr && kernel_available;
+  const PairKernelArgs kernel{x,      r,         v_pred,     w_pred,      first,
+                              second, shift,     stiffness,  damping,     state,
+                              pair_force, shared, force_sum, torque_sum, contact_sum};
 
   // Grain i after its pair forces are summed: wall contact, external force, second half
   // kick (as in compute_forces_active's gather).
@@ -483,7 +489,7 @@ void DemSystem::compute_forces_all() {
         torque_sum[i] = {};
         contact_sum[i] = 0;
       }
-      for (std::uint32_t k = offset[row_begin]; k < offset[row_end]; ++k) {
+      auto scalar_pair = [&](std::uint32_t k) {
         ContactState& s = state[k];
         const std::uint32_t i = first[k], j = second[k];
         const Vec3 d = x[j] + shift[k] - x[i];
@@ -491,7 +497,7 @@ void DemSystem::compute_forces_all() {
         const double dist2 = norm2(d);
         if (dist2 >= reach * reach && !(s.flags & kBonded)) {
           if (s.flags) s.flags = 0;
-          continue;
+          return;
         }
         const double dist = std::sqrt(dist2);
         const Vec3 normal = (1.0 / dist) * d;
@@ -514,7 +520,7 @@ void DemSystem::compute_forces_all() {
         const PairForce pf{f, -arm_i * nxf - m, -arm_j * nxf + m};
         pair_force[k] = pf;
         worst_ratio = std::max(worst_ratio, overlap / (2.0 * std::min(r[i], r[j])));
-        if (!(s.flags & kTouching)) continue;
+        if (!(s.flags & kTouching)) return;
         if (!shared[i]) {
           force_sum[i] -= pf.force_on_second;
           torque_sum[i] += pf.torque_first;
@@ -525,6 +531,15 @@ void DemSystem::compute_forces_all() {
           torque_sum[j] += pf.torque_second;
           ++contact_sum[j];
         }
+      };
+      // Runs of unbonded pairs go four at a time through the vector path (pair_kernel.hpp,
+      // the same results bit for bit); a group holding a bonded pair, and the last few
+      // pairs, take the scalar one, still in pair order.
+      std::uint32_t k = offset[row_begin];
+      const std::uint32_t k_end = offset[row_end];
+      while (k < k_end) {
+        if (vector) k = evaluate_unbonded_pairs(law, kernel, k, k_end, worst_ratio);
+        for (const std::uint32_t stop = std::min(k_end, k + 4); k < stop; ++k) scalar_pair(k);
       }
       if (fused) {
         for (std::uint32_t i = row_begin; i < row_end; ++i)

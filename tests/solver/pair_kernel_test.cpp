@@ -1,0 +1,102 @@
+// The vector pair path (solver/pair_kernel.hpp) against the scalar loop: a dense, moving,
+// partly bonded cloud on a wall, with new contacts, separations, Coulomb slip and bond
+// breaks, must end in the same state bit for bit at one and two threads.
+#include <cstring>
+#include <random>
+
+#include <gtest/gtest.h>
+
+#include "solver/dem_system.hpp"
+#include "solver/pair_kernel.hpp"
+
+namespace saltus::solver {
+namespace {
+
+struct Outcome {
+  std::vector<Vec3> position, velocity, angular_velocity;
+  std::vector<ContactState> touching;  // contact states of the touching pairs, in list order
+  BondCounts bonds;
+  std::int64_t touching_pairs = 0;
+  std::int64_t intact_at_start = 0;
+};
+
+bool same_bits(const std::vector<Vec3>& a, const std::vector<Vec3>& b) {
+  return a.size() == b.size() && std::memcmp(a.data(), b.data(), a.size() * sizeof(Vec3)) == 0;
+}
+
+Outcome run_cloud(bool vector_pairs, int threads) {
+  const double d = 200e-6;
+  const PeriodicBox box{16 * d, 16 * d, true};
+  std::mt19937_64 rng(17);
+  std::uniform_real_distribution<double> u(0.0, 1.0);
+  std::normal_distribution<double> normal(0.0, 1.0);
+  // A jittered cubic lattice of one-diameter spacing and radii 4 % to 1 % below or above d/2 over a
+  // wall: a sixth of the neighbours overlap (these get the bonds), the rest have gaps.
+  // Random velocities and spins make contacts begin, slip and end, and some bonds break.
+  Particles p;
+  for (int ix = 0; ix < 16; ++ix)
+    for (int iy = 0; iy < 16; ++iy)
+      for (int iz = 0; iz < 8; ++iz) {
+        const double r = 0.5 * d * (0.96 + 0.05 * u(rng));
+        const Vec3 at{(ix + 0.5 + 0.01 * normal(rng)) * d, (iy + 0.5 + 0.01 * normal(rng)) * d,
+                      (iz + 0.55) * d};
+        const std::size_t i = p.add(at, r, 910.0);
+        p.velocity[i] = {0.2 * normal(rng), 0.2 * normal(rng), 0.2 * normal(rng)};
+        p.angular_velocity[i] = {2e3 * normal(rng), 2e3 * normal(rng), 2e3 * normal(rng)};
+      }
+  DemSettings s;
+  s.box = box;
+  s.stiffness.youngs_modulus = 1e7;
+  s.restitution = 0.6;
+  s.friction = 0.3;  // low enough that many contacts slip
+  s.cohesion = 1e-3;
+  s.time_step = 2e-8;
+  s.threads = threads;
+  s.vector_pairs = vector_pairs;
+  DemSystem system(std::move(p), s);
+  Outcome out;
+  out.intact_at_start = system.install_bonds(0.0);
+  system.run(1500);
+  const auto& q = system.particles();
+  out.position = q.position;
+  out.velocity = q.velocity;
+  out.angular_velocity = q.angular_velocity;
+  for (const ContactState& c : system.neighbors().state)
+    if (c.flags & kTouching) out.touching.push_back(c);
+  out.bonds = system.bonds();
+  out.touching_pairs = system.touching_pairs();
+  return out;
+}
+
+TEST(PairKernel, VectorPathEndsInTheScalarLoopsStateBitForBit) {
+  if (!pair_kernel_available()) GTEST_SKIP() << "this CPU has no AVX2: the scalar loop runs";
+  const Outcome scalar = run_cloud(false, 1);
+  // The cloud exercises every branch: bonded groups fall back to the scalar path, bonds
+  // break in both modes, contacts begin, slip and end.
+  // (Measured: 950 bonds, 392 tensile and 61 shear breaks, 954 contacts at the end, of
+  // ~6,000 pairs in the list.)
+  ASSERT_GT(scalar.intact_at_start, 500);
+  ASSERT_GT(scalar.bonds.intact, 200);
+  ASSERT_GT(scalar.bonds.broken_tension, 100);
+  ASSERT_GT(scalar.bonds.broken_shear, 20);
+  ASSERT_GT(scalar.touching_pairs, 800);
+  for (const int threads : {1, 2}) {
+    const Outcome vec = run_cloud(true, threads);
+    EXPECT_TRUE(same_bits(scalar.position, vec.position)) << threads << " threads";
+    EXPECT_TRUE(same_bits(scalar.velocity, vec.velocity)) << threads << " threads";
+    EXPECT_TRUE(same_bits(scalar.angular_velocity, vec.angular_velocity)) << threads << " threads";
+    ASSERT_EQ(scalar.touching.size(), vec.touching.size());
+    bool same_history = true;
+    for (std::size_t k = 0; k < vec.touching.size(); ++k)
+      same_history = same_history && vec.touching[k].flags == scalar.touching[k].flags &&
+                     std::memcmp(&vec.touching[k].shear_force, &scalar.touching[k].shear_force,
+                                 sizeof(Vec3)) == 0;
+    EXPECT_TRUE(same_history) << threads << " threads";
+    EXPECT_EQ(scalar.bonds.intact, vec.bonds.intact);
+    EXPECT_EQ(scalar.bonds.broken_tension, vec.bonds.broken_tension);
+    EXPECT_EQ(scalar.bonds.broken_shear, vec.bonds.broken_shear);
+  }
+}
+
+}  // namespace
+}  // namespace saltus::solver
