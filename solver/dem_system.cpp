@@ -46,7 +46,7 @@ template <class Velocities>
                                                     std::uint16_t& contacts, double& worst) {
   const double overlap = radius - height;
   if (!(overlap > 0.0) || fixed) {
-    history = {};
+    if (history.flags) history = {};
     return;
   }
   const Vec3 normal{0.0, 0.0, 1.0};  // from the wall to the grain
@@ -430,15 +430,16 @@ void DemSystem::compute_forces_all() {
   ContactState* wall_state = wall_state_.data();
   const bool has_external = external_ != nullptr;
   const bool fused = !has_external;
-  static const bool kernel_available = pair_kernel_available();
-  const bool vector = settings_.vector_pairs && moments == nullptr && kernel_available;
+  const int lanes = settings_.pair_lanes > 0 ? std::min(settings_.pair_lanes, pair_kernel_lanes())
+                                             : pair_kernel_lanes();
+  const bool vector = lanes > 1 && moments == nullptr;
   const PairKernelArgs kernel{x,      r,         v_pred,     w_pred,      first,
                               second, shift,     stiffness,  damping,     state,
                               pair_force, shared, force_sum, torque_sum, contact_sum};
 
   // Grain i after its pair forces are summed: wall contact, external force, second half
   // kick (as in compute_forces_active's gather).
-  auto finish = [&](std::size_t i, double& worst, std::ptrdiff_t& bad) {
+  auto finish = [&](std::size_t i, double& worst, std::ptrdiff_t& bad) SALTUS_INLINE {
     Vec3 f, t;
     std::uint16_t contacts = 0;
     if (shared[i]) {
@@ -532,14 +533,15 @@ void DemSystem::compute_forces_all() {
           ++contact_sum[j];
         }
       };
-      // Runs of unbonded pairs go four at a time through the vector path (pair_kernel.hpp,
-      // the same results bit for bit); a group holding a bonded pair, and the last few
-      // pairs, take the scalar one, still in pair order.
+      // Runs of unbonded pairs go eight or four at a time through the vector path
+      // (pair_kernel.hpp, the same results bit for bit); a group holding a bonded pair, and
+      // the last few pairs, take the scalar one, still in pair order.
       std::uint32_t k = offset[row_begin];
       const std::uint32_t k_end = offset[row_end];
       while (k < k_end) {
-        if (vector) k = evaluate_unbonded_pairs(law, kernel, k, k_end, worst_ratio);
-        for (const std::uint32_t stop = std::min(k_end, k + 4); k < stop; ++k) scalar_pair(k);
+        if (vector) k = evaluate_unbonded_pairs(lanes, law, kernel, k, k_end, worst_ratio);
+        const std::uint32_t group = static_cast<std::uint32_t>(lanes);
+        for (const std::uint32_t stop = std::min(k_end, k + group); k < stop; ++k) scalar_pair(k);
       }
       if (fused) {
         for (std::uint32_t i = row_begin; i < row_end; ++i)

@@ -56,9 +56,10 @@ struct DemSettings {
   // Multirate (free_flight.hpp): the most contact steps one free-flight step of a grain
   // clear of every neighbour may span; 1 = off.
   int multirate = 1;
-  // Unbonded pairs four at a time on CPUs with AVX2 (pair_kernel.hpp); the results are
-  // the scalar loop's bit for bit, so this only exists to test and time that claim.
-  bool vector_pairs = true;
+  // Unbonded pairs this many at a time (pair_kernel.hpp): 0 = the widest the CPU has,
+  // 1 = the scalar loop, 4 = AVX2, 8 = AVX-512 (narrowed to what the CPU has). The results
+  // are the scalar loop's bit for bit, so this only exists to test and time that claim.
+  int pair_lanes = 0;
 };
 
 // Forces other than contacts and gravity, added once per step after the pair forces.

@@ -1,5 +1,5 @@
-// The pair loop's vector path: unbonded grain pairs four at a time (AVX2 where the CPU has
-// it, chosen at run time, so the default build stays portable). It is the scalar
+// The pair loop's vector path: unbonded grain pairs eight (AVX-512) or four (AVX2) at a
+// time, the widest the CPU has, chosen at run time, so the default build stays portable. It is the scalar
 // ContactLaw (contact_law.hpp) bit for bit: the same IEEE operations in the same order, no
 // fused multiply-add, each branch of the law a blend of both outcomes. Bonded pairs and
 // parallel bonds stay on the scalar path.
@@ -35,14 +35,14 @@ struct PairKernelArgs {
   std::uint16_t* contact_sum = nullptr;
 };
 
-// Whether this CPU runs the vector path.
-bool pair_kernel_available();
+// The widest vector path this CPU runs: 8 (AVX-512), 4 (AVX2) or 1 (none: scalar only).
+int pair_kernel_lanes();
 
-// Evaluates pairs from `begin` in groups of four while a whole group fits before `end` and
-// none of its pairs is bonded, exactly as the scalar loop would; returns the first pair it
-// did not evaluate (== begin when the path is unavailable). Raises worst_ratio to the
-// largest overlap / smaller diameter among the pairs in reach.
-std::uint32_t evaluate_unbonded_pairs(const ContactLaw& law, const PairKernelArgs& a,
+// Evaluates pairs from `begin` in groups of `lanes` (8 or 4, at most pair_kernel_lanes())
+// while a whole group fits before `end` and none of its pairs is bonded, exactly as the
+// scalar loop would; returns the first pair it did not evaluate (== begin for lanes 1).
+// Raises worst_ratio to the largest overlap / smaller diameter among the pairs in reach.
+std::uint32_t evaluate_unbonded_pairs(int lanes, const ContactLaw& law, const PairKernelArgs& a,
                                       std::uint32_t begin, std::uint32_t end,
                                       double& worst_ratio);
 

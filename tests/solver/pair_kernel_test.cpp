@@ -24,7 +24,7 @@ bool same_bits(const std::vector<Vec3>& a, const std::vector<Vec3>& b) {
   return a.size() == b.size() && std::memcmp(a.data(), b.data(), a.size() * sizeof(Vec3)) == 0;
 }
 
-Outcome run_cloud(bool vector_pairs, int threads) {
+Outcome run_cloud(int lanes, int threads) {
   const double d = 200e-6;
   const PeriodicBox box{16 * d, 16 * d, true};
   std::mt19937_64 rng(17);
@@ -52,7 +52,7 @@ Outcome run_cloud(bool vector_pairs, int threads) {
   s.cohesion = 1e-3;
   s.time_step = 2e-8;
   s.threads = threads;
-  s.vector_pairs = vector_pairs;
+  s.pair_lanes = lanes;
   DemSystem system(std::move(p), s);
   Outcome out;
   out.intact_at_start = system.install_bonds(0.0);
@@ -69,8 +69,8 @@ Outcome run_cloud(bool vector_pairs, int threads) {
 }
 
 TEST(PairKernel, VectorPathEndsInTheScalarLoopsStateBitForBit) {
-  if (!pair_kernel_available()) GTEST_SKIP() << "this CPU has no AVX2: the scalar loop runs";
-  const Outcome scalar = run_cloud(false, 1);
+  if (pair_kernel_lanes() < 4) GTEST_SKIP() << "this CPU has no AVX2: the scalar loop runs";
+  const Outcome scalar = run_cloud(1, 1);
   // The cloud exercises every branch: bonded groups fall back to the scalar path, bonds
   // break in both modes, contacts begin, slip and end.
   // (Measured: 950 bonds, 392 tensile and 61 shear breaks, 954 contacts at the end, of
@@ -80,18 +80,20 @@ TEST(PairKernel, VectorPathEndsInTheScalarLoopsStateBitForBit) {
   ASSERT_GT(scalar.bonds.broken_tension, 100);
   ASSERT_GT(scalar.bonds.broken_shear, 20);
   ASSERT_GT(scalar.touching_pairs, 800);
-  for (const int threads : {1, 2}) {
-    const Outcome vec = run_cloud(true, threads);
-    EXPECT_TRUE(same_bits(scalar.position, vec.position)) << threads << " threads";
-    EXPECT_TRUE(same_bits(scalar.velocity, vec.velocity)) << threads << " threads";
-    EXPECT_TRUE(same_bits(scalar.angular_velocity, vec.angular_velocity)) << threads << " threads";
+  for (const auto& [lanes, threads] : {std::pair{4, 1}, {4, 2}, {8, 1}, {8, 2}}) {
+    if (lanes > pair_kernel_lanes()) continue;
+    SCOPED_TRACE(testing::Message() << lanes << " lanes, " << threads << " threads");
+    const Outcome vec = run_cloud(lanes, threads);
+    EXPECT_TRUE(same_bits(scalar.position, vec.position));
+    EXPECT_TRUE(same_bits(scalar.velocity, vec.velocity));
+    EXPECT_TRUE(same_bits(scalar.angular_velocity, vec.angular_velocity));
     ASSERT_EQ(scalar.touching.size(), vec.touching.size());
     bool same_history = true;
     for (std::size_t k = 0; k < vec.touching.size(); ++k)
       same_history = same_history && vec.touching[k].flags == scalar.touching[k].flags &&
                      std::memcmp(&vec.touching[k].shear_force, &scalar.touching[k].shear_force,
                                  sizeof(Vec3)) == 0;
-    EXPECT_TRUE(same_history) << threads << " threads";
+    EXPECT_TRUE(same_history);
     EXPECT_EQ(scalar.bonds.intact, vec.bonds.intact);
     EXPECT_EQ(scalar.bonds.broken_tension, vec.bonds.broken_tension);
     EXPECT_EQ(scalar.bonds.broken_shear, vec.bonds.broken_shear);

@@ -1,0 +1,101 @@
+// The vector pair path for AVX-512 (F and DQ), eight pairs at a time
+// (pair_kernel_impl.hpp).
+#include <algorithm>
+#include <cstdint>
+
+#include "solver/pair_kernel.hpp"
+
+#if defined(__x86_64__) && defined(__GNUC__)
+#include <immintrin.h>
+
+namespace saltus::solver {
+namespace {
+
+#pragma GCC push_options
+#pragma GCC target("avx2,avx512f,avx512dq")
+// GCC 12's AVX-512 intrinsics fill unused inputs with _mm512_undefined_pd(), which
+// -Wmaybe-uninitialized reports at every use (GCC bug 105593).
+#pragma GCC diagnostic ignored "-Wmaybe-uninitialized"
+
+#include "solver/pair_kernel_impl.hpp"
+
+struct Avx512 {
+  using V = __v8df;  // __m512d without the may_alias attribute (lost in template arguments)
+  using M = __mmask8;
+  static constexpr int kLanes = 8;
+
+  static V splat(double x) { return _mm512_set1_pd(x); }
+  static V zero() { return _mm512_setzero_pd(); }
+  static V negate(V a) { return _mm512_xor_pd(a, _mm512_set1_pd(-0.0)); }
+  static V sqrt(V a) { return _mm512_sqrt_pd(a); }
+  static V min(V a, V b) { return _mm512_min_pd(a, b); }
+  static V load(const double* p) { return _mm512_loadu_pd(p); }
+  static void store(double* p, V v) { _mm512_store_pd(p, v); }
+  static M less(V a, V b) { return _mm512_cmp_pd_mask(a, b, _CMP_LT_OQ); }
+  static M less_equal(V a, V b) { return _mm512_cmp_pd_mask(a, b, _CMP_LE_OQ); }
+  static M greater(V a, V b) { return _mm512_cmp_pd_mask(a, b, _CMP_GT_OQ); }
+  static M not_greater_equal(V a, V b) { return _mm512_cmp_pd_mask(a, b, _CMP_NGE_UQ); }
+  static V select(V a, V b, M m) { return _mm512_mask_blend_pd(m, a, b); }
+  static M both(M a, M b) { return static_cast<M>(a & b); }
+  static M first_not(M a, M b) { return static_cast<M>(~a & b); }
+  static unsigned bits(M m) { return m; }
+  static M from_bits(unsigned b) { return static_cast<M>(b); }
+
+  // Eight Vec3 as three component vectors: two four-lane transposes (masked loads of
+  // exactly 24 bytes each) joined.
+  static Wide3<__v4df> transpose4(const double* p0, const double* p1, const double* p2,
+                                   const double* p3) {
+    const __m256i xyz = _mm256_set_epi64x(0, -1, -1, -1);
+    const __m256d a0 = _mm256_maskload_pd(p0, xyz), a1 = _mm256_maskload_pd(p1, xyz);
+    const __m256d a2 = _mm256_maskload_pd(p2, xyz), a3 = _mm256_maskload_pd(p3, xyz);
+    const __m256d t0 = _mm256_unpacklo_pd(a0, a1);  // x0 x1 z0 z1
+    const __m256d t1 = _mm256_unpackhi_pd(a0, a1);  // y0 y1 0 0
+    const __m256d t2 = _mm256_unpacklo_pd(a2, a3);  // x2 x3 z2 z3
+    const __m256d t3 = _mm256_unpackhi_pd(a2, a3);  // y2 y3 0 0
+    return {_mm256_permute2f128_pd(t0, t2, 0x20), _mm256_permute2f128_pd(t1, t3, 0x20),
+            _mm256_permute2f128_pd(t0, t2, 0x31)};
+  }
+  static V join(__v4df lo, __v4df hi) {
+    return _mm512_insertf64x4(_mm512_zextpd256_pd512(lo), hi, 1);
+  }
+  static Wide3<V> transpose(const double* const (&p)[8]) {
+    const Wide3<__v4df> lo = transpose4(p[0], p[1], p[2], p[3]);
+    const Wide3<__v4df> hi = transpose4(p[4], p[5], p[6], p[7]);
+    return {join(lo.x, hi.x), join(lo.y, hi.y), join(lo.z, hi.z)};
+  }
+  static Wide3<V> gather3(const Vec3* base, const std::uint32_t* idx) {
+    const double* const p[8] = {&base[idx[0]].x, &base[idx[1]].x, &base[idx[2]].x,
+                                &base[idx[3]].x, &base[idx[4]].x, &base[idx[5]].x,
+                                &base[idx[6]].x, &base[idx[7]].x};
+    return transpose(p);
+  }
+  static Wide3<V> contiguous3(const Vec3* q) {
+    const double* const p[8] = {&q[0].x, &q[1].x, &q[2].x, &q[3].x,
+                                &q[4].x, &q[5].x, &q[6].x, &q[7].x};
+    return transpose(p);
+  }
+  static Wide3<V> transpose_states(const ContactState* s) {
+    const double* const p[8] = {&s[0].shear_force.x, &s[1].shear_force.x, &s[2].shear_force.x,
+                                &s[3].shear_force.x, &s[4].shear_force.x, &s[5].shear_force.x,
+                                &s[6].shear_force.x, &s[7].shear_force.x};
+    return transpose(p);
+  }
+  static V gather(const double* base, const std::uint32_t* idx) {
+    return _mm512_set_pd(base[idx[7]], base[idx[6]], base[idx[5]], base[idx[4]], base[idx[3]],
+                         base[idx[2]], base[idx[1]], base[idx[0]]);
+  }
+};
+
+}  // namespace
+
+std::uint32_t evaluate_pairs_avx512(const ContactLaw& law, const PairKernelArgs& a,
+                                    std::uint32_t begin, std::uint32_t end,
+                                    double& worst_ratio) {
+  return evaluate_pairs<Avx512>(law, a, begin, end, worst_ratio);
+}
+
+#pragma GCC pop_options
+
+}  // namespace saltus::solver
+
+#endif

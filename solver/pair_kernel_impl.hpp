@@ -1,0 +1,222 @@
+// The body of the vector pair path (pair_kernel.hpp), generic over the instruction set S
+// (pair_kernel_avx2.cpp, pair_kernel_avx512.cpp). Each of those files includes its
+// headers first, then switches the target with #pragma GCC target and includes this one
+// inside an anonymous namespace: everything here is compiled for that target and has
+// internal linkage, so no wide copy of a shared inline function can reach the rest of the
+// program. This file therefore includes nothing itself.
+//
+// S provides: V (W doubles), M (a lane mask), kLanes = W, and
+//   splat(x), zero(), negate(v), sqrt(v), min(a, b), load(p), store(p, v),
+//   less(a, b) (a < b, ordered), less_equal(a, b), greater(a, b), not_greater_equal(a, b)
+//   (true for NaN), select(a, b, m) (m ? b : a), both(m1, m2), first_not(m1, m2) (!m1 & m2),
+//   bits(m), from_bits(b), gather3(base, idx) (base[idx[l]] as x, y, z vectors),
+//   gather(base, idx) (doubles), transpose_states(s) (shear force of s[0..W)).
+//
+// Each statement mirrors one of the scalar loop (dem_system.cpp compute_forces_all) or of
+// ContactLaw::force, in the same order of operations, so that the paths agree bit for bit.
+
+template <class V>
+struct Wide3 {
+  V x, y, z;
+};
+
+template <class V>
+[[gnu::always_inline]] inline Wide3<V> add(const Wide3<V>& a, const Wide3<V>& b) {
+  return {a.x + b.x, a.y + b.y, a.z + b.z};
+}
+template <class V>
+[[gnu::always_inline]] inline Wide3<V> sub(const Wide3<V>& a, const Wide3<V>& b) {
+  return {a.x - b.x, a.y - b.y, a.z - b.z};
+}
+template <class V>
+[[gnu::always_inline]] inline Wide3<V> scale(const Wide3<V>& a, V s) {
+  return {a.x * s, a.y * s, a.z * s};
+}
+template <class V>
+[[gnu::always_inline]] inline V wdot(const Wide3<V>& a, const Wide3<V>& b) {
+  return a.x * b.x + a.y * b.y + a.z * b.z;
+}
+template <class V>
+[[gnu::always_inline]] inline Wide3<V> wcross(const Wide3<V>& a, const Wide3<V>& b) {
+  return {a.y * b.z - a.z * b.y, a.z * b.x - a.x * b.z, a.x * b.y - a.y * b.x};
+}
+template <class S, class V, class M>
+[[gnu::always_inline]] inline Wide3<V> select3(const Wide3<V>& a, const Wide3<V>& b, M m) {
+  return {S::select(a.x, b.x, m), S::select(a.y, b.y, m), S::select(a.z, b.z, m)};
+}
+
+template <int W>
+struct WideLanes {
+  alignas(64) double force[3][W];
+  alignas(64) double torque_first[3][W];
+  alignas(64) double torque_second[3][W];
+  alignas(64) double elastic[3][W];
+  alignas(64) double ratio[W];
+};
+
+template <class S, int W>
+[[gnu::always_inline]] inline void store3(double (&out)[3][W], const Wide3<typename S::V>& v) {
+  S::store(out[0], v.x);
+  S::store(out[1], v.y);
+  S::store(out[2], v.z);
+}
+template <int W>
+[[gnu::always_inline]] inline Vec3 lane(const double (&in)[3][W], int l) {
+  return {in[0][l], in[1][l], in[2][l]};
+}
+
+template <class S>
+std::uint32_t evaluate_pairs(const ContactLaw& law, const PairKernelArgs& a, std::uint32_t k,
+                             std::uint32_t end, double& worst_ratio) {
+  using V = typename S::V;
+  using M = typename S::M;
+  using V3 = Wide3<V>;
+  constexpr int W = S::kLanes;
+  constexpr unsigned all = (1u << W) - 1u;
+  const V zero = S::zero(), one = S::splat(1.0), half = S::splat(0.5), two = S::splat(2.0);
+  const V3 zero3{zero, zero, zero};
+  const V dt = S::splat(law.time_step), friction = S::splat(law.friction);
+  const V ks_ratio = S::splat(law.tangential_stiffness_ratio);
+  const V cs_ratio = S::splat(law.tangential_damping_ratio);
+  const bool onset_on = law.time_step > 0.0;
+  WideLanes<W> out;
+  // The sums of the current row's first grain stay in registers: pairs are sorted by
+  // their first grain, and every pair in which it is second lies in an earlier row, so
+  // loading its sums at the row's start and storing them at its end adds in pair order.
+  std::uint32_t row = UINT32_MAX;
+  bool row_sums = false;
+  Vec3 row_force, row_torque;
+  std::uint16_t row_contacts = 0;
+  auto flush = [&] {
+    if (!row_sums) return;
+    a.force_sum[row] = row_force;
+    a.torque_sum[row] = row_torque;
+    a.contact_sum[row] = row_contacts;
+  };
+  for (; k + W <= end; k += W) {
+    ContactState* s = a.state + k;
+    std::uint8_t flags[W];
+    unsigned any = 0, touching_bits = 0;
+    for (int l = 0; l < W; ++l) {
+      flags[l] = s[l].flags;
+      any |= flags[l];
+      touching_bits |= static_cast<unsigned>(flags[l] & kTouching) << l;
+    }
+    if (any & kBonded) break;
+    const std::uint32_t* i = a.first + k;
+    const std::uint32_t* j = a.second + k;
+
+    // d = x_j + shift - x_i; the pair is in reach unless |d|^2 >= (R_i + R_j)^2.
+    const V3 xi = S::gather3(a.position, i), xj = S::gather3(a.position, j);
+    const V3 shift = S::contiguous3(a.shift + k);
+    const V3 d = sub(add(xj, shift), xi);
+    const V ri = S::gather(a.radius, i), rj = S::gather(a.radius, j);
+    const V reach = ri + rj;
+    const V dist2 = wdot(d, d);
+    const unsigned near = S::bits(S::not_greater_equal(dist2, reach * reach));
+    if (near == 0) {
+      for (int l = 0; l < W; ++l)
+        if (flags[l]) s[l].flags = 0;
+      continue;
+    }
+
+    const V dist = S::sqrt(dist2);
+    const V3 n = scale(d, one / dist);
+    const V overlap = reach - dist;
+    const V arm_i = ri - half * overlap, arm_j = rj - half * overlap;
+    const V3 vi = S::gather3(a.velocity, i), vj = S::gather3(a.velocity, j);
+    const V3 wi = S::gather3(a.angular_velocity, i), wj = S::gather3(a.angular_velocity, j);
+    const V3 cv = sub(sub(vj, scale(wcross(wj, n), arm_j)), add(vi, scale(wcross(wi, n), arm_i)));
+
+    // ContactLaw::force, unbonded.
+    const V normal_speed = wdot(cv, n);
+    const V3 tv = sub(cv, scale(n, normal_speed));
+    const M touching = S::from_bits(touching_bits);
+    // A new contact starts unstressed.
+    V3 elastic = select3<S>(zero3, S::transpose_states(s), touching);
+    V onset = one;
+    if (onset_on && touching_bits != all) {
+      const V approach = S::negate(normal_speed);
+      const V q = overlap / (approach * dt);
+      const M begins =
+          S::first_not(touching, S::both(S::less(zero, approach), S::less(zero, overlap)));
+      onset = S::select(one, half + S::select(one, q, S::less(q, one)), begins);
+    }
+    const V kn = S::load(a.stiffness + k), damping = S::load(a.damping + k);
+    const V cn = damping * onset;
+    const V ks = kn * ks_ratio, cs = damping * cs_ratio * onset;
+
+    // TangentialLaw::trial
+    const V before2 = wdot(elastic, elastic);
+    V3 turned = sub(elastic, scale(n, wdot(elastic, n)));
+    const V after2 = wdot(turned, turned);
+    turned = select3<S>(turned, scale(turned, S::sqrt(before2 / after2)), S::less(zero, after2));
+    elastic = select3<S>(elastic, turned, S::less(zero, before2));
+    elastic = sub(elastic, scale(tv, ks * dt));
+    V3 shear = sub(elastic, scale(tv, cs));
+
+    // NormalLaw::total, clamped; TangentialLaw::coulomb
+    const V f_normal = kn * overlap - cn * normal_speed;
+    const V fn = S::select(zero, f_normal, S::less(zero, f_normal));
+    const V f2 = wdot(shear, shear);
+    const V limit = friction * fn;
+    const M slip = S::greater(f2, limit * limit);
+    if (S::bits(slip)) {
+      const V factor = S::select(zero, limit / S::sqrt(f2), S::less(zero, f2));
+      const V3 capped = scale(shear, factor);
+      elastic = select3<S>(elastic, add(capped, scale(tv, cs)), slip);
+      shear = select3<S>(shear, capped, slip);
+    }
+    // A pair in reach with no overlap (rounding at |d| = R_i + R_j) ends its contact.
+    const M ends = S::less_equal(overlap, zero);
+    const V3 f = select3<S>(add(scale(n, fn), shear), zero3, ends);
+    elastic = select3<S>(elastic, zero3, ends);
+    const V3 nxf = wcross(n, f);
+    store3<S, W>(out.force, f);
+    store3<S, W>(out.torque_first, sub(scale(nxf, S::negate(arm_i)), zero3));
+    store3<S, W>(out.torque_second, add(scale(nxf, S::negate(arm_j)), zero3));
+    store3<S, W>(out.elastic, elastic);
+    S::store(out.ratio, overlap / (two * S::min(ri, rj)));
+    const unsigned ended = S::bits(ends);
+
+    for (int l = 0; l < W; ++l) {
+      ContactState& state = s[l];
+      if (!((near >> l) & 1u)) {
+        if (flags[l]) state.flags = 0;
+        continue;
+      }
+      const PairForce pf{lane<W>(out.force, l), lane<W>(out.torque_first, l),
+                         lane<W>(out.torque_second, l)};
+      a.pair_force[k + l] = pf;
+      worst_ratio = std::max(worst_ratio, out.ratio[l]);
+      if ((ended >> l) & 1u) {
+        state = {};
+        continue;
+      }
+      state.shear_force = lane<W>(out.elastic, l);
+      state.flags = kTouching;
+      if (i[l] != row) {
+        flush();
+        row = i[l];
+        row_sums = !a.shared[row];
+        if (row_sums) {
+          row_force = a.force_sum[row];
+          row_torque = a.torque_sum[row];
+          row_contacts = a.contact_sum[row];
+        }
+      }
+      if (row_sums) {
+        row_force -= pf.force_on_second;
+        row_torque += pf.torque_first;
+        ++row_contacts;
+      }
+      if (!a.shared[j[l]]) {
+        a.force_sum[j[l]] += pf.force_on_second;
+        a.torque_sum[j[l]] += pf.torque_second;
+        ++a.contact_sum[j[l]];
+      }
+    }
+  }
+  flush();
+  return k;
+}
