@@ -433,9 +433,21 @@ void DemSystem::compute_forces_all() {
   const int lanes = settings_.pair_lanes > 0 ? std::min(settings_.pair_lanes, pair_kernel_lanes())
                                              : pair_kernel_lanes();
   const bool vector = lanes > 1 && moments == nullptr;
-  const PairKernelArgs kernel{x,      r,         v_pred,     w_pred,      first,
-                              second, shift,     stiffness,  damping,     state,
-                              pair_force, shared, force_sum, torque_sum, contact_sum};
+  const PairKernelArgs kernel{.position = x,
+                              .radius = r,
+                              .velocity = v_pred,
+                              .angular_velocity = w_pred,
+                              .first = first,
+                              .second = second,
+                              .shift = shift,
+                              .stiffness = stiffness,
+                              .damping = damping,
+                              .state = state,
+                              .pair_force = pair_force,
+                              .shared = shared,
+                              .force_sum = force_sum,
+                              .torque_sum = torque_sum,
+                              .contact_sum = contact_sum};
 
   // Grain i after its pair forces are summed: wall contact, external force, second half
   // kick (as in compute_forces_active's gather).

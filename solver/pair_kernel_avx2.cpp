@@ -41,35 +41,20 @@ struct Avx2 {
     return _mm256_castsi256_pd(_mm256_cmpeq_epi64(set, lane_bit));
   }
 
-  // Four Vec3 as three component vectors. The masked loads read exactly the 24 bytes of
-  // each Vec3, never past an array's end.
-  static Wide3<__v4df> transpose(const double* p0, const double* p1, const double* p2,
-                               const double* p3) {
-  const __m256i xyz = _mm256_set_epi64x(0, -1, -1, -1);
-  const V a0 = _mm256_maskload_pd(p0, xyz), a1 = _mm256_maskload_pd(p1, xyz);
-  const V a2 = _mm256_maskload_pd(p2, xyz), a3 = _mm256_maskload_pd(p3, xyz);
-  const V t0 = _mm256_unpacklo_pd(a0, a1);  // x0 x1 z0 z1
-  const V t1 = _mm256_unpackhi_pd(a0, a1);  // y0 y1 0 0
-  const V t2 = _mm256_unpacklo_pd(a2, a3);  // x2 x3 z2 z3
-  const V t3 = _mm256_unpackhi_pd(a2, a3);  // y2 y3 0 0
-  return {_mm256_permute2f128_pd(t0, t2, 0x20), _mm256_permute2f128_pd(t1, t3, 0x20),
-          _mm256_permute2f128_pd(t0, t2, 0x31)};
+  static Wide3<V> gather3(const Vec3* base, const std::uint32_t* idx) {
+    return transpose4(&base[idx[0]].x, &base[idx[1]].x, &base[idx[2]].x, &base[idx[3]].x);
   }
-  static Wide3<__v4df> gather3(const Vec3* base, const std::uint32_t* idx) {
-    return transpose(&base[idx[0]].x, &base[idx[1]].x, &base[idx[2]].x, &base[idx[3]].x);
+  static Wide3<V> contiguous3(const Vec3* p) {
+    return transpose4(&p[0].x, &p[1].x, &p[2].x, &p[3].x);
   }
-  static Wide3<__v4df> contiguous3(const Vec3* p) {
-    return transpose(&p[0].x, &p[1].x, &p[2].x, &p[3].x);
-  }
-  static Wide3<__v4df> transpose_states(const ContactState* s) {
-    return transpose(&s[0].shear_force.x, &s[1].shear_force.x, &s[2].shear_force.x,
-                     &s[3].shear_force.x);
+  static Wide3<V> transpose_states(const ContactState* s) {
+    return transpose4(&s[0].shear_force.x, &s[1].shear_force.x, &s[2].shear_force.x,
+                      &s[3].shear_force.x);
   }
   static V gather(const double* base, const std::uint32_t* idx) {
     return _mm256_set_pd(base[idx[3]], base[idx[2]], base[idx[1]], base[idx[0]]);
   }
 };
-
 
 }  // namespace
 

@@ -41,20 +41,7 @@ struct Avx512 {
   static unsigned bits(M m) { return m; }
   static M from_bits(unsigned b) { return static_cast<M>(b); }
 
-  // Eight Vec3 as three component vectors: two four-lane transposes (masked loads of
-  // exactly 24 bytes each) joined.
-  static Wide3<__v4df> transpose4(const double* p0, const double* p1, const double* p2,
-                                   const double* p3) {
-    const __m256i xyz = _mm256_set_epi64x(0, -1, -1, -1);
-    const __m256d a0 = _mm256_maskload_pd(p0, xyz), a1 = _mm256_maskload_pd(p1, xyz);
-    const __m256d a2 = _mm256_maskload_pd(p2, xyz), a3 = _mm256_maskload_pd(p3, xyz);
-    const __m256d t0 = _mm256_unpacklo_pd(a0, a1);  // x0 x1 z0 z1
-    const __m256d t1 = _mm256_unpackhi_pd(a0, a1);  // y0 y1 0 0
-    const __m256d t2 = _mm256_unpacklo_pd(a2, a3);  // x2 x3 z2 z3
-    const __m256d t3 = _mm256_unpackhi_pd(a2, a3);  // y2 y3 0 0
-    return {_mm256_permute2f128_pd(t0, t2, 0x20), _mm256_permute2f128_pd(t1, t3, 0x20),
-            _mm256_permute2f128_pd(t0, t2, 0x31)};
-  }
+  // Eight Vec3 as three component vectors: two four-lane transposes joined.
   static V join(__v4df lo, __v4df hi) {
     return _mm512_insertf64x4(_mm512_zextpd256_pd512(lo), hi, 1);
   }

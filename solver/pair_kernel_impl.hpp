@@ -3,7 +3,7 @@
 // headers first, then switches the target with #pragma GCC target and includes this one
 // inside an anonymous namespace: everything here is compiled for that target and has
 // internal linkage, so no wide copy of a shared inline function can reach the rest of the
-// program. This file therefore includes nothing itself.
+// program. This file therefore includes nothing itself (<immintrin.h> comes first).
 //
 // S provides: V (W doubles), M (a lane mask), kLanes = W, and
 //   splat(x), zero(), negate(v), sqrt(v), min(a, b), load(p), store(p, v),
@@ -43,6 +43,21 @@ template <class V>
 template <class S, class V, class M>
 [[gnu::always_inline]] inline Wide3<V> select3(const Wide3<V>& a, const Wide3<V>& b, M m) {
   return {S::select(a.x, b.x, m), S::select(a.y, b.y, m), S::select(a.z, b.z, m)};
+}
+
+// Four Vec3 (the 24 bytes at p0..p3) as three four-lane component vectors. The masked
+// loads read exactly those bytes, never past an array's end. AVX2, which both targets have.
+[[gnu::always_inline]] inline Wide3<__v4df> transpose4(const double* p0, const double* p1,
+                                                       const double* p2, const double* p3) {
+  const __m256i xyz = _mm256_set_epi64x(0, -1, -1, -1);
+  const __m256d a0 = _mm256_maskload_pd(p0, xyz), a1 = _mm256_maskload_pd(p1, xyz);
+  const __m256d a2 = _mm256_maskload_pd(p2, xyz), a3 = _mm256_maskload_pd(p3, xyz);
+  const __m256d t0 = _mm256_unpacklo_pd(a0, a1);  // x0 x1 z0 z1
+  const __m256d t1 = _mm256_unpackhi_pd(a0, a1);  // y0 y1 0 0
+  const __m256d t2 = _mm256_unpacklo_pd(a2, a3);  // x2 x3 z2 z3
+  const __m256d t3 = _mm256_unpackhi_pd(a2, a3);  // y2 y3 0 0
+  return {_mm256_permute2f128_pd(t0, t2, 0x20), _mm256_permute2f128_pd(t1, t3, 0x20),
+          _mm256_permute2f128_pd(t0, t2, 0x31)};
 }
 
 template <int W>
