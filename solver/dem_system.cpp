@@ -236,7 +236,39 @@ void DemSystem::kick_and_drift_over() {
       w_pred[i] = w[i] + (half * ii[i]) * t[i];
     }
   };
-  if (n >= kParallelGrains) {
+  if constexpr (!Active) {
+    // Every grain: eight at a time where the CPU has AVX-512 (pair_kernel.hpp, the same
+    // results bit for bit), over one range of consecutive grains per thread.
+    const int lanes = settings_.pair_lanes > 0 ? std::min(settings_.pair_lanes, pair_kernel_lanes())
+                                               : pair_kernel_lanes();
+    const KickArgs kick{.position = x,
+                        .velocity = v,
+                        .angular_velocity = w,
+                        .force = f,
+                        .torque = t,
+                        .inv_mass = im,
+                        .inv_inertia = ii,
+                        .flags = flags,
+                        .reference_position = x0,
+                        .predicted_velocity = v_pred,
+                        .predicted_angular_velocity = w_pred,
+                        .time_step = dt,
+                        .gravity = g,
+                        .freeze_rotation = freeze};
+    auto range = [&](std::ptrdiff_t begin, std::ptrdiff_t end, double& moved2) {
+      for (std::ptrdiff_t m = kick_grains(lanes, kick, begin, end, moved2); m < end; ++m)
+        grain(m, moved2);
+    };
+    if (n >= kParallelGrains) {
+#pragma omp parallel reduction(max : max_d2) num_threads(threads)
+      {
+        const std::ptrdiff_t team = omp_get_num_threads(), me = omp_get_thread_num();
+        range(n * me / team, n * (me + 1) / team, max_d2);
+      }
+    } else {
+      range(0, n, max_d2);
+    }
+  } else if (n >= kParallelGrains) {
 #pragma omp parallel for schedule(static) reduction(max : max_d2) num_threads(threads)
     for (std::ptrdiff_t m = 0; m < n; ++m) grain(m, max_d2);
   } else {
@@ -449,6 +481,25 @@ void DemSystem::compute_forces_all() {
                               .torque_sum = torque_sum,
                               .contact_sum = contact_sum};
 
+  const FinishArgs finish_args{.force_sum = force_sum,
+                               .torque_sum = torque_sum,
+                               .contact_sum = contact_sum,
+                               .shared = shared,
+                               .flags = flags,
+                               .radius = r,
+                               .position = x,
+                               .wall_state = wall ? wall_state : nullptr,
+                               .inv_mass = im,
+                               .inv_inertia = ii,
+                               .force = f_out,
+                               .torque = t_out,
+                               .contact_count = contact_count,
+                               .velocity = v_out,
+                               .angular_velocity = w_out,
+                               .time_step = settings_.time_step,
+                               .gravity = g,
+                               .freeze_rotation = freeze};
+
   // Grain i after its pair forces are summed: wall contact, external force, second half
   // kick (as in compute_forces_active's gather).
   auto finish = [&](std::size_t i, double& worst, std::ptrdiff_t& bad) SALTUS_INLINE {
@@ -556,8 +607,16 @@ void DemSystem::compute_forces_all() {
         for (const std::uint32_t stop = std::min(k_end, k + group); k < stop; ++k) scalar_pair(k);
       }
       if (fused) {
-        for (std::uint32_t i = row_begin; i < row_end; ++i)
+        // Eight at a time where the CPU has AVX-512 and the grains need only their pair sums
+        // and the kick (pair_kernel.hpp, the same results bit for bit).
+        for (std::uint32_t i = row_begin; i < row_end;) {
+          if (i + 8 <= row_end && finish_grains(lanes, finish_args, i, first_bad)) {
+            i += 8;
+            continue;
+          }
           if (!shared[i]) finish(i, worst_ratio, first_bad);
+          ++i;
+        }
       }
     }
     if (fused) {

@@ -1,4 +1,4 @@
-// Chooses the vector pair path this CPU runs (pair_kernel.hpp).
+// Chooses the vector paths this CPU runs (pair_kernel.hpp).
 #include "solver/pair_kernel.hpp"
 
 namespace saltus::solver {
@@ -9,6 +9,10 @@ std::uint32_t evaluate_pairs_avx2(const ContactLaw& law, const PairKernelArgs& a
                                   std::uint32_t begin, std::uint32_t end, double& worst_ratio);
 std::uint32_t evaluate_pairs_avx512(const ContactLaw& law, const PairKernelArgs& a,
                                     std::uint32_t begin, std::uint32_t end, double& worst_ratio);
+std::ptrdiff_t kick_grains_avx512(const KickArgs& a, std::ptrdiff_t begin, std::ptrdiff_t end,
+                                  double& moved2);
+
+bool finish_grains_avx512(const FinishArgs& a, std::ptrdiff_t i, std::ptrdiff_t& first_bad);
 
 int pair_kernel_lanes() {
   static const int lanes = [] {
@@ -28,6 +32,16 @@ std::uint32_t evaluate_unbonded_pairs(int lanes, const ContactLaw& law, const Pa
   return begin;
 }
 
+std::ptrdiff_t kick_grains(int lanes, const KickArgs& a, std::ptrdiff_t begin,
+                           std::ptrdiff_t end, double& moved2) {
+  if (lanes >= 8) return kick_grains_avx512(a, begin, end, moved2);
+  return begin;
+}
+
+bool finish_grains(int lanes, const FinishArgs& a, std::ptrdiff_t i, std::ptrdiff_t& first_bad) {
+  return lanes >= 8 && finish_grains_avx512(a, i, first_bad);
+}
+
 #else
 
 int pair_kernel_lanes() { return 1; }
@@ -36,6 +50,13 @@ std::uint32_t evaluate_unbonded_pairs(int, const ContactLaw&, const PairKernelAr
                                       std::uint32_t begin, std::uint32_t, double&) {
   return begin;
 }
+
+std::ptrdiff_t kick_grains(int, const KickArgs&, std::ptrdiff_t begin, std::ptrdiff_t,
+                           double&) {
+  return begin;
+}
+
+bool finish_grains(int, const FinishArgs&, std::ptrdiff_t, std::ptrdiff_t&) { return false; }
 
 #endif
 

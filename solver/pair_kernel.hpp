@@ -1,8 +1,9 @@
-// The pair loop's vector path: unbonded grain pairs eight (AVX-512) or four (AVX2) at a
+// The step's vector paths. The pair loop: unbonded grain pairs eight (AVX-512) or four (AVX2) at a
 // time, the widest the CPU has, chosen at run time, so the default build stays portable. It is the scalar
 // ContactLaw (contact_law.hpp) bit for bit: the same IEEE operations in the same order, no
 // fused multiply-add, each branch of the law a blend of both outcomes. Bonded pairs and
-// parallel bonds stay on the scalar path.
+// parallel bonds stay on the scalar path. And the kick and drift and the grain finish,
+// eight grains at a time (AVX-512 only).
 #pragma once
 
 #include <cstdint>
@@ -45,5 +46,58 @@ int pair_kernel_lanes();
 std::uint32_t evaluate_unbonded_pairs(int lanes, const ContactLaw& law, const PairKernelArgs& a,
                                       std::uint32_t begin, std::uint32_t end,
                                       double& worst_ratio);
+
+// What DemSystem::kick_and_drift_over<false> reads and writes.
+struct KickArgs {
+  Vec3* position = nullptr;
+  Vec3* velocity = nullptr;
+  Vec3* angular_velocity = nullptr;
+  const Vec3* force = nullptr;
+  const Vec3* torque = nullptr;
+  const double* inv_mass = nullptr;
+  const double* inv_inertia = nullptr;
+  const std::uint8_t* flags = nullptr;
+  const Vec3* reference_position = nullptr;  // at the last rebuild
+  Vec3* predicted_velocity = nullptr;
+  Vec3* predicted_angular_velocity = nullptr;
+  double time_step = 0.0;
+  double gravity = 0.0;
+  bool freeze_rotation = false;
+};
+
+// The first half kick and the drift of grains [begin, end) in groups of eight with AVX-512
+// (lanes 8; else none), then their predicted full-step velocities, exactly as the scalar
+// loop; returns the first grain it did not advance. Raises moved2 to the largest squared
+// displacement since the last rebuild among the grains that moved.
+std::ptrdiff_t kick_grains(int lanes, const KickArgs& a, std::ptrdiff_t begin,
+                           std::ptrdiff_t end, double& moved2);
+
+// What DemSystem::compute_forces_all's grain finish reads and writes.
+struct FinishArgs {
+  const Vec3* force_sum = nullptr;
+  const Vec3* torque_sum = nullptr;
+  const std::uint16_t* contact_sum = nullptr;
+  const std::uint8_t* shared = nullptr;
+  const std::uint8_t* flags = nullptr;
+  const double* radius = nullptr;
+  const Vec3* position = nullptr;
+  const ContactState* wall_state = nullptr;  // nullptr: no wall
+  const double* inv_mass = nullptr;
+  const double* inv_inertia = nullptr;
+  Vec3* force = nullptr;
+  Vec3* torque = nullptr;
+  std::uint16_t* contact_count = nullptr;
+  Vec3* velocity = nullptr;
+  Vec3* angular_velocity = nullptr;
+  double time_step = 0.0;
+  double gravity = 0.0;
+  bool freeze_rotation = false;
+};
+
+// The finish of grains i..i+7 (their pair sums, then the second half kick) with AVX-512,
+// exactly as the scalar finish, when none of them is shared, asleep or on the wall (lanes
+// 8; else never): returns whether it did. Lowers first_bad to the first grain whose
+// velocity became non-finite.
+bool finish_grains(int lanes, const FinishArgs& a, std::ptrdiff_t i, std::ptrdiff_t& first_bad);
 
 }  // namespace saltus::solver

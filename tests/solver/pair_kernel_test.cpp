@@ -1,6 +1,7 @@
-// The vector pair path (solver/pair_kernel.hpp) against the scalar loop: a dense, moving,
-// partly bonded cloud on a wall, with new contacts, separations, Coulomb slip and bond
-// breaks, must end in the same state bit for bit at one and two threads.
+// The vector paths (solver/pair_kernel.hpp: pairs, kick and drift) against the scalar
+// loops: a dense, moving, partly bonded cloud on a wall with some fixed grains, with new
+// contacts, separations, Coulomb slip and bond breaks, must end in the same state bit for
+// bit at one and two threads.
 #include <cstring>
 #include <random>
 
@@ -15,9 +16,11 @@ namespace {
 struct Outcome {
   std::vector<Vec3> position, velocity, angular_velocity;
   std::vector<ContactState> touching;  // contact states of the touching pairs, in list order
+  std::vector<std::uint16_t> contacts;  // per grain
   BondCounts bonds;
   std::int64_t touching_pairs = 0;
   std::int64_t intact_at_start = 0;
+  std::int64_t rebuilds = 0;  // decided from the largest displacement since the last one
 };
 
 bool same_bits(const std::vector<Vec3>& a, const std::vector<Vec3>& b) {
@@ -40,7 +43,9 @@ Outcome run_cloud(int lanes, int threads) {
         const double r = 0.5 * d * (0.96 + 0.05 * u(rng));
         const Vec3 at{(ix + 0.5 + 0.01 * normal(rng)) * d, (iy + 0.5 + 0.01 * normal(rng)) * d,
                       (iz + 0.55) * d};
-        const std::size_t i = p.add(at, r, 910.0);
+        // A fixed grain in every fifth site of the lowest layer.
+        const std::size_t i = p.add(at, r, 910.0, iz == 0 && (ix + iy) % 5 == 0 ? kFixed : 0);
+        if (p.is_fixed(i)) continue;
         p.velocity[i] = {0.2 * normal(rng), 0.2 * normal(rng), 0.2 * normal(rng)};
         p.angular_velocity[i] = {2e3 * normal(rng), 2e3 * normal(rng), 2e3 * normal(rng)};
       }
@@ -64,7 +69,9 @@ Outcome run_cloud(int lanes, int threads) {
   for (const ContactState& c : system.neighbors().state)
     if (c.flags & kTouching) out.touching.push_back(c);
   out.bonds = system.bonds();
+  out.contacts = system.contact_count();
   out.touching_pairs = system.touching_pairs();
+  out.rebuilds = system.neighbor_rebuilds();
   return out;
 }
 
@@ -80,6 +87,7 @@ TEST(PairKernel, VectorPathEndsInTheScalarLoopsStateBitForBit) {
   ASSERT_GT(scalar.bonds.broken_tension, 100);
   ASSERT_GT(scalar.bonds.broken_shear, 20);
   ASSERT_GT(scalar.touching_pairs, 800);
+  ASSERT_GT(scalar.rebuilds, 1);
   for (const auto& [lanes, threads] : {std::pair{4, 1}, {4, 2}, {8, 1}, {8, 2}}) {
     if (lanes > pair_kernel_lanes()) continue;
     SCOPED_TRACE(testing::Message() << lanes << " lanes, " << threads << " threads");
@@ -94,6 +102,8 @@ TEST(PairKernel, VectorPathEndsInTheScalarLoopsStateBitForBit) {
                      std::memcmp(&vec.touching[k].shear_force, &scalar.touching[k].shear_force,
                                  sizeof(Vec3)) == 0;
     EXPECT_TRUE(same_history);
+    EXPECT_EQ(scalar.rebuilds, vec.rebuilds);
+    EXPECT_EQ(scalar.contacts, vec.contacts);
     EXPECT_EQ(scalar.bonds.intact, vec.bonds.intact);
     EXPECT_EQ(scalar.bonds.broken_tension, vec.bonds.broken_tension);
     EXPECT_EQ(scalar.bonds.broken_shear, vec.bonds.broken_shear);
