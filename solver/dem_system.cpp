@@ -131,6 +131,11 @@ double DemSystem::wall_stiffness(double radius) const {
   return wall_normal_stiffness(settings_.stiffness, radius);
 }
 
+int DemSystem::vector_lanes() const {
+  const int widest = pair_kernel_lanes();
+  return settings_.pair_lanes > 0 ? std::min(settings_.pair_lanes, widest) : widest;
+}
+
 void DemSystem::wrap_positions() {
   auto& p = particles_;
   for (std::size_t i = 0; i < p.size(); ++i) {
@@ -239,8 +244,7 @@ void DemSystem::kick_and_drift_over() {
   if constexpr (!Active) {
     // Every grain: eight at a time where the CPU has AVX-512 (pair_kernel.hpp, the same
     // results bit for bit), over one range of consecutive grains per thread.
-    const int lanes = settings_.pair_lanes > 0 ? std::min(settings_.pair_lanes, pair_kernel_lanes())
-                                               : pair_kernel_lanes();
+    const int lanes = vector_lanes();
     const KickArgs kick{.position = x,
                         .velocity = v,
                         .angular_velocity = w,
@@ -462,8 +466,7 @@ void DemSystem::compute_forces_all() {
   ContactState* wall_state = wall_state_.data();
   const bool has_external = external_ != nullptr;
   const bool fused = !has_external;
-  const int lanes = settings_.pair_lanes > 0 ? std::min(settings_.pair_lanes, pair_kernel_lanes())
-                                             : pair_kernel_lanes();
+  const int lanes = vector_lanes();
   const bool vector = lanes > 1 && moments == nullptr;
   const PairKernelArgs kernel{.position = x,
                               .radius = r,

@@ -224,6 +224,7 @@ class DemSystem {
   void partition_pairs(int chunks);
   [[noreturn]] void throw_overlap_error() const;
   void wrap_positions();
+  int vector_lanes() const;  // the width of the vector paths this run uses (pair_lanes)
   bool slow(std::size_t i) const;         // touching something, and slow_moving
   bool slow_moving(std::size_t i) const;  // speed and rim speed below sleep_speed
   bool balanced(std::size_t i, const Vec3& mean_force) const;
