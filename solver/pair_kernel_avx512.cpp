@@ -98,6 +98,18 @@ void store8(Vec3* p, const Wide3<__v8df>& v) {
                    _mm512_permutex2var_pd(c, _mm512_set_epi64(15, 6, 5, 14, 3, 2, 13, 0), v.z));
 }
 
+// A half kick of the moving lanes, as in DemSystem: v += (dt/2 / m) F, v_z -= (dt/2) g,
+// w += (dt/2 / J) T unless rotation is frozen.
+void half_kick(Wide3<__v8df>& v, Wide3<__v8df>& w, const Wide3<__v8df>& f,
+               const Wide3<__v8df>& t, __v8df half_im, __v8df half_ii, __v8df half_g,
+               __mmask8 moves, bool freeze_rotation) {
+  using S = Avx512;
+  Wide3<__v8df> kicked = add(v, scale(f, half_im));
+  kicked.z = kicked.z - half_g;
+  v = select3<S>(v, kicked, moves);
+  if (!freeze_rotation) w = select3<S>(w, add(w, scale(t, half_ii)), moves);
+}
+
 }  // namespace
 
 // DemSystem::kick_and_drift_over<false>, eight grains at a time, the same operations in
@@ -120,10 +132,7 @@ std::ptrdiff_t kick_grains_avx512(const KickArgs& a, std::ptrdiff_t i, std::ptrd
     const V3 f = load8(a.force + i), t = load8(a.torque + i);
     V3 v = load8(a.velocity + i), w = load8(a.angular_velocity + i);
     if (moves) {
-      V3 kicked = add(v, scale(f, half * im));
-      kicked.z = kicked.z - half_g;
-      v = select3<S>(v, kicked, moves);
-      if (!a.freeze_rotation) w = select3<S>(w, add(w, scale(t, half * ii)), moves);
+      half_kick(v, w, f, t, half * im, half * ii, half_g, moves, a.freeze_rotation);
       const V3 x = load8(a.position + i);
       const V3 drifted = add(x, scale(v, dt));
       store8(a.position + i, select3<S>(x, drifted, moves));
@@ -174,10 +183,7 @@ bool finish_grains_avx512(const FinishArgs& a, std::ptrdiff_t i, std::ptrdiff_t&
   const V half = S::splat(half_step), half_g = S::splat(half_step * a.gravity);
   const V im = S::load(a.inv_mass + i), ii = S::load(a.inv_inertia + i);
   V3 v = load8(a.velocity + i), w = load8(a.angular_velocity + i);
-  V3 kicked = add(v, scale(f, half * im));
-  kicked.z = kicked.z - half_g;
-  v = select3<S>(v, kicked, moves);
-  if (!a.freeze_rotation) w = select3<S>(w, add(w, scale(t, half * ii)), moves);
+  half_kick(v, w, f, t, half * im, half * ii, half_g, moves, a.freeze_rotation);
   store8(a.velocity + i, v);
   store8(a.angular_velocity + i, w);
   // std::isfinite(v.x + v.y + v.z + w.x + w.y + w.z): s - s is 0 exactly when s is finite.
