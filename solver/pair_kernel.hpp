@@ -1,9 +1,9 @@
-// The step's vector paths. The pair loop: unbonded grain pairs eight (AVX-512) or four (AVX2) at a
-// time, the widest the CPU has, chosen at run time, so the default build stays portable. It is the scalar
-// ContactLaw (contact_law.hpp) bit for bit: the same IEEE operations in the same order, no
-// fused multiply-add, each branch of the law a blend of both outcomes. Bonded pairs and
-// parallel bonds stay on the scalar path. And the kick and drift and the grain finish,
-// eight grains at a time (AVX-512 only).
+// The step's vector paths. The pair loop: unbonded grain pairs eight (AVX-512) or four
+// (AVX2) at a time, the widest the CPU has, chosen at run time, so that the default build
+// stays portable. It is the scalar ContactLaw (contact_law.hpp) bit for bit: the same IEEE
+// operations in the same order, no fused multiply-add, each branch of the law a blend of
+// both outcomes. Bonded pairs and parallel bonds stay on the scalar path. And the kick and
+// drift and the grain finish, eight grains at a time (AVX-512 only).
 #pragma once
 
 #include <cstdint>

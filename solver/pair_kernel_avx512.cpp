@@ -125,8 +125,10 @@ std::ptrdiff_t kick_grains_avx512(const KickArgs& a, std::ptrdiff_t i, std::ptrd
   V most = S::splat(moved2);
   for (; i + 8 <= end; i += 8) {
     unsigned still_bits = 0;
-    for (int l = 0; l < 8; ++l)
-      still_bits |= static_cast<unsigned>((a.flags[i + l] & (kFixed | kAsleep | kFlying)) != 0) << l;
+    for (int l = 0; l < 8; ++l) {
+      const bool still = (a.flags[i + l] & (kFixed | kAsleep | kFlying)) != 0;
+      still_bits |= static_cast<unsigned>(still) << l;
+    }
     const S::M moves = S::from_bits(~still_bits & 0xffu);
     const V im = S::load(a.inv_mass + i), ii = S::load(a.inv_inertia + i);
     const V3 f = load8(a.force + i), t = load8(a.torque + i);
