@@ -242,8 +242,8 @@ void DemSystem::kick_and_drift_over() {
     }
   };
   if constexpr (!Active) {
-    // Every grain: eight at a time where the CPU has AVX-512 (pair_kernel.hpp, the same
-    // results bit for bit), over one range of consecutive grains per thread.
+    // Every grain: eight or four at a time (pair_kernel.hpp, the same results bit for bit),
+    // over one range of consecutive grains per thread.
     const int lanes = vector_lanes();
     const KickArgs kick{.position = x,
                         .velocity = v,
@@ -610,11 +610,12 @@ void DemSystem::compute_forces_all() {
         for (const std::uint32_t stop = std::min(k_end, k + group); k < stop; ++k) scalar_pair(k);
       }
       if (fused) {
-        // Eight at a time where the CPU has AVX-512 and the grains need only their pair sums
-        // and the kick (pair_kernel.hpp, the same results bit for bit).
+        // Eight or four at a time where the grains need only their pair sums and the kick
+        // (pair_kernel.hpp, the same results bit for bit).
+        const std::uint32_t group = static_cast<std::uint32_t>(lanes);
         for (std::uint32_t i = row_begin; i < row_end;) {
-          if (i + 8 <= row_end && finish_grains(lanes, finish_args, i, first_bad)) {
-            i += 8;
+          if (lanes > 1 && i + group <= row_end && finish_grains(lanes, finish_args, i, first_bad)) {
+            i += group;
             continue;
           }
           if (!shared[i]) finish(i, worst_ratio, first_bad);

@@ -11,8 +11,11 @@ std::uint32_t evaluate_pairs_avx512(const ContactLaw& law, const PairKernelArgs&
                                     std::uint32_t begin, std::uint32_t end, double& worst_ratio);
 std::ptrdiff_t kick_grains_avx512(const KickArgs& a, std::ptrdiff_t begin, std::ptrdiff_t end,
                                   double& moved2);
+std::ptrdiff_t kick_grains_avx2(const KickArgs& a, std::ptrdiff_t begin, std::ptrdiff_t end,
+                                double& moved2);
 
 bool finish_grains_avx512(const FinishArgs& a, std::ptrdiff_t i, std::ptrdiff_t& first_bad);
+bool finish_grains_avx2(const FinishArgs& a, std::ptrdiff_t i, std::ptrdiff_t& first_bad);
 
 int pair_kernel_lanes() {
   static const int lanes = [] {
@@ -35,11 +38,14 @@ std::uint32_t evaluate_unbonded_pairs(int lanes, const ContactLaw& law, const Pa
 std::ptrdiff_t kick_grains(int lanes, const KickArgs& a, std::ptrdiff_t begin,
                            std::ptrdiff_t end, double& moved2) {
   if (lanes >= 8) return kick_grains_avx512(a, begin, end, moved2);
+  if (lanes >= 4) return kick_grains_avx2(a, begin, end, moved2);
   return begin;
 }
 
 bool finish_grains(int lanes, const FinishArgs& a, std::ptrdiff_t i, std::ptrdiff_t& first_bad) {
-  return lanes >= 8 && finish_grains_avx512(a, i, first_bad);
+  if (lanes >= 8) return finish_grains_avx512(a, i, first_bad);
+  if (lanes >= 4) return finish_grains_avx2(a, i, first_bad);
+  return false;
 }
 
 #else

@@ -3,7 +3,7 @@
 // stays portable. It is the scalar ContactLaw (contact_law.hpp) bit for bit: the same IEEE
 // operations in the same order, no fused multiply-add, each branch of the law a blend of
 // both outcomes. Bonded pairs and parallel bonds stay on the scalar path. And the kick and
-// drift and the grain finish, eight grains at a time (AVX-512 only).
+// drift and the grain finish, eight or four grains at a time.
 #pragma once
 
 #include <cstdint>
@@ -65,9 +65,8 @@ struct KickArgs {
   bool freeze_rotation = false;
 };
 
-// The first half kick and the drift of grains [begin, end) in groups of eight with AVX-512
-// (lanes 8; else none), then their predicted full-step velocities, exactly as the scalar
-// loop; returns the first grain it did not advance. Raises moved2 to the largest squared
+// The first half kick and the drift of grains [begin, end) in groups of `lanes` (8 or 4;
+// 1: none), then their predicted full-step velocities, exactly as the scalar loop; returns the first grain it did not advance. Raises moved2 to the largest squared
 // displacement since the last rebuild among the grains that moved.
 std::ptrdiff_t kick_grains(int lanes, const KickArgs& a, std::ptrdiff_t begin,
                            std::ptrdiff_t end, double& moved2);
@@ -94,9 +93,9 @@ struct FinishArgs {
   bool freeze_rotation = false;
 };
 
-// The finish of grains i..i+7 (their pair sums, then the second half kick) with AVX-512,
-// exactly as the scalar finish, when none of them is shared, asleep or on the wall (lanes
-// 8; else never): returns whether it did. Lowers first_bad to the first grain whose
+// The finish of grains i..i+lanes-1 (their pair sums, then the second half kick), exactly
+// as the scalar finish, when none of them is shared, asleep or on the wall (lanes 8 or 4;
+// 1: never): returns whether it did. Lowers first_bad to the first grain whose
 // velocity became non-finite.
 bool finish_grains(int lanes, const FinishArgs& a, std::ptrdiff_t i, std::ptrdiff_t& first_bad);
 

@@ -54,6 +54,21 @@ struct Avx2 {
   static V gather(const double* base, const std::uint32_t* idx) {
     return _mm256_set_pd(base[idx[3]], base[idx[2]], base[idx[1]], base[idx[0]]);
   }
+  static M equal(V a, V b) { return _mm256_cmp_pd(a, b, _CMP_EQ_OQ); }
+  // Lane 0 of a, lane 1 of b, lanes 2 of c, lane 3 of a.
+  static V row(V a, V b, V c) { return _mm256_blend_pd(_mm256_blend_pd(a, b, 0b0010), c, 0b0100); }
+  // Four consecutive Vec3 (12 doubles from p) as component vectors, and back.
+  static Wide3<V> load_grains(const Vec3* p) { return contiguous3(p); }
+  static void store_grains(Vec3* p, const Wide3<V>& v) {
+    double* d = &p->x;
+    // Rows x0 y0 z0 x1 | y1 z1 x2 y2 | z2 x3 y3 z3, each from three lane permutations.
+    _mm256_storeu_pd(d, row(_mm256_permute4x64_pd(v.x, 0x40), _mm256_permute4x64_pd(v.y, 0x00),
+                            _mm256_permute4x64_pd(v.z, 0x00)));
+    _mm256_storeu_pd(d + 4, row(_mm256_permute4x64_pd(v.y, 0x95), _mm256_permute4x64_pd(v.z, 0x55),
+                                _mm256_permute4x64_pd(v.x, 0xAA)));
+    _mm256_storeu_pd(d + 8, row(_mm256_permute4x64_pd(v.z, 0xEA), _mm256_permute4x64_pd(v.x, 0xFF),
+                                _mm256_permute4x64_pd(v.y, 0xFF)));
+  }
 };
 
 }  // namespace
@@ -61,6 +76,15 @@ struct Avx2 {
 std::uint32_t evaluate_pairs_avx2(const ContactLaw& law, const PairKernelArgs& a,
                                   std::uint32_t begin, std::uint32_t end, double& worst_ratio) {
   return evaluate_pairs<Avx2>(law, a, begin, end, worst_ratio);
+}
+
+std::ptrdiff_t kick_grains_avx2(const KickArgs& a, std::ptrdiff_t begin, std::ptrdiff_t end,
+                                double& moved2) {
+  return kick_lanes<Avx2>(a, begin, end, moved2);
+}
+
+bool finish_grains_avx2(const FinishArgs& a, std::ptrdiff_t i, std::ptrdiff_t& first_bad) {
+  return finish_lanes<Avx2>(a, i, first_bad);
 }
 
 #pragma GCC pop_options

@@ -235,3 +235,104 @@ std::uint32_t evaluate_pairs(const ContactLaw& law, const PairKernelArgs& a, std
   flush();
   return k;
 }
+
+// A half kick of the moving lanes, as in DemSystem: v += (dt/2 / m) F, v_z -= (dt/2) g,
+// w += (dt/2 / J) T unless rotation is frozen.
+template <class S, class V = typename S::V, class M = typename S::M>
+[[gnu::always_inline]] inline void half_kick(Wide3<V>& v, Wide3<V>& w, const Wide3<V>& f,
+                                             const Wide3<V>& t, V half_im, V half_ii, V half_g,
+                                             M moves, bool freeze_rotation) {
+  Wide3<V> kicked = add(v, scale(f, half_im));
+  kicked.z = kicked.z - half_g;
+  v = select3<S>(v, kicked, moves);
+  if (!freeze_rotation) w = select3<S>(w, add(w, scale(t, half_ii)), moves);
+}
+
+// DemSystem::kick_and_drift_over<false>, W grains at a time, the same operations in the
+// same order: a grain that is fixed, asleep or in free flight keeps x, v and w.
+template <class S>
+std::ptrdiff_t kick_lanes(const KickArgs& a, std::ptrdiff_t i, std::ptrdiff_t end,
+                          double& moved2) {
+  using V = typename S::V;
+  using V3 = Wide3<V>;
+  constexpr int W = S::kLanes;
+  constexpr unsigned all = (1u << W) - 1u;
+  const double half_step = 0.5 * a.time_step;
+  const V dt = S::splat(a.time_step), half = S::splat(half_step);
+  const V half_g = S::splat(half_step * a.gravity), zero = S::zero();
+  V most = S::splat(moved2);
+  for (; i + W <= end; i += W) {
+    unsigned still_bits = 0;
+    for (int l = 0; l < W; ++l) {
+      const bool still = (a.flags[i + l] & (kFixed | kAsleep | kFlying)) != 0;
+      still_bits |= static_cast<unsigned>(still) << l;
+    }
+    const unsigned moving = ~still_bits & all;
+    const auto moves = S::from_bits(moving);
+    const V im = S::load(a.inv_mass + i), ii = S::load(a.inv_inertia + i);
+    const V3 f = S::load_grains(a.force + i), t = S::load_grains(a.torque + i);
+    V3 v = S::load_grains(a.velocity + i), w = S::load_grains(a.angular_velocity + i);
+    if (moving) {
+      half_kick<S>(v, w, f, t, half * im, half * ii, half_g, moves, a.freeze_rotation);
+      const V3 x = S::load_grains(a.position + i);
+      const V3 drifted = add(x, scale(v, dt));
+      S::store_grains(a.position + i, select3<S>(x, drifted, moves));
+      S::store_grains(a.velocity + i, v);
+      S::store_grains(a.angular_velocity + i, w);
+      const V3 moved = sub(drifted, S::load_grains(a.reference_position + i));
+      const V d2 = wdot(moved, moved);
+      most = S::select(most, d2, S::both(moves, S::less(most, d2)));
+    }
+    // full_step_velocity and the predicted spin
+    V3 u = add(v, scale(f, half * im));
+    u.z = S::select(u.z, u.z - half_g, S::less(zero, im));
+    S::store_grains(a.predicted_velocity + i, u);
+    S::store_grains(a.predicted_angular_velocity + i, add(w, scale(t, half * ii)));
+  }
+  alignas(64) double lanes[W];
+  S::store(lanes, most);
+  for (const double d2 : lanes) moved2 = std::max(moved2, d2);
+  return i;
+}
+
+// The fused finish of compute_forces_all for W grains that are neither shared, asleep nor
+// on the wall: force and torque from the pair sums, then second_half_kick unless the grain
+// is fixed or in free flight, the same operations in the same order.
+template <class S>
+bool finish_lanes(const FinishArgs& a, std::ptrdiff_t i, std::ptrdiff_t& first_bad) {
+  using V = typename S::V;
+  using V3 = Wide3<V>;
+  constexpr int W = S::kLanes;
+  constexpr unsigned all = (1u << W) - 1u;
+  unsigned still_bits = 0;
+  for (int l = 0; l < W; ++l) {
+    if (a.shared[i + l] || (a.flags[i + l] & kAsleep)) return false;
+    if (a.wall_state) {
+      // add_wall_contact: no contact unless overlap > 0 and not fixed; a stale history
+      // would need clearing, which the scalar finish does.
+      const bool fixed = (a.flags[i + l] & kFixed) != 0;
+      if (a.wall_state[i + l].flags || (a.radius[i + l] - a.position[i + l].z > 0.0 && !fixed))
+        return false;
+    }
+    still_bits |= static_cast<unsigned>((a.flags[i + l] & (kFixed | kFlying)) != 0) << l;
+  }
+  const V3 f = S::load_grains(a.force_sum + i), t = S::load_grains(a.torque_sum + i);
+  for (int l = 0; l < W; ++l) a.contact_count[i + l] = a.contact_sum[i + l];
+  S::store_grains(a.force + i, f);
+  S::store_grains(a.torque + i, t);
+  const unsigned moving = ~still_bits & all;
+  if (!moving) return true;
+  const auto moves = S::from_bits(moving);
+  const double half_step = 0.5 * a.time_step;
+  const V half = S::splat(half_step), half_g = S::splat(half_step * a.gravity);
+  const V im = S::load(a.inv_mass + i), ii = S::load(a.inv_inertia + i);
+  V3 v = S::load_grains(a.velocity + i), w = S::load_grains(a.angular_velocity + i);
+  half_kick<S>(v, w, f, t, half * im, half * ii, half_g, moves, a.freeze_rotation);
+  S::store_grains(a.velocity + i, v);
+  S::store_grains(a.angular_velocity + i, w);
+  // std::isfinite(v.x + v.y + v.z + w.x + w.y + w.z): s - s is 0 exactly when s is finite.
+  const V sum = v.x + v.y + v.z + w.x + w.y + w.z;
+  const unsigned bad = moving & ~S::bits(S::equal(sum - sum, S::zero()));
+  if (bad) first_bad = std::min(first_bad, i + __builtin_ctz(bad));
+  return true;
+}
