@@ -611,15 +611,16 @@ void DemSystem::compute_forces_all() {
       }
       if (fused) {
         // Eight or four at a time where the grains need only their pair sums and the kick
-        // (pair_kernel.hpp, the same results bit for bit).
+        // (pair_kernel.hpp, the same results bit for bit); a group that needs more (a shared,
+        // sleeping or wall grain) and the last few grains are finished one by one.
         const std::uint32_t group = static_cast<std::uint32_t>(lanes);
         for (std::uint32_t i = row_begin; i < row_end;) {
           if (lanes > 1 && i + group <= row_end && finish_grains(lanes, finish_args, i, first_bad)) {
             i += group;
             continue;
           }
-          if (!shared[i]) finish(i, worst_ratio, first_bad);
-          ++i;
+          for (const std::uint32_t stop = std::min(row_end, i + group); i < stop; ++i)
+            if (!shared[i]) finish(i, worst_ratio, first_bad);
         }
       }
     }
