@@ -14,6 +14,7 @@
 #include "solver/checkpoint.hpp"
 #include "solver/dem_state.hpp"
 #include "solver/errors.hpp"
+#include "solver/impact_statistics.hpp"
 #include "solver/saltation_summary.hpp"
 #include "solver/scene_setup.hpp"
 #include "solver/splash_function_saltation.hpp"
@@ -227,6 +228,17 @@ nlohmann::json run_saltation_scene(const JobConfig& c, RunContext& context) {
   const double z0 = d / 30.0;
   for (int k = 0; k < 60; ++k) wind_z.push_back(z0 * std::pow(0.1 / z0, k / 59.0));
 
+  // What the bed does with the grains that strike it (impact_statistics.hpp), for the
+  // comparison with the splash-function bed.
+  ImpactTracker tracker;
+  ImpactStatistics impacts;
+  if (context.resume && context.checkpoints && first_step > 1) {
+    if (auto state = context.checkpoints->load()) {
+      tracker.load(*state, "impacts/tracker/");
+      impacts.load(*state, "impacts/");
+    }
+  }
+
   const auto& p = dem.particles();
   if (context.sink) {
     RunDescription desc = describe_run(c, p, {c.bed.length, c.bed.width, 0.1}, dem.time_step());
@@ -264,6 +276,8 @@ nlohmann::json run_saltation_scene(const JobConfig& c, RunContext& context) {
     save_dem_checkpoint(dem, state);
     air.save(state);
     save_series(series, state);
+    tracker.save(state, "impacts/tracker/");
+    impacts.save(state, "impacts/");
     context.checkpoints->save(state);
   };
   // A checkpoint falls due every checkpoint_every steps or on a stop request (at an output
@@ -289,6 +303,7 @@ nlohmann::json run_saltation_scene(const JobConfig& c, RunContext& context) {
       }
     }
     const double t = dem.time();
+    impacts.close_row(t);
     series.time.push_back(t);
     series.flux.push_back(momentum / area);  // Q = sum m V_x / (L_x L_y)
     series.flux_air.push_back(momentum_air / area);
@@ -327,6 +342,8 @@ nlohmann::json run_saltation_scene(const JobConfig& c, RunContext& context) {
     const std::int64_t rebuilds = dem.neighbor_rebuilds();
     if (checkpoint_due && s - due_since > output_every) dem.invalidate_neighbors();
     dem.step();
+    tracker.observe(p, dem.contact_count(), dem.moving_grains(), air.bed_height(), d, c.gravity,
+                    dem.time(), impacts);
     const bool rebuilt = dem.neighbor_rebuilds() != rebuilds;
     if (checkpoint_every > 0 && s % checkpoint_every == 0 && !checkpoint_due) {
       checkpoint_due = true;
@@ -361,6 +378,7 @@ nlohmann::json run_saltation_scene(const JobConfig& c, RunContext& context) {
   nlohmann::json s = common_summary(total, dt, n, loop_seconds, eta);
   s.update(fitted.keys);
   s["bed_model"] = "dem";
+  s["impact_statistics"] = impacts.summary(impact_window_start(series, fitted), area);
   const Counters k = counters();
   s["neighbor_list"] = {{"rebuilds", k.rebuilds}, {"reanchored_grains", k.reanchors}};
   s["multirate"] = {{"enabled", c.numerics.multirate},

@@ -54,4 +54,11 @@ SaltationFitSummary saltation_fit_summary(const SaltationSeries& series, const J
   return out;
 }
 
+double impact_window_start(const SaltationSeries& series, const SaltationFitSummary& fitted) {
+  if (series.time.empty()) return 0.0;
+  if (fitted.saturated && fitted.saturated_from < series.time.size())
+    return series.time[fitted.saturated_from];
+  return 0.5 * series.time.back();
+}
+
 }  // namespace saltus::solver

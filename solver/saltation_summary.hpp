@@ -40,4 +40,8 @@ struct SaltationFitSummary {
 
 SaltationFitSummary saltation_fit_summary(const SaltationSeries& series, const JobConfig& config);
 
+// Where the summary's per-impact statistics start (s): the saturated window's first sample,
+// or half the run's time when the window is not valid.
+double impact_window_start(const SaltationSeries& series, const SaltationFitSummary& fitted);
+
 }  // namespace saltus::solver

@@ -9,6 +9,7 @@
 
 #include "solver/air_model.hpp"
 #include "solver/errors.hpp"
+#include "solver/impact_statistics.hpp"
 #include "solver/lagrangian_turbulence.hpp"
 #include "solver/saltation_summary.hpp"
 #include "solver/scene_setup.hpp"
@@ -96,6 +97,7 @@ class SplashFunctionRun {
       if (s % output_every != 0 && s != total) continue;
 
       compact();
+      impacts_.close_row(time);
       double momentum = 0.0, mass = 0.0, kinetic = 0.0;
       for (std::size_t i = 0; i < p_.size(); ++i) {
         momentum += p_.mass[i] * p_.velocity[i].x;
@@ -215,17 +217,23 @@ class SplashFunctionRun {
 
     ++budget_.impacts;
     remove(i);
+    // Elevation above the horizontal of an outgoing angle α in (0°, 180°).
+    const auto elevation = [](double alpha) { return alpha <= 90.0 ? alpha : 180.0 - alpha; };
     if (outcome_.rebounded && launch(at, radius, outcome_.rebound_speed,
                                      outcome_.rebound_angle_deg, direction)) {
       ++budget_.rebounds;
+      impacts_.impact(hit.speed, hit.angle_deg, true, outcome_.rebound_speed,
+                      elevation(outcome_.rebound_angle_deg));
     } else {
       ++budget_.deposited;
       budget_.deposited_mass += p_.mass[i];
+      impacts_.impact(hit.speed, hit.angle_deg, false, 0.0, 0.0);
     }
     for (const SplashEjectum& e : outcome_.ejecta) {
       if (launch(at, 0.5 * e.diameter, e.speed, e.angle_deg, direction)) {
         ++budget_.ejected;
         budget_.ejected_mass += p_.mass.back();
+        impacts_.ejection(e.speed, elevation(e.angle_deg));
       } else {
         ++budget_.not_lifted;
       }
@@ -317,6 +325,7 @@ class SplashFunctionRun {
     s["particle_steps_per_second"] = loop_seconds > 0.0 ? grain_steps / loop_seconds : 0.0;
     s.update(fitted.keys);
     s["bed_model"] = "splash_function";
+    s["impact_statistics"] = impacts_.summary(impact_window_start(series, fitted), area_);
     const bool calibrated = c_.splash_function.calibration != nullptr;
     s["splash_function"] = {
         {"source", calibrated ? "calibration" : "kok_renno_2009"},
@@ -370,6 +379,7 @@ class SplashFunctionRun {
   std::size_t live_ = 1;
   SplashOutcome outcome_;
   GrainBudget budget_;
+  ImpactStatistics impacts_;
   double initial_mass_ = 0.0;
   std::chrono::steady_clock::time_point last_flush_{};
 };

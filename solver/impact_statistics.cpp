@@ -1,0 +1,312 @@
+#include "solver/impact_statistics.hpp"
+
+#include <algorithm>
+#include <cmath>
+#include <stdexcept>
+
+namespace saltus::solver {
+
+namespace {
+
+constexpr double kDegreesPerRadian = 180.0 / 3.14159265358979323846;
+
+// Elevation of a velocity above the horizontal (deg), negative when it moves down.
+double elevation_deg(const Vec3& v) {
+  return std::atan2(v.z, std::hypot(v.x, v.y)) * kDegreesPerRadian;
+}
+
+nlohmann::json mean_or_null(double sum, std::int64_t count) {
+  return count > 0 ? nlohmann::json(sum / static_cast<double>(count)) : nlohmann::json(nullptr);
+}
+
+}  // namespace
+
+void ImpactStatistics::impact(double speed, double angle_deg, bool rebounded, double rebound_speed,
+                              double rebound_angle_deg) {
+  if (!(speed > 0.0) || !std::isfinite(speed)) return;
+  std::size_t k = 0;
+  while (k + 1 < kBins && speed >= kSpeedEdges[k + 1]) ++k;
+  Bin& b = current_.bins[k];
+  ++b.impacts;
+  b.speed_sum += speed;
+  b.angle_sum += angle_deg;
+  if (rebounded) {
+    ++b.rebounds;
+    b.rebound_ratio_sum += rebound_speed / speed;
+    b.rebound_angle_sum += rebound_angle_deg;
+  }
+}
+
+void ImpactStatistics::ejection(double speed, double angle_deg) {
+  ++current_.ejections;
+  current_.ejection_speed_sum += speed;
+  current_.ejection_angle_sum += angle_deg;
+}
+
+void ImpactStatistics::close_row(double time) {
+  current_.time = time;
+  rows_.push_back(current_);
+  current_ = Row{};
+}
+
+nlohmann::json ImpactStatistics::summary(double from, double area) const {
+  std::array<Bin, kBins> bins{};
+  std::int64_t ejections = 0;
+  double ejection_speed = 0.0, ejection_angle = 0.0;
+  double start = from, end = from;
+  bool any = false;
+  for (std::size_t r = 0; r < rows_.size(); ++r) {
+    const Row& row = rows_[r];
+    if (!(row.time > from)) continue;
+    if (!any) start = std::max(from, r > 0 ? rows_[r - 1].time : 0.0);
+    any = true;
+    end = row.time;
+    for (std::size_t k = 0; k < kBins; ++k) {
+      bins[k].impacts += row.bins[k].impacts;
+      bins[k].rebounds += row.bins[k].rebounds;
+      bins[k].speed_sum += row.bins[k].speed_sum;
+      bins[k].angle_sum += row.bins[k].angle_sum;
+      bins[k].rebound_ratio_sum += row.bins[k].rebound_ratio_sum;
+      bins[k].rebound_angle_sum += row.bins[k].rebound_angle_sum;
+    }
+    ejections += row.ejections;
+    ejection_speed += row.ejection_speed_sum;
+    ejection_angle += row.ejection_angle_sum;
+  }
+  Bin all;
+  nlohmann::json by_speed = nlohmann::json::array();
+  for (std::size_t k = 0; k < kBins; ++k) {
+    const Bin& b = bins[k];
+    all.impacts += b.impacts;
+    all.rebounds += b.rebounds;
+    all.speed_sum += b.speed_sum;
+    all.angle_sum += b.angle_sum;
+    all.rebound_ratio_sum += b.rebound_ratio_sum;
+    all.rebound_angle_sum += b.rebound_angle_sum;
+    by_speed.push_back(
+        {{"speed_min", kSpeedEdges[k]},
+         {"speed_max", std::isfinite(kSpeedEdges[k + 1]) ? nlohmann::json(kSpeedEdges[k + 1])
+                                                         : nlohmann::json(nullptr)},
+         {"impacts", b.impacts},
+         {"rebound_fraction", b.impacts > 0 ? nlohmann::json(static_cast<double>(b.rebounds) /
+                                                             static_cast<double>(b.impacts))
+                                            : nlohmann::json(nullptr)},
+         {"mean_impact_speed", mean_or_null(b.speed_sum, b.impacts)},
+         {"mean_impact_angle_deg", mean_or_null(b.angle_sum, b.impacts)},
+         {"mean_rebound_ratio", mean_or_null(b.rebound_ratio_sum, b.rebounds)},
+         {"mean_rebound_angle_deg", mean_or_null(b.rebound_angle_sum, b.rebounds)}});
+  }
+  const double exposure = area * (end - start);
+  return {
+      {"window", {{"from", start}, {"to", end}}},
+      {"impacts", all.impacts},
+      {"impacts_per_area_second",
+       exposure > 0.0 ? nlohmann::json(static_cast<double>(all.impacts) / exposure)
+                      : nlohmann::json(nullptr)},
+      {"rebound_fraction", all.impacts > 0 ? nlohmann::json(static_cast<double>(all.rebounds) /
+                                                            static_cast<double>(all.impacts))
+                                           : nlohmann::json(nullptr)},
+      {"mean_impact_speed", mean_or_null(all.speed_sum, all.impacts)},
+      {"mean_impact_angle_deg", mean_or_null(all.angle_sum, all.impacts)},
+      {"mean_rebound_ratio", mean_or_null(all.rebound_ratio_sum, all.rebounds)},
+      {"mean_rebound_angle_deg", mean_or_null(all.rebound_angle_sum, all.rebounds)},
+      {"ejections", ejections},
+      {"ejections_per_impact", all.impacts > 0 ? nlohmann::json(static_cast<double>(ejections) /
+                                                                static_cast<double>(all.impacts))
+                                               : nlohmann::json(nullptr)},
+      {"mean_ejection_speed", mean_or_null(ejection_speed, ejections)},
+      {"mean_ejection_angle_deg", mean_or_null(ejection_angle, ejections)},
+      {"by_impact_speed", by_speed}};
+}
+
+void ImpactTracker::observe(const Particles& p, const std::vector<std::uint16_t>& contacts,
+                            const std::vector<std::uint32_t>* moving, double surface,
+                            double mean_diameter, double gravity, double time,
+                            ImpactStatistics& stats) {
+  const double threshold = surface + mean_diameter;
+  const double slow = 0.05 * std::sqrt(gravity * mean_diameter);
+  const std::size_t n = p.size();
+  if (grains_.size() < n) {
+    const std::size_t old = grains_.size();
+    grains_.resize(n);
+    for (std::size_t i = old; i < n; ++i) {
+      Grain& g = grains_[i];
+      g.in_contact = i < contacts.size() && contacts[i] > 0;
+      g.high = !g.in_contact && p.position[i].z - p.radius[i] >= threshold;
+      g.last_air_velocity = g.liftoff_velocity = p.velocity[i];
+    }
+    if (!started_) pending_.reserve(1024);
+    started_ = true;
+  }
+  if (moving) {
+    for (const std::uint32_t i : *moving)
+      visit(i, p, contacts[i] > 0, threshold, time, stats);
+  } else {
+    for (std::size_t i = 0; i < n; ++i)
+      visit(i, p, contacts[i] > 0, threshold, time, stats);
+  }
+  // Impacts still open: a deposit once the grain rests, sleeps or stays too long.
+  for (std::size_t k = 0; k < pending_.size();) {
+    const std::uint32_t i = pending_[k];
+    Grain& g = grains_[i];
+    bool done = !g.pending;  // resolved as a rebound in visit()
+    if (!done && ((p.flags[i] & kAsleep) || time - g.impact_time > kPendingTimeout ||
+                  (g.in_contact && norm2(p.velocity[i]) < slow * slow))) {
+      resolve_deposit(g, stats);
+      done = true;
+    }
+    if (done) {
+      pending_[k] = pending_.back();
+      pending_.pop_back();
+    } else {
+      ++k;
+    }
+  }
+}
+
+void ImpactTracker::visit(std::size_t i, const Particles& p, bool touching, double threshold,
+                          double time, ImpactStatistics& stats) {
+  if (p.flags[i] & kFixed) return;
+  Grain& g = grains_[i];
+  const Vec3& v = p.velocity[i];
+  if (touching) {
+    if (!g.in_contact) {
+      if (g.high) {  // a saltating grain strikes the bed
+        if (g.pending) resolve_deposit(g, stats);
+        g.pending = 1;
+        g.impact_speed = norm(g.last_air_velocity);
+        g.impact_angle_deg = -elevation_deg(g.last_air_velocity);
+        g.impact_time = time;
+        pending_.push_back(static_cast<std::uint32_t>(i));
+      }
+      g.high = 0;
+      g.in_contact = 1;
+    }
+    return;
+  }
+  if (g.in_contact) {
+    g.liftoff_velocity = v;
+    g.in_contact = 0;
+  }
+  g.last_air_velocity = v;
+  if (!g.high && p.position[i].z - p.radius[i] >= threshold) {
+    g.high = 1;
+    const Vec3& u = g.liftoff_velocity;
+    if (g.pending) {
+      stats.impact(g.impact_speed, g.impact_angle_deg, true, norm(u), elevation_deg(u));
+      g.pending = 0;
+    } else {
+      stats.ejection(norm(u), elevation_deg(u));
+    }
+  }
+}
+
+void ImpactTracker::resolve_deposit(Grain& g, ImpactStatistics& stats) {
+  stats.impact(g.impact_speed, g.impact_angle_deg, false, 0.0, 0.0);
+  g.pending = 0;
+}
+
+// Rows as flat records: time, per bin (impacts, rebounds, four sums), ejections, two sums.
+namespace {
+constexpr std::size_t kRowWidth = 1 + 6 * ImpactStatistics::kBins + 3;
+
+void append_row(const ImpactStatistics::Row& row, std::vector<double>& out) {
+  out.push_back(row.time);
+  for (const auto& b : row.bins)
+    out.insert(out.end(), {static_cast<double>(b.impacts), static_cast<double>(b.rebounds),
+                           b.speed_sum, b.angle_sum, b.rebound_ratio_sum, b.rebound_angle_sum});
+  out.insert(out.end(), {static_cast<double>(row.ejections), row.ejection_speed_sum,
+                         row.ejection_angle_sum});
+}
+
+ImpactStatistics::Row read_row(const double* x) {
+  ImpactStatistics::Row row;
+  row.time = *x++;
+  for (auto& b : row.bins) {
+    b.impacts = static_cast<std::int64_t>(x[0]);
+    b.rebounds = static_cast<std::int64_t>(x[1]);
+    b.speed_sum = x[2];
+    b.angle_sum = x[3];
+    b.rebound_ratio_sum = x[4];
+    b.rebound_angle_sum = x[5];
+    x += 6;
+  }
+  row.ejections = static_cast<std::int64_t>(x[0]);
+  row.ejection_speed_sum = x[1];
+  row.ejection_angle_sum = x[2];
+  return row;
+}
+
+const std::vector<double>& reals_at(const SolverState& state, const std::string& name) {
+  const auto it = state.reals.find(name);
+  if (it == state.reals.end())
+    throw std::invalid_argument("checkpoint: " + name + " is missing");
+  return it->second;
+}
+}  // namespace
+
+void ImpactStatistics::save(SolverState& state, const std::string& prefix) const {
+  auto& out = state.reals[prefix + "rows"];
+  out.clear();
+  for (const Row& row : rows_) append_row(row, out);
+  append_row(current_, out);  // the open row last
+}
+
+void ImpactStatistics::load(const SolverState& state, const std::string& prefix) {
+  const auto& in = reals_at(state, prefix + "rows");
+  if (in.empty() || in.size() % kRowWidth != 0)
+    throw std::invalid_argument("checkpoint: " + prefix + "rows has the wrong length");
+  rows_.clear();
+  for (std::size_t k = 0; k + kRowWidth < in.size(); k += kRowWidth)
+    rows_.push_back(read_row(in.data() + k));
+  current_ = read_row(in.data() + in.size() - kRowWidth);
+}
+
+void ImpactTracker::save(SolverState& state, const std::string& prefix) const {
+  auto& flags = state.integers[prefix + "flags"];
+  auto& reals = state.reals[prefix + "grains"];
+  flags.clear();
+  reals.clear();
+  for (const Grain& g : grains_) {
+    flags.push_back(g.in_contact | (g.high << 1) | (g.pending << 2));
+    reals.insert(reals.end(), {g.last_air_velocity.x, g.last_air_velocity.y,
+                               g.last_air_velocity.z, g.liftoff_velocity.x, g.liftoff_velocity.y,
+                               g.liftoff_velocity.z, g.impact_speed, g.impact_angle_deg,
+                               g.impact_time});
+  }
+  auto& pending = state.integers[prefix + "pending"];
+  pending.assign(pending_.begin(), pending_.end());
+}
+
+void ImpactTracker::load(const SolverState& state, const std::string& prefix) {
+  const auto flags = state.integers.find(prefix + "flags");
+  const auto pending = state.integers.find(prefix + "pending");
+  const auto& reals = reals_at(state, prefix + "grains");
+  if (flags == state.integers.end() || pending == state.integers.end() ||
+      reals.size() != 9 * flags->second.size())
+    throw std::invalid_argument("checkpoint: " + prefix + " impact tracker is incomplete");
+  grains_.assign(flags->second.size(), Grain{});
+  for (std::size_t i = 0; i < grains_.size(); ++i) {
+    Grain& g = grains_[i];
+    const std::int64_t f = flags->second[i];
+    g.in_contact = f & 1;
+    g.high = (f >> 1) & 1;
+    g.pending = (f >> 2) & 1;
+    const double* x = reals.data() + 9 * i;
+    g.last_air_velocity = {x[0], x[1], x[2]};
+    g.liftoff_velocity = {x[3], x[4], x[5]};
+    g.impact_speed = x[6];
+    g.impact_angle_deg = x[7];
+    g.impact_time = x[8];
+  }
+  pending_.clear();
+  pending_.reserve(std::max<std::size_t>(1024, pending->second.size()));
+  for (const std::int64_t i : pending->second) {
+    if (i < 0 || static_cast<std::size_t>(i) >= grains_.size())
+      throw std::invalid_argument("checkpoint: " + prefix + "pending holds a bad grain index");
+    pending_.push_back(static_cast<std::uint32_t>(i));
+  }
+  started_ = !grains_.empty();
+}
+
+}  // namespace saltus::solver
