@@ -2,6 +2,7 @@
 
 #include <algorithm>
 #include <cmath>
+#include <limits>
 #include <stdexcept>
 
 namespace saltus::solver {
@@ -15,25 +16,35 @@ double elevation_deg(const Vec3& v) {
   return std::atan2(v.z, std::hypot(v.x, v.y)) * kDegreesPerRadian;
 }
 
+// R (ω × ẑ)·v_h / |v_h|²: the spin in the rolling direction of horizontal motion.
+double spin_ratio(const Vec3& v, const Vec3& w, double radius) {
+  const double h2 = v.x * v.x + v.y * v.y;
+  if (!(h2 > 0.0)) return std::numeric_limits<double>::quiet_NaN();
+  return radius * (w.y * v.x - w.x * v.y) / h2;  // ω × ẑ = (ω_y, −ω_x, 0)
+}
+
 nlohmann::json mean_or_null(double sum, std::int64_t count) {
   return count > 0 ? nlohmann::json(sum / static_cast<double>(count)) : nlohmann::json(nullptr);
 }
 
 }  // namespace
 
-void ImpactStatistics::impact(double speed, double angle_deg, bool rebounded, double rebound_speed,
-                              double rebound_angle_deg) {
-  if (!(speed > 0.0) || !std::isfinite(speed)) return;
+void ImpactStatistics::impact(const Impact& e) {
+  if (!(e.speed > 0.0) || !std::isfinite(e.speed)) return;
   std::size_t k = 0;
-  while (k + 1 < kBins && speed >= kSpeedEdges[k + 1]) ++k;
+  while (k + 1 < kBins && e.speed >= kSpeedEdges[k + 1]) ++k;
   Bin& b = current_.bins[k];
   ++b.impacts;
-  b.speed_sum += speed;
-  b.angle_sum += angle_deg;
-  if (rebounded) {
+  b.speed_sum += e.speed;
+  b.angle_sum += e.angle_deg;
+  if (std::isfinite(e.spin_ratio)) {
+    ++b.spins;
+    b.spin_ratio_sum += e.spin_ratio;
+  }
+  if (e.rebounded) {
     ++b.rebounds;
-    b.rebound_ratio_sum += rebound_speed / speed;
-    b.rebound_angle_sum += rebound_angle_deg;
+    b.rebound_ratio_sum += e.rebound_speed / e.speed;
+    b.rebound_angle_sum += e.rebound_angle_deg;
   }
 }
 
@@ -64,6 +75,8 @@ nlohmann::json ImpactStatistics::summary(double from, double area) const {
     for (std::size_t k = 0; k < kBins; ++k) {
       bins[k].impacts += row.bins[k].impacts;
       bins[k].rebounds += row.bins[k].rebounds;
+      bins[k].spins += row.bins[k].spins;
+      bins[k].spin_ratio_sum += row.bins[k].spin_ratio_sum;
       bins[k].speed_sum += row.bins[k].speed_sum;
       bins[k].angle_sum += row.bins[k].angle_sum;
       bins[k].rebound_ratio_sum += row.bins[k].rebound_ratio_sum;
@@ -79,6 +92,8 @@ nlohmann::json ImpactStatistics::summary(double from, double area) const {
     const Bin& b = bins[k];
     all.impacts += b.impacts;
     all.rebounds += b.rebounds;
+    all.spins += b.spins;
+    all.spin_ratio_sum += b.spin_ratio_sum;
     all.speed_sum += b.speed_sum;
     all.angle_sum += b.angle_sum;
     all.rebound_ratio_sum += b.rebound_ratio_sum;
@@ -93,6 +108,7 @@ nlohmann::json ImpactStatistics::summary(double from, double area) const {
                                             : nlohmann::json(nullptr)},
          {"mean_impact_speed", mean_or_null(b.speed_sum, b.impacts)},
          {"mean_impact_angle_deg", mean_or_null(b.angle_sum, b.impacts)},
+         {"mean_impact_spin_ratio", mean_or_null(b.spin_ratio_sum, b.spins)},
          {"mean_rebound_ratio", mean_or_null(b.rebound_ratio_sum, b.rebounds)},
          {"mean_rebound_angle_deg", mean_or_null(b.rebound_angle_sum, b.rebounds)}});
   }
@@ -108,6 +124,7 @@ nlohmann::json ImpactStatistics::summary(double from, double area) const {
                                            : nlohmann::json(nullptr)},
       {"mean_impact_speed", mean_or_null(all.speed_sum, all.impacts)},
       {"mean_impact_angle_deg", mean_or_null(all.angle_sum, all.impacts)},
+      {"mean_impact_spin_ratio", mean_or_null(all.spin_ratio_sum, all.spins)},
       {"mean_rebound_ratio", mean_or_null(all.rebound_ratio_sum, all.rebounds)},
       {"mean_rebound_angle_deg", mean_or_null(all.rebound_angle_sum, all.rebounds)},
       {"ejections", ejections},
@@ -134,6 +151,7 @@ void ImpactTracker::observe(const Particles& p, const std::vector<std::uint16_t>
       g.in_contact = i < contacts.size() && contacts[i] > 0;
       g.high = !g.in_contact && p.position[i].z - p.radius[i] >= threshold;
       g.last_air_velocity = g.liftoff_velocity = p.velocity[i];
+      g.last_air_spin = p.angular_velocity[i];
     }
     if (!started_) pending_.reserve(1024);
     started_ = true;
@@ -176,6 +194,7 @@ void ImpactTracker::visit(std::size_t i, const Particles& p, bool touching, doub
         g.pending = 1;
         g.impact_speed = norm(g.last_air_velocity);
         g.impact_angle_deg = -elevation_deg(g.last_air_velocity);
+        g.impact_spin_ratio = spin_ratio(g.last_air_velocity, g.last_air_spin, p.radius[i]);
         g.impact_time = time;
         pending_.push_back(static_cast<std::uint32_t>(i));
       }
@@ -189,11 +208,17 @@ void ImpactTracker::visit(std::size_t i, const Particles& p, bool touching, doub
     g.in_contact = 0;
   }
   g.last_air_velocity = v;
+  g.last_air_spin = p.angular_velocity[i];
   if (!g.high && p.position[i].z - p.radius[i] >= threshold) {
     g.high = 1;
     const Vec3& u = g.liftoff_velocity;
     if (g.pending) {
-      stats.impact(g.impact_speed, g.impact_angle_deg, true, norm(u), elevation_deg(u));
+      stats.impact({.speed = g.impact_speed,
+                    .angle_deg = g.impact_angle_deg,
+                    .spin_ratio = g.impact_spin_ratio,
+                    .rebounded = true,
+                    .rebound_speed = norm(u),
+                    .rebound_angle_deg = elevation_deg(u)});
       g.pending = 0;
     } else {
       stats.ejection(norm(u), elevation_deg(u));
@@ -202,19 +227,23 @@ void ImpactTracker::visit(std::size_t i, const Particles& p, bool touching, doub
 }
 
 void ImpactTracker::resolve_deposit(Grain& g, ImpactStatistics& stats) {
-  stats.impact(g.impact_speed, g.impact_angle_deg, false, 0.0, 0.0);
+  stats.impact(
+      {.speed = g.impact_speed, .angle_deg = g.impact_angle_deg, .spin_ratio = g.impact_spin_ratio});
   g.pending = 0;
 }
 
-// Rows as flat records: time, per bin (impacts, rebounds, four sums), ejections, two sums.
+// Rows as flat records: time, per bin (impacts, rebounds, spins, five sums), ejections, two
+// sums.
 namespace {
-constexpr std::size_t kRowWidth = 1 + 6 * ImpactStatistics::kBins + 3;
+constexpr std::size_t kRowWidth = 1 + 8 * ImpactStatistics::kBins + 3;
+constexpr std::size_t kGrainWidth = 13;  // ImpactTracker::Grain's reals
 
 void append_row(const ImpactStatistics::Row& row, std::vector<double>& out) {
   out.push_back(row.time);
   for (const auto& b : row.bins)
     out.insert(out.end(), {static_cast<double>(b.impacts), static_cast<double>(b.rebounds),
-                           b.speed_sum, b.angle_sum, b.rebound_ratio_sum, b.rebound_angle_sum});
+                           static_cast<double>(b.spins), b.speed_sum, b.angle_sum,
+                           b.rebound_ratio_sum, b.rebound_angle_sum, b.spin_ratio_sum});
   out.insert(out.end(), {static_cast<double>(row.ejections), row.ejection_speed_sum,
                          row.ejection_angle_sum});
 }
@@ -225,11 +254,13 @@ ImpactStatistics::Row read_row(const double* x) {
   for (auto& b : row.bins) {
     b.impacts = static_cast<std::int64_t>(x[0]);
     b.rebounds = static_cast<std::int64_t>(x[1]);
-    b.speed_sum = x[2];
-    b.angle_sum = x[3];
-    b.rebound_ratio_sum = x[4];
-    b.rebound_angle_sum = x[5];
-    x += 6;
+    b.spins = static_cast<std::int64_t>(x[2]);
+    b.speed_sum = x[3];
+    b.angle_sum = x[4];
+    b.rebound_ratio_sum = x[5];
+    b.rebound_angle_sum = x[6];
+    b.spin_ratio_sum = x[7];
+    x += 8;
   }
   row.ejections = static_cast<std::int64_t>(x[0]);
   row.ejection_speed_sum = x[1];
@@ -269,10 +300,11 @@ void ImpactTracker::save(SolverState& state, const std::string& prefix) const {
   reals.clear();
   for (const Grain& g : grains_) {
     flags.push_back(g.in_contact | (g.high << 1) | (g.pending << 2));
-    reals.insert(reals.end(), {g.last_air_velocity.x, g.last_air_velocity.y,
-                               g.last_air_velocity.z, g.liftoff_velocity.x, g.liftoff_velocity.y,
-                               g.liftoff_velocity.z, g.impact_speed, g.impact_angle_deg,
-                               g.impact_time});
+    reals.insert(reals.end(),
+                 {g.last_air_velocity.x, g.last_air_velocity.y, g.last_air_velocity.z,
+                  g.last_air_spin.x, g.last_air_spin.y, g.last_air_spin.z, g.liftoff_velocity.x,
+                  g.liftoff_velocity.y, g.liftoff_velocity.z, g.impact_speed, g.impact_angle_deg,
+                  g.impact_spin_ratio, g.impact_time});
   }
   auto& pending = state.integers[prefix + "pending"];
   pending.assign(pending_.begin(), pending_.end());
@@ -283,7 +315,7 @@ void ImpactTracker::load(const SolverState& state, const std::string& prefix) {
   const auto pending = state.integers.find(prefix + "pending");
   const auto& reals = reals_at(state, prefix + "grains");
   if (flags == state.integers.end() || pending == state.integers.end() ||
-      reals.size() != 9 * flags->second.size())
+      reals.size() != kGrainWidth * flags->second.size())
     throw std::invalid_argument("checkpoint: " + prefix + " impact tracker is incomplete");
   grains_.assign(flags->second.size(), Grain{});
   for (std::size_t i = 0; i < grains_.size(); ++i) {
@@ -292,12 +324,14 @@ void ImpactTracker::load(const SolverState& state, const std::string& prefix) {
     g.in_contact = f & 1;
     g.high = (f >> 1) & 1;
     g.pending = (f >> 2) & 1;
-    const double* x = reals.data() + 9 * i;
+    const double* x = reals.data() + kGrainWidth * i;
     g.last_air_velocity = {x[0], x[1], x[2]};
-    g.liftoff_velocity = {x[3], x[4], x[5]};
-    g.impact_speed = x[6];
-    g.impact_angle_deg = x[7];
-    g.impact_time = x[8];
+    g.last_air_spin = {x[3], x[4], x[5]};
+    g.liftoff_velocity = {x[6], x[7], x[8]};
+    g.impact_speed = x[9];
+    g.impact_angle_deg = x[10];
+    g.impact_spin_ratio = x[11];
+    g.impact_time = x[12];
   }
   pending_.clear();
   pending_.reserve(std::max<std::size_t>(1024, pending->second.size()));

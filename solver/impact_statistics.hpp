@@ -38,9 +38,19 @@ class ImpactStatistics {
   static constexpr std::size_t kBins = kSpeedEdges.size() - 1;
 
   struct Bin {
-    std::int64_t impacts = 0, rebounds = 0;
+    std::int64_t impacts = 0, rebounds = 0, spins = 0;
     double speed_sum = 0.0, angle_sum = 0.0;                 // of impacts
     double rebound_ratio_sum = 0.0, rebound_angle_sum = 0.0;  // of rebounds (V_r/V_i, deg)
+    double spin_ratio_sum = 0.0;                              // of impacts with a spin
+  };
+  struct Impact {
+    double speed = 0.0;      // V_i (m/s)
+    double angle_deg = 0.0;  // θ_i below the horizontal
+    // Spin in the rolling direction at impact, R (ω × ẑ)·v_h / |v_h|²: 1 rolls on a floor
+    // without slip, 0 no spin; NaN where the bed model has no spin (the splash function).
+    double spin_ratio = std::numeric_limits<double>::quiet_NaN();
+    bool rebounded = false;
+    double rebound_speed = 0.0, rebound_angle_deg = 0.0;  // V_r (m/s), elevation (deg)
   };
   struct Row {
     double time = 0.0;  // the row closes at this time (s)
@@ -51,8 +61,7 @@ class ImpactStatistics {
 
   // An impact resolved as a rebound (rebounded) or a deposit. Non-finite or non-positive
   // impact speeds are ignored.
-  void impact(double speed, double angle_deg, bool rebounded, double rebound_speed,
-              double rebound_angle_deg);
+  void impact(const Impact& event);
   void ejection(double speed, double angle_deg);
   // Ends the current row at `time`; the next events go to a new one.
   void close_row(double time);
@@ -96,8 +105,9 @@ class ImpactTracker {
   struct Grain {
     std::uint8_t in_contact = 1, high = 0, pending = 0;
     Vec3 last_air_velocity;  // at its last step out of contact
+    Vec3 last_air_spin;      // angular velocity there
     Vec3 liftoff_velocity;   // at the end of its last contact
-    double impact_speed = 0.0, impact_angle_deg = 0.0, impact_time = 0.0;
+    double impact_speed = 0.0, impact_angle_deg = 0.0, impact_spin_ratio = 0.0, impact_time = 0.0;
   };
   void visit(std::size_t i, const Particles& p, bool touching, double threshold, double time,
              ImpactStatistics& stats);

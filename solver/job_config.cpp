@@ -296,6 +296,7 @@ JobConfig job_config_from_json(const json& document) {
       i.number("speed", c.impactor.speed, 0.0, 1000.0, true);
       i.number("angle_deg", c.impactor.angle_deg, 0.0, 90.0, true);
       i.number("diameter", c.impactor.diameter, 0.0, 0.1, true);
+      i.number("spin_ratio", c.impactor.spin_ratio, -2.0, 2.0);
     }
     if (const json* v = r.find("collision")) {
       ObjectReader i(*v, "/collision", errors);
@@ -445,7 +446,8 @@ json to_json(const JobConfig& c) {
               {"bottom", bottom_name(c.bed.bottom)}};
   j["impactor"] = {{"speed", c.impactor.speed},
                    {"angle_deg", c.impactor.angle_deg},
-                   {"diameter", c.impactor.diameter}};
+                   {"diameter", c.impactor.diameter},
+                   {"spin_ratio", c.impactor.spin_ratio}};
   j["collision"] = {{"speed", c.collision.speed},
                     {"angle_deg", c.collision.angle_deg},
                     {"target", target_name(c.collision.target)}};

@@ -50,6 +50,10 @@ struct ImpactorConfig {
   double speed = 3.1;      // m/s (70 sqrt(g<d>))
   double angle_deg = 30.0; // below horizontal
   double diameter = 2.0e-4;
+  // Spin in the rolling direction, R ω / (V_i cos θ_i): 1 is the spin of a sphere rolling
+  // on a floor at the impactor's horizontal speed, negative is backspin. Saltating grains
+  // strike spinning (the DEM bed's impact_statistics report mean_impact_spin_ratio).
+  double spin_ratio = 0.0;
 };
 
 enum class CollisionTarget { kParticle, kWall };

@@ -49,7 +49,11 @@ nlohmann::json run_splash_calibration_scene(const JobConfig& c, RunContext& cont
 
   SplashCalibration table;
   table.source = "saltus " + saltus_version() + " splash_calibration seed " +
-                 std::to_string(c.seed) + (c.name.empty() ? "" : " (" + c.name + ")");
+                 std::to_string(c.seed) +
+                 (c.impactor.spin_ratio != 0.0
+                      ? " impactor spin_ratio " + std::to_string(c.impactor.spin_ratio)
+                      : "") +
+                 (c.name.empty() ? "" : " (" + c.name + ")");
   table.gravity = c.gravity;
   nlohmann::json points = nlohmann::json::array();
   std::int64_t steps = 0, particles = 0;

@@ -222,12 +222,15 @@ class SplashFunctionRun {
     if (outcome_.rebounded && launch(at, radius, outcome_.rebound_speed,
                                      outcome_.rebound_angle_deg, direction)) {
       ++budget_.rebounds;
-      impacts_.impact(hit.speed, hit.angle_deg, true, outcome_.rebound_speed,
-                      elevation(outcome_.rebound_angle_deg));
+      impacts_.impact({.speed = hit.speed,
+                       .angle_deg = hit.angle_deg,
+                       .rebounded = true,
+                       .rebound_speed = outcome_.rebound_speed,
+                       .rebound_angle_deg = elevation(outcome_.rebound_angle_deg)});
     } else {
       ++budget_.deposited;
       budget_.deposited_mass += p_.mass[i];
-      impacts_.impact(hit.speed, hit.angle_deg, false, 0.0, 0.0);
+      impacts_.impact({.speed = hit.speed, .angle_deg = hit.angle_deg});
     }
     for (const SplashEjectum& e : outcome_.ejecta) {
       if (launch(at, 0.5 * e.diameter, e.speed, e.angle_deg, direction)) {

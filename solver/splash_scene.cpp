@@ -176,6 +176,8 @@ class SplashRun {
     p.set_fixed(impactor_, false);
     p.position[impactor_] = start;
     p.velocity[impactor_] = {speed * std::cos(theta), 0.0, -speed * std::sin(theta)};
+    // Topspin about +y rolls it along +x (ω × (−R ẑ) = −R ω_y x̂ at its bottom).
+    p.angular_velocity[impactor_] = {0.0, c_.impactor.spin_ratio * speed * std::cos(theta) / ri, 0.0};
     system.invalidate_neighbors();
     system.refresh_forces();
     const BondCounts bonds_before = system.bonds();

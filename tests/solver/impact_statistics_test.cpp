@@ -39,6 +39,7 @@ struct Script {
 TEST(ImpactTracker, ReboundIsTheImpactorRisingAgainWithItsLiftoffVelocity) {
   Script s(2);
   s.set(0, kHigh, {1.0, 0.0, -0.5}, false);  // grain 0 flies in (the trigger: no ejection)
+  s.p.angular_velocity[0] = {0.0, 0.5 / (0.5 * kD), 0.0};  // topspin, half of rolling
   s.step();
   s.set(0, kInBed, {0.8, 0.0, -0.3}, true);  // strikes
   s.step();
@@ -60,6 +61,7 @@ TEST(ImpactTracker, ReboundIsTheImpactorRisingAgainWithItsLiftoffVelocity) {
   EXPECT_NEAR(j["mean_impact_angle_deg"].get<double>(), std::atan2(0.5, 1.0) * 180 / M_PI, 1e-9);
   EXPECT_NEAR(j["mean_rebound_ratio"].get<double>(), 0.5 / std::hypot(1.0, 0.5), 1e-12);
   EXPECT_NEAR(j["mean_rebound_angle_deg"].get<double>(), std::atan2(0.4, 0.3) * 180 / M_PI, 1e-9);
+  EXPECT_NEAR(j["mean_impact_spin_ratio"].get<double>(), 0.5, 1e-12);
   // Bin [1, 2) m/s holds it.
   EXPECT_EQ(j["by_impact_speed"][3]["impacts"], 1);
   EXPECT_EQ(j["by_impact_speed"][2]["impacts"], 0);
@@ -112,10 +114,12 @@ TEST(ImpactTracker, LowHopsAreNotImpactsAndLongStaysAreDeposits) {
 
 TEST(ImpactStatistics, SummaryCountsOnlyRowsAfterTheWindowStart) {
   ImpactStatistics stats;
-  stats.impact(0.3, 20.0, true, 0.15, 40.0);  // row 1, [0, 1]
+  stats.impact({.speed = 0.3, .angle_deg = 20.0, .rebounded = true, .rebound_speed = 0.15,
+                .rebound_angle_deg = 40.0});  // row 1, [0, 1]
   stats.close_row(1.0);
-  stats.impact(0.6, 10.0, false, 0.0, 0.0);  // row 2, (1, 2]
-  stats.impact(0.7, 14.0, true, 0.35, 30.0);
+  stats.impact({.speed = 0.6, .angle_deg = 10.0, .spin_ratio = 0.2});  // row 2, (1, 2]
+  stats.impact({.speed = 0.7, .angle_deg = 14.0, .spin_ratio = 0.6, .rebounded = true,
+                .rebound_speed = 0.35, .rebound_angle_deg = 30.0});
   stats.ejection(0.2, 60.0);
   stats.close_row(2.0);
   const auto j = stats.summary(1.0, 0.5);
@@ -127,7 +131,9 @@ TEST(ImpactStatistics, SummaryCountsOnlyRowsAfterTheWindowStart) {
   EXPECT_DOUBLE_EQ(j["mean_impact_speed"].get<double>(), 0.65);
   EXPECT_DOUBLE_EQ(j["mean_rebound_ratio"].get<double>(), 0.5);
   EXPECT_DOUBLE_EQ(j["ejections_per_impact"].get<double>(), 0.5);
+  EXPECT_DOUBLE_EQ(j["mean_impact_spin_ratio"].get<double>(), 0.4);
   EXPECT_EQ(j["by_impact_speed"][2]["impacts"], 2);  // [0.5, 1)
+  EXPECT_TRUE(stats.summary(0.0, 0.5)["by_impact_speed"][1]["mean_impact_spin_ratio"].is_null());
   EXPECT_EQ(j["by_impact_speed"][1]["impacts"], 0);  // row 1's impact is before the window
   EXPECT_TRUE(j["by_impact_speed"][4]["speed_max"].is_null());
   EXPECT_EQ(stats.summary(0.0, 0.5)["impacts"], 3);
@@ -139,7 +145,8 @@ TEST(ImpactStatistics, CheckpointRoundTripIsExact) {
   s.step();
   s.set(0, kInBed, {0.8, 0.0, -0.3}, true);  // an impact left open across the checkpoint
   s.step();
-  s.stats.impact(0.4, 12.0, true, 0.2, 33.0);
+  s.stats.impact({.speed = 0.4, .angle_deg = 12.0, .spin_ratio = 0.5, .rebounded = true,
+                  .rebound_speed = 0.2, .rebound_angle_deg = 33.0});
   s.stats.close_row(s.time);
   s.stats.ejection(0.1, 50.0);  // in the open row
   SolverState state;
