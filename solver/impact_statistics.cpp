@@ -60,6 +60,37 @@ void ImpactStatistics::close_row(double time) {
   current_ = Row{};
 }
 
+namespace {
+
+void add(ImpactStatistics::Bin& to, const ImpactStatistics::Bin& b) {
+  to.impacts += b.impacts;
+  to.rebounds += b.rebounds;
+  to.spins += b.spins;
+  to.speed_sum += b.speed_sum;
+  to.angle_sum += b.angle_sum;
+  to.rebound_ratio_sum += b.rebound_ratio_sum;
+  to.rebound_angle_sum += b.rebound_angle_sum;
+  to.spin_ratio_sum += b.spin_ratio_sum;
+}
+
+nlohmann::json ratio_or_null(std::int64_t part, std::int64_t whole) {
+  return whole > 0 ? nlohmann::json(static_cast<double>(part) / static_cast<double>(whole))
+                   : nlohmann::json(nullptr);
+}
+
+// The keys a speed bin and the whole window share.
+nlohmann::json bin_json(const ImpactStatistics::Bin& b) {
+  return {{"impacts", b.impacts},
+          {"rebound_fraction", ratio_or_null(b.rebounds, b.impacts)},
+          {"mean_impact_speed", mean_or_null(b.speed_sum, b.impacts)},
+          {"mean_impact_angle_deg", mean_or_null(b.angle_sum, b.impacts)},
+          {"mean_impact_spin_ratio", mean_or_null(b.spin_ratio_sum, b.spins)},
+          {"mean_rebound_ratio", mean_or_null(b.rebound_ratio_sum, b.rebounds)},
+          {"mean_rebound_angle_deg", mean_or_null(b.rebound_angle_sum, b.rebounds)}};
+}
+
+}  // namespace
+
 nlohmann::json ImpactStatistics::summary(double from, double area) const {
   std::array<Bin, kBins> bins{};
   std::int64_t ejections = 0;
@@ -72,16 +103,7 @@ nlohmann::json ImpactStatistics::summary(double from, double area) const {
     if (!any) start = std::max(from, r > 0 ? rows_[r - 1].time : 0.0);
     any = true;
     end = row.time;
-    for (std::size_t k = 0; k < kBins; ++k) {
-      bins[k].impacts += row.bins[k].impacts;
-      bins[k].rebounds += row.bins[k].rebounds;
-      bins[k].spins += row.bins[k].spins;
-      bins[k].spin_ratio_sum += row.bins[k].spin_ratio_sum;
-      bins[k].speed_sum += row.bins[k].speed_sum;
-      bins[k].angle_sum += row.bins[k].angle_sum;
-      bins[k].rebound_ratio_sum += row.bins[k].rebound_ratio_sum;
-      bins[k].rebound_angle_sum += row.bins[k].rebound_angle_sum;
-    }
+    for (std::size_t k = 0; k < kBins; ++k) add(bins[k], row.bins[k]);
     ejections += row.ejections;
     ejection_speed += row.ejection_speed_sum;
     ejection_angle += row.ejection_angle_sum;
@@ -89,51 +111,26 @@ nlohmann::json ImpactStatistics::summary(double from, double area) const {
   Bin all;
   nlohmann::json by_speed = nlohmann::json::array();
   for (std::size_t k = 0; k < kBins; ++k) {
-    const Bin& b = bins[k];
-    all.impacts += b.impacts;
-    all.rebounds += b.rebounds;
-    all.spins += b.spins;
-    all.spin_ratio_sum += b.spin_ratio_sum;
-    all.speed_sum += b.speed_sum;
-    all.angle_sum += b.angle_sum;
-    all.rebound_ratio_sum += b.rebound_ratio_sum;
-    all.rebound_angle_sum += b.rebound_angle_sum;
-    by_speed.push_back(
-        {{"speed_min", kSpeedEdges[k]},
-         {"speed_max", std::isfinite(kSpeedEdges[k + 1]) ? nlohmann::json(kSpeedEdges[k + 1])
-                                                         : nlohmann::json(nullptr)},
-         {"impacts", b.impacts},
-         {"rebound_fraction", b.impacts > 0 ? nlohmann::json(static_cast<double>(b.rebounds) /
-                                                             static_cast<double>(b.impacts))
-                                            : nlohmann::json(nullptr)},
-         {"mean_impact_speed", mean_or_null(b.speed_sum, b.impacts)},
-         {"mean_impact_angle_deg", mean_or_null(b.angle_sum, b.impacts)},
-         {"mean_impact_spin_ratio", mean_or_null(b.spin_ratio_sum, b.spins)},
-         {"mean_rebound_ratio", mean_or_null(b.rebound_ratio_sum, b.rebounds)},
-         {"mean_rebound_angle_deg", mean_or_null(b.rebound_angle_sum, b.rebounds)}});
+    add(all, bins[k]);
+    nlohmann::json bin = {{"speed_min", kSpeedEdges[k]},
+                          {"speed_max", std::isfinite(kSpeedEdges[k + 1])
+                                            ? nlohmann::json(kSpeedEdges[k + 1])
+                                            : nlohmann::json(nullptr)}};
+    bin.update(bin_json(bins[k]));
+    by_speed.push_back(std::move(bin));
   }
   const double exposure = area * (end - start);
-  return {
-      {"window", {{"from", start}, {"to", end}}},
-      {"impacts", all.impacts},
-      {"impacts_per_area_second",
-       exposure > 0.0 ? nlohmann::json(static_cast<double>(all.impacts) / exposure)
-                      : nlohmann::json(nullptr)},
-      {"rebound_fraction", all.impacts > 0 ? nlohmann::json(static_cast<double>(all.rebounds) /
-                                                            static_cast<double>(all.impacts))
-                                           : nlohmann::json(nullptr)},
-      {"mean_impact_speed", mean_or_null(all.speed_sum, all.impacts)},
-      {"mean_impact_angle_deg", mean_or_null(all.angle_sum, all.impacts)},
-      {"mean_impact_spin_ratio", mean_or_null(all.spin_ratio_sum, all.spins)},
-      {"mean_rebound_ratio", mean_or_null(all.rebound_ratio_sum, all.rebounds)},
-      {"mean_rebound_angle_deg", mean_or_null(all.rebound_angle_sum, all.rebounds)},
-      {"ejections", ejections},
-      {"ejections_per_impact", all.impacts > 0 ? nlohmann::json(static_cast<double>(ejections) /
-                                                                static_cast<double>(all.impacts))
-                                               : nlohmann::json(nullptr)},
-      {"mean_ejection_speed", mean_or_null(ejection_speed, ejections)},
-      {"mean_ejection_angle_deg", mean_or_null(ejection_angle, ejections)},
-      {"by_impact_speed", by_speed}};
+  nlohmann::json out = bin_json(all);
+  out.update({{"window", {{"from", start}, {"to", end}}},
+              {"impacts_per_area_second",
+               exposure > 0.0 ? nlohmann::json(static_cast<double>(all.impacts) / exposure)
+                              : nlohmann::json(nullptr)},
+              {"ejections", ejections},
+              {"ejections_per_impact", ratio_or_null(ejections, all.impacts)},
+              {"mean_ejection_speed", mean_or_null(ejection_speed, ejections)},
+              {"mean_ejection_angle_deg", mean_or_null(ejection_angle, ejections)},
+              {"by_impact_speed", std::move(by_speed)}});
+  return out;
 }
 
 void ImpactTracker::observe(const Particles& p, const std::vector<std::uint16_t>& contacts,
