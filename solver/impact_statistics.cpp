@@ -54,6 +54,8 @@ void ImpactStatistics::ejection(double speed, double angle_deg) {
   current_.ejection_angle_sum += angle_deg;
 }
 
+void ImpactStatistics::collision() { ++current_.collisions; }
+
 void ImpactStatistics::close_row(double time) {
   current_.time = time;
   rows_.push_back(current_);
@@ -93,7 +95,7 @@ nlohmann::json bin_json(const ImpactStatistics::Bin& b) {
 
 nlohmann::json ImpactStatistics::summary(double from, double area) const {
   std::array<Bin, kBins> bins{};
-  std::int64_t ejections = 0;
+  std::int64_t ejections = 0, collisions = 0;
   double ejection_speed = 0.0, ejection_angle = 0.0;
   double start = from, end = from;
   bool any = false;
@@ -105,6 +107,7 @@ nlohmann::json ImpactStatistics::summary(double from, double area) const {
     end = row.time;
     for (std::size_t k = 0; k < kBins; ++k) add(bins[k], row.bins[k]);
     ejections += row.ejections;
+    collisions += row.collisions;
     ejection_speed += row.ejection_speed_sum;
     ejection_angle += row.ejection_angle_sum;
   }
@@ -126,6 +129,7 @@ nlohmann::json ImpactStatistics::summary(double from, double area) const {
                exposure > 0.0 ? nlohmann::json(static_cast<double>(all.impacts) / exposure)
                               : nlohmann::json(nullptr)},
               {"ejections", ejections},
+              {"airborne_collisions", collisions},
               {"ejections_per_impact", ratio_or_null(ejections, all.impacts)},
               {"mean_ejection_speed", mean_or_null(ejection_speed, ejections)},
               {"mean_ejection_angle_deg", mean_or_null(ejection_angle, ejections)},
@@ -186,7 +190,9 @@ void ImpactTracker::visit(std::size_t i, const Particles& p, bool touching, doub
   const Vec3& v = p.velocity[i];
   if (touching) {
     if (!g.in_contact) {
-      if (g.high) {  // a saltating grain strikes the bed
+      if (g.high && p.position[i].z - p.radius[i] >= threshold) {
+        stats.collision();  // a touch above h + <d>: another grain in the air, not the bed
+      } else if (g.high) {  // a saltating grain strikes the bed
         if (g.pending) resolve_deposit(g, stats);
         g.pending = 1;
         g.impact_speed = norm(g.last_air_velocity);
@@ -194,8 +200,8 @@ void ImpactTracker::visit(std::size_t i, const Particles& p, bool touching, doub
         g.impact_spin_ratio = spin_ratio(g.last_air_velocity, g.last_air_spin, p.radius[i]);
         g.impact_time = time;
         pending_.push_back(static_cast<std::uint32_t>(i));
+        g.high = 0;
       }
-      g.high = 0;
       g.in_contact = 1;
     }
     return;
@@ -230,9 +236,9 @@ void ImpactTracker::resolve_deposit(Grain& g, ImpactStatistics& stats) {
 }
 
 // Rows as flat records: time, per bin (impacts, rebounds, spins, five sums), ejections, two
-// sums.
+// sums, collisions.
 namespace {
-constexpr std::size_t kRowWidth = 1 + 8 * ImpactStatistics::kBins + 3;
+constexpr std::size_t kRowWidth = 1 + 8 * ImpactStatistics::kBins + 4;
 constexpr std::size_t kGrainWidth = 13;  // ImpactTracker::Grain's reals
 
 void append_row(const ImpactStatistics::Row& row, std::vector<double>& out) {
@@ -242,7 +248,7 @@ void append_row(const ImpactStatistics::Row& row, std::vector<double>& out) {
                            static_cast<double>(b.spins), b.speed_sum, b.angle_sum,
                            b.rebound_ratio_sum, b.rebound_angle_sum, b.spin_ratio_sum});
   out.insert(out.end(), {static_cast<double>(row.ejections), row.ejection_speed_sum,
-                         row.ejection_angle_sum});
+                         row.ejection_angle_sum, static_cast<double>(row.collisions)});
 }
 
 ImpactStatistics::Row read_row(const double* x) {
@@ -262,6 +268,7 @@ ImpactStatistics::Row read_row(const double* x) {
   row.ejections = static_cast<std::int64_t>(x[0]);
   row.ejection_speed_sum = x[1];
   row.ejection_angle_sum = x[2];
+  row.collisions = static_cast<std::int64_t>(x[3]);
   return row;
 }
 

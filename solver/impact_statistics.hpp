@@ -2,8 +2,10 @@
 // splash-function bed is judged against the DEM bed, so what each bed does with the grains
 // that strike it is reported side by side):
 //  * impacts: a grain whose flight lifted its bottom to h + <d> or higher (a saltating
-//    grain, physics.md §7.2's splash criterion) comes back to the bed; its impact speed V_i
-//    and angle θ_i (below the horizontal) are those of its last step in the air;
+//    grain, physics.md §7.2's splash criterion) comes back to the bed: it touches something
+//    with its bottom below h + <d>; its impact speed V_i and angle θ_i (below the horizontal)
+//    are those of its last step in the air. A touch higher up is a collision in the air
+//    (counted as airborne_collisions), not an impact, and the flight goes on;
 //  * rebounds: the impactor leaves the bed again and lifts its bottom to h + <d>, out of
 //    contact; V_r and its angle are those at the end of its last contact (as the splash
 //    scene measures them). Otherwise it is deposited: it slowed below 0.05 sqrt(g<d>) in
@@ -56,6 +58,7 @@ class ImpactStatistics {
     double time = 0.0;  // the row closes at this time (s)
     std::array<Bin, kBins> bins{};
     std::int64_t ejections = 0;
+    std::int64_t collisions = 0;  // contacts of saltating grains above h + <d>
     double ejection_speed_sum = 0.0, ejection_angle_sum = 0.0;
   };
 
@@ -63,6 +66,9 @@ class ImpactStatistics {
   // impact speeds are ignored.
   void impact(const Impact& event);
   void ejection(double speed, double angle_deg);
+  // A saltating grain touched something while its bottom was above h + <d>: a collision in
+  // the air (another grain), which is neither an impact nor ends the flight.
+  void collision();
   // Ends the current row at `time`; the next events go to a new one.
   void close_row(double time);
 

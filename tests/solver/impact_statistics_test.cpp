@@ -112,6 +112,28 @@ TEST(ImpactTracker, LowHopsAreNotImpactsAndLongStaysAreDeposits) {
   EXPECT_EQ(j["ejections"], 1);
 }
 
+TEST(ImpactTracker, ATouchAboveTheSplashHeightIsACollisionInTheAirNotAnImpact) {
+  Script s(1);
+  s.set(0, kHigh, {1.0, 0.0, -0.5}, false);
+  s.step();
+  s.set(0, kHigh, {0.9, 0.0, 0.1}, true);  // touches another grain, bottom above h + <d>
+  s.step();
+  s.set(0, kHigh, {0.9, 0.0, 0.1}, false);  // flies on: no rebound, no ejection
+  s.step();
+  s.set(0, kInBed, {0.9, 0.0, -0.3}, true);  // then strikes the bed
+  s.step();
+  s.set(0, kInBed, {1e-4, 0.0, 0.0}, true);  // and rests there
+  s.step();
+  s.stats.close_row(s.time);
+  const auto j = s.stats.summary(0.0, 1.0);
+  EXPECT_EQ(j["airborne_collisions"], 1);
+  EXPECT_EQ(j["impacts"], 1);
+  EXPECT_EQ(j["ejections"], 0);
+  EXPECT_DOUBLE_EQ(j["rebound_fraction"].get<double>(), 0.0);
+  // The impact's speed is that of the last step in the air after the collision.
+  EXPECT_NEAR(j["mean_impact_speed"].get<double>(), std::hypot(0.9, 0.1), 1e-12);
+}
+
 TEST(ImpactStatistics, SummaryCountsOnlyRowsAfterTheWindowStart) {
   ImpactStatistics stats;
   stats.impact({.speed = 0.3, .angle_deg = 20.0, .rebounded = true, .rebound_speed = 0.15,
