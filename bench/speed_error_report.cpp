@@ -98,7 +98,10 @@ std::vector<Shortcut> shortcuts() {
       {"bed_model",
        "bed_model",
        {{"dem", json{{"bed_model", "dem"}}},
-        {"splash_function", json{{"bed_model", "splash_function"}}}},
+        {"splash_function", json{{"bed_model", "splash_function"}}},
+        {"splash_function, no collisions in the air",
+         json{{"bed_model", "splash_function"},
+              {"splash_function", {{"airborne_collisions", false}}}}}},
        {"saltation"}},
   };
 }

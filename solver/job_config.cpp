@@ -276,6 +276,7 @@ JobConfig job_config_from_json(const json& document) {
           for (const auto& fe : e.errors()) errors.add(fe.path, fe.message);
         }
       }
+      f.boolean("airborne_collisions", c.splash_function.airborne_collisions);
     }
     if (const json* v = r.find("material")) {
       ObjectReader m(*v, "/material", errors);
@@ -461,7 +462,8 @@ json to_json(const JobConfig& c) {
   j["calibration"] = {{"speeds", c.calibration.speeds}, {"angles_deg", c.calibration.angles_deg}};
   j["splash_function"] = {{"calibration", c.splash_function.calibration
                                               ? splash_calibration_to_json(*c.splash_function.calibration)
-                                              : json(nullptr)}};
+                                              : json(nullptr)},
+                          {"airborne_collisions", c.splash_function.airborne_collisions}};
   const auto& n = c.numerics;
   j["numerics"] = {{"time_step", n.time_step ? json(*n.time_step) : json(nullptr)},
                    {"contact_steps", n.contact_steps},

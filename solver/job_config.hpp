@@ -95,6 +95,10 @@ struct SplashCalibration;  // solver/splash_function.hpp
 // Renno (2009) fallback.
 struct SplashFunctionConfig {
   std::shared_ptr<const SplashCalibration> calibration;
+  // Hard-sphere collisions between airborne grains (solver/airborne_collisions.hpp), with
+  // the material's restitution and friction, as the DEM bed's grains collide; false = they
+  // fly through each other (README, "DEM-calibrated splash function": the cost and effect).
+  bool airborne_collisions = true;
 };
 
 struct NumericsConfig {

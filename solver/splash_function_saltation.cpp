@@ -5,9 +5,11 @@
 #include <cmath>
 #include <limits>
 #include <numbers>
+#include <optional>
 #include <random>
 
 #include "solver/air_model.hpp"
+#include "solver/airborne_collisions.hpp"
 #include "solver/errors.hpp"
 #include "solver/impact_statistics.hpp"
 #include "solver/lagrangian_turbulence.hpp"
@@ -31,6 +33,7 @@ constexpr double kStressRelaxationTime = 5e-3;  // T_r (s), physics.md §5.3
 // Cumulative bookkeeping of the grain list (counts and kg).
 struct GrainBudget {
   std::int64_t impacts = 0, rebounds = 0, ejected = 0, deposited = 0, not_lifted = 0;
+  std::int64_t collisions = 0;  // grain-grain, in the air
   double ejected_mass = 0.0, deposited_mass = 0.0;
 };
 
@@ -46,7 +49,13 @@ class SplashFunctionRun {
         surface_(c.bed.height),
         min_liftoff_speed_(std::sqrt(2.0 * c.gravity * c.material.diameter_mean)),
         rng_(c.seed ^ 0x5f1a54ull),
-        air_(c, c.bed.length, c.bed.width, c.seed, air_options(c, context)) {}
+        air_(c, c.bed.length, c.bed.width, c.seed, air_options(c, context)) {
+    if (c.splash_function.airborne_collisions)
+      collider_.emplace(AirborneCollisionParameters{.restitution = c.material.restitution,
+                                                    .friction = c.material.friction,
+                                                    .length = c.bed.length,
+                                                    .width = c.bed.width});
+  }
 
   nlohmann::json run() {
     const double dt = splash_function_time_step(c_);
@@ -176,6 +185,7 @@ class SplashFunctionRun {
       p_.velocity[i] += (0.5 * dt) * (p_.inv_mass[i] * p_.force[i] + gravity);
       p_.position[i] += dt * p_.velocity[i];
     }
+    if (collider_) collide(dt);
     // Impacts in grain order, one random stream: deterministic. New grains go to the end
     // and are not tested in this step (they start on the surface, moving up).
     for (std::size_t i = 0; i < n; ++i) {
@@ -194,6 +204,17 @@ class SplashFunctionRun {
     for (std::size_t i = 0; i < p_.size(); ++i) {
       if (!airborne_[i]) continue;
       p_.velocity[i] += (0.5 * dt) * (p_.inv_mass[i] * p_.force[i] + gravity);
+    }
+  }
+
+  // Grain-grain collisions of the drift. Each grain whose bottom is above h + <d> at the
+  // contact counts one collision in the air, as the DEM bed's tracker counts them.
+  void collide(double dt) {
+    const double threshold = surface_ + c_.material.diameter_mean;
+    for (const AirborneCollision& e : collider_->collide(p_, airborne_, dt)) {
+      ++budget_.collisions;
+      if (e.bottom_i >= threshold) impacts_.collision();
+      if (e.bottom_j >= threshold) impacts_.collision();
     }
   }
 
@@ -248,8 +269,14 @@ class SplashFunctionRun {
   bool launch(const Vec3& at, double radius, double speed, double angle_deg, double direction) {
     const double vz = speed * std::sin(angle_deg * kDegree);
     if (!(vz >= min_liftoff_speed_)) return false;
-    const std::size_t k =
-        p_.add({at.x, at.y, at.z + radius}, radius, c_.material.density);
+    // With collisions in the air the grains' lateral positions matter, but the draws carry
+    // no lateral direction (splash_function.hpp: outgoing grains move in the x–z plane), so
+    // every grain of a cloud would share its trigger's y. Each outgoing grain instead leaves
+    // at a y drawn across the box: a laterally uniform cloud, as the DEM bed's is at
+    // saturation, without the lateral clustering of one splash's ejecta.
+    const double y =
+        collider_ ? c_.bed.width * (static_cast<double>(rng_() >> 11) * 0x1.0p-53) : at.y;
+    const std::size_t k = p_.add({at.x, y, at.z + radius}, radius, c_.material.density);
     p_.velocity[k] = {direction * speed * std::cos(angle_deg * kDegree), 0.0, vz};
     airborne_.push_back(1);
     ++live_;
@@ -349,6 +376,7 @@ class SplashFunctionRun {
                          {"deposited", budget_.deposited},
                          {"ejected", budget_.ejected},
                          {"not_lifted", budget_.not_lifted},
+                         {"collisions", budget_.collisions},
                          {"airborne_final", live_},
                          {"airborne_most", most_grains}};
     s["mass_budget"] = {{"initial", initial_mass_},
@@ -377,6 +405,7 @@ class SplashFunctionRun {
   double min_liftoff_speed_;  // sqrt(2 g <d>) (m/s)
   std::mt19937_64 rng_;
   AirModel air_;
+  std::optional<AirborneCollider> collider_;  // splash_function.airborne_collisions
   Particles p_;
   std::vector<std::uint8_t> airborne_;  // 1 = in the air, 0 = removed slot until compact()
   std::size_t live_ = 1;

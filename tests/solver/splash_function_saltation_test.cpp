@@ -129,6 +129,33 @@ TEST(SplashFunctionSaltation, SameSeedSameRunOtherSeedOtherRun) {
   EXPECT_NE(sa.at("grain_budget"), so.at("grain_budget"));
 }
 
+// With collisions in the air (the default): the grains do meet, every budget still closes (collisions
+// are internal to the cloud: no mass, and no momentum, leaves it), the same seed gives the
+// same run, and without the option nothing collides.
+TEST(SplashFunctionSaltation, AirborneCollisionsAreCountedAndKeepTheBudgets) {
+  JobConfig c = splash_function_job(1.2);
+  c.splash_function.airborne_collisions = true;
+  validate(c);
+  const nlohmann::json s = run(c);
+  const auto& g = s.at("grain_budget");
+  const auto impacts = g.at("impacts").get<std::int64_t>();
+  ASSERT_GT(impacts, 100);
+  EXPECT_GT(g.at("collisions").get<std::int64_t>(), 10);
+  EXPECT_GT(s.at("impact_statistics").at("airborne_collisions").get<std::int64_t>(), 0);
+  EXPECT_EQ(impacts, g.at("rebounds").get<std::int64_t>() + g.at("deposited").get<std::int64_t>());
+  EXPECT_EQ(g.at("airborne_final").get<std::int64_t>(),
+            1 + g.at("ejected").get<std::int64_t>() - g.at("deposited").get<std::int64_t>());
+  const double loss = s.at("momentum_budget").at("air_loss_per_area").get<double>();
+  const double gain = s.at("momentum_budget").at("grain_gain_per_area").get<double>();
+  EXPECT_NEAR(loss, gain, 1e-9 * gain);
+  EXPECT_EQ(run(c).at("grain_budget"), g);
+  c.splash_function.airborne_collisions = false;
+  const nlohmann::json apart = run(c);
+  EXPECT_GT(apart.at("grain_budget").at("impacts").get<std::int64_t>(), 100);
+  EXPECT_EQ(apart.at("grain_budget").at("collisions").get<std::int64_t>(), 0);
+  EXPECT_EQ(apart.at("impact_statistics").at("airborne_collisions").get<std::int64_t>(), 0);
+}
+
 // The paper's saltation box at u* = 0.25 m/s over a loose bed (Kok & Renno fallback):
 // transport saturates (after ~1.7 s from the single trigger) and the fits land in the
 // literature ranges of physics.md §8.
@@ -193,6 +220,13 @@ TEST(SplashFunctionSaltation, ConfigRefusesWhatTheModelCannotRun) {
             "/calibration/speeds/1");
   EXPECT_EQ(first_path(R"({"scene": "splash_calibration", "calibration": {"angles_deg": []}})"),
             "/calibration/angles_deg");
+  EXPECT_EQ(first_path(R"({"scene": "saltation", "bed_model": "splash_function",
+                            "splash_function": {"airborne_collisions": "yes"}})"),
+            "/splash_function/airborne_collisions");
+  const JobConfig colliding = parse(R"({"scene": "saltation", "bed_model": "splash_function",
+                                        "splash_function": {"airborne_collisions": false}})");
+  EXPECT_FALSE(colliding.splash_function.airborne_collisions);
+  EXPECT_FALSE(job_config_from_json(to_json(colliding)).splash_function.airborne_collisions);
 }
 
 }  // namespace
