@@ -9,6 +9,7 @@
 #include <tuple>
 
 #include "solver/errors.hpp"
+#include "solver/uniform01.hpp"
 
 namespace saltus::solver {
 
@@ -34,9 +35,6 @@ constexpr double kEjectaSpeedSaturation = 40.0;    // V_i/sqrt(gD) scale of eqs.
 constexpr double kEjectionAngleMeanDeg = 50.0;
 
 // ---- Random variates from raw 64-bit draws (portable across standard libraries). ----
-double uniform01(std::mt19937_64& rng) {
-  return static_cast<double>(rng() >> 11) * 0x1.0p-53;  // [0, 1)
-}
 std::size_t uniform_index(std::mt19937_64& rng, std::size_t count) {
   const auto index = static_cast<std::size_t>(uniform01(rng) * static_cast<double>(count));
   return std::min(index, count - 1);

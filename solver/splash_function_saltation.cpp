@@ -18,6 +18,7 @@
 #include "solver/size_distribution.hpp"
 #include "solver/splash_function.hpp"
 #include "solver/thresholds.hpp"
+#include "solver/uniform01.hpp"
 #include "solver/wind_profile.hpp"
 
 namespace saltus::solver {
@@ -274,8 +275,7 @@ class SplashFunctionRun {
     // every grain of a cloud would share its trigger's y. Each outgoing grain instead leaves
     // at a y drawn across the box: a laterally uniform cloud, as the DEM bed's is at
     // saturation, without the lateral clustering of one splash's ejecta.
-    const double y =
-        collider_ ? c_.bed.width * (static_cast<double>(rng_() >> 11) * 0x1.0p-53) : at.y;
+    const double y = collider_ ? c_.bed.width * uniform01(rng_) : at.y;
     const std::size_t k = p_.add({at.x, y, at.z + radius}, radius, c_.material.density);
     p_.velocity[k] = {direction * speed * std::cos(angle_deg * kDegree), 0.0, vz};
     airborne_.push_back(1);
