@@ -265,6 +265,7 @@ JobConfig job_config_from_json(const json& document) {
       ObjectReader k(*v, "/calibration", errors);
       read_number_list(k, "speeds", c.calibration.speeds, 0.0, 1000.0, errors);
       read_number_list(k, "angles_deg", c.calibration.angles_deg, 0.0, 90.0, errors);
+      k.number("liftoff_height", c.calibration.liftoff_height, 0.0, 10.0, true);
     }
     if (const json* v = r.find("splash_function")) {
       ObjectReader f(*v, "/splash_function", errors);
@@ -459,7 +460,9 @@ json to_json(const JobConfig& c) {
                {"turbulence", c.wind.turbulence},
                {"closure", closure_name(c.wind.closure)}};
   j["bed_model"] = bed_model_name(c.bed_model);
-  j["calibration"] = {{"speeds", c.calibration.speeds}, {"angles_deg", c.calibration.angles_deg}};
+  j["calibration"] = {{"speeds", c.calibration.speeds},
+                      {"angles_deg", c.calibration.angles_deg},
+                      {"liftoff_height", c.calibration.liftoff_height}};
   j["splash_function"] = {{"calibration", c.splash_function.calibration
                                               ? splash_calibration_to_json(*c.splash_function.calibration)
                                               : json(nullptr)},

@@ -86,6 +86,9 @@ struct CalibrationConfig {
   // 0.5-3.1 m/s x 4).
   std::vector<double> speeds = {0.15, 0.25, 0.5, 1.0, 2.0, 3.1};  // V_i (m/s)
   std::vector<double> angles_deg = {12.0, 30.0, 60.0};  // θ_i below the horizontal (deg)
+  // How high (in <d>, above h) an outgoing grain must rise to enter the table as a rebound
+  // or an ejectum; the splash function launches exactly the grains that can rise that high.
+  double liftoff_height = 1.0;
 };
 
 struct SplashCalibration;  // solver/splash_function.hpp

@@ -46,6 +46,13 @@ void save_series(const SaltationSeries& series, SolverState& state) {
   for_each_column(series, [&](const char* name, const std::vector<double>& column) {
     state.reals[std::string("series/") + name] = column;
   });
+  // The profile rows, band by band (mass, then momentum, of each row).
+  std::vector<double>& profile = state.reals["series/profile"];
+  profile.clear();
+  for (const AirborneProfile& row : series.profile) {
+    profile.insert(profile.end(), row.mass.begin(), row.mass.end());
+    profile.insert(profile.end(), row.momentum.begin(), row.momentum.end());
+  }
 }
 
 void load_series(const SolverState& state, SaltationSeries& series) {
@@ -58,6 +65,18 @@ void load_series(const SolverState& state, SaltationSeries& series) {
                                   " is missing or of the wrong length");
     column = it->second;
   });
+  // A checkpoint without the profile (written before it existed) resumes without it.
+  series.profile.clear();
+  const auto profile = state.reals.find("series/profile");
+  constexpr std::size_t kRow = 2 * AirborneProfile::kBands;
+  if (profile == state.reals.end() || profile->second.size() != kRow * series.time.size()) return;
+  for (std::size_t k = 0; k < series.time.size(); ++k) {
+    AirborneProfile row;
+    const double* at = profile->second.data() + k * kRow;
+    std::copy(at, at + AirborneProfile::kBands, row.mass.begin());
+    std::copy(at + AirborneProfile::kBands, at + kRow, row.momentum.begin());
+    series.profile.push_back(row);
+  }
 }
 
 // Puts the checkpointed DEM state into `dem`, the same bed and trigger rebuilt from the seed.
@@ -176,6 +195,7 @@ nlohmann::json run_saltation_scene(const JobConfig& c, RunContext& context) {
   // Resume: the bed and trigger above are rebuilt from the seed (deterministic); the moving
   // state, the air and the recorded series come from the checkpoint.
   SaltationSeries series;
+  series.area = area;
   std::int64_t first_step = 1;
   // Breaks are counted from the start of the wind: a freshly settled bed carries those of
   // its settling, a bed from the cache none. On resume: the checkpoint's count minus those
@@ -292,6 +312,8 @@ nlohmann::json run_saltation_scene(const JobConfig& c, RunContext& context) {
     const auto& airborne = air_forces.airborne();
     double momentum = 0.0, momentum_air = 0.0, mass_air = 0.0;
     std::int64_t count_air = 0;
+    AirborneProfile heights;
+    const double h = air.bed_height(), d = c.material.diameter_mean;
     for (std::size_t i = 0; i < p.size(); ++i) {
       if (p.is_fixed(i)) continue;
       const double mv = p.mass[i] * p.velocity[i].x;
@@ -300,8 +322,10 @@ nlohmann::json run_saltation_scene(const JobConfig& c, RunContext& context) {
         momentum_air += mv;
         mass_air += p.mass[i];
         ++count_air;
+        heights.add((p.position[i].z - p.radius[i] - h) / d, p.mass[i], p.velocity[i].x);
       }
     }
+    series.profile.push_back(heights);
     const double t = dem.time();
     impacts.close_row(t);
     series.time.push_back(t);

@@ -1,5 +1,6 @@
 #include "solver/saltation_summary.hpp"
 
+#include <algorithm>
 #include <cmath>
 
 #include "solver/saturation_fit.hpp"
@@ -14,6 +15,13 @@ nlohmann::json finite_or_null(double x) {
 }
 
 }  // namespace
+
+void AirborneProfile::add(double bottom_d, double mass_kg, double velocity_x) {
+  std::size_t band = 0;
+  while (band + 1 < kBands && bottom_d >= kEdges[band + 1]) ++band;
+  mass[band] += mass_kg;
+  momentum[band] += mass_kg * velocity_x;
+}
 
 SaltationFitSummary saltation_fit_summary(const SaltationSeries& series, const JobConfig& c) {
   const double d = c.material.diameter_mean;
@@ -51,6 +59,35 @@ SaltationFitSummary saltation_fit_summary(const SaltationSeries& series, const J
               {"saturated_mass_flux_error", finite_or_null(fit.saturated_mass_flux_error)},
               {"saturation_length_error", finite_or_null(fit.saturation_length_error)}};
   s["cloud_velocity"] = vp;
+  // The samples of impact_window_start's window: from its first time on.
+  const std::size_t first =
+      it.valid ? it.window_begin
+               : static_cast<std::size_t>(
+                     std::lower_bound(series.time.begin(), series.time.end(),
+                                      series.time.empty() ? 0.0 : 0.5 * series.time.back()) -
+                     series.time.begin());
+  if (series.profile.size() == series.time.size() && series.area > 0.0 &&
+      series.profile.size() > first) {
+    std::array<double, AirborneProfile::kBands> mass{}, momentum{};
+    for (std::size_t k = first; k < series.profile.size(); ++k)
+      for (std::size_t b = 0; b < AirborneProfile::kBands; ++b) {
+        mass[b] += series.profile[k].mass[b];
+        momentum[b] += series.profile[k].momentum[b];
+      }
+    const double rows = static_cast<double>(series.profile.size() - first);
+    nlohmann::json edges = nlohmann::json::array(), per_area = nlohmann::json::array(),
+                   flux = nlohmann::json::array(), velocity = nlohmann::json::array();
+    for (const double e : AirborneProfile::kEdges) edges.push_back(finite_or_null(e));
+    for (std::size_t b = 0; b < AirborneProfile::kBands; ++b) {
+      per_area.push_back(mass[b] / rows / series.area);
+      flux.push_back(momentum[b] / rows / series.area);
+      velocity.push_back(mass[b] > 0.0 ? nlohmann::json(momentum[b] / mass[b]) : nlohmann::json(nullptr));
+    }
+    s["airborne_profile"] = {{"bottom_height_edges_d", edges},
+                             {"mass_per_area", per_area},
+                             {"mass_flux", flux},
+                             {"velocity", velocity}};
+  }
   return out;
 }
 

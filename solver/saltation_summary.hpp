@@ -8,10 +8,17 @@
 //  * the Shao & Lu and Clifton fluid thresholds of the job's grain and cohesion, and the
 //    ratios u_tau,it / u*_ft;
 //  * cloud_velocity: mean V_p over the saturated window (the last half of the run when the
-//    window is not valid), which the caller turns into η_f.
+//    window is not valid), which the caller turns into η_f;
+//  * airborne_profile: where the airborne grains fly, over the same window: mass per area,
+//    streamwise flux and mean streamwise velocity per band of the grain's bottom height
+//    above h (AirborneProfile::kEdges, in <d>). Both bed models count a grain airborne by
+//    their own rule (no contact and bottom above h; the splash function: every grain it
+//    launched), so the profile shows, for instance, the low hops below h + <d>.
 // Pure function; no I/O.
 #pragma once
 
+#include <array>
+#include <limits>
 #include <vector>
 
 #include <nlohmann/json.hpp>
@@ -19,6 +26,17 @@
 #include "solver/job_config.hpp"
 
 namespace saltus::solver {
+
+// One output row's airborne grains by the height of their bottom above h.
+struct AirborneProfile {
+  static constexpr std::array<double, 10> kEdges = {
+      0.0, 0.25, 0.5, 1.0, 2.0, 4.0, 8.0, 16.0, 32.0, std::numeric_limits<double>::infinity()};
+  static constexpr std::size_t kBands = kEdges.size() - 1;
+  std::array<double, kBands> mass{};      // kg (sums; per area in the summary)
+  std::array<double, kBands> momentum{};  // kg m/s, streamwise
+  // A grain whose bottom is `bottom_d` <d> above h (below h counts in the first band).
+  void add(double bottom_d, double mass_kg, double velocity_x);
+};
 
 // One entry per output time.
 struct SaltationSeries {
@@ -29,6 +47,8 @@ struct SaltationSeries {
   std::vector<double> height;          // h (m)
   std::vector<double> cloud_velocity;  // V_p (m/s)
   std::vector<double> airborne_mass;   // kg/m²
+  std::vector<AirborneProfile> profile;  // may be empty: no airborne_profile key
+  double area = 0.0;                     // L_x L_y (m²), for the profile
 };
 
 struct SaltationFitSummary {

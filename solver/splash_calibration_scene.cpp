@@ -55,6 +55,8 @@ nlohmann::json run_splash_calibration_scene(const JobConfig& c, RunContext& cont
                       : "") +
                  (c.name.empty() ? "" : " (" + c.name + ")");
   table.gravity = c.gravity;
+  table.liftoff_height = c.calibration.liftoff_height;
+  const SplashCriterion criterion{c.calibration.liftoff_height};
   nlohmann::json points = nlohmann::json::array();
   std::int64_t steps = 0, particles = 0;
   double time_step = 0.0, stepping_seconds = 0.0, simulated = 0.0;
@@ -103,7 +105,7 @@ nlohmann::json run_splash_calibration_scene(const JobConfig& c, RunContext& cont
         context.on_progress({(static_cast<double>(k) + p.fraction) / point_count,
                              simulated + p.simulated_time, steps + p.step});
     };
-    const nlohmann::json s = run_splash_scene(point, inner);
+    const nlohmann::json s = run_splash_scene(point, inner, criterion);
 
     const double eta = number_or_infinity(s.at("fragmentation_number"));
     eta_per_speed = eta / speed;
@@ -190,7 +192,7 @@ nlohmann::json run_splash_calibration_scene(const JobConfig& c, RunContext& cont
   s["realizations_per_point"] = c.realizations;
   s["impacts"] = table.impacts.size();
   s["simulated_time"] = simulated;
-  s["splash_criterion"] = "bottom of the grain reaches h + <d>";
+  s["splash_criterion"] = splash_criterion_text(criterion);
   return s;
 }
 

@@ -173,6 +173,7 @@ nlohmann::json splash_calibration_to_json(const SplashCalibration& calibration) 
           {"version", 1},
           {"source", calibration.source},
           {"gravity", calibration.gravity},
+          {"liftoff_height", calibration.liftoff_height},
           {"impacts", std::move(impacts)}};
 }
 
@@ -181,7 +182,7 @@ SplashCalibration splash_calibration_from_json(const nlohmann::json& document,
   FieldErrors errors;
   JsonReader read(errors);
   SplashCalibration calibration;
-  if (!read.object(document, path, {"format", "version", "source", "gravity", "impacts"})) {
+  if (!read.object(document, path, {"format", "version", "source", "gravity", "liftoff_height", "impacts"})) {
     errors.throw_if_any();
   }
   if (const auto format = document.find("format"); format != document.end()) {
@@ -204,6 +205,11 @@ SplashCalibration splash_calibration_from_json(const nlohmann::json& document,
   calibration.gravity = 9.81;
   if (document.contains("gravity")) {
     calibration.gravity = read.number(document, "gravity", path, kPositive, "must be > 0");
+  }
+  if (document.contains("liftoff_height")) {
+    calibration.liftoff_height =
+        read.number(document, "liftoff_height", path,
+                    [](double v) { return v > 0.0 && v <= 10.0; }, "must be > 0 and <= 10");
   }
   const auto impacts = document.find("impacts");
   if (impacts == document.end()) {
@@ -273,6 +279,7 @@ SplashCalibration splash_calibration_from_json(const nlohmann::json& document,
 SplashFunction SplashFunction::from_calibration(const SplashCalibration& calibration) {
   SplashFunction function;
   function.gravity_ = calibration.gravity;
+  function.liftoff_height_ = calibration.liftoff_height;
   // Exact equality of the imposed (V_i, θ_i, d_i) groups the rows of one DEM parameter point.
   std::map<std::tuple<double, double, double>, std::size_t> point_index;
   double diameter_sum = 0.0;

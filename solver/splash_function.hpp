@@ -78,12 +78,16 @@ struct SplashImpactRecord {
 struct SplashCalibration {
   std::string source;     // provenance, e.g. the calibration job's id; may be empty
   double gravity = 9.81;  // m/s² of the DEM runs
+  // How high (in <d>, above h) a grain had to rise to be recorded as a rebound or an
+  // ejectum (the calibration's splash criterion; 1 = the paper's h + <d>).
+  double liftoff_height = 1.0;
   std::vector<SplashImpactRecord> impacts;
   bool operator==(const SplashCalibration&) const = default;
 };
 
 // JSON form, the document a calibration job writes and a saltation job embeds:
 //   {"format": "saltus.splash_calibration", "version": 1, "source": "...", "gravity": 9.81,
+//    "liftoff_height": 1 (optional, default 1),
 //    "impacts": [{"impact_speed": 3.1, "impact_angle_deg": 30, "impactor_diameter": 2e-4,
 //                 "mean_diameter": 2e-4, "fragmentation_number": null,
 //                 "rebounded": true, "rebound_speed": 1.6, "rebound_angle_deg": 25,
@@ -161,6 +165,8 @@ class SplashFunction {
   bool calibrated() const { return !points_.empty(); }
   double mean_diameter() const { return mean_diameter_; }
   double gravity() const { return gravity_; }
+  // The calibration's liftoff_height (in <d>); 1 for Kok & Renno.
+  double liftoff_height() const { return liftoff_height_; }
 
   // A calibration point: the DEM impacts at one (V_i, θ_i, d_i).
   struct Point {
@@ -208,6 +214,7 @@ class SplashFunction {
 
   double mean_diameter_ = 0.0;
   double gravity_ = 9.81;
+  double liftoff_height_ = 1.0;  // in <d>
   std::vector<Point> points_;  // empty: Kok & Renno 2009
   std::vector<Line> lines_;
   double kok_renno_mean_rebound_ratio_ = 0.0;  // E[α_R], by quadrature at construction

@@ -48,7 +48,9 @@ class SplashFunctionRun {
                     : SplashFunction::kok_renno_2009(c.material.diameter_mean, c.gravity)),
         area_(c.bed.length * c.bed.width),
         surface_(c.bed.height),
-        min_liftoff_speed_(std::sqrt(2.0 * c.gravity * c.material.diameter_mean)),
+        min_liftoff_speed_(
+            std::sqrt(2.0 * c.gravity * splash_.liftoff_height() * c.material.diameter_mean)),
+        saltation_speed_(std::sqrt(2.0 * c.gravity * c.material.diameter_mean)),
         rng_(c.seed ^ 0x5f1a54ull),
         air_(c, c.bed.length, c.bed.width, c.seed, air_options(c, context)) {
     if (c.splash_function.airborne_collisions)
@@ -74,6 +76,7 @@ class SplashFunctionRun {
                             -c_.impactor.speed * std::sin(theta)};
     initial_mass_ = p_.mass[trigger];
     airborne_.assign(1, 1);
+    risen_.assign(1, 1);  // its bottom starts at h + d_i
     air_.initialize(0.0, p_, airborne_);
     air_.add_forces(p_, airborne_, 0.0);  // forces only: no draw, no budget
 
@@ -89,6 +92,7 @@ class SplashFunctionRun {
     }
 
     SaltationSeries series;
+    series.area = area_;
     std::vector<double> wall_at_output;
     std::vector<double> profile;
     const auto loop_start = std::chrono::steady_clock::now();
@@ -109,11 +113,16 @@ class SplashFunctionRun {
       compact();
       impacts_.close_row(time);
       double momentum = 0.0, mass = 0.0, kinetic = 0.0;
+      AirborneProfile heights;
+      const double d = c_.material.diameter_mean;
       for (std::size_t i = 0; i < p_.size(); ++i) {
         momentum += p_.mass[i] * p_.velocity[i].x;
         mass += p_.mass[i];
         kinetic += 0.5 * p_.mass[i] * norm2(p_.velocity[i]);
+        heights.add((p_.position[i].z - p_.radius[i] - surface_) / d, p_.mass[i],
+                    p_.velocity[i].x);
       }
+      series.profile.push_back(heights);
       series.time.push_back(time);
       series.flux.push_back(momentum / area_);  // Q = Σ m V_x / (L_x L_y): all grains airborne
       series.flux_air.push_back(momentum / area_);
@@ -181,10 +190,12 @@ class SplashFunctionRun {
   void step(double dt, double time) {
     const Vec3 gravity{0.0, 0.0, -c_.gravity};
     const std::size_t n = p_.size();
+    const double saltating = surface_ + c_.material.diameter_mean;
     for (std::size_t i = 0; i < n; ++i) {
       if (!airborne_[i]) continue;
       p_.velocity[i] += (0.5 * dt) * (p_.inv_mass[i] * p_.force[i] + gravity);
       p_.position[i] += dt * p_.velocity[i];
+      if (p_.position[i].z - p_.radius[i] >= saltating) risen_[i] = 1;
     }
     if (collider_) collide(dt);
     // Impacts in grain order, one random stream: deterministic. New grains go to the end
@@ -238,27 +249,41 @@ class SplashFunctionRun {
     splash_.draw(hit, rng_, outcome_);
 
     ++budget_.impacts;
+    // The statistics count as the DEM bed's tracker does (impact_statistics.hpp): an impact
+    // only of a grain whose flight rose to h + <d>; a rebound or ejectum only if it can
+    // rise that high. A calibration with liftoff_height < 1 also launches lower hops.
+    const bool saltating = risen_[i] != 0;
     remove(i);
     // Elevation above the horizontal of an outgoing angle α in (0°, 180°).
     const auto elevation = [](double alpha) { return alpha <= 90.0 ? alpha : 180.0 - alpha; };
-    if (outcome_.rebounded && launch(at, radius, outcome_.rebound_speed,
-                                     outcome_.rebound_angle_deg, direction)) {
+    const auto rises = [this](double speed, double angle_deg) {
+      return speed * std::sin(angle_deg * kDegree) >= saltation_speed_;
+    };
+    const bool rebounded = outcome_.rebounded && launch(at, radius, outcome_.rebound_speed,
+                                                        outcome_.rebound_angle_deg, direction);
+    const bool rebound_rises =
+        rebounded && rises(outcome_.rebound_speed, outcome_.rebound_angle_deg);
+    if (rebounded) {
       ++budget_.rebounds;
+    } else {
+      ++budget_.deposited;
+      budget_.deposited_mass += p_.mass[i];
+    }
+    if (saltating && rebound_rises)
       impacts_.impact({.speed = hit.speed,
                        .angle_deg = hit.angle_deg,
                        .rebounded = true,
                        .rebound_speed = outcome_.rebound_speed,
                        .rebound_angle_deg = elevation(outcome_.rebound_angle_deg)});
-    } else {
-      ++budget_.deposited;
-      budget_.deposited_mass += p_.mass[i];
+    else if (saltating)
       impacts_.impact({.speed = hit.speed, .angle_deg = hit.angle_deg});
-    }
+    else if (rebound_rises)  // a low hop that now rises to h + <d>: as the DEM tracker counts it
+      impacts_.ejection(outcome_.rebound_speed, elevation(outcome_.rebound_angle_deg));
     for (const SplashEjectum& e : outcome_.ejecta) {
       if (launch(at, 0.5 * e.diameter, e.speed, e.angle_deg, direction)) {
         ++budget_.ejected;
         budget_.ejected_mass += p_.mass.back();
-        impacts_.ejection(e.speed, elevation(e.angle_deg));
+        if (rises(e.speed, e.angle_deg)) impacts_.ejection(e.speed, elevation(e.angle_deg));
       } else {
         ++budget_.not_lifted;
       }
@@ -266,7 +291,8 @@ class SplashFunctionRun {
   }
 
   // A grain leaving the surface at `at` with speed V and angle α in the x–z plane; false
-  // (and nothing added) if it cannot lift its bottom by <d>.
+  // (and nothing added) if it cannot lift its bottom by the calibration's liftoff_height
+  // (<d> by default): the table holds only grains that rose that high.
   bool launch(const Vec3& at, double radius, double speed, double angle_deg, double direction) {
     const double vz = speed * std::sin(angle_deg * kDegree);
     if (!(vz >= min_liftoff_speed_)) return false;
@@ -279,6 +305,7 @@ class SplashFunctionRun {
     const std::size_t k = p_.add({at.x, y, at.z + radius}, radius, c_.material.density);
     p_.velocity[k] = {direction * speed * std::cos(angle_deg * kDegree), 0.0, vz};
     airborne_.push_back(1);
+    risen_.push_back(0);
     ++live_;
     return true;
   }
@@ -316,6 +343,7 @@ class SplashFunctionRun {
         p_.flags[next] = p_.flags[i];
         p_.image_x[next] = p_.image_x[i];
         p_.image_y[next] = p_.image_y[i];
+        risen_[next] = risen_[i];
         if (i < uz.size()) uz[next] = uz[i];
         if (i < was.size()) was[next] = was[i];
       }
@@ -328,6 +356,7 @@ class SplashFunctionRun {
     uz.resize(next, 0.0);
     was.resize(next, 0);
     airborne_.assign(next, 1);
+    risen_.resize(next);
     air_.load(state);
   }
 
@@ -402,12 +431,14 @@ class SplashFunctionRun {
   SplashFunction splash_;
   double area_;
   double surface_;            // h (m)
-  double min_liftoff_speed_;  // sqrt(2 g <d>) (m/s)
+  double min_liftoff_speed_;  // sqrt(2 g liftoff_height <d>) (m/s)
+  double saltation_speed_;    // sqrt(2 g <d>): the v_z that lifts a bottom to h + <d> (m/s)
   std::mt19937_64 rng_;
   AirModel air_;
   std::optional<AirborneCollider> collider_;  // splash_function.airborne_collisions
   Particles p_;
   std::vector<std::uint8_t> airborne_;  // 1 = in the air, 0 = removed slot until compact()
+  std::vector<std::uint8_t> risen_;     // 1 = its bottom reached h + <d> in this flight
   std::size_t live_ = 1;
   SplashOutcome outcome_;
   GrainBudget budget_;

@@ -5,10 +5,12 @@
 #include <cmath>
 #include <numbers>
 #include <random>
+#include <sstream>
 
 #include "solver/bed_scene.hpp"
 #include "solver/bed_surface.hpp"
 #include "solver/checkpoint.hpp"
+#include "solver/errors.hpp"
 #include "solver/scene_setup.hpp"
 #include "solver/statistics.hpp"
 #include "solver/thresholds.hpp"
@@ -28,7 +30,11 @@ struct GrainTrack {
 
 class SplashRun {
  public:
-  SplashRun(const JobConfig& c, RunContext& context) : c_(c), context_(context) {}
+  SplashRun(const JobConfig& c, RunContext& context, const SplashCriterion& criterion)
+      : c_(c), context_(context), criterion_(criterion) {
+    if (!(criterion.height > 0.0) || !std::isfinite(criterion.height))
+      throw ConfigError(std::vector<FieldError>{{"/calibration/liftoff_height", "must be a finite number > 0"}});
+  }
 
   nlohmann::json run() {
     const auto start = std::chrono::steady_clock::now();
@@ -57,7 +63,7 @@ class SplashRun {
     for (std::size_t i = 0; i < settled.particles().size(); ++i)
       if (i != impactor_)
         top_ = std::max(top_, settled.particles().position[i].z + settled.particles().radius[i]);
-    threshold_ = surface_ + c_.material.diameter_mean;
+    threshold_ = surface_ + criterion_.height * c_.material.diameter_mean;
 
     if (context_.sink)
       context_.sink->begin(
@@ -380,13 +386,14 @@ class SplashRun {
     s["multirate"] = {{"enabled", c_.numerics.multirate},
                       {"flights", flights_},
                       {"flight_steps_saved", flight_steps_saved_}};
-    s["splash_criterion"] = "bottom of the grain reaches h + <d>";
+    s["splash_criterion"] = splash_criterion_text(criterion_);
     add_bed_cache_summary(s, bed_);
     return s;
   }
 
   const JobConfig& c_;
   RunContext& context_;
+  SplashCriterion criterion_;
   SettledBed bed_;
   std::size_t impactor_ = 0;
   std::int64_t grains_ = 0;
@@ -402,8 +409,20 @@ class SplashRun {
 }  // namespace
 
 nlohmann::json run_splash_scene(const JobConfig& config, RunContext& context) {
-  SplashRun run(config, context);
+  return run_splash_scene(config, context, SplashCriterion{});
+}
+
+nlohmann::json run_splash_scene(const JobConfig& config, RunContext& context,
+                                const SplashCriterion& criterion) {
+  SplashRun run(config, context, criterion);
   return run.run();
+}
+
+std::string splash_criterion_text(const SplashCriterion& criterion) {
+  if (criterion.height == 1.0) return "bottom of the grain reaches h + <d>";
+  std::ostringstream text;
+  text << "bottom of the grain reaches h + " << criterion.height << " <d>";
+  return text.str();
 }
 
 }  // namespace saltus::solver

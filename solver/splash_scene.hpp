@@ -5,7 +5,8 @@
 // point and the random state: each starts from a copy of the settled state, so bed
 // preparation is paid once per job, not once per impact.
 //
-// A splashed grain is a bed grain whose bottom (z - R) reaches h + <d>, h the bed surface
+// A splashed grain is a bed grain whose bottom (z - R) reaches h + <d> (by default; see
+// SplashCriterion), h the bed surface
 // (Crassous et al. 2007). Its lift-off velocity is the one it had when it lost its last
 // contact before reaching that height. The impactor rebounds if, after losing its last
 // contact, its bottom reaches h + <d>; V_r is its speed at that loss of contact. An
@@ -15,6 +16,7 @@
 // same counts as running the full 50 ms, four times sooner.)
 #pragma once
 
+#include <string>
 #include <vector>
 
 #include <nlohmann/json.hpp>
@@ -35,6 +37,17 @@ struct SplashImpactResult {
   std::int64_t steps = 0;
 };
 
+// How high a grain must rise to count as splashed or rebounded, in <d> above h: 1 is the
+// paper's criterion and the splash job's (contract.md); a splash_calibration job records its
+// table at calibration.liftoff_height, so that its low hops are in the table too.
+struct SplashCriterion {
+  double height = 1.0;  // in <d>, > 0
+};
+
 nlohmann::json run_splash_scene(const JobConfig& config, RunContext& context);
+nlohmann::json run_splash_scene(const JobConfig& config, RunContext& context,
+                                const SplashCriterion& criterion);
+// The summary's splash_criterion, e.g. "bottom of the grain reaches h + <d>".
+std::string splash_criterion_text(const SplashCriterion& criterion);
 
 }  // namespace saltus::solver

@@ -134,6 +134,10 @@ TEST(RunCommand, SmallSaltationRecordsTheContractObservablesAndBalancesMomentum)
     EXPECT_TRUE(std::isfinite(s["threshold_ratio"][key].get<double>()));
   }
   EXPECT_EQ(s["bed_model"], "dem");
+  // Where the airborne grains fly: nine bands of bottom height above h.
+  ASSERT_TRUE(s["airborne_profile"]["mass_per_area"].is_array());
+  EXPECT_EQ(s["airborne_profile"]["mass_per_area"].size(), 9u);
+  EXPECT_EQ(s["airborne_profile"]["bottom_height_edges_d"][3], 1.0);
   // Shao & Lu with F_phi = 1e-6 N for 200 um ice (physics.md §7.6): 0.71 m/s.
   EXPECT_NEAR(s["fluid_threshold"]["shao_lu"].get<double>(), 0.71, 0.01);
   // The x-momentum the air lost equals what the grains gained from drag.

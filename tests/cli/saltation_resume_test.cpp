@@ -95,7 +95,7 @@ TEST(SaltationResume, KilledWithSigkillResumesToTheSameSummary) {
     EXPECT_LT(checkpoint_step, state->header.at("total_steps").get<std::int64_t>());
     // The whole state travels: grains, contact history, bonds, air and the Q(X) series.
     for (const char* name : {"dem/position", "dem/pair_shear_force", "air/vertical_velocity",
-                             "series/flux", "series/cloud_velocity"})
+                             "series/flux", "series/cloud_velocity", "series/profile"})
       EXPECT_EQ(state->reals.count(name), 1u) << name;
     EXPECT_EQ(state->integers.count("dem/pair_flags"), 1u);
   }

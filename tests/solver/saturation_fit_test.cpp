@@ -7,6 +7,7 @@
 
 #include <gtest/gtest.h>
 
+#include "solver/saltation_summary.hpp"
 #include "solver/statistics.hpp"
 
 namespace saltus::solver {
@@ -223,6 +224,23 @@ TEST(SaturationFit, TooShortRunIsNotSaturated) {
 TEST(SaturationFit, ScaledSaturationLength) {
   // s = 910/1.2 = 758.3; L_s = 758.3 × 200 µm × 2 = 0.3033 m is 2 s<d>.
   EXPECT_NEAR(scaled_saturation_length(2.0 * 910.0 / 1.2 * 200e-6, 910.0, 1.2, 200e-6), 2.0, 1e-12);
+}
+
+TEST(AirborneProfile, GrainsGoToTheBandOfTheirBottomHeight) {
+  AirborneProfile p;
+  p.add(-0.3, 1.0, 0.1);  // below h (a grain sinking into the surface): the lowest band
+  p.add(0.0, 2.0, 0.2);
+  p.add(0.25, 3.0, 0.3);  // a band holds its lower edge
+  p.add(0.999, 4.0, 0.4);
+  p.add(1.0, 5.0, 0.5);
+  p.add(1e6, 6.0, 0.6);  // the open top band
+  EXPECT_EQ(p.mass[0], 3.0);
+  EXPECT_EQ(p.mass[1], 3.0);
+  EXPECT_EQ(p.mass[2], 4.0);
+  EXPECT_EQ(p.mass[3], 5.0);
+  EXPECT_EQ(p.mass[AirborneProfile::kBands - 1], 6.0);
+  EXPECT_DOUBLE_EQ(p.momentum[0], 1.0 * 0.1 + 2.0 * 0.2);
+  EXPECT_DOUBLE_EQ(p.momentum[3], 2.5);
 }
 
 }  // namespace

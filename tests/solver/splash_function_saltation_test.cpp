@@ -2,6 +2,8 @@
 // mass bookkeeping, the air-grain momentum budget, a saturated state at the paper's
 // u* = 0.25 m/s in literature ranges (physics.md §8), determinism, and config validation.
 #include <cmath>
+#include <limits>
+#include <memory>
 #include <string>
 #include <vector>
 
@@ -10,6 +12,7 @@
 
 #include "solver/errors.hpp"
 #include "solver/job_config.hpp"
+#include "solver/saltation_summary.hpp"
 #include "solver/scene_runner.hpp"
 #include "solver/splash_function.hpp"
 #include "solver/splash_function_saltation.hpp"
@@ -93,6 +96,43 @@ TEST(SplashFunctionSaltation, GrainsOnlyAppearAsEjectaAndLeaveAsDeposits) {
   }
   EXPECT_EQ(s.at("bed_model"), "splash_function");
   EXPECT_EQ(s.at("splash_function").at("source"), "kok_renno_2009");
+}
+
+// The airborne profile is the airborne mass and flux split by height: over the same saturated
+// window its bands add up to the mean of the airborne_mass and mass_flux rows.
+TEST(SplashFunctionSaltation, AirborneProfileBandsAddUpToTheCloud) {
+  RowSink* sink = nullptr;
+  const nlohmann::json& s = short_run(&sink);
+  const auto& profile = s.at("airborne_profile");
+  const double from = s.at("impact_statistics").at("window").at("from").get<double>();
+  double mass = 0.0, flux = 0.0;
+  int rows = 0;
+  for (const ObservableRow& row : sink->rows) {
+    if (row.time < from) continue;
+    mass += row.values.at("airborne_mass");
+    flux += row.values.at("mass_flux");
+    ++rows;
+  }
+  ASSERT_GT(rows, 10);
+  double band_mass = 0.0, band_flux = 0.0;
+  const auto& masses = profile.at("mass_per_area");
+  ASSERT_EQ(masses.size(), AirborneProfile::kBands);
+  ASSERT_EQ(profile.at("bottom_height_edges_d").size(), AirborneProfile::kBands + 1);
+  EXPECT_TRUE(profile.at("bottom_height_edges_d").back().is_null());  // open top band
+  for (std::size_t b = 0; b < masses.size(); ++b) {
+    band_mass += masses[b].get<double>();
+    band_flux += profile.at("mass_flux")[b].get<double>();
+    if (masses[b].get<double>() > 0.0) {
+      EXPECT_NEAR(profile.at("velocity")[b].get<double>() * masses[b].get<double>(),
+                  profile.at("mass_flux")[b].get<double>(), 1e-12);
+    }
+  }
+  EXPECT_NEAR(band_mass, mass / rows, 1e-9 * mass / rows);
+  EXPECT_NEAR(band_flux, flux / rows, 1e-9 * std::abs(flux) / rows);
+  // Saltation: most of the flux is carried above h + <d> (bands from index 3 up).
+  double high = 0.0;
+  for (std::size_t b = 3; b < masses.size(); ++b) high += profile.at("mass_flux")[b].get<double>();
+  EXPECT_GT(high, 0.5 * band_flux);
 }
 
 TEST(SplashFunctionSaltation, AirMomentumLossEqualsGrainGain) {
@@ -192,6 +232,43 @@ std::string first_path(const std::string& text) {
   return "";
 }
 
+// The splash function launches exactly the outgoing grains that can rise as high as its
+// table was recorded: ejecta at v_z = 0.045 m/s (a rise of 0.52 <d>) are launched from a
+// table recorded at h + <d>/4 and kept in the bed from one recorded at h + <d>.
+TEST(SplashFunctionSaltation, LaunchesWhatCanRiseToTheCalibrationsLiftoffHeight) {
+  const auto table = [](double liftoff_height) {
+    SplashCalibration t;
+    t.liftoff_height = liftoff_height;
+    for (const double speed : {0.05, 20.0})  // every impact inside the range: no rescaling
+      for (int k = 0; k < 4; ++k)
+        t.impacts.push_back({.impact_speed = speed,
+                             .impact_angle_deg = 20.0,
+                             .impactor_diameter = 2e-4,
+                             .mean_diameter = 2e-4,
+                             .fragmentation_number = std::numeric_limits<double>::infinity(),
+                             .rebounded = true,
+                             .rebound_speed = 0.9 * speed,
+                             .rebound_angle_deg = 15.0,
+                             .ejecta = {{0.07, 40.0, 2e-4}}});
+    return std::make_shared<const SplashCalibration>(t);
+  };
+  std::int64_t launched[2], kept[2];  // ejecta launched, and kept in the bed
+  for (const int k : {0, 1}) {
+    JobConfig c = splash_function_job(0.1);
+    c.impactor.speed = 0.5;  // short hops: several impacts
+    c.splash_function.calibration = table(k == 0 ? 1.0 : 0.25);
+    validate(c);
+    const nlohmann::json s = run(c);
+    const auto& g = s.at("grain_budget");
+    ASSERT_GT(g.at("impacts").get<std::int64_t>(), 1);
+    launched[k] = g.at("ejected").get<std::int64_t>();
+    kept[k] = g.at("not_lifted").get<std::int64_t>();
+  }
+  EXPECT_EQ(launched[0], 0);
+  EXPECT_GT(kept[0], 0);
+  EXPECT_GT(launched[1], 0);
+}
+
 TEST(SplashFunctionSaltation, ConfigRefusesWhatTheModelCannotRun) {
   EXPECT_EQ(first_path(R"({"scene": "splash", "bed_model": "splash_function"})"), "/bed_model");
   EXPECT_EQ(first_path(R"({"scene": "saltation", "bed_model": "splash_function",
@@ -220,6 +297,11 @@ TEST(SplashFunctionSaltation, ConfigRefusesWhatTheModelCannotRun) {
             "/calibration/speeds/1");
   EXPECT_EQ(first_path(R"({"scene": "splash_calibration", "calibration": {"angles_deg": []}})"),
             "/calibration/angles_deg");
+  EXPECT_EQ(first_path(R"({"scene": "splash_calibration", "calibration": {"liftoff_height": 0}})"),
+            "/calibration/liftoff_height");
+  const JobConfig low = parse(R"({"scene": "splash_calibration", "calibration": {"liftoff_height": 0.25}})");
+  EXPECT_EQ(low.calibration.liftoff_height, 0.25);
+  EXPECT_EQ(job_config_from_json(to_json(low)).calibration.liftoff_height, 0.25);
   EXPECT_EQ(first_path(R"({"scene": "saltation", "bed_model": "splash_function",
                             "splash_function": {"airborne_collisions": "yes"}})"),
             "/splash_function/airborne_collisions");

@@ -216,6 +216,7 @@ TEST(SplashFunction, CalibrationJsonRoundTripIsExact) {
   calibration.impacts[0].fragmentation_number = 1.0 / 3.0;  // not representable in decimal
   calibration.impacts[1].impact_speed = 0.1 + 0.2;
   calibration.impacts[1].rebound_angle_deg = -0.0;
+  calibration.liftoff_height = 0.25;
   const nlohmann::json document = splash_calibration_to_json(calibration);
   EXPECT_TRUE(document["impacts"][2]["fragmentation_number"].is_null());  // +inf: loose bed
   const SplashCalibration back =
@@ -223,6 +224,13 @@ TEST(SplashFunction, CalibrationJsonRoundTripIsExact) {
   EXPECT_EQ(back, calibration);
   EXPECT_TRUE(std::isinf(back.impacts[2].fragmentation_number));
   EXPECT_EQ(back.impacts[0].fragmentation_number, 1.0 / 3.0);
+  EXPECT_EQ(back.liftoff_height, 0.25);
+  EXPECT_EQ(SplashFunction::from_calibration(back).liftoff_height(), 0.25);
+  // A table written before the key existed was recorded at h + <d>.
+  nlohmann::json older = document;
+  older.erase("liftoff_height");
+  EXPECT_EQ(splash_calibration_from_json(older).liftoff_height, 1.0);
+  EXPECT_EQ(SplashFunction::kok_renno_2009(kDiameter).liftoff_height(), 1.0);
   // And the function built from it draws the same sequence.
   const SplashFunction a = SplashFunction::from_calibration(calibration);
   const SplashFunction b = SplashFunction::from_calibration(back);
@@ -240,6 +248,7 @@ TEST(SplashFunction, CalibrationJsonValidationNamesFields) {
   document["impacts"][1]["impact_speed"] = -1.0;
   document["impacts"][0]["colour"] = "red";
   document["impacts"][0].erase("rebounded");
+  document["liftoff_height"] = 0.0;
   try {
     splash_calibration_from_json(document, "/splash_calibration");
     FAIL() << "expected ConfigError";
@@ -251,6 +260,8 @@ TEST(SplashFunction, CalibrationJsonValidationNamesFields) {
     EXPECT_NE(std::find(paths.begin(), paths.end(), "/splash_calibration/impacts/0/colour"),
               paths.end());
     EXPECT_NE(std::find(paths.begin(), paths.end(), "/splash_calibration/impacts/0/rebounded"),
+              paths.end());
+    EXPECT_NE(std::find(paths.begin(), paths.end(), "/splash_calibration/liftoff_height"),
               paths.end());
   }
   EXPECT_THROW(splash_calibration_from_json(nlohmann::json::array()), ConfigError);
