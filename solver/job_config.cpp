@@ -266,6 +266,7 @@ JobConfig job_config_from_json(const json& document) {
       read_number_list(k, "speeds", c.calibration.speeds, 0.0, 1000.0, errors);
       read_number_list(k, "angles_deg", c.calibration.angles_deg, 0.0, 90.0, errors);
       k.number("liftoff_height", c.calibration.liftoff_height, 0.0, 10.0, true);
+      k.integer("beds", c.calibration.beds, 1, 64);
     }
     if (const json* v = r.find("splash_function")) {
       ObjectReader f(*v, "/splash_function", errors);
@@ -413,6 +414,9 @@ void validate(const JobConfig& c) {
     if (c.bed.height < 3 * m.diameter_mean)
       errors.add("/bed/height", "must be at least 3 mean diameters");
   }
+  if (c.scene == Scene::kSplashCalibration && c.calibration.beds > c.realizations)
+    errors.add("/calibration/beds", "must not exceed realizations (the impacts of a point, " +
+                                        std::to_string(c.realizations) + ", spread over the beds)");
   if ((c.scene == Scene::kSplash || c.scene == Scene::kSplashCalibration) &&
       c.impactor.diameter > 0.5 * std::min(c.bed.length, c.bed.width))
     errors.add("/impactor/diameter", "must be smaller than half the bed's length and width");
@@ -462,7 +466,8 @@ json to_json(const JobConfig& c) {
   j["bed_model"] = bed_model_name(c.bed_model);
   j["calibration"] = {{"speeds", c.calibration.speeds},
                       {"angles_deg", c.calibration.angles_deg},
-                      {"liftoff_height", c.calibration.liftoff_height}};
+                      {"liftoff_height", c.calibration.liftoff_height},
+                      {"beds", c.calibration.beds}};
   j["splash_function"] = {{"calibration", c.splash_function.calibration
                                               ? splash_calibration_to_json(*c.splash_function.calibration)
                                               : json(nullptr)},

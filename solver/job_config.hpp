@@ -89,7 +89,13 @@ struct CalibrationConfig {
   // How high (in <d>, above h) an outgoing grain must rise to enter the table as a rebound
   // or an ejectum; the splash function launches exactly the grains that can rise that high.
   double liftoff_height = 1.0;
+  // Independent settled beds the impacts of each point are spread over (realizations split
+  // evenly, the first beds taking the remainder): one small bed's surface moves its splash
+  // statistics by more than their sampling error. Bed 0 is the job's seed, bed b > 0 the
+  // seed + b * kCalibrationBedSeedStride.
+  int beds = 1;
 };
+inline constexpr std::uint64_t kCalibrationBedSeedStride = 1000003;
 
 struct SplashCalibration;  // solver/splash_function.hpp
 

@@ -46,10 +46,14 @@ nlohmann::json run_splash_calibration_scene(const JobConfig& c, RunContext& cont
   const auto& speeds = c.calibration.speeds;
   const auto& angles = c.calibration.angles_deg;
   const std::size_t point_count = speeds.size() * angles.size();
+  // One run per grid point and bed, point by point: (point, bed) = (k / beds, k % beds).
+  const std::size_t beds = static_cast<std::size_t>(c.calibration.beds);
+  const std::size_t run_count = point_count * beds;
 
   SplashCalibration table;
   table.source = "saltus " + saltus_version() + " splash_calibration seed " +
                  std::to_string(c.seed) +
+                 (c.calibration.beds > 1 ? " beds " + std::to_string(c.calibration.beds) : "") +
                  (c.impactor.spin_ratio != 0.0
                       ? " impactor spin_ratio " + std::to_string(c.impactor.spin_ratio)
                       : "") +
@@ -87,14 +91,20 @@ nlohmann::json run_splash_calibration_scene(const JobConfig& c, RunContext& cont
         c, impactor, {c.bed.length, c.bed.width, c.bed.height + 60 * c.material.diameter_mean},
         job_time_step(c)));
   }
-  for (std::size_t k = done; k < point_count; ++k) {
-    const double angle = angles[k / speeds.size()];
-    const double speed = speeds[k % speeds.size()];
+  for (std::size_t k = done; k < run_count; ++k) {
+    const std::size_t grid = k / beds, bed = k % beds;
+    const double angle = angles[grid / speeds.size()];
+    const double speed = speeds[grid % speeds.size()];
     JobConfig point = c;
     point.scene = Scene::kSplash;
     point.impactor.speed = speed;
     point.impactor.angle_deg = angle;
     point.output.snapshots = false;
+    // The bed and the impact points of bed b come from its own seed; bed 0 is the job's, so
+    // one bed gives the table the calibration always gave.
+    point.seed = c.seed + kCalibrationBedSeedStride * bed;
+    const int share = c.realizations / c.calibration.beds;
+    point.realizations = share + (static_cast<int>(bed) < c.realizations % c.calibration.beds);
     SplashRowCapture capture;
     RunContext inner;
     inner.sink = &capture;
@@ -102,7 +112,7 @@ nlohmann::json run_splash_calibration_scene(const JobConfig& c, RunContext& cont
     inner.bed_cache = context.bed_cache;  // every point runs on the same bed
     inner.on_progress = [&](const Progress& p) {
       if (context.on_progress)
-        context.on_progress({(static_cast<double>(k) + p.fraction) / point_count,
+        context.on_progress({(static_cast<double>(k) + p.fraction) / run_count,
                              simulated + p.simulated_time, steps + p.step});
     };
     const nlohmann::json s = run_splash_scene(point, inner, criterion);
@@ -136,6 +146,7 @@ nlohmann::json run_splash_calibration_scene(const JobConfig& c, RunContext& cont
       row.time = simulated + s.at("simulated_time").get<double>();
       row.values = {{"impact_speed", speed},
                     {"impact_angle_deg", angle},
+                    {"bed", static_cast<double>(bed)},
                     {"splashed_count", s.at("splashed_count").at("mean").get<double>()},
                     {"rebound_probability", s.at("rebound_probability").get<double>()}};
       context.sink->observables(row);
@@ -143,6 +154,8 @@ nlohmann::json run_splash_calibration_scene(const JobConfig& c, RunContext& cont
     }
     points.push_back({{"impact_speed", speed},
                       {"impact_angle_deg", angle},
+                      {"bed_index", bed},
+                      {"bed_seed", point.seed},
                       {"realizations", capture.rebounds().size()},
                       {"splashed_count", s.at("splashed_count")},
                       {"splashed_per_froude", s.at("splashed_per_froude")},
@@ -163,7 +176,7 @@ nlohmann::json run_splash_calibration_scene(const JobConfig& c, RunContext& cont
     steps += point_steps;
     simulated += s.at("simulated_time").get<double>();
 
-    if (context.checkpoints && k + 1 < point_count) {
+    if (context.checkpoints && k + 1 < run_count) {
       SolverState state;
       state.header = {{"scene", "splash_calibration"},
                       {"points_done", k + 1},
@@ -180,7 +193,7 @@ nlohmann::json run_splash_calibration_scene(const JobConfig& c, RunContext& cont
                       {"config", to_json(c)}};
       context.checkpoints->save(state);
     }
-    if (context.stop_requested && context.stop_requested->load() && k + 1 < point_count)
+    if (context.stop_requested && context.stop_requested->load() && k + 1 < run_count)
       throw RunStopped();
   }
 
@@ -190,6 +203,7 @@ nlohmann::json run_splash_calibration_scene(const JobConfig& c, RunContext& cont
   s["calibration"] = splash_calibration_to_json(table);
   s["points"] = points;
   s["realizations_per_point"] = c.realizations;
+  s["beds"] = c.calibration.beds;
   s["impacts"] = table.impacts.size();
   s["simulated_time"] = simulated;
   s["splash_criterion"] = splash_criterion_text(criterion);

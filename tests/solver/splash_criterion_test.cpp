@@ -8,6 +8,7 @@
 #include <gtest/gtest.h>
 #include <nlohmann/json.hpp>
 
+#include "solver/errors.hpp"
 #include "solver/job_config.hpp"
 #include "solver/scene_runner.hpp"
 #include "solver/splash_function.hpp"
@@ -19,9 +20,11 @@ struct Recorded {
   std::int64_t impacts = 0, rebounds = 0, ejecta = 0;
   double liftoff_height = 0.0;
   std::string criterion;
+  SplashCalibration table;
+  nlohmann::json points;
 };
 
-Recorded calibrate(double liftoff_height) {
+Recorded calibrate(double liftoff_height, int realizations = 6, int beds = 1) {
   JobConfig c = default_job_config(Scene::kSplashCalibration);
   c.bed.length = 12 * c.material.diameter_mean;  // a small bed: a few seconds a job
   c.bed.width = 10 * c.material.diameter_mean;
@@ -29,7 +32,8 @@ Recorded calibrate(double liftoff_height) {
   c.calibration.speeds = {1.0};
   c.calibration.angles_deg = {20.0};
   c.calibration.liftoff_height = liftoff_height;
-  c.realizations = 6;
+  c.calibration.beds = beds;
+  c.realizations = realizations;
   c.numerics.threads = 2;
   validate(c);
   RunContext context;
@@ -38,6 +42,8 @@ Recorded calibrate(double liftoff_height) {
   Recorded r;
   r.liftoff_height = table.liftoff_height;
   r.criterion = s.at("splash_criterion").get<std::string>();
+  r.table = table;
+  r.points = s.at("points");
   for (const SplashImpactRecord& row : table.impacts) {
     ++r.impacts;
     r.rebounds += row.rebounded;
@@ -57,6 +63,25 @@ TEST(SplashCriterion, ALowerLiftoffHeightRecordsTheLowHopsToo) {
   EXPECT_GE(low.rebounds, paper.rebounds);
   EXPECT_GT(paper.ejecta, 0);
   EXPECT_GT(low.ejecta, paper.ejecta) << "no low hop recorded";
+}
+
+// calibration.beds spreads each point's impacts over independent beds: bed 0 is the job's
+// own (its rows are those of a one-bed job with its share of the impacts), the others come
+// from their own seeds and differ.
+TEST(SplashCriterion, ImpactsSpreadOverIndependentBeds) {
+  const Recorded two = calibrate(1.0, 5, 2), one = calibrate(1.0, 3, 1);
+  ASSERT_EQ(two.table.impacts.size(), 5u);  // 3 on bed 0, 2 on bed 1
+  ASSERT_EQ(one.table.impacts.size(), 3u);
+  for (std::size_t k = 0; k < 3; ++k) EXPECT_EQ(two.table.impacts[k], one.table.impacts[k]) << k;
+  ASSERT_EQ(two.points.size(), 2u);
+  const JobConfig defaults = default_job_config(Scene::kSplashCalibration);
+  EXPECT_EQ(two.points[0].at("bed_seed"), defaults.seed);
+  EXPECT_EQ(two.points[1].at("bed_seed"), defaults.seed + kCalibrationBedSeedStride);
+  EXPECT_EQ(two.points[0].at("realizations"), 3);
+  EXPECT_EQ(two.points[1].at("realizations"), 2);
+  EXPECT_NE(two.points[0].at("bed").at("porosity"), two.points[1].at("bed").at("porosity"))
+      << "the second bed is the first one again";
+  EXPECT_THROW(calibrate(1.0, 2, 3), ConfigError);  // more beds than impacts a point
 }
 
 }  // namespace
