@@ -12,8 +12,10 @@
 //    contact (the splash scene's rule), fell asleep, or did not rise within kPendingTimeout;
 //  * ejections: any other grain that leaves contact and lifts its bottom to h + <d>; speed
 //    and angle at the end of its last contact.
-// With the splash-function bed these are the drawn outcomes: an impact is every strike of
-// the surface plane, a rebound or ejectum one the model launches (able to rise by <d>).
+// With the splash-function bed these are the drawn outcomes, counted by the same rules: an
+// impact is a strike of the surface plane by a grain whose flight rose to h + <d>, a rebound
+// or ejectum one the model launches fast enough to rise to h + <d> (a calibration with
+// liftoff_height < 1 also launches lower hops, which are not counted).
 //
 // Tallies are kept per output row (ImpactStatistics::close_row) so that the summary can
 // count the saturated window only, binned by impact speed.

@@ -1,5 +1,6 @@
 #include "solver/job_config.hpp"
 
+#include <algorithm>
 #include <cmath>
 #include <set>
 
@@ -261,6 +262,12 @@ JobConfig job_config_from_json(const json& document) {
              {std::pair{"dem", BedModel::kDem},
               std::pair{"splash_function", BedModel::kSplashFunction}});
 
+    // Without an explicit calibration.beds a calibration of fewer impacts a point than the
+    // default beds uses one bed per impact.
+    const json* beds_given = nullptr;
+    if (const json* v = r.find("calibration"); v && v->is_object() && v->contains("beds"))
+      beds_given = &v->at("beds");
+    if (!beds_given) c.calibration.beds = std::min(c.calibration.beds, std::max(1, c.realizations));
     if (const json* v = r.find("calibration")) {
       ObjectReader k(*v, "/calibration", errors);
       read_number_list(k, "speeds", c.calibration.speeds, 0.0, 1000.0, errors);

@@ -88,12 +88,15 @@ struct CalibrationConfig {
   std::vector<double> angles_deg = {12.0, 30.0, 60.0};  // θ_i below the horizontal (deg)
   // How high (in <d>, above h) an outgoing grain must rise to enter the table as a rebound
   // or an ejectum; the splash function launches exactly the grains that can rise that high.
-  double liftoff_height = 1.0;
+  // 0.35 keeps the DEM bed's low hops (README, "The low hops"): Q_s, L_s and u_tau,it of
+  // the splash-function bed came within 10 % of the DEM bed's; 1 (the paper's splash
+  // criterion) put Q_s 35 % and L_s 83 % above.
+  double liftoff_height = 0.35;
   // Independent settled beds the impacts of each point are spread over (realizations split
   // evenly, the first beds taking the remainder): one small bed's surface moves its splash
   // statistics by more than their sampling error. Bed 0 is the job's seed, bed b > 0 the
   // seed + b * kCalibrationBedSeedStride.
-  int beds = 1;
+  int beds = 4;
 };
 inline constexpr std::uint64_t kCalibrationBedSeedStride = 1000003;
 

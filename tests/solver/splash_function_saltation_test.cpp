@@ -302,6 +302,14 @@ TEST(SplashFunctionSaltation, ConfigRefusesWhatTheModelCannotRun) {
   const JobConfig low = parse(R"({"scene": "splash_calibration", "calibration": {"liftoff_height": 0.25}})");
   EXPECT_EQ(low.calibration.liftoff_height, 0.25);
   EXPECT_EQ(job_config_from_json(to_json(low)).calibration.liftoff_height, 0.25);
+  // Impacts of a point spread over beds: at most one bed per impact.
+  EXPECT_EQ(parse(R"({"scene": "splash_calibration"})").calibration.beds, 4);
+  EXPECT_EQ(parse(R"({"scene": "splash_calibration", "realizations": 2})").calibration.beds, 2);
+  EXPECT_EQ(first_path(R"({"scene": "splash_calibration", "realizations": 2,
+                            "calibration": {"beds": 3}})"),
+            "/calibration/beds");
+  EXPECT_EQ(first_path(R"({"scene": "splash_calibration", "calibration": {"beds": 0}})"),
+            "/calibration/beds");
   EXPECT_EQ(first_path(R"({"scene": "saltation", "bed_model": "splash_function",
                             "splash_function": {"airborne_collisions": "yes"}})"),
             "/splash_function/airborne_collisions");
