@@ -264,12 +264,11 @@ JobConfig job_config_from_json(const json& document) {
 
     // Without an explicit calibration.beds a calibration of fewer impacts a point than the
     // default beds uses one bed per impact.
-    const json* beds_given = nullptr;
-    if (const json* v = r.find("calibration"); v && v->is_object() && v->contains("beds"))
-      beds_given = &v->at("beds");
-    if (!beds_given) c.calibration.beds = std::min(c.calibration.beds, std::max(1, c.realizations));
-    if (const json* v = r.find("calibration")) {
-      ObjectReader k(*v, "/calibration", errors);
+    const json* calibration = r.find("calibration");
+    if (!(calibration && calibration->is_object() && calibration->contains("beds")))
+      c.calibration.beds = std::min(c.calibration.beds, std::max(1, c.realizations));
+    if (calibration) {
+      ObjectReader k(*calibration, "/calibration", errors);
       read_number_list(k, "speeds", c.calibration.speeds, 0.0, 1000.0, errors);
       read_number_list(k, "angles_deg", c.calibration.angles_deg, 0.0, 90.0, errors);
       k.number("liftoff_height", c.calibration.liftoff_height, 0.0, 10.0, true);
