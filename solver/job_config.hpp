@@ -88,9 +88,10 @@ struct CalibrationConfig {
   std::vector<double> angles_deg = {12.0, 30.0, 60.0};  // θ_i below the horizontal (deg)
   // How high (in <d>, above h) an outgoing grain must rise to enter the table as a rebound
   // or an ejectum; the splash function launches exactly the grains that can rise that high.
-  // 0.35 keeps the DEM bed's low hops (README, "The low hops"): Q_s, L_s and u_tau,it of
-  // the splash-function bed came within 10 % of the DEM bed's; 1 (the paper's splash
-  // criterion) put Q_s 35 % and L_s 83 % above.
+  // 0.35 keeps the DEM bed's low hops (README, "The low hops"): over six tables the
+  // splash-function bed's Q_s, L_s and u_tau,it differ from the DEM bed's by +5.5, +1 and
+  // +4.9 % on average (±12 and ±25 % from table to table on Q_s and L_s); 1 (the paper's
+  // splash criterion) put Q_s 35 % and L_s 83 % above.
   double liftoff_height = 0.35;
   // Independent settled beds the impacts of each point are spread over (realizations split
   // evenly, the first beds taking the remainder): one small bed's surface moves its splash
