@@ -60,12 +60,9 @@ SaltationFitSummary saltation_fit_summary(const SaltationSeries& series, const J
               {"saturation_length_error", finite_or_null(fit.saturation_length_error)}};
   s["cloud_velocity"] = vp;
   // The samples of impact_window_start's window: from its first time on.
-  const std::size_t first =
-      it.valid ? it.window_begin
-               : static_cast<std::size_t>(
-                     std::lower_bound(series.time.begin(), series.time.end(),
-                                      series.time.empty() ? 0.0 : 0.5 * series.time.back()) -
-                     series.time.begin());
+  const std::size_t first = static_cast<std::size_t>(
+      std::lower_bound(series.time.begin(), series.time.end(), impact_window_start(series, out)) -
+      series.time.begin());
   if (series.profile.size() == series.time.size() && series.area > 0.0 &&
       series.profile.size() > first) {
     std::array<double, AirborneProfile::kBands> mass{}, momentum{};

@@ -26,6 +26,9 @@ namespace saltus::solver {
 namespace {
 
 constexpr double kDegree = std::numbers::pi / 180.0;
+
+// v_z of an outgoing grain of speed V (m/s) at angle α (deg, splash_function.hpp's geometry).
+double vertical_speed(double speed, double angle_deg) { return speed * std::sin(angle_deg * kDegree); }
 // A run whose airborne grains grow past this is stopped: far beyond any saturated state of
 // the paper's box (about 10^3 grains at u* = 0.25 m/s), it means runaway transport.
 constexpr std::size_t kMaxGrains = 2'000'000;
@@ -257,7 +260,7 @@ class SplashFunctionRun {
     // Elevation above the horizontal of an outgoing angle α in (0°, 180°).
     const auto elevation = [](double alpha) { return alpha <= 90.0 ? alpha : 180.0 - alpha; };
     const auto rises = [this](double speed, double angle_deg) {
-      return speed * std::sin(angle_deg * kDegree) >= saltation_speed_;
+      return vertical_speed(speed, angle_deg) >= saltation_speed_;
     };
     const bool rebounded = outcome_.rebounded && launch(at, radius, outcome_.rebound_speed,
                                                         outcome_.rebound_angle_deg, direction);
@@ -292,9 +295,9 @@ class SplashFunctionRun {
 
   // A grain leaving the surface at `at` with speed V and angle α in the x–z plane; false
   // (and nothing added) if it cannot lift its bottom by the calibration's liftoff_height
-  // (<d> by default): the table holds only grains that rose that high.
+  // (1 for Kok & Renno): the table holds only grains that rose that high.
   bool launch(const Vec3& at, double radius, double speed, double angle_deg, double direction) {
-    const double vz = speed * std::sin(angle_deg * kDegree);
+    const double vz = vertical_speed(speed, angle_deg);
     if (!(vz >= min_liftoff_speed_)) return false;
     // With collisions in the air the grains' lateral positions matter, but the draws carry
     // no lateral direction (splash_function.hpp: outgoing grains move in the x–z plane), so
