@@ -171,7 +171,8 @@ TEST(Restart, TheRealSolverResumesFromItsCheckpointAfterKillDashNine) {
   std::string id;
   {
     ServeProcess first(data, {}, dir.path() / "serve1.log");
-    id = first.submit({{"scene", "settling"}, {"numerics", {{"duration", 1.5}}}});
+    // Long enough (~7 s of wall time here) that it cannot finish before the kill.
+    id = first.submit({{"scene", "settling"}, {"numerics", {{"duration", 6.0}}}});
     const json running = first.wait_for(
         id, [](const json& j) { return j.value("state", "") != "queued" && j.value("step", 0) > 0; },
         std::chrono::seconds(30));
