@@ -23,13 +23,12 @@ double damping_callback(const void* context, double k, double mi, double mj) {
   return static_cast<const DemSystem*>(context)->pair_damping(k, mi, mj);
 }
 
-// Below these sizes a loop runs on one thread: with a small active set the fork and the
-// barrier of a parallel region cost more than the work (and far more on a busy machine).
+// Below DemSettings::parallel_min_pairs and parallel_min_grains a loop runs on one thread:
+// with a small active set the fork and the barrier of a parallel region cost more than the
+// work (and far more on a busy machine).
 // Such a loop runs outside any OpenMP construct, not under if(false): libgomp still wakes
 // its thread pool through a futex for a region it runs on one thread, about 3 us per
 // region here, which was a third of a splash step (strace -c: 3 futex calls per step).
-constexpr std::ptrdiff_t kParallelGrains = 1024;
-constexpr std::ptrdiff_t kParallelPairs = 4096;
 // The loop bodies above are lambdas called from a parallel and a serial loop; GCC would
 // otherwise keep one out-of-line copy and call it per pair.
 #define SALTUS_INLINE __attribute__((always_inline))
@@ -263,7 +262,7 @@ void DemSystem::kick_and_drift_over() {
       for (std::ptrdiff_t m = kick_grains(lanes, kick, begin, end, moved2); m < end; ++m)
         grain(m, moved2);
     };
-    if (n >= kParallelGrains) {
+    if (n >= settings_.parallel_min_grains) {
 #pragma omp parallel reduction(max : max_d2) num_threads(threads)
       {
         const std::ptrdiff_t team = omp_get_num_threads(), me = omp_get_thread_num();
@@ -272,7 +271,7 @@ void DemSystem::kick_and_drift_over() {
     } else {
       range(0, n, max_d2);
     }
-  } else if (n >= kParallelGrains) {
+  } else if (n >= settings_.parallel_min_grains) {
 #pragma omp parallel for schedule(static) reduction(max : max_d2) num_threads(threads)
     for (std::ptrdiff_t m = 0; m < n; ++m) grain(m, max_d2);
   } else {
@@ -419,7 +418,7 @@ void DemSystem::compute_forces_all() {
   const std::size_t n = p.size();
   const std::ptrdiff_t pairs = static_cast<std::ptrdiff_t>(L.size());
   const int threads = settings_.threads > 0 ? settings_.threads : omp_get_max_threads();
-  const bool parallel = pairs >= kParallelPairs;
+  const bool parallel = pairs >= settings_.parallel_min_pairs;
   const int chunks = parallel ? threads : 1;
   if (partition_dirty_ || chunks != chunks_ || shared_.size() != n) partition_pairs(chunks);
   if (predicted_velocity_.size() != n) resize_step_buffers();
@@ -639,7 +638,7 @@ void DemSystem::compute_forces_all() {
     external_->add(p, contact_count_, settings_.time_step, external_force_);
     const std::ptrdiff_t grains = static_cast<std::ptrdiff_t>(n);
 #pragma omp parallel for schedule(static) reduction(min : first_bad) \
-    reduction(max : worst_ratio) if (grains >= kParallelGrains) num_threads(threads)
+    reduction(max : worst_ratio) if (grains >= settings_.parallel_min_grains) num_threads(threads)
     for (std::ptrdiff_t i = 0; i < grains; ++i)
       finish(static_cast<std::size_t>(i), worst_ratio, first_bad);
   }
@@ -738,7 +737,7 @@ void DemSystem::compute_forces_active() {
   // Whether any grain was flagged to wake: most steps wake none, and then the wake pass
   // over the gathered grains is skipped.
   bool woke = false;
-  if (pairs >= kParallelPairs) {
+  if (pairs >= settings_.parallel_min_pairs) {
 #pragma omp parallel for schedule(static) reduction(+ : broken_tension, broken_shear) \
     reduction(max : worst_ratio) reduction(|| : woke) num_threads(threads)
     for (std::ptrdiff_t m = 0; m < pairs; ++m)
@@ -814,7 +813,7 @@ void DemSystem::compute_forces_active() {
     if (!second_half_kick(v_out[i], w_out[i], f, t, im[i], ii[i], half, g, freeze))
       first_bad = std::min(first_bad, i);
   };
-  if (gathered >= kParallelGrains) {
+  if (gathered >= settings_.parallel_min_grains) {
 #pragma omp parallel for schedule(static) reduction(min : first_bad) \
     reduction(max : worst_ratio) reduction(|| : woke) num_threads(threads)
     for (std::ptrdiff_t m = 0; m < gathered; ++m) gather_grain(m, first_bad, worst_ratio, woke);

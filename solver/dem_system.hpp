@@ -49,6 +49,11 @@ struct DemSettings {
   double skin = 0.0;                       // m; 0 = 0.1 x the mean diameter
   double max_overlap_ratio = 0.1;
   int threads = 0;  // 0 = OpenMP default
+  // The fewest pairs and grains the loops share between threads; smaller ones run on one
+  // thread, where starting the team costs more than it saves. The results are the same
+  // either way (tests lower these to run the parallel paths on small systems).
+  std::ptrdiff_t parallel_min_pairs = 4096;
+  std::ptrdiff_t parallel_min_grains = 1024;
   // Grains do not rotate (bed settling: a bonded deposit whose grains could roll about
   // single contact bonds, which carry no moment, stays rigid while it settles).
   bool freeze_rotation = false;

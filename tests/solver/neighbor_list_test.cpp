@@ -222,7 +222,11 @@ std::uint64_t run_dense(int threads, bool active_set = false) {
   std::mt19937_64 rng(9);
   std::normal_distribution<double> normal(0.0, 0.5);
   for (auto& v : p.velocity) v = {normal(rng), normal(rng), normal(rng)};
-  DemSystem system(std::move(p), dense_settings(box, threads));
+  DemSettings settings = dense_settings(box, threads);
+  // The parallel paths even for these few hundred pairs.
+  settings.parallel_min_pairs = 0;
+  settings.parallel_min_grains = 0;
+  DemSystem system(std::move(p), settings);
   system.install_bonds(0.0);
   if (active_set) {
     // Thresholds at the speeds of this cloud, so that grains fall asleep and wake often.
@@ -247,7 +251,11 @@ std::uint64_t run_dense(int threads, bool active_set = false) {
 TEST(DemSystem, DeterminismHashIsIdenticalAcrossRunsAndThreadCounts) {
   const std::uint64_t one = run_dense(1);
   EXPECT_EQ(one, run_dense(1));
+  // Two to four chunks of the pair list: the grains that pairs of an earlier chunk reach
+  // (hundreds here, as the grains lie in random order) gather their pair forces.
   EXPECT_EQ(one, run_dense(2));
+  EXPECT_EQ(one, run_dense(3));
+  EXPECT_EQ(one, run_dense(4));
 }
 
 TEST(DemSystem, DeterminismHashWithTheActiveSetIsIdenticalAcrossRunsAndThreadCounts) {
