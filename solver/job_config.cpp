@@ -285,6 +285,7 @@ JobConfig job_config_from_json(const json& document) {
         }
       }
       f.boolean("airborne_collisions", c.splash_function.airborne_collisions);
+      f.integer("uncertainty_tables", c.splash_function.uncertainty_tables, 0, 64);
     }
     if (const json* v = r.find("material")) {
       ObjectReader m(*v, "/material", errors);
@@ -367,6 +368,13 @@ void validate(const JobConfig& c) {
                "is required for a cohesive bed (material.cohesion > 0): the Kok & Renno (2009) "
                "fallback describes loose beds only; embed the calibration of a "
                "splash_calibration job on this material");
+  if (c.splash_function.uncertainty_tables > 0 && c.bed_model != BedModel::kSplashFunction)
+    errors.add("/splash_function/uncertainty_tables",
+               "is only used with bed_model splash_function; set it to 0 or set the bed model");
+  else if (c.splash_function.uncertainty_tables > 0 && !c.splash_function.calibration)
+    errors.add("/splash_function/uncertainty_tables",
+               "needs splash_function.calibration: the runs resample its table (the Kok & Renno "
+               "fallback has none); set it to 0 or embed a calibration");
   if (c.splash_function.calibration) {
     const SplashCalibration& table = *c.splash_function.calibration;
     if (table.impacts.empty())
@@ -477,7 +485,8 @@ json to_json(const JobConfig& c) {
   j["splash_function"] = {{"calibration", c.splash_function.calibration
                                               ? splash_calibration_to_json(*c.splash_function.calibration)
                                               : json(nullptr)},
-                          {"airborne_collisions", c.splash_function.airborne_collisions}};
+                          {"airborne_collisions", c.splash_function.airborne_collisions},
+                          {"uncertainty_tables", c.splash_function.uncertainty_tables}};
   const auto& n = c.numerics;
   j["numerics"] = {{"time_step", n.time_step ? json(*n.time_step) : json(nullptr)},
                    {"contact_steps", n.contact_steps},

@@ -112,7 +112,14 @@ struct SplashFunctionConfig {
   // the material's restitution and friction, as the DEM bed's grains collide; false = they
   // fly through each other (README, "DEM-calibrated splash function": the cost and effect).
   bool airborne_collisions = true;
+  // How much the result owes to the table's finite sample: after the run, this many more
+  // runs, each on a bootstrap replicate of the table (bootstrap_calibration) and its own
+  // seed, whose spread of Q_s, L_s and u_tau,it the summary reports
+  // (`calibration_uncertainty`); 0 = none. Needs a calibration.
+  int uncertainty_tables = 0;
 };
+// Seed of uncertainty run b (1-based): the job's seed + b * this.
+inline constexpr std::uint64_t kUncertaintySeedStride = 7919;
 
 struct NumericsConfig {
   std::optional<double> time_step;  // s; empty = t_c,min / contact_steps

@@ -49,7 +49,8 @@ JobEstimate estimate_job(const JobConfig& c) {
                      (c.scene == Scene::kSplashCalibration
                           ? static_cast<double>(c.realizations * c.calibration.speeds.size() *
                                                 c.calibration.angles_deg.size())
-                          : 1.0);
+                          : 1.0) *
+                     (splash_function ? 1.0 + c.splash_function.uncertainty_tables : 1.0);
   return e;
 }
 

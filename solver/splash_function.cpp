@@ -150,6 +150,23 @@ const auto kAngle = [](double v) { return v >= -180.0 && v <= 180.0; };
 // ---------------------------------------------------------------------------------------
 // JSON
 
+SplashCalibration bootstrap_calibration(const SplashCalibration& calibration, std::mt19937_64& rng) {
+  SplashCalibration replicate = calibration;
+  std::map<std::tuple<double, double, double>, std::vector<std::size_t>> points;
+  for (std::size_t k = 0; k < calibration.impacts.size(); ++k) {
+    const SplashImpactRecord& row = calibration.impacts[k];
+    points[{row.impactor_diameter, row.impact_angle_deg, row.impact_speed}].push_back(k);
+  }
+  // Points in the order of their first row, so the draws follow the table, not the map.
+  std::vector<const std::vector<std::size_t>*> order;
+  for (const auto& [key, rows] : points) order.push_back(&rows);
+  std::sort(order.begin(), order.end(), [](const auto* a, const auto* b) { return a->front() < b->front(); });
+  for (const std::vector<std::size_t>* rows : order)
+    for (const std::size_t k : *rows)
+      replicate.impacts[k] = calibration.impacts[(*rows)[uniform_index(rng, rows->size())]];
+  return replicate;
+}
+
 nlohmann::json splash_calibration_to_json(const SplashCalibration& calibration) {
   nlohmann::json impacts = nlohmann::json::array();
   for (const SplashImpactRecord& row : calibration.impacts) {

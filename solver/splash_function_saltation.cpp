@@ -471,9 +471,74 @@ double splash_function_time_step(const JobConfig& c) {
   return window / std::ceil(window / bound);
 }
 
+namespace {
+
+// The spread of one fitted quantity over the uncertainty runs that produced it.
+nlohmann::json spread(const std::vector<double>& values, double job_value) {
+  double mean = 0.0;
+  for (const double v : values) mean += v;
+  mean = values.empty() ? 0.0 : mean / static_cast<double>(values.size());
+  double square = 0.0;
+  for (const double v : values) square += (v - mean) * (v - mean);
+  const double sd =
+      values.size() > 1 ? std::sqrt(square / static_cast<double>(values.size() - 1)) : 0.0;
+  nlohmann::json j = {{"runs", values.size()}, {"values", values}};
+  j["mean"] = values.empty() ? nlohmann::json(nullptr) : nlohmann::json(mean);
+  j["standard_deviation"] = values.size() > 1 ? nlohmann::json(sd) : nlohmann::json(nullptr);
+  j["relative_standard_deviation"] = values.size() > 1 && job_value != 0.0 && std::isfinite(job_value)
+                                         ? nlohmann::json(sd / std::abs(job_value))
+                                         : nlohmann::json(nullptr);
+  return j;
+}
+
+double number_or_nan(const nlohmann::json& j, const char* key) {
+  const auto it = j.find(key);
+  return it != j.end() && it->is_number() ? it->get<double>() : std::nan("");
+}
+
+}  // namespace
+
 nlohmann::json run_splash_function_saltation(const JobConfig& config, RunContext& context) {
-  SplashFunctionRun run(config, context);
-  return run.run();
+  nlohmann::json summary = SplashFunctionRun(config, context).run();
+  const int tables = config.splash_function.uncertainty_tables;
+  if (tables <= 0 || !config.splash_function.calibration) return summary;
+
+  // The same job on bootstrap replicates of its table, each with its own seed and no
+  // output: their spread is what the result owes to the table's sample and to the run's
+  // own randomness together (splash_function.uncertainty_tables).
+  const auto started = std::chrono::steady_clock::now();
+  std::vector<double> flux, length, threshold;
+  int unconverged = 0;
+  for (int b = 1; b <= tables; ++b) {
+    JobConfig replicate = config;
+    replicate.splash_function.uncertainty_tables = 0;
+    replicate.seed = config.seed + static_cast<std::uint64_t>(b) * kUncertaintySeedStride;
+    std::mt19937_64 rng(replicate.seed);
+    replicate.splash_function.calibration = std::make_shared<const SplashCalibration>(
+        bootstrap_calibration(*config.splash_function.calibration, rng));
+    RunContext quiet;
+    quiet.threads = context.threads;
+    const nlohmann::json s = SplashFunctionRun(replicate, quiet).run();
+    const bool converged = s.contains("fit") && s["fit"].value("converged", false);
+    const double q = number_or_nan(s, "saturated_mass_flux"), l = number_or_nan(s, "saturation_length");
+    if (converged && std::isfinite(q) && std::isfinite(l)) {
+      flux.push_back(q);
+      length.push_back(l);
+    } else {
+      ++unconverged;
+    }
+    if (s.value("impact_threshold_valid", false)) threshold.push_back(number_or_nan(s, "impact_threshold"));
+  }
+  summary["calibration_uncertainty"] = {
+      {"tables", tables},
+      {"seed_stride", kUncertaintySeedStride},
+      {"unconverged_fits", unconverged},
+      {"saturated_mass_flux", spread(flux, number_or_nan(summary, "saturated_mass_flux"))},
+      {"saturation_length", spread(length, number_or_nan(summary, "saturation_length"))},
+      {"impact_threshold", spread(threshold, number_or_nan(summary, "impact_threshold"))},
+      {"wall_seconds",
+       std::chrono::duration<double>(std::chrono::steady_clock::now() - started).count()}};
+  return summary;
 }
 
 }  // namespace saltus::solver

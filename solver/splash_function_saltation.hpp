@@ -24,11 +24,19 @@
 // h + R. It leaves the grain list; the splash function's rebound (same diameter) and ejecta
 // enter it at that point with bottom on the surface, moving in the x–z plane (mirrored
 // for an upwind impactor). An outgoing grain whose vertical speed cannot lift its bottom
-// by <d> (V_z < sqrt(2 g <d>), the DEM splash scene's criterion for a splashed grain or a
-// rebound) stays in the bed: such grains are neither rebounds nor ejecta in the calibration
-// either, and the rule ends the ever shorter hops of a grain that rebounds forever.
+// by the table's liftoff_height L (V_z < sqrt(2 g L <d>), the criterion its calibration
+// recorded rebounds and ejecta by) stays in the bed: such grains are neither rebounds nor
+// ejecta in the calibration either, and the rule ends the ever shorter hops of a grain
+// that rebounds forever.
 // Start: as the DEM bed, one grain of the impactor config at x = 0 (physics.md §10.2).
-// Grains do not collide in the air.
+// Grains collide in the air as hard spheres unless splash_function.airborne_collisions is
+// false (airborne_collisions.hpp).
+//
+// splash_function.uncertainty_tables = B > 0: after the job's run, B more runs of the same
+// job without output, run b on a bootstrap replicate of the table (bootstrap_calibration)
+// with seed + b * kUncertaintySeedStride; the summary's `calibration_uncertainty` gives
+// the values, mean and standard deviation of Q_s, L_s (converged fits only) and u_tau,it
+// (valid thresholds only) over them. The job's own results are those of its run alone.
 //
 // What it conserves:
 //  * mass, exactly: the airborne mass changes only by impacts (the impactor leaves the air,

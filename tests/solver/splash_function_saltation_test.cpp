@@ -4,6 +4,7 @@
 #include <cmath>
 #include <limits>
 #include <memory>
+#include <random>
 #include <string>
 #include <vector>
 
@@ -269,6 +270,61 @@ TEST(SplashFunctionSaltation, LaunchesWhatCanRiseToTheCalibrationsLiftoffHeight)
   EXPECT_GT(launched[1], 0);
 }
 
+// A table drawn from the Kok & Renno splash function over the default calibration grid,
+// 12 impacts a point, as a calibration job would record them.
+std::shared_ptr<const SplashCalibration> kok_renno_table() {
+  const SplashFunction source = SplashFunction::kok_renno_2009(2e-4);
+  std::mt19937_64 rng(11);
+  SplashCalibration t;
+  for (const double angle : {12.0, 30.0, 60.0})
+    for (const double speed : {0.15, 0.25, 0.5, 1.0, 2.0, 3.1})
+      for (int k = 0; k < 12; ++k) {
+        const SplashOutcome o = source.draw({speed, angle, 2e-4}, rng);
+        t.impacts.push_back({.impact_speed = speed,
+                             .impact_angle_deg = angle,
+                             .impactor_diameter = 2e-4,
+                             .mean_diameter = 2e-4,
+                             .fragmentation_number = std::numeric_limits<double>::infinity(),
+                             .rebounded = o.rebounded,
+                             .rebound_speed = o.rebound_speed,
+                             .rebound_angle_deg = o.rebound_angle_deg,
+                             .ejecta = o.ejecta});
+      }
+  return std::make_shared<const SplashCalibration>(t);
+}
+
+// splash_function.uncertainty_tables: the job's own result is the run without them, and
+// the spread over the replicate runs is reported for the three fitted quantities.
+TEST(SplashFunctionSaltation, UncertaintyRunsReportTheSpreadOverBootstrapTables) {
+  JobConfig c = splash_function_job(4.0);
+  c.bed.length = 0.04;  // 200 <d>: the same saturation, a quarter of the grains
+  c.splash_function.calibration = kok_renno_table();
+  validate(c);
+  const nlohmann::json plain = run(c);
+  c.splash_function.uncertainty_tables = 3;
+  const nlohmann::json s = run(c);
+  ASSERT_TRUE(plain.at("fit").at("converged").get<bool>()) << plain.at("fit").dump();
+  EXPECT_FALSE(plain.contains("calibration_uncertainty"));
+  EXPECT_EQ(s.at("saturated_mass_flux"), plain.at("saturated_mass_flux"));
+  EXPECT_EQ(s.at("saturation_length"), plain.at("saturation_length"));
+  const auto& u = s.at("calibration_uncertainty");
+  EXPECT_EQ(u.at("tables").get<int>(), 3);
+  const auto& q = u.at("saturated_mass_flux");
+  EXPECT_EQ(q.at("runs").get<int>() + u.at("unconverged_fits").get<int>(), 3);
+  ASSERT_GE(q.at("runs").get<int>(), 2) << u.dump();
+  const double qs = plain.at("saturated_mass_flux").get<double>();
+  for (const auto& v : q.at("values")) {
+    EXPECT_NE(v.get<double>(), qs);  // other table, other seed: another run
+    EXPECT_GT(v.get<double>(), qs / 3.0);
+    EXPECT_LT(v.get<double>(), qs * 3.0);
+  }
+  EXPECT_GT(q.at("standard_deviation").get<double>(), 0.0);
+  EXPECT_NEAR(q.at("relative_standard_deviation").get<double>(),
+              q.at("standard_deviation").get<double>() / qs, 1e-12);
+  EXPECT_GT(u.at("impact_threshold").at("standard_deviation").get<double>(), 0.0);
+  EXPECT_GT(u.at("saturation_length").at("mean").get<double>(), 0.0);
+}
+
 TEST(SplashFunctionSaltation, ConfigRefusesWhatTheModelCannotRun) {
   EXPECT_EQ(first_path(R"({"scene": "splash", "bed_model": "splash_function"})"), "/bed_model");
   EXPECT_EQ(first_path(R"({"scene": "saltation", "bed_model": "splash_function",
@@ -317,6 +373,19 @@ TEST(SplashFunctionSaltation, ConfigRefusesWhatTheModelCannotRun) {
                                         "splash_function": {"airborne_collisions": false}})");
   EXPECT_FALSE(colliding.splash_function.airborne_collisions);
   EXPECT_FALSE(job_config_from_json(to_json(colliding)).splash_function.airborne_collisions);
+  EXPECT_EQ(first_path(R"({"scene": "saltation", "bed_model": "splash_function",
+                            "splash_function": {"uncertainty_tables": 4}})"),
+            "/splash_function/uncertainty_tables");  // no table to resample
+  EXPECT_EQ(first_path(R"({"scene": "saltation", "splash_function": {"uncertainty_tables": 4}})"),
+            "/splash_function/uncertainty_tables");  // bed_model dem
+  EXPECT_EQ(first_path(R"({"scene": "saltation", "bed_model": "splash_function", "gravity": 3.71,
+                            "splash_function": {"uncertainty_tables": 65, "calibration": )" + table + "}}"),
+            "/splash_function/uncertainty_tables");
+  const JobConfig counted = parse(R"({"scene": "saltation", "bed_model": "splash_function", "gravity": 3.71,
+                                     "splash_function": {"uncertainty_tables": 4, "calibration": )" +
+                                  table + "}}");
+  EXPECT_EQ(counted.splash_function.uncertainty_tables, 4);
+  EXPECT_EQ(job_config_from_json(to_json(counted)).splash_function.uncertainty_tables, 4);
 }
 
 }  // namespace

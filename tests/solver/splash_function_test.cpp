@@ -326,5 +326,42 @@ TEST(SplashFunction, NonPhysicalImpactDepositsTheGrain) {
   }
 }
 
+// A bootstrap replicate keeps the table's shape (each row's point) and draws every row of a
+// point from that point's own rows, with replacement; the same generator state gives the
+// same replicate.
+TEST(SplashFunction, BootstrapReplicateResamplesEachPointsOwnRows) {
+  SplashCalibration table;
+  table.source = "test";
+  for (int k = 0; k < 40; ++k) {
+    SplashImpactRecord row;
+    row.impact_speed = k % 2 == 0 ? 0.5 : 2.0;  // two points, rows interleaved
+    row.impact_angle_deg = 12.0;
+    row.impactor_diameter = 2e-4;
+    row.mean_diameter = 2e-4;
+    row.fragmentation_number = std::numeric_limits<double>::infinity();
+    row.rebounded = true;
+    row.rebound_speed = 0.01 * (k + 1);  // tells the rows apart
+    row.rebound_angle_deg = 20.0;
+    table.impacts.push_back(row);
+  }
+  std::mt19937_64 rng(3), again(3), other(4);
+  const SplashCalibration replicate = bootstrap_calibration(table, rng);
+  ASSERT_EQ(replicate.impacts.size(), table.impacts.size());
+  EXPECT_EQ(replicate.source, table.source);
+  int repeated = 0;
+  std::vector<int> drawn(table.impacts.size(), 0);
+  for (std::size_t k = 0; k < replicate.impacts.size(); ++k) {
+    const SplashImpactRecord& row = replicate.impacts[k];
+    EXPECT_EQ(row.impact_speed, table.impacts[k].impact_speed);
+    const auto source = static_cast<std::size_t>(std::lround(row.rebound_speed / 0.01)) - 1;
+    ASSERT_LT(source, table.impacts.size());
+    EXPECT_EQ(table.impacts[source].impact_speed, row.impact_speed);  // its own point's row
+    repeated += ++drawn[source] == 2;
+  }
+  EXPECT_GT(repeated, 0);  // with replacement: 20 draws from 20 rows repeat one but 2e-8 of the time
+  EXPECT_EQ(bootstrap_calibration(table, again), replicate);
+  EXPECT_NE(bootstrap_calibration(table, other), replicate);
+}
+
 }  // namespace
 }  // namespace saltus::solver
