@@ -148,7 +148,7 @@ const auto kAngle = [](double v) { return v >= -180.0 && v <= 180.0; };
 }  // namespace
 
 // ---------------------------------------------------------------------------------------
-// JSON
+// Bootstrap replicates and JSON
 
 SplashCalibration bootstrap_calibration(const SplashCalibration& calibration, std::mt19937_64& rng) {
   SplashCalibration replicate = calibration;

@@ -97,14 +97,14 @@ struct SplashCalibration {
 // an error, as for job configs) and throws one ConfigError listing each bad field with its
 // JSON pointer, prefixed by `path` (e.g. "/wind/splash_calibration").
 nlohmann::json splash_calibration_to_json(const SplashCalibration& calibration);
+SplashCalibration splash_calibration_from_json(const nlohmann::json& document,
+                                               const std::string& path = "");
 
 // A bootstrap replicate of a table: each calibration point's rows (equal V_i, θ_i, d_i, as
 // from_calibration groups them) drawn with replacement, as many as the point has, in the
-// table's row order of points.
-// A fixed function of the generator's state (raw 64-bit draws, as draw()).
+// table's row order of points. A fixed function of the generator's state (raw 64-bit
+// draws, as draw()).
 SplashCalibration bootstrap_calibration(const SplashCalibration& calibration, std::mt19937_64& rng);
-SplashCalibration splash_calibration_from_json(const nlohmann::json& document,
-                                               const std::string& path = "");
 
 struct SplashImpact {
   double speed = 0.0;      // V_i (m/s)
