@@ -152,18 +152,35 @@ const auto kAngle = [](double v) { return v >= -180.0 && v <= 180.0; };
 
 SplashCalibration bootstrap_calibration(const SplashCalibration& calibration, std::mt19937_64& rng) {
   SplashCalibration replicate = calibration;
-  std::map<std::tuple<double, double, double>, std::vector<std::size_t>> points;
+  // The beds, and which bed each stands for in this replicate.
+  std::vector<int> beds;
+  for (const SplashImpactRecord& row : calibration.impacts) beds.push_back(row.bed);
+  std::sort(beds.begin(), beds.end());
+  beds.erase(std::unique(beds.begin(), beds.end()), beds.end());
+  std::map<int, int> stands_for;
+  for (const int b : beds) stands_for[b] = beds[uniform_index(rng, beds.size())];
+  // Rows by point and bed; points in the order of their first row, so the draws follow the
+  // table, not the map.
+  std::map<std::tuple<double, double, double>, std::map<int, std::vector<std::size_t>>> points;
+  std::map<std::tuple<double, double, double>, std::size_t> first_row;
   for (std::size_t k = 0; k < calibration.impacts.size(); ++k) {
     const SplashImpactRecord& row = calibration.impacts[k];
-    points[{row.impactor_diameter, row.impact_angle_deg, row.impact_speed}].push_back(k);
+    const auto key = std::make_tuple(row.impactor_diameter, row.impact_angle_deg, row.impact_speed);
+    points[key][row.bed].push_back(k);
+    first_row.try_emplace(key, k);
   }
-  // Points in the order of their first row, so the draws follow the table, not the map.
-  std::vector<const std::vector<std::size_t>*> order;
-  for (const auto& [key, rows] : points) order.push_back(&rows);
-  std::sort(order.begin(), order.end(), [](const auto* a, const auto* b) { return a->front() < b->front(); });
-  for (const std::vector<std::size_t>* rows : order)
-    for (const std::size_t k : *rows)
-      replicate.impacts[k] = calibration.impacts[(*rows)[uniform_index(rng, rows->size())]];
+  std::vector<std::pair<std::size_t, const std::map<int, std::vector<std::size_t>>*>> order;
+  for (const auto& [key, by_bed] : points) order.emplace_back(first_row.at(key), &by_bed);
+  std::sort(order.begin(), order.end(), [](const auto& a, const auto& b) { return a.first < b.first; });
+  for (const auto& [first, by_bed] : order)
+    for (const auto& [bed, rows] : *by_bed) {
+      const auto drawn = by_bed->find(stands_for.at(bed));
+      const std::vector<std::size_t>& from = drawn != by_bed->end() ? drawn->second : rows;
+      for (const std::size_t k : rows) {
+        replicate.impacts[k] = calibration.impacts[from[uniform_index(rng, from.size())]];
+        replicate.impacts[k].bed = bed;
+      }
+    }
   return replicate;
 }
 
@@ -184,7 +201,8 @@ nlohmann::json splash_calibration_to_json(const SplashCalibration& calibration) 
                        {"rebounded", row.rebounded},
                        {"rebound_speed", row.rebound_speed},
                        {"rebound_angle_deg", row.rebound_angle_deg},
-                       {"ejecta", std::move(ejecta)}});
+                       {"ejecta", std::move(ejecta)},
+                       {"bed", row.bed}});
   }
   return {{"format", "saltus.splash_calibration"},
           {"version", 1},
@@ -242,8 +260,14 @@ SplashCalibration splash_calibration_from_json(const nlohmann::json& document,
       if (!read.object(item, row_path,
                        {"impact_speed", "impact_angle_deg", "impactor_diameter", "mean_diameter",
                         "fragmentation_number", "rebounded", "rebound_speed", "rebound_angle_deg",
-                        "ejecta"})) {
+                        "ejecta", "bed"})) {
         continue;
+      }
+      if (const auto bed = item.find("bed"); bed != item.end()) {
+        if (bed->is_number_integer() && bed->get<long long>() >= 0 && bed->get<long long>() < 64)
+          row.bed = static_cast<int>(bed->get<long long>());
+        else
+          errors.add(row_path + "/bed", "must be an integer in [0, 63]");
       }
       row.impact_speed = read.number(item, "impact_speed", row_path, kPositive, "must be > 0");
       row.impact_angle_deg =

@@ -70,6 +70,9 @@ struct SplashImpactRecord {
   double rebound_speed = 0.0;      // V_r (m/s); ignored unless rebounded
   double rebound_angle_deg = 0.0;  // ignored unless rebounded
   std::vector<SplashEjectum> ejecta;
+  // Which of the calibration's settled beds (calibration.beds) took the impact: the beds
+  // are shared by every point of a table, so a bootstrap replicate resamples them together.
+  int bed = 0;
   bool operator==(const SplashImpactRecord&) const = default;
 };
 
@@ -91,7 +94,8 @@ struct SplashCalibration {
 //    "impacts": [{"impact_speed": 3.1, "impact_angle_deg": 30, "impactor_diameter": 2e-4,
 //                 "mean_diameter": 2e-4, "fragmentation_number": null,
 //                 "rebounded": true, "rebound_speed": 1.6, "rebound_angle_deg": 25,
-//                 "ejecta": [{"speed": 0.2, "angle_deg": 60, "diameter": 1.9e-4}]}]}
+//                 "ejecta": [{"speed": 0.2, "angle_deg": 60, "diameter": 1.9e-4}],
+//                 "bed": 0 (optional, default 0)}]}
 // Doubles are written with round-trip precision, so to_json → dump → parse → from_json is
 // exact. from_json validates every field (required, type, finite, range; unknown keys are
 // an error, as for job configs) and throws one ConfigError listing each bad field with its
@@ -100,10 +104,12 @@ nlohmann::json splash_calibration_to_json(const SplashCalibration& calibration);
 SplashCalibration splash_calibration_from_json(const nlohmann::json& document,
                                                const std::string& path = "");
 
-// A bootstrap replicate of a table: each calibration point's rows (equal V_i, θ_i, d_i, as
-// from_calibration groups them) drawn with replacement, as many as the point has, in the
-// table's row order of points. A fixed function of the generator's state (raw 64-bit
-// draws, as draw()).
+// A bootstrap replicate of a table, resampling its beds and then its impacts: the table's
+// beds are drawn with replacement once (bed b stands for bed b'), then every row of bed b at
+// a calibration point (equal V_i, θ_i, d_i, as from_calibration groups them) is drawn with
+// replacement from that point's rows on bed b' (on bed b if the point has none there). The
+// table keeps its shape: the same rows per point and bed, in the same order. A fixed
+// function of the generator's state (raw 64-bit draws, as draw()).
 SplashCalibration bootstrap_calibration(const SplashCalibration& calibration, std::mt19937_64& rng);
 
 struct SplashImpact {

@@ -73,6 +73,7 @@ TEST(SplashCriterion, ImpactsSpreadOverIndependentBeds) {
   ASSERT_EQ(two.table.impacts.size(), 5u);  // 3 on bed 0, 2 on bed 1
   ASSERT_EQ(one.table.impacts.size(), 3u);
   for (std::size_t k = 0; k < 3; ++k) EXPECT_EQ(two.table.impacts[k], one.table.impacts[k]) << k;
+  for (std::size_t k = 0; k < 5; ++k) EXPECT_EQ(two.table.impacts[k].bed, k < 3 ? 0 : 1) << k;
   ASSERT_EQ(two.points.size(), 2u);
   const JobConfig defaults = default_job_config(Scene::kSplashCalibration);
   EXPECT_EQ(two.points[0].at("bed_seed"), defaults.seed);

@@ -217,6 +217,7 @@ TEST(SplashFunction, CalibrationJsonRoundTripIsExact) {
   calibration.impacts[1].impact_speed = 0.1 + 0.2;
   calibration.impacts[1].rebound_angle_deg = -0.0;
   calibration.liftoff_height = 0.25;
+  calibration.impacts[3].bed = 2;
   const nlohmann::json document = splash_calibration_to_json(calibration);
   EXPECT_TRUE(document["impacts"][2]["fragmentation_number"].is_null());  // +inf: loose bed
   const SplashCalibration back =
@@ -230,6 +231,9 @@ TEST(SplashFunction, CalibrationJsonRoundTripIsExact) {
   nlohmann::json older = document;
   older.erase("liftoff_height");
   EXPECT_EQ(splash_calibration_from_json(older).liftoff_height, 1.0);
+  older["impacts"][3].erase("bed");  // nor which bed took an impact: one bed
+  EXPECT_EQ(splash_calibration_from_json(older).impacts[3].bed, 0);
+  EXPECT_EQ(back.impacts[3].bed, 2);
   EXPECT_EQ(SplashFunction::kok_renno_2009(kDiameter).liftoff_height(), 1.0);
   // And the function built from it draws the same sequence.
   const SplashFunction a = SplashFunction::from_calibration(calibration);
@@ -249,6 +253,7 @@ TEST(SplashFunction, CalibrationJsonValidationNamesFields) {
   document["impacts"][0]["colour"] = "red";
   document["impacts"][0].erase("rebounded");
   document["liftoff_height"] = 0.0;
+  document["impacts"][1]["bed"] = 64;
   try {
     splash_calibration_from_json(document, "/splash_calibration");
     FAIL() << "expected ConfigError";
@@ -262,6 +267,8 @@ TEST(SplashFunction, CalibrationJsonValidationNamesFields) {
     EXPECT_NE(std::find(paths.begin(), paths.end(), "/splash_calibration/impacts/0/rebounded"),
               paths.end());
     EXPECT_NE(std::find(paths.begin(), paths.end(), "/splash_calibration/liftoff_height"),
+              paths.end());
+    EXPECT_NE(std::find(paths.begin(), paths.end(), "/splash_calibration/impacts/1/bed"),
               paths.end());
   }
   EXPECT_THROW(splash_calibration_from_json(nlohmann::json::array()), ConfigError);
@@ -326,13 +333,14 @@ TEST(SplashFunction, NonPhysicalImpactDepositsTheGrain) {
   }
 }
 
-// A bootstrap replicate keeps the table's shape (each row's point) and draws every row of a
-// point from that point's own rows, with replacement; the same generator state gives the
-// same replicate.
-TEST(SplashFunction, BootstrapReplicateResamplesEachPointsOwnRows) {
+// A bootstrap replicate keeps the table's shape (each row's point and bed slot), draws the
+// beds once for the whole table (a slot's rows come from one bed at every point) and each
+// row of a point from that point's rows on the drawn bed, with replacement; the same
+// generator state gives the same replicate.
+TEST(SplashFunction, BootstrapReplicateResamplesBedsThenEachPointsRows) {
   SplashCalibration table;
   table.source = "test";
-  for (int k = 0; k < 40; ++k) {
+  for (int k = 0; k < 80; ++k) {
     SplashImpactRecord row;
     row.impact_speed = k % 2 == 0 ? 0.5 : 2.0;  // two points, rows interleaved
     row.impact_angle_deg = 12.0;
@@ -342,24 +350,41 @@ TEST(SplashFunction, BootstrapReplicateResamplesEachPointsOwnRows) {
     row.rebounded = true;
     row.rebound_speed = 0.01 * (k + 1);  // tells the rows apart
     row.rebound_angle_deg = 20.0;
+    row.bed = (k / 2) % 2;  // two beds, 20 rows of each at each point
     table.impacts.push_back(row);
   }
-  std::mt19937_64 rng(3), again(3), other(4);
-  const SplashCalibration replicate = bootstrap_calibration(table, rng);
-  ASSERT_EQ(replicate.impacts.size(), table.impacts.size());
-  EXPECT_EQ(replicate.source, table.source);
-  int repeated = 0;
-  std::vector<int> drawn(table.impacts.size(), 0);
-  for (std::size_t k = 0; k < replicate.impacts.size(); ++k) {
-    const SplashImpactRecord& row = replicate.impacts[k];
-    EXPECT_EQ(row.impact_speed, table.impacts[k].impact_speed);
-    const auto source = static_cast<std::size_t>(std::lround(row.rebound_speed / 0.01)) - 1;
-    ASSERT_LT(source, table.impacts.size());
-    EXPECT_EQ(table.impacts[source].impact_speed, row.impact_speed);  // its own point's row
-    repeated += ++drawn[source] == 2;
+  int remapped = 0, repeated = 0;
+  for (std::uint64_t seed = 1; seed <= 12; ++seed) {
+    std::mt19937_64 rng(seed), again(seed);
+    const SplashCalibration replicate = bootstrap_calibration(table, rng);
+    ASSERT_EQ(replicate.impacts.size(), table.impacts.size());
+    EXPECT_EQ(replicate.source, table.source);
+    EXPECT_EQ(bootstrap_calibration(table, again), replicate);
+    int source_bed[2] = {-1, -1};
+    std::vector<int> drawn(table.impacts.size(), 0);
+    for (std::size_t k = 0; k < replicate.impacts.size(); ++k) {
+      const SplashImpactRecord& row = replicate.impacts[k];
+      EXPECT_EQ(row.impact_speed, table.impacts[k].impact_speed);
+      EXPECT_EQ(row.bed, table.impacts[k].bed);
+      const auto source = static_cast<std::size_t>(std::lround(row.rebound_speed / 0.01)) - 1;
+      ASSERT_LT(source, table.impacts.size());
+      EXPECT_EQ(table.impacts[source].impact_speed, row.impact_speed);  // its own point's row
+      int& from = source_bed[row.bed];
+      if (from < 0) from = table.impacts[source].bed;
+      EXPECT_EQ(table.impacts[source].bed, from) << "slot " << row.bed << " mixes beds";
+      repeated += ++drawn[source] == 2;
+    }
+    remapped += source_bed[0] != 0 || source_bed[1] != 1;
   }
-  EXPECT_GT(repeated, 0);  // with replacement: 20 draws from 20 rows repeat one but 2e-8 of the time
-  EXPECT_EQ(bootstrap_calibration(table, again), replicate);
+  EXPECT_GT(remapped, 0);  // 3 replicates in 4 stand one bed for another
+  EXPECT_GT(repeated, 0);  // with replacement
+
+  // A one-bed table: each point's rows from its own rows, other seeds other draws.
+  for (auto& row : table.impacts) row.bed = 0;
+  std::mt19937_64 rng(3), other(4);
+  const SplashCalibration replicate = bootstrap_calibration(table, rng);
+  for (std::size_t k = 0; k < replicate.impacts.size(); ++k)
+    EXPECT_EQ(replicate.impacts[k].impact_speed, table.impacts[k].impact_speed);
   EXPECT_NE(bootstrap_calibration(table, other), replicate);
 }
 
