@@ -18,6 +18,7 @@
 // cache may be shared by concurrent jobs; implementations say how they stay consistent.
 #pragma once
 
+#include <map>
 #include <optional>
 #include <string>
 
@@ -50,6 +51,22 @@ class BedCache {
   virtual std::optional<SolverState> load(const std::string& key) = 0;
   // Stores `state` under `key`, replacing any entry. Throws on I/O failure.
   virtual void store(const std::string& key, const SolverState& state) = 0;
+};
+
+// A cache that lives as long as the object, in memory: what a job that reuses its own
+// beds (the splash_calibration scene, whose points share their beds) uses when its host
+// gives it no cache. Not thread-safe.
+class MemoryBedCache final : public BedCache {
+ public:
+  std::optional<SolverState> load(const std::string& key) override {
+    const auto it = entries_.find(key);
+    return it == entries_.end() ? std::nullopt : std::optional<SolverState>(it->second);
+  }
+  void store(const std::string& key, const SolverState& state) override { entries_[key] = state; }
+  std::size_t size() const { return entries_.size(); }
+
+ private:
+  std::map<std::string, SolverState> entries_;
 };
 
 // The settled bed as a cache entry: its DemSystem (dem_state.hpp, prefix "dem/"), the

@@ -4,6 +4,7 @@
 #include <cmath>
 #include <limits>
 
+#include "solver/bed_cache.hpp"
 #include "solver/scene_setup.hpp"
 #include "solver/splash_function.hpp"
 #include "solver/splash_scene.hpp"
@@ -66,6 +67,7 @@ nlohmann::json run_splash_calibration_scene(const JobConfig& c, RunContext& cont
   double time_step = 0.0, stepping_seconds = 0.0, simulated = 0.0;
   double eta_per_speed = std::numeric_limits<double>::infinity();  // η_f / V_i (eq. 5)
   std::size_t done = 0;
+  MemoryBedCache own_beds;
 
   // Resume: the points already run come back from the checkpoint (their rows and stats).
   if (context.resume && context.checkpoints) {
@@ -109,7 +111,8 @@ nlohmann::json run_splash_calibration_scene(const JobConfig& c, RunContext& cont
     RunContext inner;
     inner.sink = &capture;
     inner.threads = context.threads;
-    inner.bed_cache = context.bed_cache;  // every point runs on the same bed
+    // Every point runs on the same beds: built once, from the host's cache or this job's.
+    inner.bed_cache = context.bed_cache ? context.bed_cache : &own_beds;
     inner.on_progress = [&](const Progress& p) {
       if (context.on_progress)
         context.on_progress({(static_cast<double>(k) + p.fraction) / run_count,
@@ -166,7 +169,8 @@ nlohmann::json run_splash_calibration_scene(const JobConfig& c, RunContext& cont
                       {"froude_number", s.at("froude_number")},
                       {"fragmentation_number", s.at("fragmentation_number")},
                       {"bonds_broken", s.at("bonds_broken")},
-                      {"bed", s.at("bed")}});
+                      {"bed", s.at("bed")},
+                      {"bed_from_cache", s.value("bed_from_cache", false)}});
     const auto point_steps = s.at("steps").get<std::int64_t>();
     particles = s.at("particles").get<std::int64_t>();
     time_step = s.at("time_step").get<double>();

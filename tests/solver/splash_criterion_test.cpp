@@ -85,5 +85,30 @@ TEST(SplashCriterion, ImpactsSpreadOverIndependentBeds) {
   EXPECT_THROW(calibrate(1.0, 2, 3), ConfigError);  // more beds than impacts a point
 }
 
+// Without a cache from its host a calibration keeps its beds in memory: each is built for
+// its first point only, and every later point restores it (the same bed: the cache
+// restores a bed bit for bit, tests/solver/bed_cache_test.cpp).
+TEST(SplashCriterion, EachBedIsBuiltOnceForAllPoints) {
+  JobConfig c = default_job_config(Scene::kSplashCalibration);
+  c.bed.length = 12 * c.material.diameter_mean;
+  c.bed.width = 10 * c.material.diameter_mean;
+  c.bed.height = 8 * c.material.diameter_mean;
+  c.calibration.speeds = {0.5, 1.0};
+  c.calibration.angles_deg = {20.0};
+  c.calibration.beds = 2;
+  c.realizations = 2;
+  c.numerics.threads = 2;
+  validate(c);
+  RunContext context;  // no bed_cache
+  const nlohmann::json points = run_scene(c, context).at("points");
+  ASSERT_EQ(points.size(), 4u);  // (0.5, bed 0), (0.5, bed 1), (1.0, bed 0), (1.0, bed 1)
+  for (std::size_t k = 0; k < 4; ++k) {
+    EXPECT_EQ(points[k].at("bed_index").get<std::size_t>(), k % 2);
+    EXPECT_EQ(points[k].at("bed_from_cache").get<bool>(), k >= 2) << k;
+  }
+  EXPECT_EQ(points[2].at("bed").at("porosity"), points[0].at("bed").at("porosity"));
+  EXPECT_EQ(points[3].at("bed").at("porosity"), points[1].at("bed").at("porosity"));
+}
+
 }  // namespace
 }  // namespace saltus::solver
