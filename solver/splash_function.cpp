@@ -152,34 +152,45 @@ const auto kAngle = [](double v) { return v >= -180.0 && v <= 180.0; };
 
 SplashCalibration bootstrap_calibration(const SplashCalibration& calibration, std::mt19937_64& rng) {
   SplashCalibration replicate = calibration;
-  // The beds, and which bed each stands for in this replicate.
-  std::vector<int> beds;
-  for (const SplashImpactRecord& row : calibration.impacts) beds.push_back(row.bed);
-  std::sort(beds.begin(), beds.end());
-  beds.erase(std::unique(beds.begin(), beds.end()), beds.end());
-  std::map<int, int> stands_for;
-  for (const int b : beds) stands_for[b] = beds[uniform_index(rng, beds.size())];
-  // Rows by point and bed; points in the order of their first row, so the draws follow the
-  // table, not the map.
-  std::map<std::tuple<double, double, double>, std::map<int, std::vector<std::size_t>>> points;
+  // Rows by point, then by slot (bed, its n-th row on that bed at the point); points in the
+  // order of their first row, so the draws follow the table, not the map.
+  using Slot = std::pair<int, std::size_t>;
+  std::map<std::tuple<double, double, double>, std::map<Slot, std::size_t>> points;
   std::map<std::tuple<double, double, double>, std::size_t> first_row;
+  std::vector<Slot> slot_of(calibration.impacts.size());
   for (std::size_t k = 0; k < calibration.impacts.size(); ++k) {
     const SplashImpactRecord& row = calibration.impacts[k];
     const auto key = std::make_tuple(row.impactor_diameter, row.impact_angle_deg, row.impact_speed);
-    points[key][row.bed].push_back(k);
+    auto& slots = points[key];
+    std::size_t n = 0;
+    while (slots.count({row.bed, n})) ++n;
+    slot_of[k] = {row.bed, n};
+    slots[slot_of[k]] = k;
     first_row.try_emplace(key, k);
   }
-  std::vector<std::pair<std::size_t, const std::map<int, std::vector<std::size_t>>*>> order;
-  for (const auto& [key, by_bed] : points) order.emplace_back(first_row.at(key), &by_bed);
+  // Which slot each slot stands for in this replicate, one draw per slot of the table.
+  std::vector<Slot> slots(slot_of);
+  std::sort(slots.begin(), slots.end());
+  slots.erase(std::unique(slots.begin(), slots.end()), slots.end());
+  std::map<Slot, Slot> stands_for;
+  for (const Slot& slot : slots) stands_for[slot] = slots[uniform_index(rng, slots.size())];
+  std::vector<std::pair<std::size_t, const std::map<Slot, std::size_t>*>> order;
+  for (const auto& [key, by_slot] : points) order.emplace_back(first_row.at(key), &by_slot);
   std::sort(order.begin(), order.end(), [](const auto& a, const auto& b) { return a.first < b.first; });
-  for (const auto& [first, by_bed] : order)
-    for (const auto& [bed, rows] : *by_bed) {
-      const auto drawn = by_bed->find(stands_for.at(bed));
-      const std::vector<std::size_t>& from = drawn != by_bed->end() ? drawn->second : rows;
-      for (const std::size_t k : rows) {
-        replicate.impacts[k] = calibration.impacts[from[uniform_index(rng, from.size())]];
-        replicate.impacts[k].bed = bed;
+  for (const auto& [first, by_slot] : order)
+    for (const auto& [slot, k] : *by_slot) {
+      const auto drawn = by_slot->find(stands_for.at(slot));
+      // A point without the drawn slot (fewer impacts on that bed): one of its rows.
+      std::size_t from = 0;
+      if (drawn != by_slot->end()) {
+        from = drawn->second;
+      } else {
+        auto it = by_slot->begin();
+        std::advance(it, static_cast<std::ptrdiff_t>(uniform_index(rng, by_slot->size())));
+        from = it->second;
       }
+      replicate.impacts[k] = calibration.impacts[from];
+      replicate.impacts[k].bed = slot.first;
     }
   return replicate;
 }

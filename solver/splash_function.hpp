@@ -70,8 +70,9 @@ struct SplashImpactRecord {
   double rebound_speed = 0.0;      // V_r (m/s); ignored unless rebounded
   double rebound_angle_deg = 0.0;  // ignored unless rebounded
   std::vector<SplashEjectum> ejecta;
-  // Which of the calibration's settled beds (calibration.beds) took the impact: the beds
-  // are shared by every point of a table, so a bootstrap replicate resamples them together.
+  // Which of the calibration's settled beds (calibration.beds) took the impact. Every point
+  // of a table strikes the same beds at the same spots, in row order, which a bootstrap
+  // replicate keeps together (bootstrap_calibration).
   int bed = 0;
   bool operator==(const SplashImpactRecord&) const = default;
 };
@@ -104,12 +105,14 @@ nlohmann::json splash_calibration_to_json(const SplashCalibration& calibration);
 SplashCalibration splash_calibration_from_json(const nlohmann::json& document,
                                                const std::string& path = "");
 
-// A bootstrap replicate of a table, resampling its beds and then its impacts: the table's
-// beds are drawn with replacement once (bed b stands for bed b'), then every row of bed b at
-// a calibration point (equal V_i, θ_i, d_i, as from_calibration groups them) is drawn with
-// replacement from that point's rows on bed b' (on bed b if the point has none there). The
-// table keeps its shape: the same rows per point and bed, in the same order. A fixed
-// function of the generator's state (raw 64-bit draws, as draw()).
+// A bootstrap replicate of a table, resampling its impact slots. A calibration runs every
+// grid point on the same beds with the same sequence of impact points (common random
+// numbers), so the n-th impact on bed b of every point strikes the same spot: slot (b, n),
+// and the points' errors move together. A replicate draws the table's slots with
+// replacement once (slot s stands for slot s'), then every point's row of slot s is that
+// point's row of slot s' (one of its rows, at random, if it has no slot s'). The table
+// keeps its shape: the same rows per point and bed, in the same order. A fixed function
+// of the generator's state (raw 64-bit draws, as draw()).
 SplashCalibration bootstrap_calibration(const SplashCalibration& calibration, std::mt19937_64& rng);
 
 struct SplashImpact {

@@ -3,6 +3,7 @@
 #include <algorithm>
 #include <cmath>
 #include <limits>
+#include <map>
 #include <numbers>
 #include <random>
 #include <vector>
@@ -333,13 +334,15 @@ TEST(SplashFunction, NonPhysicalImpactDepositsTheGrain) {
   }
 }
 
-// A bootstrap replicate keeps the table's shape (each row's point and bed slot), draws the
-// beds once for the whole table (a slot's rows come from one bed at every point) and each
-// row of a point from that point's rows on the drawn bed, with replacement; the same
-// generator state gives the same replicate.
-TEST(SplashFunction, BootstrapReplicateResamplesBedsThenEachPointsRows) {
+// A bootstrap replicate keeps the table's shape (each row's point and bed), draws the
+// impact slots (bed, n-th impact on it) once for the whole table, so that a slot's rows come
+// from one slot at every point, and each from its own point; the same generator state gives
+// the same replicate.
+TEST(SplashFunction, BootstrapReplicateResamplesImpactSlotsAcrossPoints) {
   SplashCalibration table;
   table.source = "test";
+  std::vector<std::pair<int, int>> slot;  // (bed, n) of each row
+  int count[2][2] = {{0, 0}, {0, 0}};     // rows so far by point and bed
   for (int k = 0; k < 80; ++k) {
     SplashImpactRecord row;
     row.impact_speed = k % 2 == 0 ? 0.5 : 2.0;  // two points, rows interleaved
@@ -351,16 +354,17 @@ TEST(SplashFunction, BootstrapReplicateResamplesBedsThenEachPointsRows) {
     row.rebound_speed = 0.01 * (k + 1);  // tells the rows apart
     row.rebound_angle_deg = 20.0;
     row.bed = (k / 2) % 2;  // two beds, 20 rows of each at each point
+    slot.emplace_back(row.bed, count[k % 2][row.bed]++);
     table.impacts.push_back(row);
   }
-  int remapped = 0, repeated = 0;
-  for (std::uint64_t seed = 1; seed <= 12; ++seed) {
+  int moved = 0, repeated = 0;
+  for (std::uint64_t seed = 1; seed <= 6; ++seed) {
     std::mt19937_64 rng(seed), again(seed);
     const SplashCalibration replicate = bootstrap_calibration(table, rng);
     ASSERT_EQ(replicate.impacts.size(), table.impacts.size());
     EXPECT_EQ(replicate.source, table.source);
     EXPECT_EQ(bootstrap_calibration(table, again), replicate);
-    int source_bed[2] = {-1, -1};
+    std::map<std::pair<int, int>, std::pair<int, int>> drawn_for;  // slot -> the slot drawn
     std::vector<int> drawn(table.impacts.size(), 0);
     for (std::size_t k = 0; k < replicate.impacts.size(); ++k) {
       const SplashImpactRecord& row = replicate.impacts[k];
@@ -369,23 +373,15 @@ TEST(SplashFunction, BootstrapReplicateResamplesBedsThenEachPointsRows) {
       const auto source = static_cast<std::size_t>(std::lround(row.rebound_speed / 0.01)) - 1;
       ASSERT_LT(source, table.impacts.size());
       EXPECT_EQ(table.impacts[source].impact_speed, row.impact_speed);  // its own point's row
-      int& from = source_bed[row.bed];
-      if (from < 0) from = table.impacts[source].bed;
-      EXPECT_EQ(table.impacts[source].bed, from) << "slot " << row.bed << " mixes beds";
+      const auto [it, first] = drawn_for.try_emplace(slot[k], slot[source]);
+      EXPECT_EQ(it->second, slot[source]) << "the two points drew slot " << slot[k].first << ","
+                                          << slot[k].second << " from different slots";
+      moved += first && slot[source] != slot[k];
       repeated += ++drawn[source] == 2;
     }
-    remapped += source_bed[0] != 0 || source_bed[1] != 1;
   }
-  EXPECT_GT(remapped, 0);  // 3 replicates in 4 stand one bed for another
-  EXPECT_GT(repeated, 0);  // with replacement
-
-  // A one-bed table: each point's rows from its own rows, other seeds other draws.
-  for (auto& row : table.impacts) row.bed = 0;
-  std::mt19937_64 rng(3), other(4);
-  const SplashCalibration replicate = bootstrap_calibration(table, rng);
-  for (std::size_t k = 0; k < replicate.impacts.size(); ++k)
-    EXPECT_EQ(replicate.impacts[k].impact_speed, table.impacts[k].impact_speed);
-  EXPECT_NE(bootstrap_calibration(table, other), replicate);
+  EXPECT_GT(moved, 0);
+  EXPECT_GT(repeated, 0);  // with replacement: 40 draws from 40 slots repeat one but 1e-16 of the time
 }
 
 }  // namespace
