@@ -16,6 +16,7 @@
 #include "solver/saltation_summary.hpp"
 #include "solver/scene_setup.hpp"
 #include "solver/size_distribution.hpp"
+#include "solver/statistics.hpp"
 #include "solver/splash_function.hpp"
 #include "solver/thresholds.hpp"
 #include "solver/uniform01.hpp"
@@ -475,15 +476,10 @@ namespace {
 
 // The spread of one fitted quantity over the uncertainty runs that produced it.
 nlohmann::json spread(const std::vector<double>& values, double job_value) {
-  double mean = 0.0;
-  for (const double v : values) mean += v;
-  mean = values.empty() ? 0.0 : mean / static_cast<double>(values.size());
-  double square = 0.0;
-  for (const double v : values) square += (v - mean) * (v - mean);
-  const double sd =
-      values.size() > 1 ? std::sqrt(square / static_cast<double>(values.size() - 1)) : 0.0;
+  const MeanAndError m = mean_and_standard_error(values);
+  const double sd = m.standard_error * std::sqrt(static_cast<double>(m.count));
   nlohmann::json j = {{"runs", values.size()}, {"values", values}};
-  j["mean"] = values.empty() ? nlohmann::json(nullptr) : nlohmann::json(mean);
+  j["mean"] = values.empty() ? nlohmann::json(nullptr) : nlohmann::json(m.mean);
   j["standard_deviation"] = values.size() > 1 ? nlohmann::json(sd) : nlohmann::json(nullptr);
   j["relative_standard_deviation"] = values.size() > 1 && job_value != 0.0 && std::isfinite(job_value)
                                          ? nlohmann::json(sd / std::abs(job_value))
@@ -499,9 +495,18 @@ double number_or_nan(const nlohmann::json& j, const char* key) {
 }  // namespace
 
 nlohmann::json run_splash_function_saltation(const JobConfig& config, RunContext& context) {
-  nlohmann::json summary = SplashFunctionRun(config, context).run();
-  const int tables = config.splash_function.uncertainty_tables;
-  if (tables <= 0 || !config.splash_function.calibration) return summary;
+  const int tables = config.splash_function.calibration ? config.splash_function.uncertainty_tables : 0;
+  if (tables <= 0) return SplashFunctionRun(config, context).run();
+  // Progress over the job's run and its replicates, each an equal share.
+  const auto share = [&](int run) {
+    return [&context, run, tables](const Progress& p) {
+      if (context.on_progress)
+        context.on_progress({(run + p.fraction) / (tables + 1), p.simulated_time, p.step});
+    };
+  };
+  RunContext own = context;
+  own.on_progress = share(0);
+  nlohmann::json summary = SplashFunctionRun(config, own).run();
 
   // The same job on bootstrap replicates of its table, each with its own seed and no
   // output: their spread is what the result owes to the table's sample and to the run's
@@ -516,8 +521,12 @@ nlohmann::json run_splash_function_saltation(const JobConfig& config, RunContext
     std::mt19937_64 rng(replicate.seed);
     replicate.splash_function.calibration = std::make_shared<const SplashCalibration>(
         bootstrap_calibration(*config.splash_function.calibration, rng));
+    // No output and no checkpoints: a stop request ends the job here, and a resumed job
+    // runs its replicates again after its own run.
     RunContext quiet;
     quiet.threads = context.threads;
+    quiet.stop_requested = context.stop_requested;
+    quiet.on_progress = share(b);
     const nlohmann::json s = SplashFunctionRun(replicate, quiet).run();
     const bool converged = s.contains("fit") && s["fit"].value("converged", false);
     const double q = number_or_nan(s, "saturated_mass_flux"), l = number_or_nan(s, "saturation_length");

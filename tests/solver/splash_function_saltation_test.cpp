@@ -1,6 +1,7 @@
 // The saltation scene with bed_model "splash_function" (splash_function_saltation.hpp):
 // mass bookkeeping, the air-grain momentum budget, a saturated state at the paper's
 // u* = 0.25 m/s in literature ranges (physics.md §8), determinism, and config validation.
+#include <algorithm>
 #include <cmath>
 #include <limits>
 #include <memory>
@@ -302,7 +303,18 @@ TEST(SplashFunctionSaltation, UncertaintyRunsReportTheSpreadOverBootstrapTables)
   validate(c);
   const nlohmann::json plain = run(c);
   c.splash_function.uncertainty_tables = 3;
-  const nlohmann::json s = run(c);
+  std::vector<double> progress;
+  RunContext context;
+  context.threads = 1;
+  context.on_progress = [&](const Progress& p) { progress.push_back(p.fraction); };
+  const nlohmann::json s = run_scene(c, context);
+  // One progress over the job's run and its three replicates, a quarter each.
+  ASSERT_FALSE(progress.empty());
+  EXPECT_TRUE(std::is_sorted(progress.begin(), progress.end()));
+  EXPECT_LE(progress.back(), 1.0);
+  EXPECT_GT(progress.back(), 0.9);
+  EXPECT_TRUE(std::any_of(progress.begin(), progress.end(),
+                          [](double f) { return f > 0.2 && f < 0.3; }));
   ASSERT_TRUE(plain.at("fit").at("converged").get<bool>()) << plain.at("fit").dump();
   EXPECT_FALSE(plain.contains("calibration_uncertainty"));
   EXPECT_EQ(s.at("saturated_mass_flux"), plain.at("saturated_mass_flux"));
