@@ -273,6 +273,9 @@ JobConfig job_config_from_json(const json& document) {
       read_number_list(k, "angles_deg", c.calibration.angles_deg, 0.0, 90.0, errors);
       k.number("liftoff_height", c.calibration.liftoff_height, 0.0, 10.0, true);
       k.integer("beds", c.calibration.beds, 1, 64);
+      k.choice("impact_points", c.calibration.impact_points,
+               {std::pair{"common", ImpactPoints::kCommon},
+                std::pair{"independent", ImpactPoints::kIndependent}});
     }
     if (const json* v = r.find("splash_function")) {
       ObjectReader f(*v, "/splash_function", errors);
@@ -481,7 +484,10 @@ json to_json(const JobConfig& c) {
   j["calibration"] = {{"speeds", c.calibration.speeds},
                       {"angles_deg", c.calibration.angles_deg},
                       {"liftoff_height", c.calibration.liftoff_height},
-                      {"beds", c.calibration.beds}};
+                      {"beds", c.calibration.beds},
+                      {"impact_points", c.calibration.impact_points == ImpactPoints::kCommon
+                                            ? "common"
+                                            : "independent"}};
   j["splash_function"] = {{"calibration", c.splash_function.calibration
                                               ? splash_calibration_to_json(*c.splash_function.calibration)
                                               : json(nullptr)},

@@ -76,6 +76,8 @@ struct WindConfig {
 
 enum class BedModel { kDem, kSplashFunction };
 
+enum class ImpactPoints { kCommon, kIndependent };
+
 // Scene splash_calibration: DEM splash impacts over this grid of impact speeds and angles,
 // `realizations` impacts per point (splash_calibration_scene.hpp).
 struct CalibrationConfig {
@@ -98,6 +100,9 @@ struct CalibrationConfig {
   // statistics by more than their sampling error. Bed 0 is the job's seed, bed b > 0 the
   // seed + b * kCalibrationBedSeedStride.
   int beds = 4;
+  // Whether every grid point strikes the same spots of its beds (kCommon: the n-th impact
+  // on bed b is one spot for all points) or each point its own (kIndependent).
+  ImpactPoints impact_points = ImpactPoints::kIndependent;
 };
 inline constexpr std::uint64_t kCalibrationBedSeedStride = 1000003;
 

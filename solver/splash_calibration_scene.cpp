@@ -61,6 +61,7 @@ nlohmann::json run_splash_calibration_scene(const JobConfig& c, RunContext& cont
                  (c.name.empty() ? "" : " (" + c.name + ")");
   table.gravity = c.gravity;
   table.liftoff_height = c.calibration.liftoff_height;
+  table.common_impact_points = c.calibration.impact_points == ImpactPoints::kCommon;
   const SplashCriterion criterion{c.calibration.liftoff_height};
   nlohmann::json points = nlohmann::json::array();
   std::int64_t steps = 0, particles = 0;
@@ -118,7 +119,11 @@ nlohmann::json run_splash_calibration_scene(const JobConfig& c, RunContext& cont
         context.on_progress({(static_cast<double>(k) + p.fraction) / run_count,
                              simulated + p.simulated_time, steps + p.step});
     };
-    const nlohmann::json s = run_splash_scene(point, inner, criterion);
+    // Independent impact points: grid point g strikes its beds along stream g (the first
+    // point's are the splash job's, as with common ones).
+    const std::uint64_t impact_stream =
+        c.calibration.impact_points == ImpactPoints::kIndependent ? grid : 0;
+    const nlohmann::json s = run_splash_scene(point, inner, criterion, impact_stream);
 
     const double eta = number_or_infinity(s.at("fragmentation_number"));
     eta_per_speed = eta / speed;

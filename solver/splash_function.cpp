@@ -168,30 +168,56 @@ SplashCalibration bootstrap_calibration(const SplashCalibration& calibration, st
     slots[slot_of[k]] = k;
     first_row.try_emplace(key, k);
   }
-  // Which slot each slot stands for in this replicate, one draw per slot of the table.
-  std::vector<Slot> slots(slot_of);
-  std::sort(slots.begin(), slots.end());
-  slots.erase(std::unique(slots.begin(), slots.end()), slots.end());
-  std::map<Slot, Slot> stands_for;
-  for (const Slot& slot : slots) stands_for[slot] = slots[uniform_index(rng, slots.size())];
   std::vector<std::pair<std::size_t, const std::map<Slot, std::size_t>*>> order;
   for (const auto& [key, by_slot] : points) order.emplace_back(first_row.at(key), &by_slot);
   std::sort(order.begin(), order.end(), [](const auto& a, const auto& b) { return a.first < b.first; });
-  for (const auto& [first, by_slot] : order)
-    for (const auto& [slot, k] : *by_slot) {
-      const auto drawn = by_slot->find(stands_for.at(slot));
-      // A point without the drawn slot (fewer impacts on that bed): one of its rows.
-      std::size_t from = 0;
-      if (drawn != by_slot->end()) {
-        from = drawn->second;
-      } else {
-        auto it = by_slot->begin();
-        std::advance(it, static_cast<std::ptrdiff_t>(uniform_index(rng, by_slot->size())));
-        from = it->second;
+  // One of a point's rows, at random.
+  const auto any_row = [&rng](const std::map<Slot, std::size_t>& by_slot) {
+    auto it = by_slot.begin();
+    std::advance(it, static_cast<std::ptrdiff_t>(uniform_index(rng, by_slot.size())));
+    return it->second;
+  };
+
+  if (calibration.common_impact_points) {
+    // Which slot each slot stands for in this replicate, one draw per slot of the table.
+    std::vector<Slot> slots(slot_of);
+    std::sort(slots.begin(), slots.end());
+    slots.erase(std::unique(slots.begin(), slots.end()), slots.end());
+    std::map<Slot, Slot> stands_for;
+    for (const Slot& slot : slots) stands_for[slot] = slots[uniform_index(rng, slots.size())];
+    for (const auto& [first, by_slot] : order)
+      for (const auto& [slot, k] : *by_slot) {
+        const auto drawn = by_slot->find(stands_for.at(slot));
+        // A point without the drawn slot (fewer impacts on that bed): one of its rows.
+        const std::size_t from = drawn != by_slot->end() ? drawn->second : any_row(*by_slot);
+        replicate.impacts[k] = calibration.impacts[from];
+        replicate.impacts[k].bed = slot.first;
       }
+    return replicate;
+  }
+
+  // Independent impact points: only the beds are shared between points. Each bed stands
+  // for a bed drawn once for the whole table; then each row of a point on bed b is one of
+  // that point's rows on the bed b stands for, drawn with replacement.
+  std::vector<int> beds;
+  for (const Slot& slot : slot_of) beds.push_back(slot.first);
+  std::sort(beds.begin(), beds.end());
+  beds.erase(std::unique(beds.begin(), beds.end()), beds.end());
+  std::map<int, int> bed_stands_for;
+  for (int bed : beds) bed_stands_for[bed] = beds[uniform_index(rng, beds.size())];
+  for (const auto& [first, by_slot] : order) {
+    std::map<int, std::vector<std::size_t>> rows_on;
+    for (const auto& [slot, k] : *by_slot) rows_on[slot.first].push_back(k);
+    for (const auto& [slot, k] : *by_slot) {
+      const auto drawn = rows_on.find(bed_stands_for.at(slot.first));
+      // A point without rows on the drawn bed: one of its rows.
+      const std::size_t from =
+          drawn != rows_on.end() ? drawn->second[uniform_index(rng, drawn->second.size())]
+                                 : any_row(*by_slot);
       replicate.impacts[k] = calibration.impacts[from];
       replicate.impacts[k].bed = slot.first;
     }
+  }
   return replicate;
 }
 
@@ -220,6 +246,7 @@ nlohmann::json splash_calibration_to_json(const SplashCalibration& calibration) 
           {"source", calibration.source},
           {"gravity", calibration.gravity},
           {"liftoff_height", calibration.liftoff_height},
+          {"impact_points", calibration.common_impact_points ? "common" : "independent"},
           {"impacts", std::move(impacts)}};
 }
 
@@ -228,7 +255,9 @@ SplashCalibration splash_calibration_from_json(const nlohmann::json& document,
   FieldErrors errors;
   JsonReader read(errors);
   SplashCalibration calibration;
-  if (!read.object(document, path, {"format", "version", "source", "gravity", "liftoff_height", "impacts"})) {
+  if (!read.object(document, path,
+                   {"format", "version", "source", "gravity", "liftoff_height", "impact_points",
+                    "impacts"})) {
     errors.throw_if_any();
   }
   if (const auto format = document.find("format"); format != document.end()) {
@@ -256,6 +285,13 @@ SplashCalibration splash_calibration_from_json(const nlohmann::json& document,
     calibration.liftoff_height =
         read.number(document, "liftoff_height", path,
                     [](double v) { return v > 0.0 && v <= 10.0; }, "must be > 0 and <= 10");
+  }
+  if (const auto points = document.find("impact_points"); points != document.end()) {
+    if (points->is_string() && (*points == "common" || *points == "independent")) {
+      calibration.common_impact_points = *points == "common";
+    } else {
+      errors.add(path + "/impact_points", "must be \"common\" or \"independent\"");
+    }
   }
   const auto impacts = document.find("impacts");
   if (impacts == document.end()) {

@@ -85,6 +85,10 @@ struct SplashCalibration {
   // How high (in <d>, above h) a grain had to rise to be recorded as a rebound or an
   // ejectum (the calibration's splash criterion; 1 = the paper's h + <d>).
   double liftoff_height = 1.0;
+  // Whether every point of the table struck the same spots of its beds (the n-th impact on
+  // bed b is one spot across points: common random numbers) or each point spots of its own
+  // (calibration.impact_points). Tables written before the field existed are common.
+  bool common_impact_points = true;
   std::vector<SplashImpactRecord> impacts;
   bool operator==(const SplashCalibration&) const = default;
 };
@@ -92,6 +96,7 @@ struct SplashCalibration {
 // JSON form, the document a calibration job writes and a saltation job embeds:
 //   {"format": "saltus.splash_calibration", "version": 1, "source": "...", "gravity": 9.81,
 //    "liftoff_height": 1 (optional, default 1),
+//    "impact_points": "common" or "independent" (optional, default "common"),
 //    "impacts": [{"impact_speed": 3.1, "impact_angle_deg": 30, "impactor_diameter": 2e-4,
 //                 "mean_diameter": 2e-4, "fragmentation_number": null,
 //                 "rebounded": true, "rebound_speed": 1.6, "rebound_angle_deg": 25,
@@ -105,14 +110,18 @@ nlohmann::json splash_calibration_to_json(const SplashCalibration& calibration);
 SplashCalibration splash_calibration_from_json(const nlohmann::json& document,
                                                const std::string& path = "");
 
-// A bootstrap replicate of a table, resampling its impact slots. A calibration runs every
-// grid point on the same beds with the same sequence of impact points (common random
-// numbers), so the n-th impact on bed b of every point strikes the same spot: slot (b, n),
-// and the points' errors move together. A replicate draws the table's slots with
-// replacement once (slot s stands for slot s'), then every point's row of slot s is that
-// point's row of slot s' (one of its rows, at random, if it has no slot s'). The table
-// keeps its shape: the same rows per point and bed, in the same order. A fixed function
-// of the generator's state (raw 64-bit draws, as draw()).
+// A bootstrap replicate of a table, resampling what its points share. A calibration runs
+// every grid point on the same beds, so the points' errors move together.
+//  * Common impact points (common random numbers): the n-th impact on bed b of every point
+//    strikes the same spot, slot (b, n). A replicate draws the table's slots with
+//    replacement once (slot s stands for slot s'), then every point's row of slot s is that
+//    point's row of slot s' (one of its rows, at random, if it has no slot s').
+//  * Independent impact points: only the beds are shared. A replicate draws the beds with
+//    replacement once (bed b stands for bed b'), then each row of a point on bed b is one
+//    of that point's rows on bed b', drawn with replacement (any of its rows if it has none
+//    there).
+// The table keeps its shape: the same rows per point and bed, in the same order. A fixed
+// function of the generator's state (raw 64-bit draws, as draw()).
 SplashCalibration bootstrap_calibration(const SplashCalibration& calibration, std::mt19937_64& rng);
 
 struct SplashImpact {

@@ -30,8 +30,9 @@ struct GrainTrack {
 
 class SplashRun {
  public:
-  SplashRun(const JobConfig& c, RunContext& context, const SplashCriterion& criterion)
-      : c_(c), context_(context), criterion_(criterion) {
+  SplashRun(const JobConfig& c, RunContext& context, const SplashCriterion& criterion,
+            std::uint64_t impact_stream)
+      : c_(c), context_(context), criterion_(criterion), impact_stream_(impact_stream) {
     if (!(criterion.height > 0.0) || !std::isfinite(criterion.height))
       throw ConfigError(std::vector<FieldError>{{"/calibration/liftoff_height", "must be a finite number > 0"}});
   }
@@ -71,7 +72,7 @@ class SplashRun {
                        {c_.bed.length, c_.bed.width, surface_ + 60 * c_.material.diameter_mean},
                        settled.time_step()));
 
-    std::mt19937_64 rng(c_.seed ^ 0x5a17u);
+    std::mt19937_64 rng(impact_seed());
     std::vector<SplashImpactResult> results;
     // Checkpoints fall between realizations: the settled bed is rebuilt from the seed (it
     // is deterministic), finished impacts come back from the checkpoint, and the impact
@@ -112,6 +113,17 @@ class SplashRun {
  private:
   void report(double fraction) {
     if (context_.on_progress) context_.on_progress({fraction, simulated_, global_step_});
+  }
+
+  // The seed of the impact points: the job's for stream 0, else a splitmix64 scramble of
+  // the stream into it (neighbouring streams give unrelated sequences).
+  std::uint64_t impact_seed() const {
+    const std::uint64_t base = c_.seed ^ 0x5a17u;
+    if (impact_stream_ == 0) return base;
+    std::uint64_t z = base + impact_stream_ * 0x9e3779b97f4a7c15ull;
+    z = (z ^ (z >> 30)) * 0xbf58476d1ce4e5b9ull;
+    z = (z ^ (z >> 27)) * 0x94d049bb133111ebull;
+    return z ^ (z >> 31);
   }
 
   Vec3 draw_impact_point(std::mt19937_64& rng) const {
@@ -394,6 +406,7 @@ class SplashRun {
   const JobConfig& c_;
   RunContext& context_;
   SplashCriterion criterion_;
+  std::uint64_t impact_stream_ = 0;
   SettledBed bed_;
   std::size_t impactor_ = 0;
   std::int64_t grains_ = 0;
@@ -413,8 +426,9 @@ nlohmann::json run_splash_scene(const JobConfig& config, RunContext& context) {
 }
 
 nlohmann::json run_splash_scene(const JobConfig& config, RunContext& context,
-                                const SplashCriterion& criterion) {
-  SplashRun run(config, context, criterion);
+                                const SplashCriterion& criterion,
+                                std::uint64_t impact_stream) {
+  SplashRun run(config, context, criterion, impact_stream);
   return run.run();
 }
 

@@ -16,6 +16,7 @@
 // same counts as running the full 50 ms, four times sooner.)
 #pragma once
 
+#include <cstdint>
 #include <string>
 #include <vector>
 
@@ -45,8 +46,13 @@ struct SplashCriterion {
 };
 
 nlohmann::json run_splash_scene(const JobConfig& config, RunContext& context);
+// `impact_stream` picks the sequence of impact points the realizations strike on the bed of
+// the seed: 0 is the splash job's own; a calibration with calibration.impact_points
+// "independent" gives each grid point its own stream, so that its points strike different
+// spots of the same beds.
 nlohmann::json run_splash_scene(const JobConfig& config, RunContext& context,
-                                const SplashCriterion& criterion);
+                                const SplashCriterion& criterion,
+                                std::uint64_t impact_stream = 0);
 // The summary's splash_criterion, e.g. "bottom of the grain reaches h + <d>".
 std::string splash_criterion_text(const SplashCriterion& criterion);
 

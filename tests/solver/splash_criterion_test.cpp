@@ -110,5 +110,40 @@ TEST(SplashCriterion, EachBedIsBuiltOnceForAllPoints) {
   EXPECT_EQ(points[3].at("bed").at("porosity"), points[1].at("bed").at("porosity"));
 }
 
+// calibration.impact_points: two points of the same speed and angle strike the same spots
+// of the bed (common), so their rows are equal, or spots of their own (independent, the
+// default), so they differ; either way on the same bed, and the table says which.
+TEST(SplashCriterion, IndependentImpactPointsStrikeOtherSpotsOfTheSameBeds) {
+  const auto rows = [](ImpactPoints points) {
+    JobConfig c = default_job_config(Scene::kSplashCalibration);
+    EXPECT_EQ(c.calibration.impact_points, ImpactPoints::kIndependent);
+    c.bed.length = 12 * c.material.diameter_mean;
+    c.bed.width = 10 * c.material.diameter_mean;
+    c.bed.height = 8 * c.material.diameter_mean;
+    c.calibration.speeds = {1.0, 1.0};
+    c.calibration.angles_deg = {20.0};
+    c.calibration.beds = 1;
+    c.calibration.impact_points = points;
+    c.realizations = 3;
+    c.numerics.threads = 2;
+    validate(c);
+    RunContext context;
+    const nlohmann::json s = run_scene(c, context);
+    EXPECT_EQ(s.at("points")[0].at("bed").at("porosity"), s.at("points")[1].at("bed").at("porosity"));
+    return splash_calibration_from_json(s.at("calibration"));
+  };
+  const SplashCalibration common = rows(ImpactPoints::kCommon),
+                          independent = rows(ImpactPoints::kIndependent);
+  EXPECT_TRUE(common.common_impact_points);
+  EXPECT_FALSE(independent.common_impact_points);
+  ASSERT_EQ(common.impacts.size(), 6u);
+  ASSERT_EQ(independent.impacts.size(), 6u);
+  for (std::size_t k = 0; k < 3; ++k) {
+    EXPECT_EQ(common.impacts[k], common.impacts[k + 3]) << k;
+    EXPECT_EQ(independent.impacts[k], common.impacts[k]) << k;  // the first point: stream 0
+    EXPECT_NE(independent.impacts[k], independent.impacts[k + 3]) << k;
+  }
+}
+
 }  // namespace
 }  // namespace saltus::solver

@@ -378,6 +378,14 @@ TEST(SplashFunctionSaltation, ConfigRefusesWhatTheModelCannotRun) {
             "/calibration/beds");
   EXPECT_EQ(first_path(R"({"scene": "splash_calibration", "calibration": {"beds": 0}})"),
             "/calibration/beds");
+  EXPECT_EQ(parse(R"({"scene": "splash_calibration"})").calibration.impact_points,
+            ImpactPoints::kIndependent);
+  const JobConfig common =
+      parse(R"({"scene": "splash_calibration", "calibration": {"impact_points": "common"}})");
+  EXPECT_EQ(common.calibration.impact_points, ImpactPoints::kCommon);
+  EXPECT_EQ(job_config_from_json(to_json(common)).calibration.impact_points, ImpactPoints::kCommon);
+  EXPECT_EQ(first_path(R"({"scene": "splash_calibration", "calibration": {"impact_points": "same"}})"),
+            "/calibration/impact_points");
   EXPECT_EQ(first_path(R"({"scene": "saltation", "bed_model": "splash_function",
                             "splash_function": {"airborne_collisions": "yes"}})"),
             "/splash_function/airborne_collisions");

@@ -219,7 +219,9 @@ TEST(SplashFunction, CalibrationJsonRoundTripIsExact) {
   calibration.impacts[1].rebound_angle_deg = -0.0;
   calibration.liftoff_height = 0.25;
   calibration.impacts[3].bed = 2;
+  calibration.common_impact_points = false;
   const nlohmann::json document = splash_calibration_to_json(calibration);
+  EXPECT_EQ(document["impact_points"], "independent");
   EXPECT_TRUE(document["impacts"][2]["fragmentation_number"].is_null());  // +inf: loose bed
   const SplashCalibration back =
       splash_calibration_from_json(nlohmann::json::parse(document.dump()));
@@ -235,6 +237,9 @@ TEST(SplashFunction, CalibrationJsonRoundTripIsExact) {
   older["impacts"][3].erase("bed");  // nor which bed took an impact: one bed
   EXPECT_EQ(splash_calibration_from_json(older).impacts[3].bed, 0);
   EXPECT_EQ(back.impacts[3].bed, 2);
+  EXPECT_FALSE(back.common_impact_points);
+  older.erase("impact_points");  // nor how its points were struck: common spots
+  EXPECT_TRUE(splash_calibration_from_json(older).common_impact_points);
   EXPECT_EQ(SplashFunction::kok_renno_2009(kDiameter).liftoff_height(), 1.0);
   // And the function built from it draws the same sequence.
   const SplashFunction a = SplashFunction::from_calibration(calibration);
@@ -255,6 +260,7 @@ TEST(SplashFunction, CalibrationJsonValidationNamesFields) {
   document["impacts"][0].erase("rebounded");
   document["liftoff_height"] = 0.0;
   document["impacts"][1]["bed"] = 64;
+  document["impact_points"] = "shared";
   try {
     splash_calibration_from_json(document, "/splash_calibration");
     FAIL() << "expected ConfigError";
@@ -270,6 +276,8 @@ TEST(SplashFunction, CalibrationJsonValidationNamesFields) {
     EXPECT_NE(std::find(paths.begin(), paths.end(), "/splash_calibration/liftoff_height"),
               paths.end());
     EXPECT_NE(std::find(paths.begin(), paths.end(), "/splash_calibration/impacts/1/bed"),
+              paths.end());
+    EXPECT_NE(std::find(paths.begin(), paths.end(), "/splash_calibration/impact_points"),
               paths.end());
   }
   EXPECT_THROW(splash_calibration_from_json(nlohmann::json::array()), ConfigError);
@@ -338,25 +346,37 @@ TEST(SplashFunction, NonPhysicalImpactDepositsTheGrain) {
 // impact slots (bed, n-th impact on it) once for the whole table, so that a slot's rows come
 // from one slot at every point, and each from its own point; the same generator state gives
 // the same replicate.
-TEST(SplashFunction, BootstrapReplicateResamplesImpactSlotsAcrossPoints) {
+// Two points, rows interleaved, on two beds (20 rows of each bed at each point); row k
+// rebounds at 0.01 (k + 1) m/s, which tells the rows apart. `slot` gets each row's (bed, n).
+SplashCalibration two_point_two_bed_table(std::vector<std::pair<int, int>>& slot) {
   SplashCalibration table;
   table.source = "test";
-  std::vector<std::pair<int, int>> slot;  // (bed, n) of each row
-  int count[2][2] = {{0, 0}, {0, 0}};     // rows so far by point and bed
+  int count[2][2] = {{0, 0}, {0, 0}};  // rows so far by point and bed
   for (int k = 0; k < 80; ++k) {
     SplashImpactRecord row;
-    row.impact_speed = k % 2 == 0 ? 0.5 : 2.0;  // two points, rows interleaved
+    row.impact_speed = k % 2 == 0 ? 0.5 : 2.0;
     row.impact_angle_deg = 12.0;
     row.impactor_diameter = 2e-4;
     row.mean_diameter = 2e-4;
     row.fragmentation_number = std::numeric_limits<double>::infinity();
     row.rebounded = true;
-    row.rebound_speed = 0.01 * (k + 1);  // tells the rows apart
+    row.rebound_speed = 0.01 * (k + 1);
     row.rebound_angle_deg = 20.0;
-    row.bed = (k / 2) % 2;  // two beds, 20 rows of each at each point
+    row.bed = (k / 2) % 2;
     slot.emplace_back(row.bed, count[k % 2][row.bed]++);
     table.impacts.push_back(row);
   }
+  return table;
+}
+
+std::size_t source_row(const SplashImpactRecord& row) {
+  return static_cast<std::size_t>(std::lround(row.rebound_speed / 0.01)) - 1;
+}
+
+TEST(SplashFunction, BootstrapReplicateResamplesImpactSlotsAcrossPoints) {
+  std::vector<std::pair<int, int>> slot;  // (bed, n) of each row
+  const SplashCalibration table = two_point_two_bed_table(slot);
+  ASSERT_TRUE(table.common_impact_points);
   int moved = 0, repeated = 0;
   for (std::uint64_t seed = 1; seed <= 6; ++seed) {
     std::mt19937_64 rng(seed), again(seed);
@@ -370,7 +390,7 @@ TEST(SplashFunction, BootstrapReplicateResamplesImpactSlotsAcrossPoints) {
       const SplashImpactRecord& row = replicate.impacts[k];
       EXPECT_EQ(row.impact_speed, table.impacts[k].impact_speed);
       EXPECT_EQ(row.bed, table.impacts[k].bed);
-      const auto source = static_cast<std::size_t>(std::lround(row.rebound_speed / 0.01)) - 1;
+      const std::size_t source = source_row(row);
       ASSERT_LT(source, table.impacts.size());
       EXPECT_EQ(table.impacts[source].impact_speed, row.impact_speed);  // its own point's row
       const auto [it, first] = drawn_for.try_emplace(slot[k], slot[source]);
@@ -382,6 +402,45 @@ TEST(SplashFunction, BootstrapReplicateResamplesImpactSlotsAcrossPoints) {
   }
   EXPECT_GT(moved, 0);
   EXPECT_GT(repeated, 0);  // with replacement: 40 draws from 40 slots repeat one but 1e-16 of the time
+}
+
+// A table of independent impact points shares only its beds between points: a replicate
+// draws the beds once for the whole table (a point's rows on bed b all come from one bed,
+// the same one at both points), then each row with replacement from its own point's rows on
+// that bed, independently at each point.
+TEST(SplashFunction, BootstrapOfIndependentImpactPointsResamplesBedsThenRows) {
+  std::vector<std::pair<int, int>> slot;
+  SplashCalibration table = two_point_two_bed_table(slot);
+  table.common_impact_points = false;
+  int beds_moved = 0, unlocked = 0, repeated = 0;
+  for (std::uint64_t seed = 1; seed <= 6; ++seed) {
+    std::mt19937_64 rng(seed), again(seed);
+    const SplashCalibration replicate = bootstrap_calibration(table, rng);
+    ASSERT_EQ(replicate.impacts.size(), table.impacts.size());
+    EXPECT_EQ(bootstrap_calibration(table, again), replicate);
+    std::map<int, int> bed_drawn;                              // bed -> the bed drawn for it
+    std::map<std::pair<int, int>, int> n_drawn;                // slot -> n drawn at point 0.5
+    std::vector<int> drawn(table.impacts.size(), 0);
+    for (std::size_t k = 0; k < replicate.impacts.size(); ++k) {
+      const SplashImpactRecord& row = replicate.impacts[k];
+      EXPECT_EQ(row.impact_speed, table.impacts[k].impact_speed);
+      EXPECT_EQ(row.bed, table.impacts[k].bed);
+      const std::size_t source = source_row(row);
+      ASSERT_LT(source, table.impacts.size());
+      EXPECT_EQ(table.impacts[source].impact_speed, row.impact_speed);  // its own point's row
+      const auto [it, first] = bed_drawn.try_emplace(slot[k].first, slot[source].first);
+      EXPECT_EQ(it->second, slot[source].first) << "bed " << slot[k].first << " drew two beds";
+      beds_moved += first && slot[source].first != slot[k].first;
+      if (row.impact_speed == 0.5)
+        n_drawn[slot[k]] = slot[source].second;
+      else
+        unlocked += n_drawn.at(slot[k]) != slot[source].second;
+      repeated += ++drawn[source] == 2;
+    }
+  }
+  EXPECT_GT(beds_moved, 0);
+  EXPECT_GT(unlocked, 0) << "the points drew their rows in step, as for common impact points";
+  EXPECT_GT(repeated, 0);
 }
 
 }  // namespace
