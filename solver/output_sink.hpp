@@ -51,6 +51,8 @@ struct ReboundRow {  // one per realization
   double speed = 0.0;
   double angle_deg = 0.0;
   double vertical_restitution = 0.0;
+  // Where the impactor first touched the bed: its bottom's height above h then (m).
+  double contact_height = 0.0;
 };
 
 class OutputSink {

@@ -139,6 +139,7 @@ nlohmann::json run_splash_calibration_scene(const JobConfig& c, RunContext& cont
       row.rebound_speed = r.rebounded ? r.speed : 0.0;
       row.rebound_angle_deg = r.rebounded ? r.angle_deg : 0.0;
       row.bed = static_cast<int>(bed);
+      row.contact_height = r.contact_height;
       for (const SplashGrainRow& g : capture.grains())
         if (g.realization == r.realization) row.ejecta.push_back({g.speed, g.angle_deg, g.diameter});
       table.impacts.push_back(std::move(row));

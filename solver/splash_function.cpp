@@ -239,7 +239,8 @@ nlohmann::json splash_calibration_to_json(const SplashCalibration& calibration) 
                        {"rebound_speed", row.rebound_speed},
                        {"rebound_angle_deg", row.rebound_angle_deg},
                        {"ejecta", std::move(ejecta)},
-                       {"bed", row.bed}});
+                       {"bed", row.bed},
+                       {"contact_height", row.contact_height}});
   }
   return {{"format", "saltus.splash_calibration"},
           {"version", 1},
@@ -307,8 +308,13 @@ SplashCalibration splash_calibration_from_json(const nlohmann::json& document,
       if (!read.object(item, row_path,
                        {"impact_speed", "impact_angle_deg", "impactor_diameter", "mean_diameter",
                         "fragmentation_number", "rebounded", "rebound_speed", "rebound_angle_deg",
-                        "ejecta", "bed"})) {
+                        "ejecta", "bed", "contact_height"})) {
         continue;
+      }
+      if (item.contains("contact_height")) {
+        row.contact_height = read.number(
+            item, "contact_height", row_path,
+            [](double v) { return std::abs(v) <= 1.0; }, "must be a height in [-1, 1] m");
       }
       if (const auto bed = item.find("bed"); bed != item.end()) {
         if (bed->is_number_integer() && bed->get<long long>() >= 0 && bed->get<long long>() < 64)
@@ -426,7 +432,42 @@ SplashFunction SplashFunction::from_calibration(const SplashCalibration& calibra
     }
     function.lines_[it->second].points.push_back(index);
   }
+  for (std::size_t k = 0; k < function.lines_.size(); ++k) {
+    Line& line = function.lines_[k];
+    double sum = 0.0;
+    std::size_t rows = 0;
+    for (std::size_t index : line.points)
+      for (const SplashImpactRecord& row : function.points_[index].impacts) {
+        sum += row.contact_height;
+        ++rows;
+      }
+    line.contact_height = sum / static_cast<double>(rows);
+    function.max_contact_height_ =
+        k == 0 ? line.contact_height : std::max(function.max_contact_height_, line.contact_height);
+  }
   return function;
+}
+
+double SplashFunction::contact_height(double angle_deg, double diameter) const {
+  if (lines_.empty()) return 0.0;
+  // Lines ascend in (d_i, θ_i): those of the nearest diameter are contiguous, by angle.
+  double nearest = lines_.front().impactor_diameter;
+  for (const Line& line : lines_)
+    if (std::abs(std::log(diameter / line.impactor_diameter)) <
+        std::abs(std::log(diameter / nearest)))
+      nearest = line.impactor_diameter;
+  const Line* below = nullptr;
+  const Line* above = nullptr;
+  for (const Line& line : lines_) {
+    if (line.impactor_diameter != nearest) continue;
+    if (line.impact_angle_deg <= angle_deg) below = &line;
+    if (line.impact_angle_deg >= angle_deg && !above) above = &line;
+  }
+  if (!below) return above->contact_height;
+  if (!above || above == below) return below->contact_height;
+  const double w =
+      (angle_deg - below->impact_angle_deg) / (above->impact_angle_deg - below->impact_angle_deg);
+  return (1.0 - w) * below->contact_height + w * above->contact_height;
 }
 
 SplashFunction SplashFunction::kok_renno_2009(double mean_diameter, double gravity) {

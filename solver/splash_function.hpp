@@ -74,6 +74,10 @@ struct SplashImpactRecord {
   // of a table strikes the same beds at the same spots, in row order, which a bootstrap
   // replicate keeps together (bootstrap_calibration).
   int bed = 0;
+  // Where the impactor first touched the bed: its bottom's height above h then (m). The
+  // surface grains stand above h, the more so for a grazing impact; 0 in tables written
+  // before it was recorded.
+  double contact_height = 0.0;
   bool operator==(const SplashImpactRecord&) const = default;
 };
 
@@ -101,7 +105,7 @@ struct SplashCalibration {
 //                 "mean_diameter": 2e-4, "fragmentation_number": null,
 //                 "rebounded": true, "rebound_speed": 1.6, "rebound_angle_deg": 25,
 //                 "ejecta": [{"speed": 0.2, "angle_deg": 60, "diameter": 1.9e-4}],
-//                 "bed": 0 (optional, default 0)}]}
+//                 "bed": 0 (optional, default 0), "contact_height": 9e-5 (optional, default 0)}]}
 // Doubles are written with round-trip precision, so to_json → dump → parse → from_json is
 // exact. from_json validates every field (required, type, finite, range; unknown keys are
 // an error, as for job configs) and throws one ConfigError listing each bad field with its
@@ -186,6 +190,15 @@ class SplashFunction {
   double mean_ejecta_count(const SplashImpact& impact) const;
   double mean_rebound_ratio(const SplashImpact& impact) const;
 
+  // Where a grain descending at `angle_deg` below the horizontal meets the bed: the mean
+  // contact_height (m above h) of the calibration's impacts on the line of the nearest
+  // impactor diameter, interpolated linearly in the angle between its lines and held beyond
+  // them. 0 for Kok & Renno (a flat surface at h). The saltation scene detects impacts and
+  // launches outgoing grains there.
+  double contact_height(double angle_deg, double diameter) const;
+  // The largest of them (m): no impact happens above h plus it.
+  double max_contact_height() const { return max_contact_height_; }
+
   bool calibrated() const { return !points_.empty(); }
   double mean_diameter() const { return mean_diameter_; }
   double gravity() const { return gravity_; }
@@ -210,6 +223,7 @@ class SplashFunction {
     double impact_angle_deg = 0.0;
     double impactor_diameter = 0.0;
     std::vector<std::size_t> points;  // indices into points_, ascending impact speed
+    double contact_height = 0.0;      // mean over the line's impacts (m above h)
   };
   // The calibration points a draw mixes: `low` with weight 1 - w and `high` with weight w.
   struct Bracket {
@@ -241,7 +255,8 @@ class SplashFunction {
   double liftoff_height_ = 1.0;  // in <d>
   std::vector<Point> points_;  // empty: Kok & Renno 2009
   std::vector<Line> lines_;
-  double kok_renno_mean_rebound_ratio_ = 0.0;  // E[α_R], by quadrature at construction
+  double kok_renno_mean_rebound_ratio_ = 0.0;
+  double max_contact_height_ = 0.0;  // E[α_R], by quadrature at construction
 };
 
 }  // namespace saltus::solver

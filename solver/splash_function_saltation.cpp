@@ -204,10 +204,15 @@ class SplashFunctionRun {
     if (collider_) collide(dt);
     // Impacts in grain order, one random stream: deterministic. New grains go to the end
     // and are not tested in this step (they start on the surface, moving up).
+    // A grain strikes the bed where the DEM calibration's impactors first touched it:
+    // contact_height above h, for its descent angle (0 for Kok & Renno).
+    const double highest_contact = surface_ + splash_.max_contact_height();
     for (std::size_t i = 0; i < n; ++i) {
-      if (airborne_[i] && p_.velocity[i].z < 0.0 &&
-          p_.position[i].z - p_.radius[i] <= surface_)
-        impact(i, dt);
+      if (!airborne_[i] || !(p_.velocity[i].z < 0.0)) continue;
+      const double bottom = p_.position[i].z - p_.radius[i];
+      if (bottom > highest_contact) continue;
+      const double contact = surface_ + contact_height(i);
+      if (bottom <= contact) impact(i, dt, contact);
     }
     for (std::size_t i = 0; i < p_.size(); ++i) {
       Vec3& x = p_.position[i];
@@ -234,13 +239,21 @@ class SplashFunctionRun {
     }
   }
 
-  void impact(std::size_t i, double dt) {
+  // The contact height above h for grain i's present descent angle (m).
+  double contact_height(std::size_t i) const {
+    const Vec3& v = p_.velocity[i];
+    const double angle = std::atan2(-v.z, std::hypot(v.x, v.y)) / kDegree;
+    return splash_.contact_height(angle, 2.0 * p_.radius[i]);
+  }
+
+  // Grain i strikes the bed at height `contact` (m); its rebound and ejecta leave from there.
+  void impact(std::size_t i, double dt, double contact) {
     const Vec3 v = p_.velocity[i];
     const double radius = p_.radius[i];
     const double horizontal = std::hypot(v.x, v.y);
-    // Back along the path to where the bottom crossed the surface.
-    const double back = std::clamp((surface_ + radius - p_.position[i].z) / -v.z, 0.0, dt);
-    const Vec3 at{p_.position[i].x - back * v.x, p_.position[i].y - back * v.y, surface_};
+    // Back along the path to where the bottom crossed the contact height.
+    const double back = std::clamp((contact + radius - p_.position[i].z) / -v.z, 0.0, dt);
+    const Vec3 at{p_.position[i].x - back * v.x, p_.position[i].y - back * v.y, contact};
     const double direction = v.x >= 0.0 ? 1.0 : -1.0;
     if (!std::isfinite(norm2(v)) || norm(v) > 1e3)
       throw SimulationError(0, static_cast<std::int64_t>(i),

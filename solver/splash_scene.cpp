@@ -159,7 +159,7 @@ class SplashRun {
             {"splashed", grains},
             {"rebound",
              {r.rebound.rebounded, r.rebound.speed, r.rebound.angle_deg,
-              r.rebound.vertical_restitution}},
+              r.rebound.vertical_restitution, r.rebound.contact_height}},
             {"tension", r.bonds_broken_tension},
             {"shear", r.bonds_broken_shear},
             {"duration", r.duration},
@@ -174,7 +174,7 @@ class SplashRun {
                             g[2].get<double>(), g[3].get<double>()});
     const auto& b = j.at("rebound");
     r.rebound = {r.realization, b[0].get<bool>(), b[1].get<double>(), b[2].get<double>(),
-                 b[3].get<double>()};
+                 b[3].get<double>(), b.size() > 4 ? b[4].get<double>() : 0.0};
     r.bonds_broken_tension = j.at("tension").get<std::int64_t>();
     r.bonds_broken_shear = j.at("shear").get<std::int64_t>();
     r.duration = j.at("duration").get<double>();
@@ -207,6 +207,7 @@ class SplashRun {
     result.realization = realization;
     std::vector<GrainTrack> track(p.size());
     bool impactor_touched = false, impactor_resolved = false;
+    double contact_height = 0.0;
     Vec3 impactor_liftoff;
     const double dt = system.time_step();
     const auto max_steps = static_cast<std::int64_t>(std::ceil(c_.numerics.duration / dt));
@@ -254,7 +255,10 @@ class SplashRun {
       }
       // The impactor: first contact, then the rebound or rest.
       const GrainTrack& it = track[impactor_];
-      if (contacts[impactor_] > 0) impactor_touched = true;
+      if (contacts[impactor_] > 0 && !impactor_touched) {
+        impactor_touched = true;
+        contact_height = p.position[impactor_].z - ri - surface_;
+      }
       if (impactor_touched && !impactor_resolved) {
         if (!it.in_contact && p.position[impactor_].z - ri >= threshold_) {
           impactor_liftoff = it.liftoff_velocity;
@@ -262,14 +266,14 @@ class SplashRun {
               realization, true, norm(impactor_liftoff),
               std::atan2(impactor_liftoff.z, std::hypot(impactor_liftoff.x, impactor_liftoff.y)) /
                   kDegree,
-              impactor_liftoff.z / (speed * std::sin(theta))};
+              impactor_liftoff.z / (speed * std::sin(theta)), contact_height};
           impactor_resolved = true;
           // Park it far above the bed so that it cannot strike again through the periodic box.
           p.position[impactor_].z = surface_ + 50 * d_mean;
           p.set_fixed(impactor_, true);
           system.invalidate_neighbors();
         } else if (it.in_contact && norm(p.velocity[impactor_]) < slow) {
-          result.rebound = {realization, false, 0.0, 0.0, 0.0};
+          result.rebound = {realization, false, 0.0, 0.0, 0.0, contact_height};
           impactor_resolved = true;
         }
       }

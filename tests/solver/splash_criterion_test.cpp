@@ -2,7 +2,10 @@
 // rebound or an ejectum once its bottom reaches h + liftoff_height <d>. The dynamics do not
 // depend on it, so on the same bed and impact points a lower criterion records every grain
 // the paper's h + <d> records and the low hops besides.
+#include <cmath>
 #include <cstdint>
+#include <limits>
+#include <optional>
 #include <string>
 
 #include <gtest/gtest.h>
@@ -142,6 +145,79 @@ TEST(SplashCriterion, IndependentImpactPointsStrikeOtherSpotsOfTheSameBeds) {
     EXPECT_EQ(common.impacts[k], common.impacts[k + 3]) << k;
     EXPECT_EQ(independent.impacts[k], common.impacts[k]) << k;  // the first point: stream 0
     EXPECT_NE(independent.impacts[k], independent.impacts[k + 3]) << k;
+  }
+}
+
+// Keeps the first frame and the rebound rows of a splash run.
+class FirstFrameSink final : public OutputSink {
+ public:
+  void begin(const RunDescription& run) override { box = run.box; }
+  void frame(std::int64_t, double, const Particles& p, const std::vector<std::int32_t>&) override {
+    if (!first) first = p;
+  }
+  void observables(const ObservableRow&) override {}
+  void splash(const std::vector<SplashGrainRow>&, const std::vector<ReboundRow>& rows) override {
+    rebounds.insert(rebounds.end(), rows.begin(), rows.end());
+  }
+  void flush() override {}
+  void finish(const nlohmann::json&) override {}
+
+  Vec3 box;
+  std::optional<Particles> first;
+  std::vector<ReboundRow> rebounds;
+};
+
+// The rebound row's contact_height is where the impactor's bottom stood, above h, when it
+// first touched the bed: the first bed grain (periodic images included) its straight path
+// from the first frame meets, computed here from the frame's grains. A grazing impact meets
+// the surface grains well above h.
+TEST(SplashCriterion, TheImpactorsFirstTouchIsRecordedAboveTheBedSurface) {
+  for (const double angle : {12.0, 60.0}) {
+    JobConfig c = default_job_config(Scene::kSplash);
+    const double d = c.material.diameter_mean;
+    c.bed.length = 12 * d;
+    c.bed.width = 10 * d;
+    c.bed.height = 8 * d;
+    c.impactor.speed = 3.0;  // fast: the path is straight to 1e-3 <d> over the approach
+    c.impactor.angle_deg = angle;
+    c.realizations = 1;
+    c.output.snapshots = true;
+    c.output.snapshot_interval = 1e-3;  // the first frame comes after the first step
+    c.numerics.threads = 1;
+    validate(c);
+    FirstFrameSink sink;
+    RunContext context;
+    context.sink = &sink;
+    const nlohmann::json s = run_scene(c, context);
+    const double h = s.at("bed").at("height").get<double>();
+    ASSERT_TRUE(sink.first);
+    ASSERT_EQ(sink.rebounds.size(), 1u);
+    const Particles& p = *sink.first;
+    std::size_t impactor = p.size();
+    for (std::size_t i = 0; i < p.size(); ++i)
+      if (p.flags[i] & kImpactor) impactor = i;
+    ASSERT_LT(impactor, p.size());
+    const Vec3 x0 = p.position[impactor];
+    const Vec3 u = (1.0 / norm(p.velocity[impactor])) * p.velocity[impactor];
+    const double ri = p.radius[impactor];
+    double first_s = std::numeric_limits<double>::infinity();
+    for (std::size_t j = 0; j < p.size(); ++j) {
+      if (j == impactor) continue;
+      for (int sx = -1; sx <= 1; ++sx)
+        for (int sy = -1; sy <= 1; ++sy) {
+          const Vec3 cj = p.position[j] + Vec3{sx * sink.box.x, sy * sink.box.y, 0.0};
+          const Vec3 w = cj - x0;
+          const double b = dot(w, u), r = ri + p.radius[j];
+          const double disc = b * b - (norm2(w) - r * r);
+          if (disc > 0.0 && b - std::sqrt(disc) > 0.0)
+            first_s = std::min(first_s, b - std::sqrt(disc));
+        }
+    }
+    ASSERT_TRUE(std::isfinite(first_s));
+    const double expected = x0.z + first_s * u.z - ri - h;
+    EXPECT_NEAR(sink.rebounds[0].contact_height, expected, 0.01 * d) << angle << " deg";
+    EXPECT_GT(expected, -1.0 * d);
+    EXPECT_LT(expected, 1.5 * d);
   }
 }
 

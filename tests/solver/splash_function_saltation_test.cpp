@@ -294,6 +294,30 @@ std::shared_ptr<const SplashCalibration> kok_renno_table() {
   return std::make_shared<const SplashCalibration>(t);
 }
 
+// A grain strikes the splash-function bed where the calibration's impactors first touched
+// the DEM bed (contact_height above h), and its rebound and ejecta leave from there: with
+// every row at 0.6 <d> no airborne grain is ever seen below it, while over a table at h the
+// lowest bands hold grains.
+TEST(SplashFunctionSaltation, GrainsStrikeAndLeaveTheBedAtTheCalibrationsContactHeight) {
+  double low_mass[2] = {0.0, 0.0};  // airborne mass per area with the bottom below h + <d>/2
+  for (const int k : {0, 1}) {
+    SplashCalibration table = *kok_renno_table();
+    for (SplashImpactRecord& row : table.impacts) row.contact_height = k == 0 ? 0.0 : 1.2e-4;
+    JobConfig c = splash_function_job(1.5);
+    c.bed.length = 0.04;
+    c.splash_function.calibration = std::make_shared<const SplashCalibration>(table);
+    validate(c);
+    const nlohmann::json s = run(c);
+    ASSERT_GT(s.at("grain_budget").at("impacts").get<std::int64_t>(), 100);
+    const auto& profile = s.at("airborne_profile");
+    ASSERT_EQ(profile.at("bottom_height_edges_d")[2].get<double>(), 0.5);
+    low_mass[k] = profile.at("mass_per_area")[0].get<double>() +
+                  profile.at("mass_per_area")[1].get<double>();
+  }
+  EXPECT_GT(low_mass[0], 0.0);
+  EXPECT_EQ(low_mass[1], 0.0);
+}
+
 // splash_function.uncertainty_tables: the job's own result is the run without them, and
 // the spread over the replicate runs is reported for the three fitted quantities.
 TEST(SplashFunctionSaltation, UncertaintyRunsReportTheSpreadOverBootstrapTables) {

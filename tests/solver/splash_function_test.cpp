@@ -443,5 +443,41 @@ TEST(SplashFunction, BootstrapOfIndependentImpactPointsResamplesBedsThenRows) {
   EXPECT_GT(repeated, 0);
 }
 
+// contact_height: the mean of a line's impacts, interpolated in the descent angle between
+// the lines of the nearest impactor diameter and held beyond them; 0 without a calibration.
+TEST(SplashFunction, ContactHeightInterpolatesTheLinesMeans) {
+  SplashCalibration table = synthetic_calibration({0.5, 2.0}, 4, 31);
+  const SplashImpactRecord model = table.impacts.front();
+  const auto add_line = [&](double angle, double diameter, double low, double high) {
+    for (int k = 0; k < 4; ++k) {
+      SplashImpactRecord row = model;
+      row.impact_angle_deg = angle;
+      row.impactor_diameter = diameter;
+      row.contact_height = k % 2 == 0 ? low : high;  // mean (low + high) / 2
+      table.impacts.push_back(row);
+    }
+  };
+  table.impacts.clear();
+  add_line(12.0, kDiameter, 0.8e-4, 1.2e-4);    // 1e-4
+  add_line(60.0, kDiameter, 0.1e-4, 0.3e-4);    // 2e-5
+  add_line(30.0, 4 * kDiameter, 5e-4, 5e-4);    // another impactor size
+  const SplashFunction function = SplashFunction::from_calibration(table);
+  EXPECT_DOUBLE_EQ(function.contact_height(12.0, kDiameter), 1e-4);
+  EXPECT_DOUBLE_EQ(function.contact_height(36.0, kDiameter), 6e-5);
+  EXPECT_DOUBLE_EQ(function.contact_height(5.0, kDiameter), 1e-4);
+  EXPECT_DOUBLE_EQ(function.contact_height(80.0, 1.2 * kDiameter), 2e-5);
+  EXPECT_DOUBLE_EQ(function.contact_height(12.0, 3 * kDiameter), 5e-4);
+  EXPECT_DOUBLE_EQ(function.max_contact_height(), 5e-4);
+  EXPECT_EQ(SplashFunction::kok_renno_2009(kDiameter).contact_height(12.0, kDiameter), 0.0);
+  EXPECT_EQ(SplashFunction::kok_renno_2009(kDiameter).max_contact_height(), 0.0);
+  // It travels with the table, and a table written before it existed reads 0.
+  nlohmann::json document = splash_calibration_to_json(table);
+  EXPECT_EQ(splash_calibration_from_json(document), table);
+  document["impacts"][0].erase("contact_height");
+  EXPECT_EQ(splash_calibration_from_json(document).impacts[0].contact_height, 0.0);
+  document["impacts"][1]["contact_height"] = 2.0;
+  EXPECT_THROW(splash_calibration_from_json(document), ConfigError);
+}
+
 }  // namespace
 }  // namespace saltus::solver
