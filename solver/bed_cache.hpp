@@ -19,6 +19,7 @@
 #pragma once
 
 #include <map>
+#include <mutex>
 #include <optional>
 #include <string>
 
@@ -55,17 +56,25 @@ class BedCache {
 
 // A cache that lives as long as the object, in memory: what a job that reuses its own
 // beds (the splash_calibration scene, whose points share their beds) uses when its host
-// gives it no cache. Not thread-safe.
+// gives it no cache. Thread-safe (one lock; entries are copied in and out).
 class MemoryBedCache final : public BedCache {
  public:
   std::optional<SolverState> load(const std::string& key) override {
+    std::lock_guard lock(mutex_);
     const auto it = entries_.find(key);
     return it == entries_.end() ? std::nullopt : std::optional<SolverState>(it->second);
   }
-  void store(const std::string& key, const SolverState& state) override { entries_[key] = state; }
-  std::size_t size() const { return entries_.size(); }
+  void store(const std::string& key, const SolverState& state) override {
+    std::lock_guard lock(mutex_);
+    entries_[key] = state;
+  }
+  std::size_t size() const {
+    std::lock_guard lock(mutex_);
+    return entries_.size();
+  }
 
  private:
+  mutable std::mutex mutex_;
   std::map<std::string, SolverState> entries_;
 };
 

@@ -1,8 +1,13 @@
 #include "solver/splash_calibration_scene.hpp"
 
+#include <algorithm>
 #include <chrono>
 #include <cmath>
+#include <exception>
+#include <functional>
 #include <limits>
+#include <thread>
+#include <vector>
 
 #include "solver/bed_cache.hpp"
 #include "solver/scene_setup.hpp"
@@ -94,99 +99,141 @@ nlohmann::json run_splash_calibration_scene(const JobConfig& c, RunContext& cont
         c, impactor, {c.bed.length, c.bed.width, c.bed.height + 60 * c.material.diameter_mean},
         job_time_step(c)));
   }
-  for (std::size_t k = done; k < run_count; ++k) {
+  // Runs go in batches of up to `threads` at once, one thread each (a small bed's splash
+  // gains little from a second thread, two runs at once twice), and are recorded in run
+  // order: the table is the same for any thread count (the DEM is bit-identical for any).
+  const std::size_t workers = static_cast<std::size_t>(std::max(1, context.threads));
+  struct RunOutput {
+    SplashRowCapture capture;
+    nlohmann::json summary;
+    std::exception_ptr error;
+  };
+  const auto point_config = [&](std::size_t k) {
     const std::size_t grid = k / beds, bed = k % beds;
-    const double angle = angles[grid / speeds.size()];
-    const double speed = speeds[grid % speeds.size()];
     JobConfig point = c;
     point.scene = Scene::kSplash;
-    point.impactor.speed = speed;
-    point.impactor.angle_deg = angle;
+    point.impactor.speed = speeds[grid % speeds.size()];
+    point.impactor.angle_deg = angles[grid / speeds.size()];
     point.output.snapshots = false;
     // The bed and the impact points of bed b come from its own seed; bed 0 is the job's, so
     // one bed gives the table the calibration always gave.
     point.seed = c.seed + kCalibrationBedSeedStride * bed;
     const int share = c.realizations / c.calibration.beds;
     point.realizations = share + (static_cast<int>(bed) < c.realizations % c.calibration.beds);
-    SplashRowCapture capture;
-    RunContext inner;
-    inner.sink = &capture;
-    inner.threads = context.threads;
-    // Every point runs on the same beds: built once, from the host's cache or this job's.
-    inner.bed_cache = context.bed_cache ? context.bed_cache : &own_beds;
-    inner.on_progress = [&](const Progress& p) {
-      if (context.on_progress)
-        context.on_progress({(static_cast<double>(k) + p.fraction) / run_count,
-                             simulated + p.simulated_time, steps + p.step});
-    };
-    // Independent impact points: grid point g strikes its beds along stream g (the first
-    // point's are the splash job's, as with common ones).
-    const std::uint64_t impact_stream =
-        c.calibration.impact_points == ImpactPoints::kIndependent ? grid : 0;
-    const nlohmann::json s = run_splash_scene(point, inner, criterion, impact_stream);
+    return point;
+  };
+  const auto run_one = [&](std::size_t k, std::size_t batch_first, std::size_t batch_size,
+                           int inner_threads, RunOutput& out) {
+    try {
+      RunContext inner;
+      inner.sink = &out.capture;
+      inner.threads = inner_threads;
+      inner.stop_requested = context.stop_requested;
+      // Every point runs on the same beds: built once, from the host's cache or this job's.
+      inner.bed_cache = context.bed_cache ? context.bed_cache : &own_beds;
+      if (k == batch_first && context.on_progress)  // the batch's first run speaks for it
+        inner.on_progress = [&, batch_first, batch_size](const Progress& p) {
+          context.on_progress({(static_cast<double>(batch_first) +
+                                p.fraction * static_cast<double>(batch_size)) /
+                                   static_cast<double>(run_count),
+                               simulated + p.simulated_time, steps + p.step});
+        };
+      // Independent impact points: grid point g strikes its beds along stream g (the first
+      // point's are the splash job's, as with common ones).
+      const std::uint64_t impact_stream =
+          c.calibration.impact_points == ImpactPoints::kIndependent ? k / beds : 0;
+      out.summary = run_splash_scene(point_config(k), inner, criterion, impact_stream);
+    } catch (...) {
+      out.error = std::current_exception();
+    }
+  };
 
-    const double eta = number_or_infinity(s.at("fragmentation_number"));
-    eta_per_speed = eta / speed;
-    const int first_row = static_cast<int>(table.impacts.size());
-    for (const ReboundRow& r : capture.rebounds()) {
-      SplashImpactRecord row;
-      row.impact_speed = speed;
-      row.impact_angle_deg = angle;
-      row.impactor_diameter = c.impactor.diameter;
-      row.mean_diameter = c.material.diameter_mean;
-      row.fragmentation_number = eta;
-      row.rebounded = r.rebounded;
-      row.rebound_speed = r.rebounded ? r.speed : 0.0;
-      row.rebound_angle_deg = r.rebounded ? r.angle_deg : 0.0;
-      row.bed = static_cast<int>(bed);
-      row.contact_height = r.contact_height;
-      for (const SplashGrainRow& g : capture.grains())
-        if (g.realization == r.realization) row.ejecta.push_back({g.speed, g.angle_deg, g.diameter});
-      table.impacts.push_back(std::move(row));
+  for (std::size_t first = done; first < run_count; first += workers) {
+    const std::size_t n = std::min(workers, run_count - first);
+    const int inner_threads = std::max(1, context.threads / static_cast<int>(n));
+    std::vector<RunOutput> outputs(n);
+    {
+      std::vector<std::thread> pool;
+      for (std::size_t m = 1; m < n; ++m)
+        pool.emplace_back(run_one, first + m, first, n, inner_threads, std::ref(outputs[m]));
+      run_one(first, first, n, inner_threads, outputs[0]);
+      for (std::thread& t : pool) t.join();
     }
-    if (context.sink) {
-      // Every DEM impact of the job is one realization of /splash, numbered across points.
-      std::vector<SplashGrainRow> grains = capture.grains();
-      std::vector<ReboundRow> rebounds = capture.rebounds();
-      for (auto& g : grains) g.realization += first_row;
-      for (auto& r : rebounds) r.realization += first_row;
-      context.sink->splash(grains, rebounds);
-      ObservableRow row;
-      row.step = static_cast<std::int64_t>(k);
-      row.time = simulated + s.at("simulated_time").get<double>();
-      row.values = {{"impact_speed", speed},
-                    {"impact_angle_deg", angle},
-                    {"bed", static_cast<double>(bed)},
-                    {"splashed_count", s.at("splashed_count").at("mean").get<double>()},
-                    {"rebound_probability", s.at("rebound_probability").get<double>()}};
-      context.sink->observables(row);
-      context.sink->flush();
-    }
-    points.push_back({{"impact_speed", speed},
+    for (const RunOutput& out : outputs)
+      if (out.error) std::rethrow_exception(out.error);
+
+    for (std::size_t m = 0; m < n; ++m) {
+      const std::size_t k = first + m;
+      const std::size_t bed = k % beds;
+      const JobConfig point = point_config(k);
+      const double angle = point.impactor.angle_deg, speed = point.impactor.speed;
+      const SplashRowCapture& capture = outputs[m].capture;
+      const nlohmann::json& s = outputs[m].summary;
+
+      const double eta = number_or_infinity(s.at("fragmentation_number"));
+      eta_per_speed = eta / speed;
+      const int first_row = static_cast<int>(table.impacts.size());
+      for (const ReboundRow& r : capture.rebounds()) {
+        SplashImpactRecord row;
+        row.impact_speed = speed;
+        row.impact_angle_deg = angle;
+        row.impactor_diameter = c.impactor.diameter;
+        row.mean_diameter = c.material.diameter_mean;
+        row.fragmentation_number = eta;
+        row.rebounded = r.rebounded;
+        row.rebound_speed = r.rebounded ? r.speed : 0.0;
+        row.rebound_angle_deg = r.rebounded ? r.angle_deg : 0.0;
+        row.bed = static_cast<int>(bed);
+        row.contact_height = r.contact_height;
+        for (const SplashGrainRow& g : capture.grains())
+          if (g.realization == r.realization) row.ejecta.push_back({g.speed, g.angle_deg, g.diameter});
+        table.impacts.push_back(std::move(row));
+      }
+      if (context.sink) {
+        // Every DEM impact of the job is one realization of /splash, numbered across points.
+        std::vector<SplashGrainRow> grains = capture.grains();
+        std::vector<ReboundRow> rebounds = capture.rebounds();
+        for (auto& g : grains) g.realization += first_row;
+        for (auto& r : rebounds) r.realization += first_row;
+        context.sink->splash(grains, rebounds);
+        ObservableRow row;
+        row.step = static_cast<std::int64_t>(k);
+        row.time = simulated + s.at("simulated_time").get<double>();
+        row.values = {{"impact_speed", speed},
                       {"impact_angle_deg", angle},
-                      {"bed_index", bed},
-                      {"bed_seed", point.seed},
-                      {"realizations", capture.rebounds().size()},
-                      {"splashed_count", s.at("splashed_count")},
-                      {"splashed_per_froude", s.at("splashed_per_froude")},
-                      {"splash_speed_ratio", s.at("splash_speed_ratio")},
-                      {"rebound_restitution", s.at("rebound_restitution")},
-                      {"rebound_probability", s.at("rebound_probability")},
-                      {"froude_number", s.at("froude_number")},
-                      {"fragmentation_number", s.at("fragmentation_number")},
-                      {"bonds_broken", s.at("bonds_broken")},
-                      {"bed", s.at("bed")},
-                      {"bed_from_cache", s.value("bed_from_cache", false)}});
-    const auto point_steps = s.at("steps").get<std::int64_t>();
-    particles = s.at("particles").get<std::int64_t>();
-    time_step = s.at("time_step").get<double>();
-    const double rate = s.at("particle_steps_per_second").get<double>();
-    if (rate > 0.0)
-      stepping_seconds +=
-          static_cast<double>(point_steps) * static_cast<double>(particles) / rate;
-    steps += point_steps;
-    simulated += s.at("simulated_time").get<double>();
+                      {"bed", static_cast<double>(bed)},
+                      {"splashed_count", s.at("splashed_count").at("mean").get<double>()},
+                      {"rebound_probability", s.at("rebound_probability").get<double>()}};
+        context.sink->observables(row);
+        context.sink->flush();
+      }
+      points.push_back({{"impact_speed", speed},
+                        {"impact_angle_deg", angle},
+                        {"bed_index", bed},
+                        {"bed_seed", point.seed},
+                        {"realizations", capture.rebounds().size()},
+                        {"splashed_count", s.at("splashed_count")},
+                        {"splashed_per_froude", s.at("splashed_per_froude")},
+                        {"splash_speed_ratio", s.at("splash_speed_ratio")},
+                        {"rebound_restitution", s.at("rebound_restitution")},
+                        {"rebound_probability", s.at("rebound_probability")},
+                        {"froude_number", s.at("froude_number")},
+                        {"fragmentation_number", s.at("fragmentation_number")},
+                        {"bonds_broken", s.at("bonds_broken")},
+                        {"bed", s.at("bed")},
+                        {"bed_from_cache", s.value("bed_from_cache", false)}});
+      const auto point_steps = s.at("steps").get<std::int64_t>();
+      particles = s.at("particles").get<std::int64_t>();
+      time_step = s.at("time_step").get<double>();
+      const double rate = s.at("particle_steps_per_second").get<double>();
+      if (rate > 0.0)
+        stepping_seconds +=
+            static_cast<double>(point_steps) * static_cast<double>(particles) / rate;
+      steps += point_steps;
+      simulated += s.at("simulated_time").get<double>();
+    }
 
+    const std::size_t k = first + n - 1;  // the batch's last run
     if (context.checkpoints && k + 1 < run_count) {
       SolverState state;
       state.header = {{"scene", "splash_calibration"},

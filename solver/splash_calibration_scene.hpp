@@ -11,13 +11,19 @@
 // table as `calibration`, the JSON document a saltation job embeds as
 // `splash_function.calibration`, and per point the pooled splash statistics (`points`).
 //
-// Every point runs on the same settled bed (built from the seed, so identical; with a
-// RunContext::bed_cache it is built once and restored for the other points) and the
-// same sequence of impact points: the points differ only by V_i and θ_i (common random
-// numbers, so trends in V_i are not blurred by bed-to-bed noise).
+// Every point runs on the same settled beds (calibration.beds, each built from its seed,
+// once, then restored from RunContext::bed_cache or the job's own memory cache). With
+// calibration.impact_points "independent" (the default) each point strikes spots of its
+// own on them, so the table holds as many independent impacts as rows; with "common"
+// every point strikes the same sequence of spots (common random numbers: trends in V_i
+// are not blurred by spot-to-spot noise, but the points' errors move together).
 //
-// Checkpoints fall between grid points (header `impacts`: the table so far), so a stopped
-// job resumes with the points it has not run; a point itself is not interrupted.
+// Runs of (point, bed) go up to RunContext::threads at a time, one thread each, and are
+// recorded in run order: the table does not depend on the thread count.
+//
+// Checkpoints fall between batches of runs (header `table`: the table so far), so a
+// stopped job resumes with the runs it has not finished; a stop request also ends the runs
+// in flight, which a resume runs again.
 #pragma once
 
 #include <nlohmann/json.hpp>

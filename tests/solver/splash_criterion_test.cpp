@@ -148,6 +148,46 @@ TEST(SplashCriterion, IndependentImpactPointsStrikeOtherSpotsOfTheSameBeds) {
   }
 }
 
+// A calibration runs up to `threads` of its (point, bed) runs at once, one thread each,
+// and records them in run order: the table, the points and the step count are the same for
+// 1, 2 and 3 threads (3 runs a batch against 4 runs: a short last batch).
+TEST(SplashCriterion, RunsAtOnceGiveTheSameTableAsOneAfterAnother) {
+  std::optional<nlohmann::json> reference;
+  for (const int threads : {1, 2, 3}) {
+    JobConfig c = default_job_config(Scene::kSplashCalibration);
+    c.bed.length = 12 * c.material.diameter_mean;
+    c.bed.width = 10 * c.material.diameter_mean;
+    c.bed.height = 8 * c.material.diameter_mean;
+    c.calibration.speeds = {0.5, 1.0};
+    c.calibration.angles_deg = {20.0};
+    c.calibration.beds = 2;
+    c.realizations = 2;
+    c.numerics.threads = threads;
+    validate(c);
+    RunContext context;
+    int progress_calls = 0;
+    double last_fraction = 0.0;
+    bool monotonic = true;
+    context.on_progress = [&](const Progress& p) {
+      ++progress_calls;
+      monotonic = monotonic && p.fraction >= last_fraction - 1e-12 && p.fraction <= 1.0 + 1e-12;
+      last_fraction = p.fraction;
+    };
+    const nlohmann::json s = run_scene(c, context);
+    EXPECT_GT(progress_calls, 0);
+    EXPECT_TRUE(monotonic) << threads << " threads";
+    nlohmann::json compared = {{"calibration", s.at("calibration")}, {"steps", s.at("steps")}};
+    nlohmann::json points = s.at("points");
+    for (auto& point : points) point.at("bed").erase("seconds");  // wall time
+    for (auto& point : points) point.erase("bed_from_cache");     // which run built it first
+    compared["points"] = points;
+    if (!reference)
+      reference = compared;
+    else
+      EXPECT_EQ(compared, *reference) << threads << " threads";
+  }
+}
+
 // Keeps the first frame and the rebound rows of a splash run.
 class FirstFrameSink final : public OutputSink {
  public:
