@@ -395,7 +395,8 @@ TEST(SplashFunctionSaltation, ConfigRefusesWhatTheModelCannotRun) {
   EXPECT_EQ(low.calibration.liftoff_height, 0.25);
   EXPECT_EQ(job_config_from_json(to_json(low)).calibration.liftoff_height, 0.25);
   // Impacts of a point spread over beds: at most one bed per impact.
-  EXPECT_EQ(parse(R"({"scene": "splash_calibration"})").calibration.beds, 4);
+  EXPECT_EQ(parse(R"({"scene": "splash_calibration"})").calibration.beds, 8);
+  EXPECT_EQ(parse(R"({"scene": "splash_calibration"})").realizations, 48);
   EXPECT_EQ(parse(R"({"scene": "splash_calibration", "realizations": 2})").calibration.beds, 2);
   EXPECT_EQ(first_path(R"({"scene": "splash_calibration", "realizations": 2,
                             "calibration": {"beds": 3}})"),
