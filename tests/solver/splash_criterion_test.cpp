@@ -27,11 +27,29 @@ struct Recorded {
   nlohmann::json points;
 };
 
-Recorded calibrate(double liftoff_height, int realizations = 6, int beds = 1) {
-  JobConfig c = default_job_config(Scene::kSplashCalibration);
-  c.bed.length = 12 * c.material.diameter_mean;  // a small bed: a few seconds a job
+// A small bed: a few seconds a job.
+void use_small_bed(JobConfig& c) {
+  c.bed.length = 12 * c.material.diameter_mean;
   c.bed.width = 10 * c.material.diameter_mean;
   c.bed.height = 8 * c.material.diameter_mean;
+}
+
+// Two points (0.5 and 1 m/s at 20 deg) on two small beds, one impact on each.
+JobConfig two_points_on_two_beds(int threads) {
+  JobConfig c = default_job_config(Scene::kSplashCalibration);
+  use_small_bed(c);
+  c.calibration.speeds = {0.5, 1.0};
+  c.calibration.angles_deg = {20.0};
+  c.calibration.beds = 2;
+  c.realizations = 2;
+  c.numerics.threads = threads;
+  validate(c);
+  return c;
+}
+
+Recorded calibrate(double liftoff_height, int realizations = 6, int beds = 1) {
+  JobConfig c = default_job_config(Scene::kSplashCalibration);
+  use_small_bed(c);
   c.calibration.speeds = {1.0};
   c.calibration.angles_deg = {20.0};
   c.calibration.liftoff_height = liftoff_height;
@@ -92,16 +110,7 @@ TEST(SplashCriterion, ImpactsSpreadOverIndependentBeds) {
 // its first point only, and every later point restores it (the same bed: the cache
 // restores a bed bit for bit, tests/solver/bed_cache_test.cpp).
 TEST(SplashCriterion, EachBedIsBuiltOnceForAllPoints) {
-  JobConfig c = default_job_config(Scene::kSplashCalibration);
-  c.bed.length = 12 * c.material.diameter_mean;
-  c.bed.width = 10 * c.material.diameter_mean;
-  c.bed.height = 8 * c.material.diameter_mean;
-  c.calibration.speeds = {0.5, 1.0};
-  c.calibration.angles_deg = {20.0};
-  c.calibration.beds = 2;
-  c.realizations = 2;
-  c.numerics.threads = 2;
-  validate(c);
+  const JobConfig c = two_points_on_two_beds(2);
   RunContext context;  // no bed_cache
   const nlohmann::json points = run_scene(c, context).at("points");
   ASSERT_EQ(points.size(), 4u);  // (0.5, bed 0), (0.5, bed 1), (1.0, bed 0), (1.0, bed 1)
@@ -120,9 +129,7 @@ TEST(SplashCriterion, IndependentImpactPointsStrikeOtherSpotsOfTheSameBeds) {
   const auto rows = [](ImpactPoints points) {
     JobConfig c = default_job_config(Scene::kSplashCalibration);
     EXPECT_EQ(c.calibration.impact_points, ImpactPoints::kIndependent);
-    c.bed.length = 12 * c.material.diameter_mean;
-    c.bed.width = 10 * c.material.diameter_mean;
-    c.bed.height = 8 * c.material.diameter_mean;
+    use_small_bed(c);
     c.calibration.speeds = {1.0, 1.0};
     c.calibration.angles_deg = {20.0};
     c.calibration.beds = 1;
@@ -154,16 +161,7 @@ TEST(SplashCriterion, IndependentImpactPointsStrikeOtherSpotsOfTheSameBeds) {
 TEST(SplashCriterion, RunsAtOnceGiveTheSameTableAsOneAfterAnother) {
   std::optional<nlohmann::json> reference;
   for (const int threads : {1, 2, 3}) {
-    JobConfig c = default_job_config(Scene::kSplashCalibration);
-    c.bed.length = 12 * c.material.diameter_mean;
-    c.bed.width = 10 * c.material.diameter_mean;
-    c.bed.height = 8 * c.material.diameter_mean;
-    c.calibration.speeds = {0.5, 1.0};
-    c.calibration.angles_deg = {20.0};
-    c.calibration.beds = 2;
-    c.realizations = 2;
-    c.numerics.threads = threads;
-    validate(c);
+    const JobConfig c = two_points_on_two_beds(threads);
     RunContext context;
     int progress_calls = 0;
     double last_fraction = 0.0;
@@ -215,9 +213,7 @@ TEST(SplashCriterion, TheImpactorsFirstTouchIsRecordedAboveTheBedSurface) {
   for (const double angle : {12.0, 60.0}) {
     JobConfig c = default_job_config(Scene::kSplash);
     const double d = c.material.diameter_mean;
-    c.bed.length = 12 * d;
-    c.bed.width = 10 * d;
-    c.bed.height = 8 * d;
+    use_small_bed(c);
     c.impactor.speed = 3.0;  // fast: the path is straight to 1e-3 <d> over the approach
     c.impactor.angle_deg = angle;
     c.realizations = 1;

@@ -373,26 +373,42 @@ std::size_t source_row(const SplashImpactRecord& row) {
   return static_cast<std::size_t>(std::lround(row.rebound_speed / 0.01)) - 1;
 }
 
+// The replicate of `seed`: the table's shape, and the same again from the same seed.
+SplashCalibration checked_replicate(const SplashCalibration& table, std::uint64_t seed) {
+  std::mt19937_64 rng(seed), again(seed);
+  const SplashCalibration replicate = bootstrap_calibration(table, rng);
+  EXPECT_EQ(replicate.impacts.size(), table.impacts.size());
+  EXPECT_EQ(replicate.source, table.source);
+  EXPECT_EQ(bootstrap_calibration(table, again), replicate);
+  return replicate;
+}
+
+// Which row of the table row k of a replicate is, checking that it keeps row k's point and
+// bed and comes from its own point; the table's size if it is no row of the table.
+std::size_t replicate_source(const SplashCalibration& table, const SplashCalibration& replicate,
+                             std::size_t k) {
+  const SplashImpactRecord& row = replicate.impacts[k];
+  EXPECT_EQ(row.impact_speed, table.impacts[k].impact_speed);
+  EXPECT_EQ(row.bed, table.impacts[k].bed);
+  const std::size_t source = source_row(row);
+  if (source >= table.impacts.size()) return table.impacts.size();
+  EXPECT_EQ(table.impacts[source].impact_speed, row.impact_speed);  // its own point's row
+  return source;
+}
+
 TEST(SplashFunction, BootstrapReplicateResamplesImpactSlotsAcrossPoints) {
   std::vector<std::pair<int, int>> slot;  // (bed, n) of each row
   const SplashCalibration table = two_point_two_bed_table(slot);
   ASSERT_TRUE(table.common_impact_points);
   int moved = 0, repeated = 0;
   for (std::uint64_t seed = 1; seed <= 6; ++seed) {
-    std::mt19937_64 rng(seed), again(seed);
-    const SplashCalibration replicate = bootstrap_calibration(table, rng);
+    const SplashCalibration replicate = checked_replicate(table, seed);
     ASSERT_EQ(replicate.impacts.size(), table.impacts.size());
-    EXPECT_EQ(replicate.source, table.source);
-    EXPECT_EQ(bootstrap_calibration(table, again), replicate);
     std::map<std::pair<int, int>, std::pair<int, int>> drawn_for;  // slot -> the slot drawn
     std::vector<int> drawn(table.impacts.size(), 0);
     for (std::size_t k = 0; k < replicate.impacts.size(); ++k) {
-      const SplashImpactRecord& row = replicate.impacts[k];
-      EXPECT_EQ(row.impact_speed, table.impacts[k].impact_speed);
-      EXPECT_EQ(row.bed, table.impacts[k].bed);
-      const std::size_t source = source_row(row);
+      const std::size_t source = replicate_source(table, replicate, k);
       ASSERT_LT(source, table.impacts.size());
-      EXPECT_EQ(table.impacts[source].impact_speed, row.impact_speed);  // its own point's row
       const auto [it, first] = drawn_for.try_emplace(slot[k], slot[source]);
       EXPECT_EQ(it->second, slot[source]) << "the two points drew slot " << slot[k].first << ","
                                           << slot[k].second << " from different slots";
@@ -414,20 +430,15 @@ TEST(SplashFunction, BootstrapOfIndependentImpactPointsResamplesBedsThenRows) {
   table.common_impact_points = false;
   int beds_moved = 0, unlocked = 0, repeated = 0;
   for (std::uint64_t seed = 1; seed <= 6; ++seed) {
-    std::mt19937_64 rng(seed), again(seed);
-    const SplashCalibration replicate = bootstrap_calibration(table, rng);
+    const SplashCalibration replicate = checked_replicate(table, seed);
     ASSERT_EQ(replicate.impacts.size(), table.impacts.size());
-    EXPECT_EQ(bootstrap_calibration(table, again), replicate);
-    std::map<int, int> bed_drawn;                              // bed -> the bed drawn for it
-    std::map<std::pair<int, int>, int> n_drawn;                // slot -> n drawn at point 0.5
+    std::map<int, int> bed_drawn;                // bed -> the bed drawn for it
+    std::map<std::pair<int, int>, int> n_drawn;  // slot -> n drawn at point 0.5
     std::vector<int> drawn(table.impacts.size(), 0);
     for (std::size_t k = 0; k < replicate.impacts.size(); ++k) {
       const SplashImpactRecord& row = replicate.impacts[k];
-      EXPECT_EQ(row.impact_speed, table.impacts[k].impact_speed);
-      EXPECT_EQ(row.bed, table.impacts[k].bed);
-      const std::size_t source = source_row(row);
+      const std::size_t source = replicate_source(table, replicate, k);
       ASSERT_LT(source, table.impacts.size());
-      EXPECT_EQ(table.impacts[source].impact_speed, row.impact_speed);  // its own point's row
       const auto [it, first] = bed_drawn.try_emplace(slot[k].first, slot[source].first);
       EXPECT_EQ(it->second, slot[source].first) << "bed " << slot[k].first << " drew two beds";
       beds_moved += first && slot[source].first != slot[k].first;
