@@ -54,7 +54,6 @@ class SplashFunctionRun {
         surface_(c.bed.height),
         min_liftoff_speed_(
             std::sqrt(2.0 * c.gravity * splash_.liftoff_height() * c.material.diameter_mean)),
-        saltation_speed_(std::sqrt(2.0 * c.gravity * c.material.diameter_mean)),
         rng_(c.seed ^ 0x5f1a54ull),
         air_(c, c.bed.length, c.bed.width, c.seed, air_options(c, context)) {
     if (c.splash_function.airborne_collisions)
@@ -268,13 +267,17 @@ class SplashFunctionRun {
     ++budget_.impacts;
     // The statistics count as the DEM bed's tracker does (impact_statistics.hpp): an impact
     // only of a grain whose flight rose to h + <d>; a rebound or ejectum only if it can
-    // rise that high. A calibration with liftoff_height < 1 also launches lower hops.
+    // rise that high from the contact height it leaves. A calibration with liftoff_height
+    // < 1 also launches lower hops.
     const bool saltating = risen_[i] != 0;
     remove(i);
     // Elevation above the horizontal of an outgoing angle α in (0°, 180°).
     const auto elevation = [](double alpha) { return alpha <= 90.0 ? alpha : 180.0 - alpha; };
-    const auto rises = [this](double speed, double angle_deg) {
-      return vertical_speed(speed, angle_deg) >= saltation_speed_;
+    const double saltation_speed =
+        std::sqrt(2.0 * c_.gravity *
+                  std::max(0.0, surface_ + c_.material.diameter_mean - contact));
+    const auto rises = [&](double speed, double angle_deg) {
+      return vertical_speed(speed, angle_deg) >= saltation_speed;
     };
     const bool rebounded = outcome_.rebounded && launch(at, radius, outcome_.rebound_speed,
                                                         outcome_.rebound_angle_deg, direction);
@@ -449,7 +452,6 @@ class SplashFunctionRun {
   double area_;
   double surface_;            // h (m)
   double min_liftoff_speed_;  // sqrt(2 g liftoff_height <d>) (m/s)
-  double saltation_speed_;    // sqrt(2 g <d>): the v_z that lifts a bottom to h + <d> (m/s)
   std::mt19937_64 rng_;
   AirModel air_;
   std::optional<AirborneCollider> collider_;  // splash_function.airborne_collisions
