@@ -284,6 +284,9 @@ class SplashRun {
       if (s % output_every == 0) observe(system, result, bonds_before);
       if (s % quiet_every == 0 && impactor_resolved && quiet(system, track)) break;
     }
+    // Still moving at the end of numerics.duration (rolling on the bed, or not yet down):
+    // no rebound, in this realization's own row.
+    if (!impactor_resolved) result.rebound = {realization, false, 0.0, 0.0, 0.0, contact_height};
     result.steps = s;
     result.duration = static_cast<double>(s) * dt;
     const BondCounts after = system.bonds();

@@ -257,5 +257,28 @@ TEST(SplashCriterion, TheImpactorsFirstTouchIsRecordedAboveTheBedSurface) {
   }
 }
 
+// An impact still unresolved when numerics.duration ends (here the impactor has not even
+// reached the bed) is recorded as no rebound in its own realization's row, so that a
+// calibration gives it its own ejecta (it once took realization 0's).
+TEST(SplashCriterion, AnUnresolvedImpactKeepsItsOwnRealization) {
+  JobConfig c = default_job_config(Scene::kSplash);
+  use_small_bed(c);
+  c.realizations = 3;
+  c.numerics.duration = 1e-4;  // the impactor starts more than 1.5 d_i above the surface
+  c.numerics.output_interval = 1e-4;
+  c.output.snapshots = false;
+  c.numerics.threads = 1;
+  validate(c);
+  FirstFrameSink sink;
+  RunContext context;
+  context.sink = &sink;
+  run_scene(c, context);
+  ASSERT_EQ(sink.rebounds.size(), 3u);
+  for (int r = 0; r < 3; ++r) {
+    EXPECT_EQ(sink.rebounds[r].realization, r);
+    EXPECT_FALSE(sink.rebounds[r].rebounded);
+  }
+}
+
 }  // namespace
 }  // namespace saltus::solver
