@@ -198,7 +198,7 @@ JobConfig default_job_config(Scene scene) {
     case Scene::kSplashCalibration:
       c.bed = {20 * d, 10 * d, 12 * d, 0.6, BedBottom::kFixedLayer};
       c.numerics.duration = 0.05;  // per impact, as the splash scene
-      c.realizations = 48;         // per grid point (README: 12 missed by up to 35 %)
+      c.realizations = 48;         // per grid point (README: 12 over 4 beds missed by up to 43 %)
       c.output.snapshots = false;  // many short impacts; the table is the result
       break;
     case Scene::kSaltation:
