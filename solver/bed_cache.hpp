@@ -9,6 +9,8 @@
 //   - the time step the bed is settled with, resolved (numerics.time_step or
 //     t_c,min / contact_steps, which depends on the scene through the impactor's diameter);
 //   - kBedRecipeVersion.
+// A calibration's worn bed (bed_wear.hpp) is stored under a key of its own: these fields
+// plus the wear and the impactor's diameter.
 // It is a deny-list on purpose: a config key added later is part of the key until someone
 // shows it does not change the bed (a needless miss, never a wrong bed). Threads are left
 // out because the DEM is bit-identical for any thread count (dem_system.hpp; tested in

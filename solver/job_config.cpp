@@ -276,6 +276,9 @@ JobConfig job_config_from_json(const json& document) {
       k.choice("impact_points", c.calibration.impact_points,
                {std::pair{"common", ImpactPoints::kCommon},
                 std::pair{"independent", ImpactPoints::kIndependent}});
+      k.integer("wear_impacts", c.calibration.wear_impacts, 0, 10000);
+      k.number("wear_speed", c.calibration.wear_speed, 0.0, 1000.0, true);
+      k.number("wear_angle_deg", c.calibration.wear_angle_deg, 0.0, 90.0, true);
     }
     if (const json* v = r.find("splash_function")) {
       ObjectReader f(*v, "/splash_function", errors);
@@ -487,7 +490,10 @@ json to_json(const JobConfig& c) {
                       {"beds", c.calibration.beds},
                       {"impact_points", c.calibration.impact_points == ImpactPoints::kCommon
                                             ? "common"
-                                            : "independent"}};
+                                            : "independent"},
+                      {"wear_impacts", c.calibration.wear_impacts},
+                      {"wear_speed", c.calibration.wear_speed},
+                      {"wear_angle_deg", c.calibration.wear_angle_deg}};
   j["splash_function"] = {{"calibration", c.splash_function.calibration
                                               ? splash_calibration_to_json(*c.splash_function.calibration)
                                               : json(nullptr)},

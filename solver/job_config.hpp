@@ -105,6 +105,13 @@ struct CalibrationConfig {
   // Whether every grid point strikes the same spots of its beds (kCommon: the n-th impact
   // on bed b is one spot for all points) or each point its own (kIndependent).
   ImpactPoints impact_points = ImpactPoints::kIndependent;
+  // Wear (bed_wear.hpp): before its recorded impacts, each bed takes this many impacts of
+  // wear_speed and wear_angle_deg, one after another, which are not recorded; the table's
+  // impacts then strike the worn bed, as the saltation bed's grains strike a bed earlier
+  // impacts have reworked. 0 = the freshly settled bed.
+  int wear_impacts = 0;
+  double wear_speed = 0.4;       // m/s: the DEM saltation bed's mean impact speed at saturation
+  double wear_angle_deg = 21.0;  // deg below the horizontal: its mean impact angle
 };
 inline constexpr std::uint64_t kCalibrationBedSeedStride = 1000003;
 

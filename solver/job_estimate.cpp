@@ -48,7 +48,9 @@ JobEstimate estimate_job(const JobConfig& c) {
                      (c.scene == Scene::kSplash ? c.realizations : 1) *
                      (c.scene == Scene::kSplashCalibration
                           ? static_cast<double>(c.realizations * c.calibration.speeds.size() *
-                                                c.calibration.angles_deg.size())
+                                                    c.calibration.angles_deg.size() +
+                                                // each bed's wear, an impact's worth apiece
+                                                c.calibration.beds * c.calibration.wear_impacts)
                           : 1.0) *
                      (splash_function ? 1.0 + c.splash_function.uncertainty_tables : 1.0);
   return e;

@@ -9,6 +9,8 @@
 #include <thread>
 #include <vector>
 
+#include <spdlog/fmt/fmt.h>
+
 #include "solver/bed_cache.hpp"
 #include "solver/scene_setup.hpp"
 #include "solver/splash_function.hpp"
@@ -62,6 +64,11 @@ nlohmann::json run_splash_calibration_scene(const JobConfig& c, RunContext& cont
                  (c.calibration.beds > 1 ? " beds " + std::to_string(c.calibration.beds) : "") +
                  (c.impactor.spin_ratio != 0.0
                       ? " impactor spin_ratio " + std::to_string(c.impactor.spin_ratio)
+                      : "") +
+                 (c.calibration.wear_impacts > 0
+                      ? fmt::format(" worn by {} impacts of {} m/s at {} deg",
+                                    c.calibration.wear_impacts, c.calibration.wear_speed,
+                                    c.calibration.wear_angle_deg)
                       : "") +
                  (c.name.empty() ? "" : " (" + c.name + ")");
   table.gravity = c.gravity;
@@ -142,7 +149,8 @@ nlohmann::json run_splash_calibration_scene(const JobConfig& c, RunContext& cont
       // point's are the splash job's, as with common ones).
       const std::uint64_t impact_stream =
           c.calibration.impact_points == ImpactPoints::kIndependent ? k / beds : 0;
-      out.summary = run_splash_scene(point_config(k), inner, criterion, impact_stream);
+      out.summary =
+          run_splash_scene(point_config(k), inner, criterion, impact_stream, bed_wear(c));
     } catch (...) {
       out.error = std::current_exception();
     }

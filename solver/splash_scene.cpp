@@ -9,6 +9,7 @@
 
 #include "solver/bed_scene.hpp"
 #include "solver/bed_surface.hpp"
+#include "solver/bed_wear.hpp"
 #include "solver/checkpoint.hpp"
 #include "solver/errors.hpp"
 #include "solver/scene_setup.hpp"
@@ -31,16 +32,17 @@ struct GrainTrack {
 class SplashRun {
  public:
   SplashRun(const JobConfig& c, RunContext& context, const SplashCriterion& criterion,
-            std::uint64_t impact_stream)
-      : c_(c), context_(context), criterion_(criterion), impact_stream_(impact_stream) {
+            std::uint64_t impact_stream, const BedWear& wear)
+      : c_(c), context_(context), criterion_(criterion), impact_stream_(impact_stream),
+        wear_(wear) {
     if (!(criterion.height > 0.0) || !std::isfinite(criterion.height))
       throw ConfigError(std::vector<FieldError>{{"/calibration/liftoff_height", "must be a finite number > 0"}});
   }
 
   nlohmann::json run() {
     const auto start = std::chrono::steady_clock::now();
-    bed_ = build_settled_bed(
-        c_, context_.threads, [&](double f) { report(0.2 * f); }, context_.bed_cache);
+    bed_ = build_worn_bed(
+        c_, wear_, context_.threads, [&](double f) { report(0.2 * f); }, context_.bed_cache);
     const double bed_seconds =
         std::chrono::duration<double>(std::chrono::steady_clock::now() - start).count();
     DemSystem& settled = *bed_.system;
@@ -414,6 +416,7 @@ class SplashRun {
   RunContext& context_;
   SplashCriterion criterion_;
   std::uint64_t impact_stream_ = 0;
+  BedWear wear_;
   SettledBed bed_;
   std::size_t impactor_ = 0;
   std::int64_t grains_ = 0;
@@ -434,8 +437,8 @@ nlohmann::json run_splash_scene(const JobConfig& config, RunContext& context) {
 
 nlohmann::json run_splash_scene(const JobConfig& config, RunContext& context,
                                 const SplashCriterion& criterion,
-                                std::uint64_t impact_stream) {
-  SplashRun run(config, context, criterion, impact_stream);
+                                std::uint64_t impact_stream, const BedWear& wear) {
+  SplashRun run(config, context, criterion, impact_stream, wear);
   return run.run();
 }
 

@@ -22,6 +22,7 @@
 
 #include <nlohmann/json.hpp>
 
+#include "solver/bed_wear.hpp"
 #include "solver/job_config.hpp"
 #include "solver/output_sink.hpp"
 #include "solver/scene_runner.hpp"
@@ -49,10 +50,11 @@ nlohmann::json run_splash_scene(const JobConfig& config, RunContext& context);
 // `impact_stream` picks the sequence of impact points the realizations strike on the bed of
 // the seed: 0 is the splash job's own; a calibration with calibration.impact_points
 // "independent" gives each grid point its own stream, so that its points strike different
-// spots of the same beds.
+// spots of the same beds. `wear` (bed_wear.hpp) strikes the settled bed before the
+// realizations do (a calibration's calibration.wear_impacts); none by default.
 nlohmann::json run_splash_scene(const JobConfig& config, RunContext& context,
                                 const SplashCriterion& criterion,
-                                std::uint64_t impact_stream = 0);
+                                std::uint64_t impact_stream = 0, const BedWear& wear = {});
 // The summary's splash_criterion, e.g. "bottom of the grain reaches h + <d>".
 std::string splash_criterion_text(const SplashCriterion& criterion);
 

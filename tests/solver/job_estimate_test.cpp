@@ -30,5 +30,18 @@ TEST(JobEstimate, SplashFunctionSaltationCountsAirborneGrainsAtItsOwnStep) {
   EXPECT_LT(e.particle_steps, 1e-3 * estimate_job(default_job_config(Scene::kSaltation)).particle_steps);
 }
 
+// A calibration costs its grid's impacts, and each bed's wear impacts besides.
+TEST(JobEstimate, CalibrationCountsItsImpactsAndItsWear) {
+  JobConfig c = default_job_config(Scene::kSplashCalibration);
+  c.calibration.wear_impacts = 0;
+  const double impacts = static_cast<double>(c.realizations * c.calibration.speeds.size() *
+                                             c.calibration.angles_deg.size());
+  const JobEstimate fresh = estimate_job(c);
+  c.calibration.wear_impacts = 50;
+  const JobEstimate worn = estimate_job(c);
+  EXPECT_DOUBLE_EQ(worn.particle_steps / fresh.particle_steps,
+                   (impacts + 50.0 * c.calibration.beds) / impacts);
+}
+
 }  // namespace
 }  // namespace saltus::solver

@@ -1,0 +1,100 @@
+#!/usr/bin/env python3
+"""The splash-function bed against the DEM bed (issue 7 item 3; README, "The splash function
+against the DEM bed").
+
+Runs the small saltation box of that comparison (100 x 20 x 12 <d>, 0.4 s) with
+`bed_model: splash_function` on one calibration table, over many seeds, a few at a time, and
+prints the mean Q_s, L_s and u_tau,it of the converged fits against the DEM bed's, with the
+impact statistics of the saturated window (rebounds, V_r/V_i, ejections per impact).
+
+    python3 bench/splash_function_vs_dem.py CAL/summary.json [--seeds 36] [--jobs 2]
+
+CAL is the output folder of a splash_calibration job, e.g.
+    saltus run cal.json --out CAL,  cal.json = {"scene": "splash_calibration", "seed": 1,
+                                                "numerics": {"threads": 2}}
+The DEM reference defaults to the DEM bed's seeds 1-5 on the same box
+(bench/results/saltation_dem_vs_splash_function.json, dem_reference).
+"""
+import argparse
+import concurrent.futures
+import json
+import math
+import os
+import subprocess
+import sys
+import tempfile
+
+HERE = os.path.dirname(os.path.abspath(__file__))
+DEM_REFERENCE = {"saturated_mass_flux": 2.746e-3, "saturation_length": 0.0203,
+                 "impact_threshold": 0.0989}
+DEM_IMPACTS = {"rebound_fraction": 0.82, "mean_rebound_ratio": 0.64, "ejections_per_impact": 0.23}
+BOX = {"length": 0.02, "width": 0.004, "height": 0.0024, "porosity": 0.6}
+
+
+def run_seed(saltus, table, seed, folder):
+    config = {"scene": "saltation", "seed": seed, "bed": BOX,
+              "numerics": {"duration": 0.4, "threads": 1}, "output": {"snapshots": False},
+              "bed_model": "splash_function", "splash_function": {"calibration": table}}
+    path = os.path.join(folder, f"s{seed}.json")
+    with open(path, "w") as f:
+        json.dump(config, f)
+    out = os.path.join(folder, f"s{seed}")
+    subprocess.run([saltus, "run", path, "--out", out], check=True,
+                   stdout=subprocess.DEVNULL, stderr=subprocess.DEVNULL)
+    with open(os.path.join(out, "summary.json")) as f:
+        return json.load(f)
+
+
+def mean_and_error(values):
+    n = len(values)
+    if n == 0:
+        return float("nan"), float("nan")
+    m = sum(values) / n
+    if n < 2:
+        return m, float("nan")
+    var = sum((v - m) ** 2 for v in values) / (n - 1)
+    return m, math.sqrt(var / n)
+
+
+def main():
+    parser = argparse.ArgumentParser(description=__doc__.split("\n\n")[0])
+    parser.add_argument("calibration", help="summary.json of a splash_calibration job")
+    parser.add_argument("--seeds", type=int, default=36)
+    parser.add_argument("--jobs", type=int, default=2)
+    parser.add_argument("--saltus", default=os.path.join(HERE, "..", "build", "cli", "saltus"))
+    parser.add_argument("--json", help="write the means here")
+    args = parser.parse_args()
+    with open(args.calibration) as f:
+        table = json.load(f)["calibration"]
+
+    with tempfile.TemporaryDirectory() as folder:
+        with concurrent.futures.ThreadPoolExecutor(args.jobs) as pool:
+            summaries = list(pool.map(lambda s: run_seed(args.saltus, table, s, folder),
+                                      range(1, args.seeds + 1)))
+    converged = [s for s in summaries if s.get("fit", {}).get("converged")]
+    result = {"seeds": args.seeds, "converged": len(converged), "calibration": table["source"]}
+    for key, reference in DEM_REFERENCE.items():
+        m, e = mean_and_error([s[key] for s in converged if s.get(key) is not None])
+        result[key] = {"mean": m, "stderr": e, "vs_dem_percent": 100.0 * (m / reference - 1.0)}
+    impacts = {}
+    for key in DEM_IMPACTS:
+        values = [s["impact_statistics"][key] for s in summaries
+                  if s.get("impact_statistics", {}).get(key) is not None]
+        impacts[key] = mean_and_error(values)[0]
+    result["impact_statistics"] = impacts
+
+    print(f"{result['converged']} of {args.seeds} fits converged; table: {result['calibration']}")
+    for key in DEM_REFERENCE:
+        r = result[key]
+        print(f"  {key:22s} {r['mean']:.4g} ± {r['stderr']:.2g}   {r['vs_dem_percent']:+.1f} % "
+              f"against the DEM bed's {DEM_REFERENCE[key]:.4g}")
+    for key, dem in DEM_IMPACTS.items():
+        print(f"  {key:22s} {impacts[key]:.3f}   (DEM bed {dem})")
+    if args.json:
+        with open(args.json, "w") as f:
+            json.dump(result, f, indent=1)
+    return 0
+
+
+if __name__ == "__main__":
+    sys.exit(main())
