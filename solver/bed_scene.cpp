@@ -79,39 +79,14 @@ SettledBed deposit_and_settle(const JobConfig& c, int threads,
   }
   system.refresh_forces();
 
-  const auto& p = system.particles();
-  double mass = 0.0;
-  std::int64_t free_grains = 0;
-  for (std::size_t i = 0; i < p.size(); ++i) {
-    if (p.is_fixed(i)) continue;
-    mass += p.mass[i];
-    ++free_grains;
-  }
-  bed.mean_grain_mass = free_grains ? mass / static_cast<double>(free_grains) : 0.0;
+  bed.mean_grain_mass = mean_free_grain_mass(system);
   const double threshold =
       kSettledEnergy * bed.mean_grain_mass * c.gravity * c.material.diameter_mean;
   // Settling budget: a few free-fall times over a grain diameter, at least 20k steps.
   const double fall_time = std::sqrt(2.0 * c.material.diameter_mean / std::max(c.gravity, 1e-3));
   const auto budget = std::max<std::int64_t>(
       20000, static_cast<std::int64_t>(20.0 * fall_time / system.time_step()));
-  // Quasi-static relaxation: release the bed from rest, let it move for a window, measure
-  // the kinetic energy it gained, and quench it (zero velocities). A bed whose grains gain
-  // less than the threshold over a window of ~0.14 ms is in equilibrium to about its
-  // weight. Quenching removes the undamped rolling of grains held by a single bond, which
-  // the contact bond (no moment resistance) lets swing for a long time.
-  // At least kMinWindows windows, at most kMaxWindows: a few grains of a rolling deposit
-  // rest marginally (its stability test ignores the contacts' softness) and creep on for
-  // far longer than the bed takes to settle; they do not hold the bed back.
-  double energy = 0.0;
-  for (int window = 1; window <= kMaxWindows && system.step_count() < budget; ++window) {
-    system.run(kCheckEvery);
-    auto& q = system.particles();
-    energy = q.kinetic_energy() / std::max<std::int64_t>(1, free_grains);
-    for (auto& v : q.velocity) v = {};
-    for (auto& w : q.angular_velocity) w = {};
-    if (progress) progress(static_cast<double>(window) / kMaxWindows);
-    if (window >= kMinWindows && energy < threshold) break;
-  }
+  const double energy = relax_quasi_statically(system, threshold, budget, progress);
   bed.settle_steps = system.step_count();
   bed.kinetic_energy_per_grain = energy;
 
@@ -134,6 +109,44 @@ SettledBed deposit_and_settle(const JobConfig& c, int threads,
   return bed;
 }
 }  // namespace
+
+double mean_free_grain_mass(const DemSystem& system) {
+  const auto& p = system.particles();
+  double mass = 0.0;
+  std::int64_t free_grains = 0;
+  for (std::size_t i = 0; i < p.size(); ++i) {
+    if (p.is_fixed(i)) continue;
+    mass += p.mass[i];
+    ++free_grains;
+  }
+  return free_grains ? mass / static_cast<double>(free_grains) : 0.0;
+}
+
+// Quasi-static relaxation: release the bed from rest, let it move for a window, measure
+// the kinetic energy it gained, and quench it (zero velocities). A bed whose grains gain
+// less than the threshold over a window of ~0.14 ms is in equilibrium to about its
+// weight. Quenching removes the undamped rolling of grains held by a single bond, which
+// the contact bond (no moment resistance) lets swing for a long time.
+// At least kMinWindows windows, at most kMaxWindows: a few grains of a rolling deposit
+// rest marginally (its stability test ignores the contacts' softness) and creep on for
+// far longer than the bed takes to settle; they do not hold the bed back.
+double relax_quasi_statically(DemSystem& system, double threshold, std::int64_t budget,
+                              const std::function<void(double)>& progress) {
+  std::int64_t free_grains = 0;
+  for (std::size_t i = 0; i < system.particles().size(); ++i)
+    free_grains += !system.particles().is_fixed(i);
+  double energy = 0.0;
+  for (int window = 1; window <= kMaxWindows && system.step_count() < budget; ++window) {
+    system.run(kCheckEvery);
+    auto& q = system.particles();
+    energy = q.kinetic_energy() / std::max<std::int64_t>(1, free_grains);
+    for (auto& v : q.velocity) v = {};
+    for (auto& w : q.angular_velocity) w = {};
+    if (progress) progress(static_cast<double>(window) / kMaxWindows);
+    if (window >= kMinWindows && energy < threshold) break;
+  }
+  return energy;
+}
 
 SettledBed build_settled_bed(const JobConfig& c, int threads,
                              const std::function<void(double)>& progress, BedCache* cache) {

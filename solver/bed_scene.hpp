@@ -5,6 +5,7 @@
 // settled system is what the splash and saltation scenes start from.
 #pragma once
 
+#include <cstdint>
 #include <functional>
 #include <memory>
 
@@ -47,6 +48,15 @@ void add_bed_cache_summary(nlohmann::json& summary, const SettledBed& bed);
 // Contacts per free grain and mean bonded k_n of a system.
 double coordination_number(const DemSystem& system);
 double mean_bond_stiffness(const DemSystem& system);
+// <m> of the free grains (kg), 0 without any.
+double mean_free_grain_mass(const DemSystem& system);
+// The settling's quasi-static relaxation (bed_scene.cpp): windows of steps, every velocity
+// zeroed after each, until a window leaves less than `threshold` J of kinetic energy per
+// free grain (after at least 3 windows; at most 30, or until the system's step count
+// reaches `budget`). Returns that last window's energy per free grain (J). `progress`
+// (may be empty) receives the fraction of the 30 windows done.
+double relax_quasi_statically(DemSystem& system, double threshold, std::int64_t budget,
+                              const std::function<void(double)>& progress = {});
 
 nlohmann::json run_bed_scene(const JobConfig& config, RunContext& context);
 

@@ -2,6 +2,7 @@
 
 #include <algorithm>
 #include <cmath>
+#include <limits>
 #include <numbers>
 #include <random>
 
@@ -17,12 +18,8 @@ namespace saltus::solver {
 namespace {
 
 constexpr double kDegree = std::numbers::pi / 180.0;
-// The settled bed's relaxation (bed_scene.cpp): windows of steps, quenched after each,
-// until a window leaves less than 1e-6 <m> g <d> per grain.
+// The settled bed's relaxation target (bed_scene.cpp): 1e-6 <m> g <d> per grain.
 constexpr double kSettledEnergy = 1e-6;
-constexpr std::int64_t kRelaxWindow = 2000;
-constexpr int kMinWindows = 3;
-constexpr int kMaxWindows = 30;
 // Bump when the wear recipe changes what a config produces.
 constexpr int kWearRecipeVersion = 1;
 
@@ -94,25 +91,10 @@ void wear_bed(SettledBed& bed, const JobConfig& c, const BedWear& wear,
 
   system.land_all_flyers();
   system.wake_all();
-  auto& p = system.particles();
-  double mass = 0.0;
-  std::int64_t free_grains = 0;
-  for (std::size_t i = 0; i < p.size(); ++i) {
-    if (p.is_fixed(i)) continue;
-    mass += p.mass[i];
-    ++free_grains;
-  }
-  bed.mean_grain_mass = free_grains ? mass / static_cast<double>(free_grains) : 0.0;
-  const double threshold = kSettledEnergy * bed.mean_grain_mass * c.gravity * d;
-  double energy = 0.0;
-  for (int window = 1; window <= kMaxWindows; ++window) {
-    system.run(kRelaxWindow);
-    auto& q = system.particles();
-    energy = q.kinetic_energy() / std::max<std::int64_t>(1, free_grains);
-    for (auto& v : q.velocity) v = {};
-    for (auto& w : q.angular_velocity) w = {};
-    if (window >= kMinWindows && energy < threshold) break;
-  }
+  bed.mean_grain_mass = mean_free_grain_mass(system);
+  const double energy =
+      relax_quasi_statically(system, kSettledEnergy * bed.mean_grain_mass * c.gravity * d,
+                             std::numeric_limits<std::int64_t>::max());
   system.wake_all();
   system.refresh_forces();
   system.set_step_count(0);
