@@ -101,8 +101,8 @@ struct CalibrationConfig {
   // seed + b * kCalibrationBedSeedStride. With 48 impacts a point over 8 beds from
   // independent impact points, four tables put the splash-function bed's Q_s, L_s and
   // u_tau,it at -0.7 to +12 %, -9.8 to +12 % and +2.1 to +6.0 % of the DEM bed's (README);
-  // tables of twice the size (96 over 16) scatter less around the same offset (+8 to +10,
-  // +7 to +17, +4.1 to +4.5 %) at twice the cost, so the default stays.
+  // tables of twice the size (96 over 16) scatter nearly as much (+0.8 to +10, -4.9 to +17,
+  // +1.9 to +4.5 %) at twice the cost, so the default stays.
   int beds = 8;
   // Whether every grid point strikes the same spots of its beds (kCommon: the n-th impact
   // on bed b is one spot for all points) or each point its own (kIndependent).
