@@ -14,7 +14,6 @@ namespace saltus::solver {
 
 namespace {
 constexpr double kHoldingBondStrength = 1.0;  // N: far above any load in a settling bed
-constexpr double kSettledEnergy = 1e-6;       // per grain, in units of <m> g <d> (§10.1)
 constexpr std::int64_t kCheckEvery = 2000;
 constexpr int kMinWindows = 3;
 constexpr int kMaxWindows = 30;
@@ -81,7 +80,7 @@ SettledBed deposit_and_settle(const JobConfig& c, int threads,
 
   bed.mean_grain_mass = mean_free_grain_mass(system);
   const double threshold =
-      kSettledEnergy * bed.mean_grain_mass * c.gravity * c.material.diameter_mean;
+      kSettledEnergyPerGrain * bed.mean_grain_mass * c.gravity * c.material.diameter_mean;
   // Settling budget: a few free-fall times over a grain diameter, at least 20k steps.
   const double fall_time = std::sqrt(2.0 * c.material.diameter_mean / std::max(c.gravity, 1e-3));
   const auto budget = std::max<std::int64_t>(

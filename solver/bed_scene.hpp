@@ -18,6 +18,10 @@
 
 namespace saltus::solver {
 
+// A bed is settled when its grains keep less kinetic energy than this, per grain, in units
+// of <m> g <d> (physics.md §10.1).
+inline constexpr double kSettledEnergyPerGrain = 1e-6;
+
 struct SettledBed {
   std::unique_ptr<DemSystem> system;
   double porosity = 0.0;              // 1 - interior solid fraction

@@ -12,14 +12,13 @@
 #include "solver/errors.hpp"
 #include "solver/scene_setup.hpp"
 #include "solver/sha256.hpp"
+#include "solver/splash_scene.hpp"
 
 namespace saltus::solver {
 
 namespace {
 
 constexpr double kDegree = std::numbers::pi / 180.0;
-// The settled bed's relaxation target (bed_scene.cpp): 1e-6 <m> g <d> per grain.
-constexpr double kSettledEnergy = 1e-6;
 // Bump when the wear recipe changes what a config produces.
 constexpr int kWearRecipeVersion = 1;
 
@@ -70,9 +69,8 @@ void wear_bed(SettledBed& bed, const JobConfig& c, const BedWear& wear,
     double top = h;
     for (std::size_t i = 0; i < p.size(); ++i) top = std::max(top, p.position[i].z + p.radius[i]);
     const double x = c.bed.length * uniform(rng), y = c.bed.width * uniform(rng);
-    const double rise = std::max(c.impactor.diameter + r, top + 1.1 * r - h);
     const std::size_t grain = system.add_particle(
-        {x - rise / std::tan(theta), y, h + rise}, r, c.material.density, 0);
+        impactor_start({x, y, h}, theta, c.impactor.diameter, top), r, c.material.density, 0);
     system.particles().velocity[grain] = {wear.speed * std::cos(theta), 0.0,
                                           -wear.speed * std::sin(theta)};
     system.invalidate_neighbors();
@@ -93,7 +91,7 @@ void wear_bed(SettledBed& bed, const JobConfig& c, const BedWear& wear,
   system.wake_all();
   bed.mean_grain_mass = mean_free_grain_mass(system);
   const double energy =
-      relax_quasi_statically(system, kSettledEnergy * bed.mean_grain_mass * c.gravity * d,
+      relax_quasi_statically(system, kSettledEnergyPerGrain * bed.mean_grain_mass * c.gravity * d,
                              std::numeric_limits<std::int64_t>::max());
   system.wake_all();
   system.refresh_forces();

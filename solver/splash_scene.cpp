@@ -188,11 +188,9 @@ class SplashRun {
     auto& p = system.particles();
     const double theta = c_.impactor.angle_deg * kDegree, speed = c_.impactor.speed;
     const double ri = 0.5 * c_.impactor.diameter;
-    // Aim at a random point of the surface; start with the impactor's bottom d_i above it.
+    // Aim at a random point of the surface, from clear of the highest grain on that line.
     const Vec3 target = draw_impact_point(rng);
-    // Grains stand up to 2 <d> above h: start clear of the highest top, on the same line.
-    const double rise = std::max(c_.impactor.diameter + ri, top_ + ri + 0.1 * ri - surface_);
-    const Vec3 start{target.x - rise / std::tan(theta), target.y, surface_ + rise};
+    const Vec3 start = impactor_start(target, theta, c_.impactor.diameter, top_);
     p.set_fixed(impactor_, false);
     p.position[impactor_] = start;
     p.velocity[impactor_] = {speed * std::cos(theta), 0.0, -speed * std::sin(theta)};
@@ -440,6 +438,13 @@ nlohmann::json run_splash_scene(const JobConfig& config, RunContext& context,
                                 std::uint64_t impact_stream, const BedWear& wear) {
   SplashRun run(config, context, criterion, impact_stream, wear);
   return run.run();
+}
+
+Vec3 impactor_start(const Vec3& target, double angle_rad, double diameter, double top) {
+  // Grains stand up to 2 <d> above h: start clear of the highest top, on the same line.
+  const double ri = 0.5 * diameter;
+  const double rise = std::max(diameter + ri, top + ri + 0.1 * ri - target.z);
+  return {target.x - rise / std::tan(angle_rad), target.y, target.z + rise};
 }
 
 std::string splash_criterion_text(const SplashCriterion& criterion) {

@@ -26,6 +26,7 @@
 #include "solver/job_config.hpp"
 #include "solver/output_sink.hpp"
 #include "solver/scene_runner.hpp"
+#include "solver/vec3.hpp"
 
 namespace saltus::solver {
 
@@ -55,6 +56,12 @@ nlohmann::json run_splash_scene(const JobConfig& config, RunContext& context);
 nlohmann::json run_splash_scene(const JobConfig& config, RunContext& context,
                                 const SplashCriterion& criterion,
                                 std::uint64_t impact_stream = 0, const BedWear& wear = {});
+// Where an impactor of `diameter` starts so that it strikes `target` (on the bed surface h =
+// target.z) at `angle_rad` below the horizontal, moving along +x: on that line, its bottom
+// clear of `top` (the highest grain top of the bed) and at least d_i + R_i above h. Used by
+// the splash scene and by bed wear (bed_wear.hpp).
+Vec3 impactor_start(const Vec3& target, double angle_rad, double diameter, double top);
+
 // The summary's splash_criterion, e.g. "bottom of the grain reaches h + <d>".
 std::string splash_criterion_text(const SplashCriterion& criterion);
 
