@@ -209,7 +209,7 @@ void DemSystem::kick_and_drift_over() {
   auto& p = particles_;
   const std::ptrdiff_t n = static_cast<std::ptrdiff_t>(Active ? awake_.size() : p.size());
   const std::uint32_t* awake = awake_.data();
-  const double dt = settings_.time_step, half = 0.5 * dt;
+  const double dt = settings_.time_step;
   const double g = settings_.gravity;
   double max_d2 = 0.0;
   Vec3* x = p.position.data();
@@ -225,39 +225,27 @@ void DemSystem::kick_and_drift_over() {
   Vec3* w_pred = predicted_angular_velocity_.data();
   const bool freeze = settings_.freeze_rotation;
   const int threads = settings_.threads > 0 ? settings_.threads : omp_get_max_threads();
+  const KickArgs kick{.position = x,
+                      .velocity = v,
+                      .angular_velocity = w,
+                      .force = f,
+                      .torque = t,
+                      .inv_mass = im,
+                      .inv_inertia = ii,
+                      .flags = flags,
+                      .reference_position = x0,
+                      .predicted_velocity = v_pred,
+                      .predicted_angular_velocity = w_pred,
+                      .time_step = dt,
+                      .gravity = g,
+                      .freeze_rotation = freeze};
   auto grain = [&](std::ptrdiff_t m, double& moved2) SALTUS_INLINE {
-    const std::ptrdiff_t i = Active ? static_cast<std::ptrdiff_t>(awake[m]) : m;
-    if (!(flags[i] & (kFixed | kAsleep | kFlying))) {
-      v[i] += (half * im[i]) * f[i];
-      v[i].z -= half * g;
-      if (!freeze) w[i] += (half * ii[i]) * t[i];
-      x[i] += dt * v[i];
-      moved2 = std::max(moved2, norm2(x[i] - x0[i]));
-    }
-    if constexpr (!Active) {
-      // The same expressions as predict_velocities().
-      v_pred[i] = full_step_velocity(v[i], f[i], im[i], half, g);
-      w_pred[i] = w[i] + (half * ii[i]) * t[i];
-    }
+    kick_grain(kick, Active ? static_cast<std::ptrdiff_t>(awake[m]) : m, !Active, moved2);
   };
   if constexpr (!Active) {
     // Every grain: eight or four at a time (pair_kernel.hpp, the same results bit for bit),
     // over one range of consecutive grains per thread.
     const int lanes = vector_lanes();
-    const KickArgs kick{.position = x,
-                        .velocity = v,
-                        .angular_velocity = w,
-                        .force = f,
-                        .torque = t,
-                        .inv_mass = im,
-                        .inv_inertia = ii,
-                        .flags = flags,
-                        .reference_position = x0,
-                        .predicted_velocity = v_pred,
-                        .predicted_angular_velocity = w_pred,
-                        .time_step = dt,
-                        .gravity = g,
-                        .freeze_rotation = freeze};
     auto range = [&](std::ptrdiff_t begin, std::ptrdiff_t end, double& moved2) {
       for (std::ptrdiff_t m = kick_grains(lanes, kick, begin, end, moved2); m < end; ++m)
         grain(m, moved2);
@@ -278,6 +266,38 @@ void DemSystem::kick_and_drift_over() {
     for (std::ptrdiff_t m = 0; m < n; ++m) grain(m, max_d2);
   }
   max_displacement2_ = max_d2;
+}
+
+void DemSystem::kick_grain(const KickArgs& a, std::ptrdiff_t i, bool predict, double& moved2) {
+  const double dt = a.time_step, half = 0.5 * dt;
+  Vec3& v = a.velocity[i];
+  Vec3& w = a.angular_velocity[i];
+  if (!(a.flags[i] & (kFixed | kAsleep | kFlying))) {
+    v += (half * a.inv_mass[i]) * a.force[i];
+    v.z -= half * a.gravity;
+    if (!a.freeze_rotation) w += (half * a.inv_inertia[i]) * a.torque[i];
+    a.position[i] += dt * v;
+    moved2 = std::max(moved2, norm2(a.position[i] - a.reference_position[i]));
+  }
+  if (predict) {
+    // The same expressions as predict_velocities().
+    a.predicted_velocity[i] = full_step_velocity(v, a.force[i], a.inv_mass[i], half, a.gravity);
+    a.predicted_angular_velocity[i] = w + (half * a.inv_inertia[i]) * a.torque[i];
+  }
+}
+
+void DemSystem::run(std::int64_t steps) {
+  try {
+    for (std::int64_t s = 0; s < steps; ++s) {
+      prekick_next_ = s + 1 < steps && !settings_.active_set.enabled && !multirate_on() &&
+                      external_ == nullptr;
+      step();
+    }
+  } catch (...) {
+    prekick_next_ = prekicked_ = false;
+    throw;
+  }
+  prekick_next_ = false;
 }
 
 // A grain that moved half a skin since the last rebuild but has no pair in the list (an
@@ -374,7 +394,10 @@ void DemSystem::partition_pairs(int chunks) {
 void DemSystem::step() {
   if (reference_position_.size() != particles_.size()) rebuild_neighbors();
   if (multirate_on()) advance_flights();
-  kick_and_drift();
+  if (prekicked_)
+    prekicked_ = false;  // the last force pass did it (run())
+  else
+    kick_and_drift();
   const double half_skin = 0.5 * settings_.skin;
   if (rebuild_pending_ || (max_displacement2_ > half_skin * half_skin && !try_reanchor())) {
     if (!flyers_.empty()) land_flyers_for_rebuild();
@@ -465,6 +488,25 @@ void DemSystem::compute_forces_all() {
   ContactState* wall_state = wall_state_.data();
   const bool has_external = external_ != nullptr;
   const bool fused = !has_external;
+  // run(): each grain, once finished, is kicked and drifted for the next step by the same
+  // thread. Only the chunk's own pairs read a grain that is not shared, and they are done
+  // by then; shared grains are finished, and then kicked, after the barrier.
+  const bool prekick = fused && prekick_next_;
+  const KickArgs kick{.position = p.position.data(),
+                      .velocity = v_out,
+                      .angular_velocity = w_out,
+                      .force = f_out,
+                      .torque = t_out,
+                      .inv_mass = im,
+                      .inv_inertia = ii,
+                      .flags = flags,
+                      .reference_position = reference_position_.data(),
+                      .predicted_velocity = predicted_velocity_.data(),
+                      .predicted_angular_velocity = predicted_angular_velocity_.data(),
+                      .time_step = settings_.time_step,
+                      .gravity = g,
+                      .freeze_rotation = freeze};
+  double moved2 = 0.0;
   const int lanes = vector_lanes();
   const bool vector = lanes > 1 && moments == nullptr;
   const PairKernelArgs kernel{.position = x,
@@ -544,8 +586,9 @@ void DemSystem::compute_forces_all() {
   double worst_ratio = 0.0;
   const std::ptrdiff_t none = static_cast<std::ptrdiff_t>(n);
   std::ptrdiff_t first_bad = none;
-#pragma omp parallel reduction(+ : broken_tension, broken_shear) reduction(max : worst_ratio) \
-    reduction(min : first_bad) if (parallel) num_threads(threads)
+#pragma omp parallel reduction(+ : broken_tension, broken_shear) \
+    reduction(max : worst_ratio, moved2) reduction(min : first_bad) if (parallel) \
+    num_threads(threads)
   {
     const int team = omp_get_num_threads(), me = omp_get_thread_num();
     for (int c = me; c < chunks; c += team) {
@@ -615,20 +658,30 @@ void DemSystem::compute_forces_all() {
         const std::uint32_t group = static_cast<std::uint32_t>(lanes);
         for (std::uint32_t i = row_begin; i < row_end;) {
           if (lanes > 1 && i + group <= row_end && finish_grains(lanes, finish_args, i, first_bad)) {
+            if (prekick) kick_grains(lanes, kick, i, i + group, moved2);
             i += group;
             continue;
           }
-          for (const std::uint32_t stop = std::min(row_end, i + group); i < stop; ++i)
-            if (!shared[i]) finish(i, worst_ratio, first_bad);
+          for (const std::uint32_t stop = std::min(row_end, i + group); i < stop; ++i) {
+            if (shared[i]) continue;
+            finish(i, worst_ratio, first_bad);
+            if (prekick) kick_grain(kick, i, true, moved2);
+          }
         }
       }
     }
     if (fused) {
 #pragma omp barrier
 #pragma omp for schedule(static)
-      for (std::ptrdiff_t m = 0; m < shared_count; ++m)
+      for (std::ptrdiff_t m = 0; m < shared_count; ++m) {
         finish(shared_grains[m], worst_ratio, first_bad);
+        if (prekick) kick_grain(kick, shared_grains[m], true, moved2);
+      }
     }
+  }
+  if (prekick) {
+    max_displacement2_ = moved2;
+    prekicked_ = true;
   }
   broken_tension_ += broken_tension;
   broken_shear_ += broken_shear;

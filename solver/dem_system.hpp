@@ -31,6 +31,8 @@
 
 namespace saltus::solver {
 
+struct KickArgs;  // pair_kernel.hpp
+
 struct DemSettings {
   PeriodicBox box;
   StiffnessModel stiffness;
@@ -101,9 +103,13 @@ class DemSystem {
   DemSystem(Particles particles, const DemSettings& settings);
 
   void step();
-  void run(std::int64_t steps) {
-    for (std::int64_t s = 0; s < steps; ++s) step();
-  }
+  // `steps` steps. Between two of them, where nothing outside the system looks at the
+  // grains (active set and multirate off, no external force), the force pass of one step
+  // also does the first half kick and drift of the next, grain by grain on the thread that
+  // has just finished that grain: one pass over the grain arrays per step instead of two,
+  // the same operations in the same order, so the results are step()'s bit for bit. After
+  // run() returns the state is the one step() leaves.
+  void run(std::int64_t steps);
 
   Particles& particles() { return particles_; }
   const Particles& particles() const { return particles_; }
@@ -221,6 +227,10 @@ class DemSystem {
   void kick_and_drift();
   template <bool Active>
   void kick_and_drift_over();
+  // The first half kick and drift of grain i (unless it is fixed, asleep or in flight),
+  // raising moved2 to its squared displacement since the last rebuild, then, with `predict`,
+  // its full-step velocities for the dashpots: kick_grains' scalar form.
+  static void kick_grain(const KickArgs& a, std::ptrdiff_t i, bool predict, double& moved2);
   void compute_forces();
   void compute_forces_all();
   void compute_forces_active();
@@ -264,6 +274,10 @@ class DemSystem {
   double max_displacement2_ = 0.0;
   double max_overlap_ratio_ = 0.0;
   bool rebuild_pending_ = true;
+  // run(): the force pass may kick and drift the grains for the next step (prekick_next_);
+  // it did (prekicked_), so step() skips its own kick_and_drift.
+  bool prekick_next_ = false;
+  bool prekicked_ = false;
   // Active set: grains that move, pairs with at least one of them, and the grains whose
   // forces are gathered (movers and their sleeping neighbours). Indices in ascending order.
   std::vector<std::uint32_t> awake_;

@@ -214,7 +214,8 @@ std::uint64_t state_hash(const Particles& p) {
   return h;
 }
 
-std::uint64_t run_dense(int threads, bool active_set = false) {
+// first_run: 0 = run(2000); k > 0 = run(k), then run(2000 - k); -1 = 2000 single step()s.
+std::uint64_t run_dense(int threads, bool active_set = false, int first_run = 0) {
   const double d = 200e-6;
   const PeriodicBox box{12 * d, 12 * d, true};
   static const Particles initial = random_grains(1200, box, 10 * d, 21, d, 0.0);
@@ -239,7 +240,14 @@ std::uint64_t run_dense(int threads, bool active_set = false) {
     a.check_interval = 5;
     system.set_active_set(a);
   }
-  system.run(2000);
+  if (first_run < 0) {
+    for (int k = 0; k < 2000; ++k) system.step();
+  } else if (first_run > 0) {
+    system.run(first_run);
+    system.run(2000 - first_run);
+  } else {
+    system.run(2000);
+  }
   EXPECT_GT(system.neighbor_rebuilds(), 1);
   if (active_set) {
     EXPECT_GT(system.sleep_events(), 100);
@@ -256,6 +264,19 @@ TEST(DemSystem, DeterminismHashIsIdenticalAcrossRunsAndThreadCounts) {
   EXPECT_EQ(one, run_dense(2));
   EXPECT_EQ(one, run_dense(3));
   EXPECT_EQ(one, run_dense(4));
+}
+
+// run() kicks and drifts each grain for the next step inside the force pass (no active set,
+// no external force); one step() at a time does it in a pass of its own. Same bits, and the
+// state between run() calls is step()'s: two runs of 700 and 1300 steps end where 2000 do.
+TEST(DemSystem, RunKicksInTheForcePassAndEndsWhereSingleStepsDo) {
+  const std::uint64_t stepwise = run_dense(1, false, -1);
+  EXPECT_EQ(stepwise, run_dense(1));
+  EXPECT_EQ(stepwise, run_dense(2));
+  EXPECT_EQ(stepwise, run_dense(3));
+  EXPECT_EQ(stepwise, run_dense(2, false, -1));
+  EXPECT_EQ(stepwise, run_dense(2, false, 700));
+  EXPECT_NE(stepwise, run_dense(1, true, -1));  // the active set changes the run
 }
 
 TEST(DemSystem, DeterminismHashWithTheActiveSetIsIdenticalAcrossRunsAndThreadCounts) {
