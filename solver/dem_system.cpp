@@ -209,36 +209,9 @@ void DemSystem::kick_and_drift_over() {
   auto& p = particles_;
   const std::ptrdiff_t n = static_cast<std::ptrdiff_t>(Active ? awake_.size() : p.size());
   const std::uint32_t* awake = awake_.data();
-  const double dt = settings_.time_step;
-  const double g = settings_.gravity;
   double max_d2 = 0.0;
-  Vec3* x = p.position.data();
-  Vec3* v = p.velocity.data();
-  Vec3* w = p.angular_velocity.data();
-  const Vec3* f = p.force.data();
-  const Vec3* t = p.torque.data();
-  const double* im = p.inv_mass.data();
-  const double* ii = p.inv_inertia.data();
-  const std::uint8_t* flags = p.flags.data();
-  const Vec3* x0 = reference_position_.data();
-  Vec3* v_pred = predicted_velocity_.data();
-  Vec3* w_pred = predicted_angular_velocity_.data();
-  const bool freeze = settings_.freeze_rotation;
   const int threads = settings_.threads > 0 ? settings_.threads : omp_get_max_threads();
-  const KickArgs kick{.position = x,
-                      .velocity = v,
-                      .angular_velocity = w,
-                      .force = f,
-                      .torque = t,
-                      .inv_mass = im,
-                      .inv_inertia = ii,
-                      .flags = flags,
-                      .reference_position = x0,
-                      .predicted_velocity = v_pred,
-                      .predicted_angular_velocity = w_pred,
-                      .time_step = dt,
-                      .gravity = g,
-                      .freeze_rotation = freeze};
+  const KickArgs kick = kick_args();
   auto grain = [&](std::ptrdiff_t m, double& moved2) SALTUS_INLINE {
     kick_grain(kick, Active ? static_cast<std::ptrdiff_t>(awake[m]) : m, !Active, moved2);
   };
@@ -266,6 +239,24 @@ void DemSystem::kick_and_drift_over() {
     for (std::ptrdiff_t m = 0; m < n; ++m) grain(m, max_d2);
   }
   max_displacement2_ = max_d2;
+}
+
+KickArgs DemSystem::kick_args() {
+  auto& p = particles_;
+  return {.position = p.position.data(),
+          .velocity = p.velocity.data(),
+          .angular_velocity = p.angular_velocity.data(),
+          .force = p.force.data(),
+          .torque = p.torque.data(),
+          .inv_mass = p.inv_mass.data(),
+          .inv_inertia = p.inv_inertia.data(),
+          .flags = p.flags.data(),
+          .reference_position = reference_position_.data(),
+          .predicted_velocity = predicted_velocity_.data(),
+          .predicted_angular_velocity = predicted_angular_velocity_.data(),
+          .time_step = settings_.time_step,
+          .gravity = settings_.gravity,
+          .freeze_rotation = settings_.freeze_rotation};
 }
 
 void DemSystem::kick_grain(const KickArgs& a, std::ptrdiff_t i, bool predict, double& moved2) {
@@ -492,20 +483,7 @@ void DemSystem::compute_forces_all() {
   // thread. Only the chunk's own pairs read a grain that is not shared, and they are done
   // by then; shared grains are finished, and then kicked, after the barrier.
   const bool prekick = fused && prekick_next_;
-  const KickArgs kick{.position = p.position.data(),
-                      .velocity = v_out,
-                      .angular_velocity = w_out,
-                      .force = f_out,
-                      .torque = t_out,
-                      .inv_mass = im,
-                      .inv_inertia = ii,
-                      .flags = flags,
-                      .reference_position = reference_position_.data(),
-                      .predicted_velocity = predicted_velocity_.data(),
-                      .predicted_angular_velocity = predicted_angular_velocity_.data(),
-                      .time_step = settings_.time_step,
-                      .gravity = g,
-                      .freeze_rotation = freeze};
+  const KickArgs kick = kick_args();
   double moved2 = 0.0;
   const int lanes = vector_lanes();
   const bool vector = lanes > 1 && moments == nullptr;

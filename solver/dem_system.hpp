@@ -231,6 +231,7 @@ class DemSystem {
   // raising moved2 to its squared displacement since the last rebuild, then, with `predict`,
   // its full-step velocities for the dashpots: kick_grains' scalar form.
   static void kick_grain(const KickArgs& a, std::ptrdiff_t i, bool predict, double& moved2);
+  KickArgs kick_args();  // the grain arrays the kick reads and writes
   void compute_forces();
   void compute_forces_all();
   void compute_forces_active();
