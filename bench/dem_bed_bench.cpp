@@ -3,9 +3,9 @@
 // e = 0.5 (the peers' dashpot, zeta = 0.215454), c_t = c_n / 2, mu = 0.5, dt = 3.88e-8 s,
 // skin 2e-5 m, 2x10^4 steps from the same initial bed file (id x y z r).
 //
-//   dem_bed_bench BED_FILE [steps] [threads] [lanes]
+//   dem_bed_bench BED_FILE [steps] [threads] [lanes] [screen]
 // lanes: the pair path (DemSettings::pair_lanes): 0 = the widest the CPU has (default),
-// 1 = scalar, 4 = AVX2, 8 = AVX-512.
+// 1 = scalar, 4 = AVX2, 8 = AVX-512. screen: DemSettings::pair_screen, 1 (default) or 0.
 // prints one JSON line: particle_steps_per_second over the stepping loop only, loop and
 // setup seconds, peak RSS, final translational and rotational kinetic energy, h_surf.
 #include <chrono>
@@ -27,12 +27,13 @@ using namespace saltus::solver;
 
 int main(int argc, char** argv) {
   if (argc < 2) {
-    std::cerr << "usage: dem_bed_bench BED_FILE [steps] [threads] [lanes]\n";
+    std::cerr << "usage: dem_bed_bench BED_FILE [steps] [threads] [lanes] [screen]\n";
     return 2;
   }
   const long steps = argc > 2 ? std::stol(argv[2]) : 20000;
   const int threads = argc > 3 ? std::stoi(argv[3]) : 1;
   const int lanes = argc > 4 ? std::stoi(argv[4]) : 0;
+  const bool screen = argc > 5 ? std::stoi(argv[5]) != 0 : true;
   const double d = 2e-4, density = 910.0, lx = 0.008, ly = 0.004;
 
   const auto setup_start = std::chrono::steady_clock::now();
@@ -64,6 +65,7 @@ int main(int argc, char** argv) {
   settings.skin = 2e-5;
   settings.threads = threads;
   settings.pair_lanes = lanes;
+  settings.pair_screen = screen;
   DemSystem system(std::move(p), settings);
   system.refresh_forces();
   const double setup =
@@ -100,6 +102,7 @@ int main(int argc, char** argv) {
                         {"threads", threads},
                         {"pair_lanes", lanes > 0 ? std::min(lanes, pair_kernel_lanes())
                                                  : pair_kernel_lanes()},
+                        {"pair_screen", screen},
                         {"particles", q.size()},
                         {"steps", steps},
                         {"loop_seconds", loop},

@@ -501,7 +501,8 @@ void DemSystem::compute_forces_all() {
                               .shared = shared,
                               .force_sum = force_sum,
                               .torque_sum = torque_sum,
-                              .contact_sum = contact_sum};
+                              .contact_sum = contact_sum,
+                              .screen = settings_.pair_screen};
 
   const FinishArgs finish_args{.force_sum = force_sum,
                                .torque_sum = torque_sum,

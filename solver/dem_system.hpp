@@ -67,6 +67,11 @@ struct DemSettings {
   // 1 = the scalar loop, 4 = AVX2, 8 = AVX-512 (narrowed to what the CPU has). The results
   // are the scalar loop's bit for bit, so this only exists to test and time that claim.
   int pair_lanes = 0;
+  // The vector path tests each group of pairs for reach first and runs the contact law
+  // only on those in reach, packed W at a time (in a settled bed about half the list is
+  // out of reach); false: every listed pair through the law, the others blended out. The
+  // results are the same bit for bit; this exists to test and time that.
+  bool pair_screen = true;
 };
 
 // Forces other than contacts and gravity, added once per step after the pair forces.

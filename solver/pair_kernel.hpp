@@ -34,6 +34,9 @@ struct PairKernelArgs {
   Vec3* force_sum = nullptr;
   Vec3* torque_sum = nullptr;
   std::uint16_t* contact_sum = nullptr;
+  // Screen each group for reach first and run the law only on the pairs in reach, packed
+  // (DemSettings::pair_screen); the same results either way.
+  bool screen = true;
 };
 
 // The widest vector path this CPU runs: 8 (AVX-512), 4 (AVX2) or 1 (none: scalar only).

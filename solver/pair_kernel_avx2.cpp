@@ -11,9 +11,31 @@ namespace saltus::solver {
 namespace {
 
 #pragma GCC push_options
-#pragma GCC target("avx2")
+#pragma GCC target("avx2,popcnt")
 
 #include "solver/pair_kernel_impl.hpp"
+
+// For each mask of four lanes, the 32-bit elements that move its set lanes to the front, in
+// order: of four doubles (two elements each) and of four 32-bit indices.
+struct PackTable {
+  alignas(32) std::int32_t doubles[16][8];
+  alignas(32) std::int32_t indices[16][8];
+};
+constexpr PackTable make_pack_table() {
+  PackTable t{};
+  for (int m = 0; m < 16; ++m) {
+    int c = 0;
+    for (int l = 0; l < 4; ++l) {
+      if (!((m >> l) & 1)) continue;
+      t.doubles[m][2 * c] = 2 * l;
+      t.doubles[m][2 * c + 1] = 2 * l + 1;
+      t.indices[m][c] = l;
+      ++c;
+    }
+  }
+  return t;
+}
+constexpr PackTable kPackTable = make_pack_table();
 
 struct Avx2 {
   using V = __v4df;  // __m256d without the may_alias attribute (lost in template arguments)
@@ -55,6 +77,30 @@ struct Avx2 {
     return _mm256_set_pd(base[idx[3]], base[idx[2]], base[idx[1]], base[idx[0]]);
   }
   static M equal(V a, V b) { return _mm256_cmp_pd(a, b, _CMP_EQ_OQ); }
+  static Wide3<V> gather_states(const ContactState* base, const std::uint32_t* idx) {
+    return transpose4(&base[idx[0]].shear_force.x, &base[idx[1]].shear_force.x,
+                      &base[idx[2]].shear_force.x, &base[idx[3]].shear_force.x);
+  }
+  static void pack(double* dst, V v, unsigned bits) {
+    const __m256i order =
+        _mm256_load_si256(reinterpret_cast<const __m256i*>(kPackTable.doubles[bits]));
+    _mm256_storeu_ps(reinterpret_cast<float*>(dst),
+                     _mm256_permutevar8x32_ps(_mm256_castpd_ps(v), order));
+  }
+  static void pack_wide(std::uint32_t* dst, __m128i v, unsigned bits) {
+    const __m256i order =
+        _mm256_load_si256(reinterpret_cast<const __m256i*>(kPackTable.indices[bits]));
+    const __m256i packed = _mm256_permutevar8x32_epi32(_mm256_castsi128_si256(v), order);
+    _mm_storeu_si128(reinterpret_cast<__m128i*>(dst), _mm256_castsi256_si128(packed));
+  }
+  static void pack_indices(std::uint32_t* dst, const std::uint32_t* src, unsigned bits) {
+    pack_wide(dst, _mm_loadu_si128(reinterpret_cast<const __m128i*>(src)), bits);
+  }
+  static void pack_sequence(std::uint32_t* dst, std::uint32_t first, unsigned bits) {
+    pack_wide(dst,
+              _mm_add_epi32(_mm_set1_epi32(static_cast<int>(first)), _mm_set_epi32(3, 2, 1, 0)),
+              bits);
+  }
   // Lane 0 of a, lane 1 of b, lanes 2 of c, lane 3 of a.
   static V row(V a, V b, V c) { return _mm256_blend_pd(_mm256_blend_pd(a, b, 0b0010), c, 0b0100); }
   // Four consecutive Vec3 (12 doubles from p) as component vectors, and back.
@@ -75,7 +121,8 @@ struct Avx2 {
 
 std::uint32_t evaluate_pairs_avx2(const ContactLaw& law, const PairKernelArgs& a,
                                   std::uint32_t begin, std::uint32_t end, double& worst_ratio) {
-  return evaluate_pairs<Avx2>(law, a, begin, end, worst_ratio);
+  return a.screen ? evaluate_pairs_screened<Avx2>(law, a, begin, end, worst_ratio)
+                  : evaluate_pairs<Avx2>(law, a, begin, end, worst_ratio);
 }
 
 std::ptrdiff_t kick_grains_avx2(const KickArgs& a, std::ptrdiff_t begin, std::ptrdiff_t end,

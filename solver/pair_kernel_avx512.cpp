@@ -12,7 +12,7 @@ namespace saltus::solver {
 namespace {
 
 #pragma GCC push_options
-#pragma GCC target("avx2,avx512f,avx512dq")
+#pragma GCC target("avx2,avx512f,avx512dq,popcnt")
 // GCC 12's AVX-512 intrinsics fill unused inputs with _mm512_undefined_pd(), which
 // -Wmaybe-uninitialized reports at every use (GCC bug 105593).
 #pragma GCC diagnostic ignored "-Wmaybe-uninitialized"
@@ -51,9 +51,8 @@ struct Avx512 {
     return {join(lo.x, hi.x), join(lo.y, hi.y), join(lo.z, hi.z)};
   }
   static Wide3<V> gather3(const Vec3* base, const std::uint32_t* idx) {
-    const double* const p[8] = {&base[idx[0]].x, &base[idx[1]].x, &base[idx[2]].x,
-                                &base[idx[3]].x, &base[idx[4]].x, &base[idx[5]].x,
-                                &base[idx[6]].x, &base[idx[7]].x};
+    const double* const p[8] = {&base[idx[0]].x, &base[idx[1]].x, &base[idx[2]].x, &base[idx[3]].x,
+                                &base[idx[4]].x, &base[idx[5]].x, &base[idx[6]].x, &base[idx[7]].x};
     return transpose(p);
   }
   static Wide3<V> contiguous3(const Vec3* q) {
@@ -66,6 +65,29 @@ struct Avx512 {
                                 &s[3].shear_force.x, &s[4].shear_force.x, &s[5].shear_force.x,
                                 &s[6].shear_force.x, &s[7].shear_force.x};
     return transpose(p);
+  }
+  static Wide3<V> gather_states(const ContactState* base, const std::uint32_t* idx) {
+    const double* const p[8] = {&base[idx[0]].shear_force.x, &base[idx[1]].shear_force.x,
+                                &base[idx[2]].shear_force.x, &base[idx[3]].shear_force.x,
+                                &base[idx[4]].shear_force.x, &base[idx[5]].shear_force.x,
+                                &base[idx[6]].shear_force.x, &base[idx[7]].shear_force.x};
+    return transpose(p);
+  }
+  static void pack(double* dst, V v, unsigned bits) {
+    _mm512_storeu_pd(dst, _mm512_maskz_compress_pd(static_cast<__mmask8>(bits), v));
+  }
+  static void pack_wide(std::uint32_t* dst, __m512i v, unsigned bits) {
+    const __m512i packed = _mm512_maskz_compress_epi64(static_cast<__mmask8>(bits), v);
+    _mm256_storeu_si256(reinterpret_cast<__m256i*>(dst), _mm512_cvtepi64_epi32(packed));
+  }
+  static void pack_indices(std::uint32_t* dst, const std::uint32_t* src, unsigned bits) {
+    pack_wide(dst, _mm512_cvtepu32_epi64(_mm256_loadu_si256(reinterpret_cast<const __m256i*>(src))),
+              bits);
+  }
+  static void pack_sequence(std::uint32_t* dst, std::uint32_t first, unsigned bits) {
+    pack_wide(dst,
+              _mm512_add_epi64(_mm512_set1_epi64(first), _mm512_set_epi64(7, 6, 5, 4, 3, 2, 1, 0)),
+              bits);
   }
   static M equal(V a, V b) { return _mm512_cmp_pd_mask(a, b, _CMP_EQ_OQ); }
   static Wide3<V> load_grains(const Vec3* p);
@@ -113,9 +135,9 @@ bool finish_grains_avx512(const FinishArgs& a, std::ptrdiff_t i, std::ptrdiff_t&
 }
 
 std::uint32_t evaluate_pairs_avx512(const ContactLaw& law, const PairKernelArgs& a,
-                                    std::uint32_t begin, std::uint32_t end,
-                                    double& worst_ratio) {
-  return evaluate_pairs<Avx512>(law, a, begin, end, worst_ratio);
+                                    std::uint32_t begin, std::uint32_t end, double& worst_ratio) {
+  return a.screen ? evaluate_pairs_screened<Avx512>(law, a, begin, end, worst_ratio)
+                  : evaluate_pairs<Avx512>(law, a, begin, end, worst_ratio);
 }
 
 #pragma GCC pop_options

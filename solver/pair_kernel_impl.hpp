@@ -10,7 +10,10 @@
 //   less(a, b) (a < b, ordered), less_equal(a, b), greater(a, b), not_greater_equal(a, b)
 //   (true for NaN), select(a, b, m) (m ? b : a), both(m1, m2), first_not(m1, m2) (!m1 & m2),
 //   bits(m), from_bits(b), gather3(base, idx) (base[idx[l]] as x, y, z vectors),
-//   gather(base, idx) (doubles), transpose_states(s) (shear force of s[0..W)).
+//   gather(base, idx) (doubles), transpose_states(s) (shear force of s[0..W)),
+//   gather_states(base, idx) (shear force of base[idx[l]]), and for the screened path
+//   pack(dst, v, bits), pack_indices(dst, src, bits), pack_sequence(dst, first, bits):
+//   the lanes set in bits, in order, stored from dst (W values are written).
 //
 // Each statement mirrors one of the scalar loop (dem_system.cpp compute_forces_all) or of
 // ContactLaw::force, in the same order of operations, so that the paths agree bit for bit.
@@ -80,75 +83,45 @@ template <int W>
   return {in[0][l], in[1][l], in[2][l]};
 }
 
+// ContactLaw::force, unbonded, on W pairs in reach: from their separations d = x_j + shift -
+// x_i, |d|^2, radii, stiffness, damping, predicted velocities and elastic shear forces (of
+// the lanes in touching_bits), it writes forces, torques, elastic shear forces and overlap
+// ratios into out and returns the lanes whose contact ends (no overlap).
 template <class S>
-std::uint32_t evaluate_pairs(const ContactLaw& law, const PairKernelArgs& a, std::uint32_t k,
-                             std::uint32_t end, double& worst_ratio) {
+struct WideLaw {
   using V = typename S::V;
   using M = typename S::M;
   using V3 = Wide3<V>;
-  constexpr int W = S::kLanes;
-  constexpr unsigned all = (1u << W) - 1u;
-  const V zero = S::zero(), one = S::splat(1.0), half = S::splat(0.5), two = S::splat(2.0);
-  const V3 zero3{zero, zero, zero};
-  const V dt = S::splat(law.time_step), friction = S::splat(law.friction);
-  const V ks_ratio = S::splat(law.tangential_stiffness_ratio);
-  const V cs_ratio = S::splat(law.tangential_damping_ratio);
-  const bool onset_on = law.time_step > 0.0;
-  WideLanes<W> out;
-  // The sums of the current row's first grain stay in registers: pairs are sorted by
-  // their first grain, and every pair in which it is second lies in an earlier row, so
-  // loading its sums at the row's start and storing them at its end adds in pair order.
-  std::uint32_t row = UINT32_MAX;
-  bool row_sums = false;
-  Vec3 row_force, row_torque;
-  std::uint16_t row_contacts = 0;
-  auto flush = [&] {
-    if (!row_sums) return;
-    a.force_sum[row] = row_force;
-    a.torque_sum[row] = row_torque;
-    a.contact_sum[row] = row_contacts;
-  };
-  for (; k + W <= end; k += W) {
-    ContactState* s = a.state + k;
-    std::uint8_t flags[W];
-    unsigned any = 0, touching_bits = 0;
-    for (int l = 0; l < W; ++l) {
-      flags[l] = s[l].flags;
-      any |= flags[l];
-      touching_bits |= static_cast<unsigned>(flags[l] & kTouching) << l;
-    }
-    if (any & kBonded) break;
-    const std::uint32_t* i = a.first + k;
-    const std::uint32_t* j = a.second + k;
+  static constexpr int W = S::kLanes;
+  static constexpr unsigned all = (1u << W) - 1u;
+  V zero = S::zero(), one = S::splat(1.0), half = S::splat(0.5), two = S::splat(2.0);
+  V dt, friction, ks_ratio, cs_ratio;
+  bool onset_on;
 
-    // d = x_j + shift - x_i; the pair is in reach unless |d|^2 >= (R_i + R_j)^2.
-    const V3 xi = S::gather3(a.position, i), xj = S::gather3(a.position, j);
-    const V3 shift = S::contiguous3(a.shift + k);
-    const V3 d = sub(add(xj, shift), xi);
-    const V ri = S::gather(a.radius, i), rj = S::gather(a.radius, j);
+  explicit WideLaw(const ContactLaw& law)
+      : dt(S::splat(law.time_step)),
+        friction(S::splat(law.friction)),
+        ks_ratio(S::splat(law.tangential_stiffness_ratio)),
+        cs_ratio(S::splat(law.tangential_damping_ratio)),
+        onset_on(law.time_step > 0.0) {}
+
+  [[gnu::always_inline]] unsigned operator()(const V3& d, V ri, V rj, V dist2, V kn, V damping,
+                                             const V3& vi, const V3& vj, const V3& wi, const V3& wj,
+                                             const V3& stored, unsigned touching_bits,
+                                             WideLanes<W>& out) const {
+    const V3 zero3{zero, zero, zero};
     const V reach = ri + rj;
-    const V dist2 = wdot(d, d);
-    const unsigned near = S::bits(S::not_greater_equal(dist2, reach * reach));
-    if (near == 0) {
-      for (int l = 0; l < W; ++l)
-        if (flags[l]) s[l].flags = 0;
-      continue;
-    }
-
     const V dist = S::sqrt(dist2);
     const V3 n = scale(d, one / dist);
     const V overlap = reach - dist;
     const V arm_i = ri - half * overlap, arm_j = rj - half * overlap;
-    const V3 vi = S::gather3(a.velocity, i), vj = S::gather3(a.velocity, j);
-    const V3 wi = S::gather3(a.angular_velocity, i), wj = S::gather3(a.angular_velocity, j);
     const V3 cv = sub(sub(vj, scale(wcross(wj, n), arm_j)), add(vi, scale(wcross(wi, n), arm_i)));
 
-    // ContactLaw::force, unbonded.
     const V normal_speed = wdot(cv, n);
     const V3 tv = sub(cv, scale(n, normal_speed));
     const M touching = S::from_bits(touching_bits);
     // A new contact starts unstressed.
-    V3 elastic = select3<S>(zero3, S::transpose_states(s), touching);
+    V3 elastic = select3<S>(zero3, stored, touching);
     V onset = one;
     if (onset_on && touching_bits != all) {
       const V approach = S::negate(normal_speed);
@@ -157,7 +130,6 @@ std::uint32_t evaluate_pairs(const ContactLaw& law, const PairKernelArgs& a, std
           S::first_not(touching, S::both(S::less(zero, approach), S::less(zero, overlap)));
       onset = S::select(one, half + S::select(one, q, S::less(q, one)), begins);
     }
-    const V kn = S::load(a.stiffness + k), damping = S::load(a.damping + k);
     const V cn = damping * onset;
     const V ks = kn * ks_ratio, cs = damping * cs_ratio * onset;
 
@@ -192,47 +164,215 @@ std::uint32_t evaluate_pairs(const ContactLaw& law, const PairKernelArgs& a, std
     store3<S, W>(out.torque_second, add(scale(nxf, S::negate(arm_j)), zero3));
     store3<S, W>(out.elastic, elastic);
     S::store(out.ratio, overlap / (two * S::min(ri, rj)));
-    const unsigned ended = S::bits(ends);
+    return S::bits(ends);
+  }
+};
 
-    for (int l = 0; l < W; ++l) {
-      ContactState& state = s[l];
-      if (!((near >> l) & 1u)) {
-        if (flags[l]) state.flags = 0;
-        continue;
-      }
-      const PairForce pf{lane<W>(out.force, l), lane<W>(out.torque_first, l),
-                         lane<W>(out.torque_second, l)};
-      a.pair_force[k + l] = pf;
-      worst_ratio = std::max(worst_ratio, out.ratio[l]);
-      if ((ended >> l) & 1u) {
-        state = {};
-        continue;
-      }
-      state.shear_force = lane<W>(out.elastic, l);
-      state.flags = kTouching;
-      if (i[l] != row) {
-        flush();
-        row = i[l];
-        row_sums = !a.shared[row];
-        if (row_sums) {
-          row_force = a.force_sum[row];
-          row_torque = a.torque_sum[row];
-          row_contacts = a.contact_sum[row];
-        }
-      }
+// The pair sums of the grains, added lane by lane in pair order, as the scalar loop does.
+// Those of the current row's first grain stay in registers: pairs are sorted by their first
+// grain, and every pair in which it is second lies in an earlier row, so loading its sums at
+// the row's start and storing them at its end adds in pair order.
+struct LaneSums {
+  explicit LaneSums(const PairKernelArgs& args) : a(args) {}
+  const PairKernelArgs& a;
+  std::uint32_t row = UINT32_MAX;
+  bool row_sums = false;
+  Vec3 row_force, row_torque;
+  std::uint16_t row_contacts = 0;
+
+  void flush() {
+    if (!row_sums) return;
+    a.force_sum[row] = row_force;
+    a.torque_sum[row] = row_torque;
+    a.contact_sum[row] = row_contacts;
+  }
+  // Lane l of out, the law's result for pair k (grains i, j) in reach.
+  template <int W>
+  [[gnu::always_inline]] void add(const WideLanes<W>& out, int l, bool ended, std::uint32_t k,
+                                  std::uint32_t i, std::uint32_t j, double& worst_ratio) {
+    ContactState& state = a.state[k];
+    const PairForce pf{lane<W>(out.force, l), lane<W>(out.torque_first, l),
+                       lane<W>(out.torque_second, l)};
+    a.pair_force[k] = pf;
+    worst_ratio = std::max(worst_ratio, out.ratio[l]);
+    if (ended) {
+      state = {};
+      return;
+    }
+    state.shear_force = lane<W>(out.elastic, l);
+    state.flags = kTouching;
+    if (i != row) {
+      flush();
+      row = i;
+      row_sums = !a.shared[row];
       if (row_sums) {
-        row_force -= pf.force_on_second;
-        row_torque += pf.torque_first;
-        ++row_contacts;
-      }
-      if (!a.shared[j[l]]) {
-        a.force_sum[j[l]] += pf.force_on_second;
-        a.torque_sum[j[l]] += pf.torque_second;
-        ++a.contact_sum[j[l]];
+        row_force = a.force_sum[row];
+        row_torque = a.torque_sum[row];
+        row_contacts = a.contact_sum[row];
       }
     }
+    if (row_sums) {
+      row_force -= pf.force_on_second;
+      row_torque += pf.torque_first;
+      ++row_contacts;
+    }
+    if (!a.shared[j]) {
+      a.force_sum[j] += pf.force_on_second;
+      a.torque_sum[j] += pf.torque_second;
+      ++a.contact_sum[j];
+    }
   }
-  flush();
+};
+
+// The flags of W consecutive pairs from s: whether any is bonded (the vector path stops),
+// and which are touching and which have any flag set.
+template <int W>
+[[gnu::always_inline]] inline bool lane_flags(const ContactState* s, unsigned& touching_bits,
+                                              unsigned& flagged_bits) {
+  unsigned any = 0;
+  touching_bits = flagged_bits = 0;
+  for (int l = 0; l < W; ++l) {
+    const std::uint8_t f = s[l].flags;
+    any |= f;
+    touching_bits |= static_cast<unsigned>(f & kTouching) << l;
+    flagged_bits |= static_cast<unsigned>(f != 0) << l;
+  }
+  return (any & kBonded) != 0;
+}
+
+// Every listed pair through the law, W at a time (the pairs out of reach blended out).
+template <class S>
+std::uint32_t evaluate_pairs(const ContactLaw& law, const PairKernelArgs& a, std::uint32_t k,
+                             std::uint32_t end, double& worst_ratio) {
+  using V = typename S::V;
+  using V3 = Wide3<V>;
+  constexpr int W = S::kLanes;
+  const WideLaw<S> wide(law);
+  WideLanes<W> out;
+  LaneSums sums(a);
+  for (; k + W <= end; k += W) {
+    ContactState* s = a.state + k;
+    unsigned touching_bits, flagged_bits;
+    if (lane_flags<W>(s, touching_bits, flagged_bits)) break;
+    const std::uint32_t* i = a.first + k;
+    const std::uint32_t* j = a.second + k;
+
+    // d = x_j + shift - x_i; the pair is in reach unless |d|^2 >= (R_i + R_j)^2.
+    const V3 xi = S::gather3(a.position, i), xj = S::gather3(a.position, j);
+    const V3 shift = S::contiguous3(a.shift + k);
+    const V3 d = sub(add(xj, shift), xi);
+    const V ri = S::gather(a.radius, i), rj = S::gather(a.radius, j);
+    const V reach = ri + rj;
+    const V dist2 = wdot(d, d);
+    const unsigned near = S::bits(S::not_greater_equal(dist2, reach * reach));
+    for (unsigned far = flagged_bits & ~near; far; far &= far - 1) s[__builtin_ctz(far)].flags = 0;
+    if (near == 0) continue;
+
+    const unsigned ended = wide(
+        d, ri, rj, dist2, S::load(a.stiffness + k), S::load(a.damping + k),
+        S::gather3(a.velocity, i), S::gather3(a.velocity, j), S::gather3(a.angular_velocity, i),
+        S::gather3(a.angular_velocity, j), S::transpose_states(s), touching_bits, out);
+    for (unsigned m = near; m; m &= m - 1) {
+      const int l = __builtin_ctz(m);
+      sums.add<W>(out, l, (ended >> l) & 1u, k + l, i[l], j[l], worst_ratio);
+    }
+  }
+  sums.flush();
+  return k;
+}
+
+// The same, screened: W pairs at a time are first tested for reach, and only those in reach
+// (about half of a settled bed's list) are packed, in pair order, into a buffer that the law
+// then runs on W at a time. The results are those of evaluate_pairs bit for bit: a pair out
+// of reach only has its flags cleared in either.
+template <class S>
+std::uint32_t evaluate_pairs_screened(const ContactLaw& law, const PairKernelArgs& a,
+                                      std::uint32_t k, std::uint32_t end, double& worst_ratio) {
+  using V = typename S::V;
+  using V3 = Wide3<V>;
+  constexpr int W = S::kLanes;
+  constexpr int kBlock = 8 * W;         // listed pairs screened before the law runs
+  constexpr int kCap = kBlock + 2 * W;  // + a carried remainder (< W) + a store's overrun
+  struct Packed {
+    alignas(64) double dx[kCap], dy[kCap], dz[kCap], ri[kCap], rj[kCap], dist2[kCap], kn[kCap],
+        damping[kCap];
+    alignas(64) std::uint32_t k[kCap], i[kCap], j[kCap];
+    void copy(int to, int from) {
+      dx[to] = dx[from], dy[to] = dy[from], dz[to] = dz[from];
+      ri[to] = ri[from], rj[to] = rj[from], dist2[to] = dist2[from];
+      kn[to] = kn[from], damping[to] = damping[from];
+      k[to] = k[from], i[to] = i[from], j[to] = j[from];
+    }
+  };
+  Packed b;
+  const WideLaw<S> wide(law);
+  WideLanes<W> out;
+  LaneSums sums(a);
+  // The law on packed entries [at, at + valid); the lanes past `valid` repeat entry `at`
+  // and are not kept.
+  auto run_law = [&](int at, int valid) __attribute__((always_inline)) {
+    for (int l = valid; l < W; ++l) b.copy(at + l, at);
+    const std::uint32_t* i = b.i + at;
+    const std::uint32_t* j = b.j + at;
+    const std::uint32_t* kk = b.k + at;
+    unsigned touching_bits = 0;
+    for (int l = 0; l < W; ++l)
+      touching_bits |= static_cast<unsigned>(a.state[kk[l]].flags & kTouching) << l;
+    const V3 d{S::load(b.dx + at), S::load(b.dy + at), S::load(b.dz + at)};
+    const unsigned ended =
+        wide(d, S::load(b.ri + at), S::load(b.rj + at), S::load(b.dist2 + at), S::load(b.kn + at),
+             S::load(b.damping + at), S::gather3(a.velocity, i), S::gather3(a.velocity, j),
+             S::gather3(a.angular_velocity, i), S::gather3(a.angular_velocity, j),
+             S::gather_states(a.state, kk), touching_bits, out);
+    for (int l = 0; l < valid; ++l)
+      sums.add<W>(out, l, (ended >> l) & 1u, kk[l], i[l], j[l], worst_ratio);
+  };
+  int count = 0;
+  for (bool more = true; more;) {
+    const std::uint32_t block_end = end - k > kBlock ? k + kBlock : end;
+    for (; k + W <= block_end; k += W) {
+      ContactState* s = a.state + k;
+      unsigned touching_bits, flagged_bits;
+      if (lane_flags<W>(s, touching_bits, flagged_bits)) {
+        more = false;
+        break;
+      }
+      const std::uint32_t* i = a.first + k;
+      const std::uint32_t* j = a.second + k;
+      const V3 xi = S::gather3(a.position, i), xj = S::gather3(a.position, j);
+      const V3 shift = S::contiguous3(a.shift + k);
+      const V3 d = sub(add(xj, shift), xi);
+      const V ri = S::gather(a.radius, i), rj = S::gather(a.radius, j);
+      const V reach = ri + rj;
+      const V dist2 = wdot(d, d);
+      const unsigned near = S::bits(S::not_greater_equal(dist2, reach * reach));
+      for (unsigned far = flagged_bits & ~near; far; far &= far - 1)
+        s[__builtin_ctz(far)].flags = 0;
+      if (near == 0) continue;
+      S::pack(b.dx + count, d.x, near);
+      S::pack(b.dy + count, d.y, near);
+      S::pack(b.dz + count, d.z, near);
+      S::pack(b.ri + count, ri, near);
+      S::pack(b.rj + count, rj, near);
+      S::pack(b.dist2 + count, dist2, near);
+      S::pack(b.kn + count, S::load(a.stiffness + k), near);
+      S::pack(b.damping + count, S::load(a.damping + k), near);
+      S::pack_indices(b.i + count, i, near);
+      S::pack_indices(b.j + count, j, near);
+      S::pack_sequence(b.k + count, k, near);
+      count += __builtin_popcount(near);
+    }
+    if (k + W > end) more = false;
+    int at = 0;
+    for (; at + W <= count; at += W) run_law(at, W);
+    if (!more) {
+      if (at < count) run_law(at, count - at);
+      break;
+    }
+    for (int m = at; m < count; ++m) b.copy(m - at, m);
+    count -= at;
+  }
+  sums.flush();
   return k;
 }
 
@@ -251,8 +391,7 @@ template <class S, class V = typename S::V, class M = typename S::M>
 // DemSystem::kick_and_drift_over<false>, W grains at a time, the same operations in the
 // same order: a grain that is fixed, asleep or in free flight keeps x, v and w.
 template <class S>
-std::ptrdiff_t kick_lanes(const KickArgs& a, std::ptrdiff_t i, std::ptrdiff_t end,
-                          double& moved2) {
+std::ptrdiff_t kick_lanes(const KickArgs& a, std::ptrdiff_t i, std::ptrdiff_t end, double& moved2) {
   using V = typename S::V;
   using V3 = Wide3<V>;
   constexpr int W = S::kLanes;

@@ -2,20 +2,21 @@
 // loops: a dense, moving, partly bonded cloud on a wall with some fixed grains, with new
 // contacts, separations, Coulomb slip and bond breaks, must end in the same state bit for
 // bit at one and two threads.
+#include "solver/pair_kernel.hpp"
+
 #include <cstring>
 #include <random>
 
 #include <gtest/gtest.h>
 
 #include "solver/dem_system.hpp"
-#include "solver/pair_kernel.hpp"
 
 namespace saltus::solver {
 namespace {
 
 struct Outcome {
   std::vector<Vec3> position, velocity, angular_velocity;
-  std::vector<ContactState> touching;  // contact states of the touching pairs, in list order
+  std::vector<ContactState> touching;   // contact states of the touching pairs, in list order
   std::vector<std::uint16_t> contacts;  // per grain
   BondCounts bonds;
   std::int64_t touching_pairs = 0;
@@ -27,7 +28,7 @@ bool same_bits(const std::vector<Vec3>& a, const std::vector<Vec3>& b) {
   return a.size() == b.size() && std::memcmp(a.data(), b.data(), a.size() * sizeof(Vec3)) == 0;
 }
 
-Outcome run_cloud(int lanes, int threads) {
+Outcome run_cloud(int lanes, int threads, bool screen = true) {
   const double d = 200e-6;
   const PeriodicBox box{16 * d, 16 * d, true};
   std::mt19937_64 rng(17);
@@ -58,6 +59,7 @@ Outcome run_cloud(int lanes, int threads) {
   s.time_step = 2e-8;
   s.threads = threads;
   s.pair_lanes = lanes;
+  s.pair_screen = screen;
   DemSystem system(std::move(p), s);
   Outcome out;
   out.intact_at_start = system.install_bonds(0.0);
@@ -88,10 +90,19 @@ TEST(PairKernel, VectorPathEndsInTheScalarLoopsStateBitForBit) {
   ASSERT_GT(scalar.bonds.broken_shear, 20);
   ASSERT_GT(scalar.touching_pairs, 800);
   ASSERT_GT(scalar.rebuilds, 1);
-  for (const auto& [lanes, threads] : {std::pair{4, 1}, {4, 2}, {8, 1}, {8, 2}}) {
+  // Both vector paths: pairs screened for reach and packed before the law, and every
+  // listed pair through the law.
+  struct Path {
+    int lanes, threads;
+    bool screen;
+  };
+  for (const Path path :
+       {Path{4, 1, true}, {4, 2, true}, {8, 1, true}, {8, 2, true}, {4, 1, false}, {8, 2, false}}) {
+    const auto [lanes, threads, screen] = path;
     if (lanes > pair_kernel_lanes()) continue;
-    SCOPED_TRACE(testing::Message() << lanes << " lanes, " << threads << " threads");
-    const Outcome vec = run_cloud(lanes, threads);
+    SCOPED_TRACE(testing::Message() << lanes << " lanes, " << threads << " threads, "
+                                    << (screen ? "screened" : "unscreened"));
+    const Outcome vec = run_cloud(lanes, threads, screen);
     EXPECT_TRUE(same_bits(scalar.position, vec.position));
     EXPECT_TRUE(same_bits(scalar.velocity, vec.velocity));
     EXPECT_TRUE(same_bits(scalar.angular_velocity, vec.angular_velocity));
