@@ -240,12 +240,37 @@ template <int W>
   return (any & kBonded) != 0;
 }
 
+// W consecutive pairs from k: their separations d = x_j + shift - x_i, radii and |d|^2, and
+// which are in reach (unless |d|^2 >= (R_i + R_j)^2). The pairs out of reach that have
+// flags set (flagged_bits) lose them, as in the scalar loop.
+template <class S>
+struct WideReach {
+  Wide3<typename S::V> d;
+  typename S::V ri, rj, dist2;
+  unsigned near;
+};
+template <class S>
+[[gnu::always_inline]] inline WideReach<S> reach_test(const PairKernelArgs& a, std::uint32_t k,
+                                                      unsigned flagged_bits) {
+  const std::uint32_t* i = a.first + k;
+  const std::uint32_t* j = a.second + k;
+  WideReach<S> r;
+  const auto xi = S::gather3(a.position, i), xj = S::gather3(a.position, j);
+  r.d = sub(add(xj, S::contiguous3(a.shift + k)), xi);
+  r.ri = S::gather(a.radius, i);
+  r.rj = S::gather(a.radius, j);
+  const typename S::V reach = r.ri + r.rj;
+  r.dist2 = wdot(r.d, r.d);
+  r.near = S::bits(S::not_greater_equal(r.dist2, reach * reach));
+  for (unsigned far = flagged_bits & ~r.near; far; far &= far - 1)
+    a.state[k + __builtin_ctz(far)].flags = 0;
+  return r;
+}
+
 // Every listed pair through the law, W at a time (the pairs out of reach blended out).
 template <class S>
 std::uint32_t evaluate_pairs(const ContactLaw& law, const PairKernelArgs& a, std::uint32_t k,
                              std::uint32_t end, double& worst_ratio) {
-  using V = typename S::V;
-  using V3 = Wide3<V>;
   constexpr int W = S::kLanes;
   const WideLaw<S> wide(law);
   WideLanes<W> out;
@@ -257,19 +282,12 @@ std::uint32_t evaluate_pairs(const ContactLaw& law, const PairKernelArgs& a, std
     const std::uint32_t* i = a.first + k;
     const std::uint32_t* j = a.second + k;
 
-    // d = x_j + shift - x_i; the pair is in reach unless |d|^2 >= (R_i + R_j)^2.
-    const V3 xi = S::gather3(a.position, i), xj = S::gather3(a.position, j);
-    const V3 shift = S::contiguous3(a.shift + k);
-    const V3 d = sub(add(xj, shift), xi);
-    const V ri = S::gather(a.radius, i), rj = S::gather(a.radius, j);
-    const V reach = ri + rj;
-    const V dist2 = wdot(d, d);
-    const unsigned near = S::bits(S::not_greater_equal(dist2, reach * reach));
-    for (unsigned far = flagged_bits & ~near; far; far &= far - 1) s[__builtin_ctz(far)].flags = 0;
+    const WideReach<S> r = reach_test<S>(a, k, flagged_bits);
+    const unsigned near = r.near;
     if (near == 0) continue;
 
     const unsigned ended = wide(
-        d, ri, rj, dist2, S::load(a.stiffness + k), S::load(a.damping + k),
+        r.d, r.ri, r.rj, r.dist2, S::load(a.stiffness + k), S::load(a.damping + k),
         S::gather3(a.velocity, i), S::gather3(a.velocity, j), S::gather3(a.angular_velocity, i),
         S::gather3(a.angular_velocity, j), S::transpose_states(s), touching_bits, out);
     for (unsigned m = near; m; m &= m - 1) {
@@ -337,28 +355,19 @@ std::uint32_t evaluate_pairs_screened(const ContactLaw& law, const PairKernelArg
         more = false;
         break;
       }
-      const std::uint32_t* i = a.first + k;
-      const std::uint32_t* j = a.second + k;
-      const V3 xi = S::gather3(a.position, i), xj = S::gather3(a.position, j);
-      const V3 shift = S::contiguous3(a.shift + k);
-      const V3 d = sub(add(xj, shift), xi);
-      const V ri = S::gather(a.radius, i), rj = S::gather(a.radius, j);
-      const V reach = ri + rj;
-      const V dist2 = wdot(d, d);
-      const unsigned near = S::bits(S::not_greater_equal(dist2, reach * reach));
-      for (unsigned far = flagged_bits & ~near; far; far &= far - 1)
-        s[__builtin_ctz(far)].flags = 0;
+      const WideReach<S> r = reach_test<S>(a, k, flagged_bits);
+      const unsigned near = r.near;
       if (near == 0) continue;
-      S::pack(b.dx + count, d.x, near);
-      S::pack(b.dy + count, d.y, near);
-      S::pack(b.dz + count, d.z, near);
-      S::pack(b.ri + count, ri, near);
-      S::pack(b.rj + count, rj, near);
-      S::pack(b.dist2 + count, dist2, near);
+      S::pack(b.dx + count, r.d.x, near);
+      S::pack(b.dy + count, r.d.y, near);
+      S::pack(b.dz + count, r.d.z, near);
+      S::pack(b.ri + count, r.ri, near);
+      S::pack(b.rj + count, r.rj, near);
+      S::pack(b.dist2 + count, r.dist2, near);
       S::pack(b.kn + count, S::load(a.stiffness + k), near);
       S::pack(b.damping + count, S::load(a.damping + k), near);
-      S::pack_indices(b.i + count, i, near);
-      S::pack_indices(b.j + count, j, near);
+      S::pack_indices(b.i + count, a.first + k, near);
+      S::pack_indices(b.j + count, a.second + k, near);
       S::pack_sequence(b.k + count, k, near);
       count += __builtin_popcount(near);
     }
