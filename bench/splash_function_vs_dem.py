@@ -31,9 +31,10 @@ DEM_IMPACTS = {"rebound_fraction": 0.82, "mean_rebound_ratio": 0.64, "ejections_
 BOX = {"length": 0.02, "width": 0.004, "height": 0.0024, "porosity": 0.6}
 
 
-def run_seed(saltus, table, seed, folder):
+def run_seed(saltus, table, seed, folder, numerics=None):
     config = {"scene": "saltation", "seed": seed, "bed": BOX,
-              "numerics": {"duration": 0.4, "threads": 1}, "output": {"snapshots": False},
+              "numerics": {"duration": 0.4, "threads": 1, **(numerics or {})},
+              "output": {"snapshots": False},
               "bed_model": "splash_function", "splash_function": {"calibration": table}}
     path = os.path.join(folder, f"s{seed}.json")
     with open(path, "w") as f:
@@ -63,13 +64,16 @@ def main():
     parser.add_argument("--jobs", type=int, default=2)
     parser.add_argument("--saltus", default=os.path.join(HERE, "..", "build", "cli", "saltus"))
     parser.add_argument("--json", help="write the means here")
+    parser.add_argument("--numerics", type=json.loads, default={},
+                        help='more numerics keys for every run, e.g. \'{"time_step": 1e-5}\'')
     args = parser.parse_args()
     with open(args.calibration) as f:
         table = json.load(f)["calibration"]
 
     with tempfile.TemporaryDirectory() as folder:
         with concurrent.futures.ThreadPoolExecutor(args.jobs) as pool:
-            summaries = list(pool.map(lambda s: run_seed(args.saltus, table, s, folder),
+            summaries = list(pool.map(lambda s: run_seed(args.saltus, table, s, folder,
+                                                         args.numerics),
                                       range(1, args.seeds + 1)))
     converged = [s for s in summaries if s.get("fit", {}).get("converged")]
     result = {"seeds": args.seeds, "converged": len(converged), "calibration": table["source"]}

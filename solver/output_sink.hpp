@@ -43,6 +43,10 @@ struct SplashGrainRow {  // one splashed grain
   double speed = 0.0;      // lift-off speed (m/s)
   double angle_deg = 0.0;  // lift-off angle above horizontal
   double time = 0.0;       // lift-off time after the impact started (s)
+  // Where it lost that contact: its bottom's height above h then (m).
+  double liftoff_height = 0.0;
+  // Its lift-off velocity along the impactor's horizontal motion (+x; m/s, upwind < 0).
+  double streamwise_velocity = 0.0;
 };
 
 struct ReboundRow {  // one per realization
@@ -53,6 +57,10 @@ struct ReboundRow {  // one per realization
   double vertical_restitution = 0.0;
   // Where the impactor first touched the bed: its bottom's height above h then (m).
   double contact_height = 0.0;
+  // Where a rebounding impactor lost its last contact: its bottom's height above h (m).
+  double liftoff_height = 0.0;
+  // Its lift-off velocity along its own horizontal motion before the impact (+x; m/s).
+  double streamwise_velocity = 0.0;
 };
 
 class OutputSink {

@@ -193,8 +193,14 @@ nlohmann::json run_splash_calibration_scene(const JobConfig& c, RunContext& cont
         row.rebound_angle_deg = r.rebounded ? r.angle_deg : 0.0;
         row.bed = static_cast<int>(bed);
         row.contact_height = r.contact_height;
+        if (r.rebounded) {
+          row.rebound_liftoff_height = r.liftoff_height;
+          row.rebound_streamwise_speed = r.streamwise_velocity;
+        }
         for (const SplashGrainRow& g : capture.grains())
-          if (g.realization == r.realization) row.ejecta.push_back({g.speed, g.angle_deg, g.diameter});
+          if (g.realization == r.realization)
+            row.ejecta.push_back(
+                {g.speed, g.angle_deg, g.diameter, g.liftoff_height, g.streamwise_velocity});
         table.impacts.push_back(std::move(row));
       }
       if (context.sink) {

@@ -226,7 +226,10 @@ nlohmann::json splash_calibration_to_json(const SplashCalibration& calibration) 
   for (const SplashImpactRecord& row : calibration.impacts) {
     nlohmann::json ejecta = nlohmann::json::array();
     for (const SplashEjectum& e : row.ejecta) {
-      ejecta.push_back({{"speed", e.speed}, {"angle_deg", e.angle_deg}, {"diameter", e.diameter}});
+      nlohmann::json ejectum = {{"speed", e.speed}, {"angle_deg", e.angle_deg}, {"diameter", e.diameter}};
+      if (e.liftoff_height) ejectum["liftoff_height"] = *e.liftoff_height;
+      if (e.streamwise_speed) ejectum["streamwise_speed"] = *e.streamwise_speed;
+      ejecta.push_back(std::move(ejectum));
     }
     nlohmann::json fragmentation = nullptr;
     if (std::isfinite(row.fragmentation_number)) fragmentation = row.fragmentation_number;
@@ -241,6 +244,10 @@ nlohmann::json splash_calibration_to_json(const SplashCalibration& calibration) 
                        {"ejecta", std::move(ejecta)},
                        {"bed", row.bed},
                        {"contact_height", row.contact_height}});
+    if (row.rebound_liftoff_height)
+      impacts.back()["rebound_liftoff_height"] = *row.rebound_liftoff_height;
+    if (row.rebound_streamwise_speed)
+      impacts.back()["rebound_streamwise_speed"] = *row.rebound_streamwise_speed;
   }
   return {{"format", "saltus.splash_calibration"},
           {"version", 1},
@@ -308,8 +315,24 @@ SplashCalibration splash_calibration_from_json(const nlohmann::json& document,
       if (!read.object(item, row_path,
                        {"impact_speed", "impact_angle_deg", "impactor_diameter", "mean_diameter",
                         "fragmentation_number", "rebounded", "rebound_speed", "rebound_angle_deg",
-                        "ejecta", "bed", "contact_height"})) {
+                        "ejecta", "bed", "contact_height", "rebound_liftoff_height",
+                        "rebound_streamwise_speed"})) {
         continue;
+      }
+      if (item.contains("rebound_streamwise_speed")) {
+        row.rebound_streamwise_speed =
+            read.number(item, "rebound_streamwise_speed", row_path,
+                        [](double v) { return std::isfinite(v); }, "must be a number (m/s)");
+        if (const auto speed = item.find("rebound_speed");
+            speed != item.end() && speed->is_number() &&
+            std::abs(*row.rebound_streamwise_speed) > speed->get<double>() * (1.0 + 1e-9))
+          errors.add(row_path + "/rebound_streamwise_speed",
+                     "must be a speed in [-rebound_speed, rebound_speed] (m/s)");
+      }
+      if (item.contains("rebound_liftoff_height")) {
+        row.rebound_liftoff_height = read.number(
+            item, "rebound_liftoff_height", row_path,
+            [](double v) { return std::abs(v) <= 1.0; }, "must be a height in [-1, 1] m");
       }
       if (item.contains("contact_height")) {
         row.contact_height = read.number(
@@ -352,11 +375,25 @@ SplashCalibration splash_calibration_from_json(const nlohmann::json& document,
         for (std::size_t j = 0; j < ejecta->size(); ++j) {
           const nlohmann::json& e = (*ejecta)[j];
           const std::string e_path = row_path + "/ejecta/" + std::to_string(j);
-          if (!read.object(e, e_path, {"speed", "angle_deg", "diameter"})) continue;
+          if (!read.object(e, e_path,
+                           {"speed", "angle_deg", "diameter", "liftoff_height", "streamwise_speed"}))
+            continue;
           SplashEjectum ejectum;
+          if (e.contains("liftoff_height")) {
+            ejectum.liftoff_height = read.number(
+                e, "liftoff_height", e_path, [](double v) { return std::abs(v) <= 1.0; },
+                "must be a height in [-1, 1] m");
+          }
           ejectum.speed = read.number(e, "speed", e_path, kNonNegative, "must be >= 0");
           ejectum.angle_deg = read.number(e, "angle_deg", e_path, kAngle, "must be in [-180, 180]");
           ejectum.diameter = read.number(e, "diameter", e_path, kPositive, "must be > 0");
+          if (e.contains("streamwise_speed")) {
+            const double limit = ejectum.speed * (1.0 + 1e-9);
+            ejectum.streamwise_speed = read.number(
+                e, "streamwise_speed", e_path,
+                [limit](double v) { return std::isfinite(v) && std::abs(v) <= limit; },
+                "must be a speed in [-speed, speed] (m/s)");
+          }
           row.ejecta.push_back(ejectum);
         }
       }
@@ -593,6 +630,8 @@ void SplashFunction::draw(const SplashImpact& impact, std::mt19937_64& rng,
   outcome.rebounded = false;
   outcome.rebound_speed = 0.0;
   outcome.rebound_angle_deg = 0.0;
+  outcome.rebound_liftoff_height.reset();
+  outcome.rebound_streamwise_speed.reset();
   outcome.ejecta.clear();
   if (!(impact.speed > 0.0) || !(impact.diameter > 0.0) || !std::isfinite(impact.speed) ||
       !std::isfinite(impact.diameter)) {
@@ -616,6 +655,10 @@ SplashFunction::RedrawSource SplashFunction::draw_calibrated(const SplashImpact&
     outcome.rebounded = true;
     outcome.rebound_speed = row.rebound_speed / row.impact_speed * impact.speed;
     outcome.rebound_angle_deg = row.rebound_angle_deg;
+    outcome.rebound_liftoff_height = row.rebound_liftoff_height;
+    outcome.rebound_streamwise_speed = row.rebound_streamwise_speed;
+    if (outcome.rebound_streamwise_speed)
+      *outcome.rebound_streamwise_speed *= impact.speed / row.impact_speed;
   }
   const std::size_t row_count = row.ejecta.size();
   const std::size_t count =
@@ -632,7 +675,7 @@ SplashFunction::RedrawSource SplashFunction::draw_calibrated(const SplashImpact&
       outcome.ejecta.push_back(point.all_ejecta[uniform_index(rng, point.all_ejecta.size())]);
     }
   }
-  for (SplashEjectum& ejectum : outcome.ejecta) ejectum.speed *= source.speed_scale;
+  for (SplashEjectum& ejectum : outcome.ejecta) ejectum.scale(source.speed_scale);
   return source;
 }
 
@@ -658,12 +701,13 @@ void SplashFunction::redraw_ejectum(const SplashImpact& impact, const RedrawSour
                                     std::mt19937_64& rng, SplashEjectum& ejectum) const {
   if (source.point != nullptr) {
     ejectum = source.point->all_ejecta[uniform_index(rng, source.point->all_ejecta.size())];
-    ejectum.speed *= source.speed_scale;
+    ejectum.scale(source.speed_scale);
     return;
   }
   const double speed_unit = std::sqrt(gravity_ * mean_diameter_);
   const double mean_speed = kEjectaSpeedCoefficient / kEjectaCountCoefficient * speed_unit *
                             -std::expm1(-impact.speed / (kEjectaSpeedSaturation * speed_unit));
+  ejectum = {};
   ejectum.speed = exponential(rng, mean_speed);
   ejectum.angle_deg = exponential_angle_deg(rng, kEjectionAngleMeanDeg);
   ejectum.diameter = mean_diameter_;
@@ -682,7 +726,11 @@ void SplashFunction::enforce_bounds(const SplashImpact& impact, const RedrawSour
   const double energy_limit = energy_in * kBoundMargin;
   double rebound_momentum = 0.0, rebound_energy = 0.0;
   if (outcome.rebounded) {
-    const double direction = std::abs(std::cos(outcome.rebound_angle_deg * kDegree));
+    // |V_x| / V: the recorded streamwise share of the speed, else |cos α|.
+    const double direction =
+        outcome.rebound_streamwise_speed && outcome.rebound_speed > 0.0
+            ? std::abs(*outcome.rebound_streamwise_speed) / outcome.rebound_speed
+            : std::abs(std::cos(outcome.rebound_angle_deg * kDegree));
     rebound_momentum = impactor_mass * outcome.rebound_speed * direction;
     rebound_energy = impactor_mass * outcome.rebound_speed * outcome.rebound_speed;
     if (rebound_momentum > momentum_limit || rebound_energy > energy_limit) {
@@ -690,6 +738,7 @@ void SplashFunction::enforce_bounds(const SplashImpact& impact, const RedrawSour
       if (rebound_momentum > 0.0) factor = std::min(factor, momentum_limit / rebound_momentum);
       if (rebound_energy > 0.0) factor = std::min(factor, std::sqrt(energy_limit / rebound_energy));
       outcome.rebound_speed *= factor;
+      if (outcome.rebound_streamwise_speed) *outcome.rebound_streamwise_speed *= factor;
       rebound_momentum = impactor_mass * outcome.rebound_speed * direction;
       rebound_energy = impactor_mass * outcome.rebound_speed * outcome.rebound_speed;
     }
@@ -701,7 +750,8 @@ void SplashFunction::enforce_bounds(const SplashImpact& impact, const RedrawSour
     double momentum = 0.0, energy = 0.0;
     for (const SplashEjectum& e : outcome.ejecta) {
       const double mass = cube(e.diameter);
-      momentum += mass * e.speed * std::abs(std::cos(e.angle_deg * kDegree));
+      momentum += e.streamwise_speed ? mass * std::abs(*e.streamwise_speed)
+                                     : mass * e.speed * std::abs(std::cos(e.angle_deg * kDegree));
       energy += mass * e.speed * e.speed;
     }
     return std::make_pair(momentum, energy);
@@ -717,8 +767,13 @@ void SplashFunction::enforce_bounds(const SplashImpact& impact, const RedrawSour
     double factor = 1.0;
     if (momentum > 0.0) factor = std::min(factor, momentum_left / momentum);
     if (energy > 0.0) factor = std::min(factor, std::sqrt(energy_left / energy));
-    for (SplashEjectum& e : outcome.ejecta) e.speed *= factor;
+    for (SplashEjectum& e : outcome.ejecta) e.scale(factor);
   }
+}
+
+void SplashEjectum::scale(double factor) {
+  speed *= factor;
+  if (streamwise_speed) *streamwise_speed *= factor;
 }
 
 }  // namespace saltus::solver

@@ -43,6 +43,7 @@
 #pragma once
 
 #include <cstddef>
+#include <optional>
 #include <random>
 #include <string>
 #include <vector>
@@ -55,6 +56,17 @@ struct SplashEjectum {
   double speed = 0.0;      // V_s at lift-off (m/s)
   double angle_deg = 0.0;  // α, see the header's geometry paragraph
   double diameter = 0.0;   // m
+  // Where it lost its last contact in the DEM bed: its bottom's height above h (m); none in
+  // tables written before it was recorded (the splash-function bed then launches it at the
+  // impact's contact height).
+  std::optional<double> liftoff_height{};
+  // Its signed velocity along the impactor's horizontal motion at lift-off (m/s), upwind
+  // negative; none in tables written before it was recorded (then V cos α, the whole
+  // horizontal speed downwind for a DEM table's elevation angle). Its horizontal speed
+  // beyond that is lateral.
+  std::optional<double> streamwise_speed{};
+  // Scales the speed (and the recorded streamwise speed) by `factor`.
+  void scale(double factor);
   bool operator==(const SplashEjectum&) const = default;
 };
 
@@ -78,6 +90,11 @@ struct SplashImpactRecord {
   // surface grains stand above h, the more so for a grazing impact; 0 in tables written
   // before it was recorded.
   double contact_height = 0.0;
+  // Where a rebounding impactor lost its last contact: its bottom's height above h (m); none
+  // in tables written before it was recorded.
+  std::optional<double> rebound_liftoff_height{};
+  // A rebounding impactor's signed streamwise velocity at lift-off (m/s), as an ejectum's.
+  std::optional<double> rebound_streamwise_speed{};
   bool operator==(const SplashImpactRecord&) const = default;
 };
 
@@ -138,6 +155,8 @@ struct SplashOutcome {
   bool rebounded = false;
   double rebound_speed = 0.0;  // 0 unless rebounded
   double rebound_angle_deg = 0.0;
+  std::optional<double> rebound_liftoff_height{};  // m above h, as the row's (none if unknown)
+  std::optional<double> rebound_streamwise_speed{};  // m/s, scaled as rebound_speed
   std::vector<SplashEjectum> ejecta;
 };
 

@@ -273,16 +273,23 @@ class SplashFunctionRun {
     remove(i);
     // Elevation above the horizontal of an outgoing angle α in (0°, 180°).
     const auto elevation = [](double alpha) { return alpha <= 90.0 ? alpha : 180.0 - alpha; };
-    const double saltation_speed =
-        std::sqrt(2.0 * c_.gravity *
-                  std::max(0.0, surface_ + c_.material.diameter_mean - contact));
-    const auto rises = [&](double speed, double angle_deg) {
-      return vertical_speed(speed, angle_deg) >= saltation_speed;
+    // Each outgoing grain leaves from where the DEM bed's grain lost its last contact (its
+    // row's liftoff height above h), or from the contact height in tables without it.
+    const auto bottom_at = [&](const std::optional<double>& liftoff) {
+      return liftoff ? surface_ + *liftoff : contact;
     };
-    const bool rebounded = outcome_.rebounded && launch(at, radius, outcome_.rebound_speed,
-                                                        outcome_.rebound_angle_deg, direction);
+    const auto rises = [&](double speed, double angle_deg, double bottom) {
+      const double rise = std::max(0.0, surface_ + c_.material.diameter_mean - bottom);
+      return vertical_speed(speed, angle_deg) >= std::sqrt(2.0 * c_.gravity * rise);
+    };
+    const double rebound_bottom = bottom_at(outcome_.rebound_liftoff_height);
+    const bool rebounded =
+        outcome_.rebounded &&
+        launch(at, rebound_bottom, outcome_.rebound_liftoff_height.has_value(), radius,
+               outcome_.rebound_speed, outcome_.rebound_angle_deg,
+               outcome_.rebound_streamwise_speed, direction);
     const bool rebound_rises =
-        rebounded && rises(outcome_.rebound_speed, outcome_.rebound_angle_deg);
+        rebounded && rises(outcome_.rebound_speed, outcome_.rebound_angle_deg, rebound_bottom);
     if (rebounded) {
       ++budget_.rebounds;
     } else {
@@ -300,30 +307,50 @@ class SplashFunctionRun {
     else if (rebound_rises)  // a low hop that now rises to h + <d>: as the DEM tracker counts it
       impacts_.ejection(outcome_.rebound_speed, elevation(outcome_.rebound_angle_deg));
     for (const SplashEjectum& e : outcome_.ejecta) {
-      if (launch(at, 0.5 * e.diameter, e.speed, e.angle_deg, direction)) {
+      const double bottom = bottom_at(e.liftoff_height);
+      if (launch(at, bottom, e.liftoff_height.has_value(), 0.5 * e.diameter, e.speed, e.angle_deg,
+                 e.streamwise_speed, direction)) {
         ++budget_.ejected;
         budget_.ejected_mass += p_.mass.back();
-        if (rises(e.speed, e.angle_deg)) impacts_.ejection(e.speed, elevation(e.angle_deg));
+        if (rises(e.speed, e.angle_deg, bottom)) impacts_.ejection(e.speed, elevation(e.angle_deg));
       } else {
         ++budget_.not_lifted;
       }
     }
   }
 
-  // A grain leaving the surface at `at` with speed V and angle α in the x–z plane; false
-  // (and nothing added) if it cannot lift its bottom by the calibration's liftoff_height
-  // (1 for Kok & Renno): the table holds only grains that rose that high.
-  bool launch(const Vec3& at, double radius, double speed, double angle_deg, double direction) {
+  // A grain leaving the bed at `at` (x, y) with its bottom at `bottom` (m), with speed V and
+  // angle α; false (and nothing added) if it cannot lift its bottom to the height the
+  // table's grains rose to: h + liftoff_height <d> from a recorded lift-off height
+  // (`recorded`), else liftoff_height <d> above `bottom` (1 for Kok & Renno). Without a
+  // recorded `streamwise` speed it moves in the x–z plane, V (cos α, 0, sin α) along the
+  // impactor's direction; with one (a DEM table, α its elevation), V_x is that speed and
+  // the rest of V cos α is lateral, to either side.
+  bool launch(const Vec3& at, double bottom, bool recorded, double radius, double speed,
+              double angle_deg, const std::optional<double>& streamwise, double direction) {
     const double vz = vertical_speed(speed, angle_deg);
-    if (!(vz >= min_liftoff_speed_)) return false;
+    if (recorded) {
+      const double rise = std::max(
+          0.0, surface_ + splash_.liftoff_height() * c_.material.diameter_mean - bottom);
+      if (!(vz > 0.0) || vz * vz < 2.0 * c_.gravity * rise) return false;
+    } else if (!(vz >= min_liftoff_speed_)) {
+      return false;
+    }
     // With collisions in the air the grains' lateral positions matter, but the draws carry
     // no lateral direction (splash_function.hpp: outgoing grains move in the x–z plane), so
     // every grain of a cloud would share its trigger's y. Each outgoing grain instead leaves
     // at a y drawn across the box: a laterally uniform cloud, as the DEM bed's is at
     // saturation, without the lateral clustering of one splash's ejecta.
     const double y = collider_ ? c_.bed.width * uniform01(rng_) : at.y;
-    const std::size_t k = p_.add({at.x, y, at.z + radius}, radius, c_.material.density);
-    p_.velocity[k] = {direction * speed * std::cos(angle_deg * kDegree), 0.0, vz};
+    const std::size_t k = p_.add({at.x, y, bottom + radius}, radius, c_.material.density);
+    if (streamwise) {
+      const double horizontal = speed * std::cos(angle_deg * kDegree);
+      const double lateral =
+          std::sqrt(std::max(0.0, horizontal * horizontal - *streamwise * *streamwise));
+      p_.velocity[k] = {direction * *streamwise, uniform01(rng_) < 0.5 ? -lateral : lateral, vz};
+    } else {
+      p_.velocity[k] = {direction * speed * std::cos(angle_deg * kDegree), 0.0, vz};
+    }
     airborne_.push_back(1);
     risen_.push_back(0);
     ++live_;

@@ -25,6 +25,7 @@ constexpr double kDegree = std::numbers::pi / 180.0;
 struct GrainTrack {
   Vec3 liftoff_velocity;
   double liftoff_time = 0.0;
+  double liftoff_height = 0.0;  // its bottom above h when it lost its last contact (m)
   bool in_contact = true;
   bool splashed = false;
 };
@@ -242,6 +243,7 @@ class SplashRun {
         if (g.in_contact && !touching) {
           g.liftoff_velocity = p.velocity[i];
           g.liftoff_time = t;
+          g.liftoff_height = p.position[i].z - p.radius[i] - surface_;
         }
         g.in_contact = touching;
         if (i == impactor_) continue;
@@ -250,7 +252,7 @@ class SplashRun {
           const Vec3& v = g.liftoff_velocity;
           result.splashed.push_back({realization, 2 * p.radius[i], norm(v),
                                      std::atan2(v.z, std::hypot(v.x, v.y)) / kDegree,
-                                     g.liftoff_time});
+                                     g.liftoff_time, g.liftoff_height, v.x});
         }
       }
       // The impactor: first contact, then the rebound or rest.
@@ -266,7 +268,8 @@ class SplashRun {
               realization, true, norm(impactor_liftoff),
               std::atan2(impactor_liftoff.z, std::hypot(impactor_liftoff.x, impactor_liftoff.y)) /
                   kDegree,
-              impactor_liftoff.z / (speed * std::sin(theta)), contact_height};
+              impactor_liftoff.z / (speed * std::sin(theta)), contact_height, it.liftoff_height,
+              impactor_liftoff.x};
           impactor_resolved = true;
           // Park it far above the bed so that it cannot strike again through the periodic box.
           p.position[impactor_].z = surface_ + 50 * d_mean;

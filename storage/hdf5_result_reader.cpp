@@ -85,6 +85,12 @@ struct Hdf5ResultReader::Handles {
 
   bool exists(const std::string& path) const { return link_exists(file.get(), path); }
 
+  // The first `count` doubles of a dataset that older files lack: zeros where it is absent.
+  std::vector<double> doubles_or_zeros(const std::string& path, hsize_t count) const {
+    if (!exists(path)) return std::vector<double>(static_cast<std::size_t>(count), 0.0);
+    return rows<double>(path, H5T_NATIVE_DOUBLE, 0, count);
+  }
+
   std::size_t frames() const {
     const std::string p = std::string(kGrains) + "/position";
     if (!exists(p + "/value")) return 0;
@@ -257,9 +263,12 @@ std::vector<solver::SplashGrainRow> Hdf5ResultReader::splash_grains() const {
   const auto speed = handles_->rows<double>("/splash/speed", H5T_NATIVE_DOUBLE, 0, n);
   const auto angle = handles_->rows<double>("/splash/angle_deg", H5T_NATIVE_DOUBLE, 0, n);
   const auto time = handles_->rows<double>("/splash/time", H5T_NATIVE_DOUBLE, 0, n);
+  // Files written before lift-off heights were recorded have none (read as 0).
+  const auto liftoff = handles_->doubles_or_zeros("/splash/liftoff_height", n);
+  const auto streamwise = handles_->doubles_or_zeros("/splash/streamwise_velocity", n);
   std::vector<solver::SplashGrainRow> out(realization.size());
   for (std::size_t i = 0; i < out.size(); ++i) {
-    out[i] = {realization[i], diameter[i], speed[i], angle[i], time[i]};
+    out[i] = {realization[i], diameter[i], speed[i], angle[i], time[i], liftoff[i], streamwise[i]};
   }
   return out;
 }
@@ -276,9 +285,13 @@ std::vector<solver::ReboundRow> Hdf5ResultReader::rebounds() const {
   const auto angle = handles_->rows<double>(r + "angle_deg", H5T_NATIVE_DOUBLE, 0, n);
   const auto restitution =
       handles_->rows<double>(r + "vertical_restitution", H5T_NATIVE_DOUBLE, 0, n);
+  const auto contact = handles_->doubles_or_zeros(r + "contact_height", n);
+  const auto liftoff = handles_->doubles_or_zeros(r + "liftoff_height", n);
+  const auto streamwise = handles_->doubles_or_zeros(r + "streamwise_velocity", n);
   std::vector<solver::ReboundRow> out(realization.size());
   for (std::size_t i = 0; i < out.size(); ++i) {
-    out[i] = {realization[i], rebounded[i] != 0, speed[i], angle[i], restitution[i]};
+    out[i] = {realization[i], rebounded[i] != 0, speed[i], angle[i], restitution[i], contact[i],
+              liftoff[i], streamwise[i]};
   }
   return out;
 }

@@ -313,6 +313,10 @@ struct Hdf5ResultWriter::State {
                   nullptr, nullptr);
     create_series("/splash/time", H5T_IEEE_F64LE, H5T_NATIVE_DOUBLE, {}, kSeriesChunkRows, nullptr,
                   "s");
+    create_series("/splash/liftoff_height", H5T_IEEE_F64LE, H5T_NATIVE_DOUBLE, {},
+                  kSeriesChunkRows, nullptr, "m");
+    create_series("/splash/streamwise_velocity", H5T_IEEE_F64LE, H5T_NATIVE_DOUBLE, {},
+                  kSeriesChunkRows, nullptr, "m s-1");
     const std::string r = "/splash/rebound/";
     create_series(r + "realization", H5T_STD_I32LE, H5T_NATIVE_INT32, {}, kSeriesChunkRows, nullptr,
                   nullptr);
@@ -324,6 +328,12 @@ struct Hdf5ResultWriter::State {
                   nullptr);
     create_series(r + "vertical_restitution", H5T_IEEE_F64LE, H5T_NATIVE_DOUBLE, {},
                   kSeriesChunkRows, nullptr, nullptr);
+    create_series(r + "contact_height", H5T_IEEE_F64LE, H5T_NATIVE_DOUBLE, {}, kSeriesChunkRows,
+                  nullptr, "m");
+    create_series(r + "liftoff_height", H5T_IEEE_F64LE, H5T_NATIVE_DOUBLE, {}, kSeriesChunkRows,
+                  nullptr, "m");
+    create_series(r + "streamwise_velocity", H5T_IEEE_F64LE, H5T_NATIVE_DOUBLE, {},
+                  kSeriesChunkRows, nullptr, "m s-1");
     splash_structure = true;
   }
 
@@ -456,16 +466,31 @@ struct Hdf5ResultWriter::State {
           ++keep;
         std::vector<std::pair<std::string, hid_t>> columns = {{"speed", H5T_NATIVE_DOUBLE},
                                                               {"angle_deg", H5T_NATIVE_DOUBLE}};
+        // Columns (name, unit) that files of earlier versions lack: created there, zero-filled.
+        std::vector<std::pair<std::string, const char*>> added = {
+            {"liftoff_height", "m"}, {"streamwise_velocity", "m s-1"}};
         if (table == "/splash/") {
           columns.push_back({"diameter", H5T_NATIVE_DOUBLE});
           columns.push_back({"time", H5T_NATIVE_DOUBLE});
         } else {
           columns.push_back({"rebounded", H5T_NATIVE_UINT8});
           columns.push_back({"vertical_restitution", H5T_NATIVE_DOUBLE});
+          added.push_back({"contact_height", "m"});
         }
         for (const auto& [column, type] : columns) {
           adopt(table + column, type);
           keep = std::min(keep, at(table + column).rows);
+        }
+        for (const auto& [column, unit] : added) {
+          if (link_exists(file.get(), table + column)) {
+            adopt(table + column, H5T_NATIVE_DOUBLE);
+            keep = std::min(keep, at(table + column).rows);
+          } else {
+            create_series(table + column, H5T_IEEE_F64LE, H5T_NATIVE_DOUBLE, {}, kSeriesChunkRows,
+                          nullptr, unit);
+            extend_to(at(table + column), keep);
+          }
+          columns.push_back({column, H5T_NATIVE_DOUBLE});
         }
         for (const auto& [column, type] : columns) extend_to(at(table + column), keep);
         extend_to(at(table + "realization"), keep);
@@ -681,36 +706,46 @@ void Hdf5ResultWriter::splash(const std::vector<solver::SplashGrainRow>& grains,
   if (!s.splash_structure) s.change_structure([&] { s.create_splash_structure(); });
   const hsize_t g_rows = grains.size();
   std::vector<std::int32_t> realization;
-  std::vector<double> diameter, speed, angle, time;
+  std::vector<double> diameter, speed, angle, time, liftoff, streamwise;
   for (const auto& g : grains) {
     realization.push_back(g.realization);
     diameter.push_back(g.diameter);
     speed.push_back(g.speed);
     angle.push_back(g.angle_deg);
     time.push_back(g.time);
+    liftoff.push_back(g.liftoff_height);
+    streamwise.push_back(g.streamwise_velocity);
   }
   // realization last, in both tables: readers size a table by it (see the reader).
   s.append(s.at("/splash/diameter"), diameter.data(), g_rows);
   s.append(s.at("/splash/speed"), speed.data(), g_rows);
   s.append(s.at("/splash/angle_deg"), angle.data(), g_rows);
   s.append(s.at("/splash/time"), time.data(), g_rows);
+  s.append(s.at("/splash/liftoff_height"), liftoff.data(), g_rows);
+  s.append(s.at("/splash/streamwise_velocity"), streamwise.data(), g_rows);
   s.append(s.at("/splash/realization"), realization.data(), g_rows);
 
   const hsize_t r_rows = rebounds.size();
   std::vector<std::int32_t> r_realization;
   std::vector<std::uint8_t> rebounded;
-  std::vector<double> r_speed, r_angle, restitution;
+  std::vector<double> r_speed, r_angle, restitution, contact, r_liftoff, r_streamwise;
   for (const auto& r : rebounds) {
     r_realization.push_back(r.realization);
     rebounded.push_back(r.rebounded ? 1 : 0);
     r_speed.push_back(r.speed);
     r_angle.push_back(r.angle_deg);
     restitution.push_back(r.vertical_restitution);
+    contact.push_back(r.contact_height);
+    r_liftoff.push_back(r.liftoff_height);
+    r_streamwise.push_back(r.streamwise_velocity);
   }
   s.append(s.at("/splash/rebound/rebounded"), rebounded.data(), r_rows);
   s.append(s.at("/splash/rebound/speed"), r_speed.data(), r_rows);
   s.append(s.at("/splash/rebound/angle_deg"), r_angle.data(), r_rows);
   s.append(s.at("/splash/rebound/vertical_restitution"), restitution.data(), r_rows);
+  s.append(s.at("/splash/rebound/contact_height"), contact.data(), r_rows);
+  s.append(s.at("/splash/rebound/liftoff_height"), r_liftoff.data(), r_rows);
+  s.append(s.at("/splash/rebound/streamwise_velocity"), r_streamwise.data(), r_rows);
   s.append(s.at("/splash/rebound/realization"), r_realization.data(), r_rows);
 }
 

@@ -5,6 +5,7 @@
 #include <cmath>
 #include <cstdint>
 #include <limits>
+#include <numbers>
 #include <optional>
 #include <string>
 
@@ -84,6 +85,49 @@ TEST(SplashCriterion, ALowerLiftoffHeightRecordsTheLowHopsToo) {
   EXPECT_GE(low.rebounds, paper.rebounds);
   EXPECT_GT(paper.ejecta, 0);
   EXPECT_GT(low.ejecta, paper.ejecta) << "no low hop recorded";
+}
+
+// Each row records where its rebound and ejecta lost their last contact (their bottom
+// above h) and their streamwise velocity then (some ejecta leave upwind). Out of contact there is nothing but gravity in a splash (no air), so from there
+// each must have had the vertical speed to rise to the criterion, h + liftoff_height <d>.
+// They leave from within the surface layer, some from below h; a grain that rested above
+// the criterion (surface grains stand up to ~<d>/2 above h, a rebounding impactor on top
+// of them) counts once it loses contact.
+TEST(SplashCriterion, RowsRecordWhereTheirGrainsLeftTheBed) {
+  const Recorded r = calibrate(0.35, 6);
+  const JobConfig c = default_job_config(Scene::kSplashCalibration);
+  const double d = c.material.diameter_mean, g = c.gravity, criterion = 0.35 * d;
+  std::int64_t checked = 0, below_h = 0, upwind = 0;
+  const auto check = [&](double speed, double angle_deg, const std::optional<double>& height,
+                         const std::optional<double>& streamwise) {
+    ASSERT_TRUE(height.has_value());
+    ASSERT_TRUE(streamwise.has_value());
+    // The streamwise part of the horizontal speed (the rest is lateral).
+    EXPECT_LE(std::abs(*streamwise),
+              speed * std::cos(angle_deg * std::numbers::pi / 180.0) * (1.0 + 1e-12));
+    upwind += *streamwise < 0.0;
+    const double vz = speed * std::sin(angle_deg * std::numbers::pi / 180.0);
+    EXPECT_GT(vz, 0.0);
+    EXPECT_GE(*height + vz * vz / (2.0 * g), criterion * (1.0 - 1e-3));
+    EXPECT_LT(*height, 1.5 * d);
+    EXPECT_GT(*height, -1.5 * d);
+    below_h += *height < 0.0;
+    ++checked;
+  };
+  for (const SplashImpactRecord& row : r.table.impacts) {
+    if (row.rebounded) {
+      check(row.rebound_speed, row.rebound_angle_deg, row.rebound_liftoff_height,
+            row.rebound_streamwise_speed);
+    } else {
+      EXPECT_FALSE(row.rebound_liftoff_height.has_value());
+      EXPECT_FALSE(row.rebound_streamwise_speed.has_value());
+    }
+    for (const SplashEjectum& e : row.ejecta)
+      check(e.speed, e.angle_deg, e.liftoff_height, e.streamwise_speed);
+  }
+  EXPECT_GT(checked, r.impacts);
+  EXPECT_GT(below_h, 0) << "every grain left from above the surface h";
+  EXPECT_GT(upwind, 0) << "no ejectum left upwind";
 }
 
 // calibration.beds spreads each point's impacts over independent beds: bed 0 is the job's

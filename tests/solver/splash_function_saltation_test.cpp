@@ -5,6 +5,8 @@
 #include <cmath>
 #include <limits>
 #include <memory>
+#include <numbers>
+#include <optional>
 #include <random>
 #include <string>
 #include <vector>
@@ -316,6 +318,83 @@ TEST(SplashFunctionSaltation, GrainsStrikeAndLeaveTheBedAtTheCalibrationsContact
   }
   EXPECT_GT(low_mass[0], 0.0);
   EXPECT_EQ(low_mass[1], 0.0);
+}
+
+// Rebounds and ejecta whose rows record where the DEM grain lost its last contact
+// (liftoff_height above h) leave the splash-function bed from there, not from the contact
+// height: over a table struck at 0.6 <d>, grains launched from h fill the bands below it.
+// Outgoing grains must still rise to h + liftoff_height <d> (the table's criterion): from
+// 0.3 <d> below h more of the slow ones stay in the bed than from h.
+TEST(SplashFunctionSaltation, RecordedLiftoffHeightsAreWhereGrainsLeaveTheBed) {
+  double low_mass[3] = {0.0, 0.0, 0.0};
+  double not_lifted[3] = {0.0, 0.0, 0.0};  // ejecta kept in the bed, per impact
+  for (const int k : {0, 1, 2}) {
+    SplashCalibration table = *kok_renno_table();
+    table.liftoff_height = 0.35;
+    const std::optional<double> liftoff =
+        k == 0 ? std::nullopt : std::optional<double>(k == 1 ? 0.0 : -6e-5);
+    for (SplashImpactRecord& row : table.impacts) {
+      row.contact_height = 1.2e-4;
+      if (row.rebounded) row.rebound_liftoff_height = liftoff;
+      for (SplashEjectum& e : row.ejecta) e.liftoff_height = liftoff;
+    }
+    // The JSON form keeps them (and tables without them stay without).
+    ASSERT_EQ(splash_calibration_from_json(splash_calibration_to_json(table)), table);
+    JobConfig c = splash_function_job(1.5);
+    c.bed.length = 0.04;
+    c.splash_function.calibration = std::make_shared<const SplashCalibration>(table);
+    validate(c);
+    const nlohmann::json s = run(c);
+    ASSERT_GT(s.at("grain_budget").at("impacts").get<std::int64_t>(), 100);
+    const auto& profile = s.at("airborne_profile");
+    low_mass[k] = profile.at("mass_per_area")[0].get<double>() +
+                  profile.at("mass_per_area")[1].get<double>();
+    const auto& budget = s.at("grain_budget");
+    not_lifted[k] = static_cast<double>(budget.at("not_lifted").get<std::int64_t>()) /
+                    static_cast<double>(budget.at("impacts").get<std::int64_t>());
+  }
+  EXPECT_EQ(low_mass[0], 0.0);
+  EXPECT_GT(low_mass[1], 0.0);
+  EXPECT_GT(low_mass[2], 0.0);
+  EXPECT_GT(not_lifted[2], not_lifted[1]);
+}
+
+// A recorded streamwise speed is the outgoing grain's V_x. Every impact of this table
+// deposits its grain and ejects three at 0.5 m/s and 40°: downwind without a recorded
+// streamwise speed (all of V cos α), upwind with -V cos α recorded, so that the flux just
+// after the trigger's impact, three grains in the air, has the sign of their V_x.
+TEST(SplashFunctionSaltation, RecordedStreamwiseSpeedsSetTheEjectasDirection) {
+  double flux[2] = {0.0, 0.0};
+  for (const int k : {0, 1}) {
+    SplashCalibration t;
+    const double horizontal = 0.5 * std::cos(40.0 * std::numbers::pi / 180.0);
+    SplashEjectum e{.speed = 0.5, .angle_deg = 40.0, .diameter = 2e-4};
+    if (k == 1) e.streamwise_speed = -horizontal;
+    for (const double speed : {0.05, 20.0})  // every impact inside the range: no rescaling
+      for (int n = 0; n < 4; ++n)
+        t.impacts.push_back({.impact_speed = speed,
+                             .impact_angle_deg = 20.0,
+                             .impactor_diameter = 2e-4,
+                             .mean_diameter = 2e-4,
+                             .fragmentation_number = std::numeric_limits<double>::infinity(),
+                             .ejecta = {e, e, e}});
+    ASSERT_EQ(splash_calibration_from_json(splash_calibration_to_json(t)), t);
+    JobConfig c = splash_function_job(0.01);
+    c.numerics.output_interval = 2e-4;
+    c.splash_function.calibration = std::make_shared<const SplashCalibration>(t);
+    validate(c);
+    RowSink sink;
+    const nlohmann::json s = run(c, &sink);
+    ASSERT_EQ(s.at("grain_budget").at("impacts").get<std::int64_t>(), 1);
+    // The first row after the impact (the wind soon turns an upwind grain round).
+    for (const ObservableRow& row : sink.rows)
+      if (row.values.at("airborne_count") == 3.0) {
+        flux[k] = row.values.at("mass_flux");
+        break;
+      }
+  }
+  EXPECT_GT(flux[0], 0.0);
+  EXPECT_LT(flux[1], 0.0);
 }
 
 // splash_function.uncertainty_tables: the job's own result is the run without them, and

@@ -43,7 +43,8 @@ nlohmann::json synthetic_summary() {
 std::vector<solver::SplashGrainRow> splash_rows(int realization, int count) {
   std::vector<solver::SplashGrainRow> rows;
   for (int k = 0; k < count; ++k) {
-    rows.push_back({realization, 2.0e-4 + 1.0e-6 * k, 0.1 * (k + 1), 30.0 + k, 1.0e-3 * k});
+    rows.push_back({realization, 2.0e-4 + 1.0e-6 * k, 0.1 * (k + 1), 30.0 + k, 1.0e-3 * k,
+                    -5.0e-5 + 1.0e-5 * k, 0.05 * (k - 2)});
   }
   return rows;
 }
@@ -55,9 +56,9 @@ void write_synthetic_run(const std::filesystem::path& folder) {
   writer.begin(synthetic_run());
   for (std::size_t f = 0; f < kFrames; ++f) {
     write_frame(writer, f);
-    if (f == 5) writer.splash(splash_rows(0, 5), {{0, true, 1.5, 25.0, 0.6}});
+    if (f == 5) writer.splash(splash_rows(0, 5), {{0, true, 1.5, 25.0, 0.6, 6.0e-5, 7.0e-5, 1.2}});
   }
-  writer.splash(splash_rows(1, 3), {{1, false, 0.0, 0.0, 0.0}});
+  writer.splash(splash_rows(1, 3), {{1, false, 0.0, 0.0, 0.0, 2.0e-5, 0.0, 0.0}});
   EXPECT_EQ(writer.frames_written(), kFrames);
   writer.finish(synthetic_summary());
 }
@@ -118,13 +119,18 @@ nlohmann::json expected_document() {
       splash["speed"].push_back(g.speed);
       splash["angle_deg"].push_back(g.angle_deg);
       splash["time"].push_back(g.time);
+      splash["liftoff_height"].push_back(g.liftoff_height);
+      splash["streamwise_velocity"].push_back(g.streamwise_velocity);
     }
   }
   splash["rebound"] = {{"realization", {0, 1}},
                        {"rebounded", {1, 0}},
                        {"speed", {1.5, 0.0}},
                        {"angle_deg", {25.0, 0.0}},
-                       {"vertical_restitution", {0.6, 0.0}}};
+                       {"vertical_restitution", {0.6, 0.0}},
+                       {"contact_height", {6.0e-5, 2.0e-5}},
+                       {"liftoff_height", {7.0e-5, 0.0}},
+                       {"streamwise_velocity", {1.2, 0.0}}};
   e["splash"] = splash;
   e["summary"] = synthetic_summary();
   return e;
@@ -211,11 +217,17 @@ TEST(Hdf5ResultWriter, FinalizesDurablyAndReadsBackWithTheCApi) {
   ASSERT_EQ(grains.size(), 8u);
   EXPECT_EQ(grains[6].realization, 1);
   EXPECT_EQ(grains[4].speed, 0.5);
+  EXPECT_EQ(grains[4].liftoff_height, -5.0e-5 + 4.0e-5);
+  EXPECT_EQ(grains[1].streamwise_velocity, -0.05);
   const auto rebounds = reader.rebounds();
   ASSERT_EQ(rebounds.size(), 2u);
   EXPECT_TRUE(rebounds[0].rebounded);
   EXPECT_FALSE(rebounds[1].rebounded);
   EXPECT_EQ(rebounds[0].vertical_restitution, 0.6);
+  EXPECT_EQ(rebounds[0].contact_height, 6.0e-5);
+  EXPECT_EQ(rebounds[0].liftoff_height, 7.0e-5);
+  EXPECT_EQ(rebounds[0].streamwise_velocity, 1.2);
+  EXPECT_EQ(rebounds[1].contact_height, 2.0e-5);
   std::filesystem::remove_all(folder);
 }
 
@@ -263,7 +275,7 @@ TEST(Hdf5ResultWriter, ResumesAKilledRunFromItsCheckpointStep) {
       for (std::size_t f = 0; f < 400; ++f) {
         write_frame(writer, f);
         if (f == kCheckpointFrame) {
-          writer.splash(splash_rows(0, 5), {{0, true, 1.5, 25.0, 0.6}});
+          writer.splash(splash_rows(0, 5), {{0, true, 1.5, 25.0, 0.6, 6.0e-5, 7.0e-5, 1.2}});
           writer.flush();
         }
         const auto flushed = static_cast<std::uint32_t>(f + 1);
@@ -294,7 +306,7 @@ TEST(Hdf5ResultWriter, ResumesAKilledRunFromItsCheckpointStep) {
     writer.begin(synthetic_run());
     EXPECT_EQ(writer.frames_written(), kCheckpointFrame + 1);
     for (std::size_t f = kCheckpointFrame + 1; f < kFrames; ++f) write_frame(writer, f);
-    writer.splash(splash_rows(1, 3), {{1, false, 0.0, 0.0, 0.0}});
+    writer.splash(splash_rows(1, 3), {{1, false, 0.0, 0.0, 0.0, 2.0e-5, 0.0, 0.0}});
     writer.finish(synthetic_summary());
   }
   EXPECT_FALSE(std::filesystem::exists(folder / "result.h5.partial"));
