@@ -35,6 +35,11 @@ double vertical_speed(double speed, double angle_deg) { return speed * std::sin(
 constexpr std::size_t kMaxGrains = 2'000'000;
 constexpr double kStressRelaxationTime = 5e-3;  // T_r (s), physics.md §5.3
 
+// A horizontal unit vector (x, y).
+struct Heading {
+  double x = 1.0, y = 0.0;
+};
+
 // Cumulative bookkeeping of the grain list (counts and kg).
 struct GrainBudget {
   std::int64_t impacts = 0, rebounds = 0, ejected = 0, deposited = 0, not_lifted = 0;
@@ -254,6 +259,9 @@ class SplashFunctionRun {
     const double back = std::clamp((contact + radius - p_.position[i].z) / -v.z, 0.0, dt);
     const Vec3 at{p_.position[i].x - back * v.x, p_.position[i].y - back * v.y, contact};
     const double direction = v.x >= 0.0 ? 1.0 : -1.0;
+    // The impactor's horizontal direction, along which a recorded streamwise speed points.
+    const Heading heading = horizontal > 0.0 ? Heading{v.x / horizontal, v.y / horizontal}
+                                             : Heading{direction, 0.0};
     if (!std::isfinite(norm2(v)) || norm(v) > 1e3)
       throw SimulationError(0, static_cast<std::int64_t>(i),
                             "impact at " + std::to_string(norm(v)) + " m/s (z = " +
@@ -287,7 +295,7 @@ class SplashFunctionRun {
         outcome_.rebounded &&
         launch(at, rebound_bottom, outcome_.rebound_liftoff_height.has_value(), radius,
                outcome_.rebound_speed, outcome_.rebound_angle_deg,
-               outcome_.rebound_streamwise_speed, direction);
+               outcome_.rebound_streamwise_speed, direction, heading);
     const bool rebound_rises =
         rebounded && rises(outcome_.rebound_speed, outcome_.rebound_angle_deg, rebound_bottom);
     if (rebounded) {
@@ -309,7 +317,7 @@ class SplashFunctionRun {
     for (const SplashEjectum& e : outcome_.ejecta) {
       const double bottom = bottom_at(e.liftoff_height);
       if (launch(at, bottom, e.liftoff_height.has_value(), 0.5 * e.diameter, e.speed, e.angle_deg,
-                 e.streamwise_speed, direction)) {
+                 e.streamwise_speed, direction, heading)) {
         ++budget_.ejected;
         budget_.ejected_mass += p_.mass.back();
         if (rises(e.speed, e.angle_deg, bottom)) impacts_.ejection(e.speed, elevation(e.angle_deg));
@@ -324,10 +332,12 @@ class SplashFunctionRun {
   // table's grains rose to: h + liftoff_height <d> from a recorded lift-off height
   // (`recorded`), else liftoff_height <d> above `bottom` (1 for Kok & Renno). Without a
   // recorded `streamwise` speed it moves in the x–z plane, V (cos α, 0, sin α) along the
-  // impactor's direction; with one (a DEM table, α its elevation), V_x is that speed and
-  // the rest of V cos α is lateral, to either side.
+  // impactor's direction; with one (a DEM table, α its elevation), the velocity along the
+  // impactor's horizontal heading is that speed and the rest of V cos α is lateral, to
+  // either side.
   bool launch(const Vec3& at, double bottom, bool recorded, double radius, double speed,
-              double angle_deg, const std::optional<double>& streamwise, double direction) {
+              double angle_deg, const std::optional<double>& streamwise, double direction,
+              const Heading& heading) {
     const double vz = vertical_speed(speed, angle_deg);
     if (recorded) {
       const double rise = std::max(
@@ -347,7 +357,9 @@ class SplashFunctionRun {
       const double horizontal = speed * std::cos(angle_deg * kDegree);
       const double lateral =
           std::sqrt(std::max(0.0, horizontal * horizontal - *streamwise * *streamwise));
-      p_.velocity[k] = {direction * *streamwise, uniform01(rng_) < 0.5 ? -lateral : lateral, vz};
+      const double side = uniform01(rng_) < 0.5 ? -lateral : lateral;
+      p_.velocity[k] = {heading.x * *streamwise - heading.y * side,
+                        heading.y * *streamwise + heading.x * side, vz};
     } else {
       p_.velocity[k] = {direction * speed * std::cos(angle_deg * kDegree), 0.0, vz};
     }
