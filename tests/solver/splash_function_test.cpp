@@ -98,14 +98,21 @@ void expect_within_bounds(const SplashImpact& impact, const SplashOutcome& outco
   const double momentum_in = mass_i * impact.speed * std::cos(impact.angle_deg * kDegree);
   const double energy_in = mass_i * impact.speed * impact.speed;
   double momentum = 0.0, energy = 0.0;
+  // Streamwise momentum from a recorded streamwise speed where there is one.
   if (outcome.rebounded) {
-    momentum +=
-        mass_i * outcome.rebound_speed * std::abs(std::cos(outcome.rebound_angle_deg * kDegree));
+    momentum += outcome.rebound_streamwise_speed
+                    ? mass_i * std::abs(*outcome.rebound_streamwise_speed)
+                    : mass_i * outcome.rebound_speed *
+                          std::abs(std::cos(outcome.rebound_angle_deg * kDegree));
     energy += mass_i * outcome.rebound_speed * outcome.rebound_speed;
   }
   for (const SplashEjectum& e : outcome.ejecta) {
     const double mass = e.diameter * e.diameter * e.diameter;
-    momentum += mass * e.speed * std::abs(std::cos(e.angle_deg * kDegree));
+    momentum += e.streamwise_speed ? mass * std::abs(*e.streamwise_speed)
+                                   : mass * e.speed * std::abs(std::cos(e.angle_deg * kDegree));
+    if (e.streamwise_speed) {
+      ASSERT_LE(std::abs(*e.streamwise_speed), e.speed * (1.0 + 1e-12));
+    }
     energy += mass * e.speed * e.speed;
     ASSERT_GE(e.speed, 0.0);
     ASSERT_TRUE(std::isfinite(e.speed));
@@ -188,18 +195,40 @@ TEST(SplashFunction, NeverExceedsImpactorMomentumOrEnergy) {
     row.rebound_angle_deg = 5.0;
   }
   const SplashFunction violent_function = SplashFunction::from_calibration(violent);
+  // The same with recorded streamwise speeds: ejecta upwind at 0.9 of their horizontal
+  // speed, rebounds downwind at half their speed. Scaling keeps each grain's direction.
+  constexpr double kEjectumShare = -0.9;
+  SplashCalibration recorded = violent;
+  for (SplashImpactRecord& row : recorded.impacts) {
+    row.rebound_streamwise_speed = 0.5 * row.rebound_speed;
+    for (SplashEjectum& e : row.ejecta)
+      e.streamwise_speed = kEjectumShare * e.speed * std::cos(e.angle_deg * kDegree);
+  }
+  const SplashFunction recorded_function = SplashFunction::from_calibration(recorded);
 
   std::mt19937_64 rng(99);
   std::uniform_real_distribution<double> log_speed(std::log(0.05), std::log(30.0));
   std::uniform_real_distribution<double> angle(2.0, 90.0);
   std::uniform_real_distribution<double> size(0.5, 2.0);
   SplashOutcome outcome;
-  for (const SplashFunction* function : {&calibrated, &kok_renno, &violent_function}) {
+  for (const SplashFunction* function :
+       {&calibrated, &kok_renno, &violent_function, &recorded_function}) {
     for (int k = 0; k < 100000; ++k) {
       const SplashImpact impact{std::exp(log_speed(rng)), angle(rng), size(rng) * kDiameter};
       function->draw(impact, rng, outcome);
       expect_within_bounds(impact, outcome);
       if (testing::Test::HasFatalFailure()) return;
+      if (function != &recorded_function) continue;
+      if (outcome.rebounded) {
+        ASSERT_TRUE(outcome.rebound_streamwise_speed.has_value());
+        ASSERT_NEAR(*outcome.rebound_streamwise_speed, 0.5 * outcome.rebound_speed,
+                    1e-12 * outcome.rebound_speed);
+      }
+      for (const SplashEjectum& e : outcome.ejecta) {
+        ASSERT_TRUE(e.streamwise_speed.has_value());
+        ASSERT_NEAR(*e.streamwise_speed, kEjectumShare * e.speed * std::cos(e.angle_deg * kDegree),
+                    1e-12 * e.speed);
+      }
     }
   }
   // Enforcement keeps counts: each violent row has its extra ejectum.
