@@ -56,6 +56,10 @@ struct ImpactorConfig {
   double spin_ratio = 0.0;
 };
 
+// impactor.spin_ratio of a splash_calibration job by default (README: the splash-function
+// bed against the DEM bed, session 16).
+inline constexpr double kCalibrationSpinRatio = 0.36;
+
 enum class CollisionTarget { kParticle, kWall };
 
 struct CollisionConfig {
