@@ -236,24 +236,37 @@ std::string first_path(const std::string& text) {
   return "";
 }
 
+// Four rows at 0.05 and four at 20 m/s (20°, loose bed), so that every impact lies inside
+// the table's range and is not rescaled; `fill` sets each row's outcome.
+template <class Fill>
+SplashCalibration table_of_two_speeds(Fill fill) {
+  SplashCalibration t;
+  for (const double speed : {0.05, 20.0})
+    for (int k = 0; k < 4; ++k) {
+      SplashImpactRecord row;
+      row.impact_speed = speed;
+      row.impact_angle_deg = 20.0;
+      row.impactor_diameter = 2e-4;
+      row.mean_diameter = 2e-4;
+      row.fragmentation_number = std::numeric_limits<double>::infinity();
+      fill(row);
+      t.impacts.push_back(std::move(row));
+    }
+  return t;
+}
+
 // The splash function launches exactly the outgoing grains that can rise as high as its
 // table was recorded: ejecta at v_z = 0.045 m/s (a rise of 0.52 <d>) are launched from a
 // table recorded at h + <d>/4 and kept in the bed from one recorded at h + <d>.
 TEST(SplashFunctionSaltation, LaunchesWhatCanRiseToTheCalibrationsLiftoffHeight) {
   const auto table = [](double liftoff_height) {
-    SplashCalibration t;
+    SplashCalibration t = table_of_two_speeds([](SplashImpactRecord& row) {
+      row.rebounded = true;
+      row.rebound_speed = 0.9 * row.impact_speed;
+      row.rebound_angle_deg = 15.0;
+      row.ejecta = {{0.07, 40.0, 2e-4}};
+    });
     t.liftoff_height = liftoff_height;
-    for (const double speed : {0.05, 20.0})  // every impact inside the range: no rescaling
-      for (int k = 0; k < 4; ++k)
-        t.impacts.push_back({.impact_speed = speed,
-                             .impact_angle_deg = 20.0,
-                             .impactor_diameter = 2e-4,
-                             .mean_diameter = 2e-4,
-                             .fragmentation_number = std::numeric_limits<double>::infinity(),
-                             .rebounded = true,
-                             .rebound_speed = 0.9 * speed,
-                             .rebound_angle_deg = 15.0,
-                             .ejecta = {{0.07, 40.0, 2e-4}}});
     return std::make_shared<const SplashCalibration>(t);
   };
   std::int64_t launched[2], kept[2];  // ejecta launched, and kept in the bed
@@ -296,6 +309,24 @@ std::shared_ptr<const SplashCalibration> kok_renno_table() {
   return std::make_shared<const SplashCalibration>(t);
 }
 
+// A 1.5 s job on a 200 <d> box over `table`, which must see more than 100 impacts.
+nlohmann::json run_on_table(const SplashCalibration& table) {
+  JobConfig c = splash_function_job(1.5);
+  c.bed.length = 0.04;
+  c.splash_function.calibration = std::make_shared<const SplashCalibration>(table);
+  validate(c);
+  nlohmann::json s = run(c);
+  EXPECT_GT(s.at("grain_budget").at("impacts").get<std::int64_t>(), 100);
+  return s;
+}
+
+// The airborne mass per area with the bottom below h + <d>/2 (the two lowest bands).
+double low_band_mass(const nlohmann::json& summary) {
+  const auto& profile = summary.at("airborne_profile");
+  EXPECT_EQ(profile.at("bottom_height_edges_d")[2].get<double>(), 0.5);
+  return profile.at("mass_per_area")[0].get<double>() + profile.at("mass_per_area")[1].get<double>();
+}
+
 // A grain strikes the splash-function bed where the calibration's impactors first touched
 // the DEM bed (contact_height above h), and its rebound and ejecta leave from there: with
 // every row at 0.6 <d> no airborne grain is ever seen below it, while over a table at h the
@@ -305,16 +336,8 @@ TEST(SplashFunctionSaltation, GrainsStrikeAndLeaveTheBedAtTheCalibrationsContact
   for (const int k : {0, 1}) {
     SplashCalibration table = *kok_renno_table();
     for (SplashImpactRecord& row : table.impacts) row.contact_height = k == 0 ? 0.0 : 1.2e-4;
-    JobConfig c = splash_function_job(1.5);
-    c.bed.length = 0.04;
-    c.splash_function.calibration = std::make_shared<const SplashCalibration>(table);
-    validate(c);
-    const nlohmann::json s = run(c);
-    ASSERT_GT(s.at("grain_budget").at("impacts").get<std::int64_t>(), 100);
-    const auto& profile = s.at("airborne_profile");
-    ASSERT_EQ(profile.at("bottom_height_edges_d")[2].get<double>(), 0.5);
-    low_mass[k] = profile.at("mass_per_area")[0].get<double>() +
-                  profile.at("mass_per_area")[1].get<double>();
+    const nlohmann::json s = run_on_table(table);
+    low_mass[k] = low_band_mass(s);
   }
   EXPECT_GT(low_mass[0], 0.0);
   EXPECT_EQ(low_mass[1], 0.0);
@@ -340,15 +363,8 @@ TEST(SplashFunctionSaltation, RecordedLiftoffHeightsAreWhereGrainsLeaveTheBed) {
     }
     // The JSON form keeps them (and tables without them stay without).
     ASSERT_EQ(splash_calibration_from_json(splash_calibration_to_json(table)), table);
-    JobConfig c = splash_function_job(1.5);
-    c.bed.length = 0.04;
-    c.splash_function.calibration = std::make_shared<const SplashCalibration>(table);
-    validate(c);
-    const nlohmann::json s = run(c);
-    ASSERT_GT(s.at("grain_budget").at("impacts").get<std::int64_t>(), 100);
-    const auto& profile = s.at("airborne_profile");
-    low_mass[k] = profile.at("mass_per_area")[0].get<double>() +
-                  profile.at("mass_per_area")[1].get<double>();
+    const nlohmann::json s = run_on_table(table);
+    low_mass[k] = low_band_mass(s);
     const auto& budget = s.at("grain_budget");
     not_lifted[k] = static_cast<double>(budget.at("not_lifted").get<std::int64_t>()) /
                     static_cast<double>(budget.at("impacts").get<std::int64_t>());
@@ -366,18 +382,11 @@ TEST(SplashFunctionSaltation, RecordedLiftoffHeightsAreWhereGrainsLeaveTheBed) {
 TEST(SplashFunctionSaltation, RecordedStreamwiseSpeedsSetTheEjectasDirection) {
   double flux[2] = {0.0, 0.0};
   for (const int k : {0, 1}) {
-    SplashCalibration t;
     const double horizontal = 0.5 * std::cos(40.0 * std::numbers::pi / 180.0);
     SplashEjectum e{.speed = 0.5, .angle_deg = 40.0, .diameter = 2e-4};
     if (k == 1) e.streamwise_speed = -horizontal;
-    for (const double speed : {0.05, 20.0})  // every impact inside the range: no rescaling
-      for (int n = 0; n < 4; ++n)
-        t.impacts.push_back({.impact_speed = speed,
-                             .impact_angle_deg = 20.0,
-                             .impactor_diameter = 2e-4,
-                             .mean_diameter = 2e-4,
-                             .fragmentation_number = std::numeric_limits<double>::infinity(),
-                             .ejecta = {e, e, e}});
+    const SplashCalibration t =
+        table_of_two_speeds([&e](SplashImpactRecord& row) { row.ejecta = {e, e, e}; });
     ASSERT_EQ(splash_calibration_from_json(splash_calibration_to_json(t)), t);
     JobConfig c = splash_function_job(0.01);
     c.numerics.output_interval = 2e-4;
