@@ -347,8 +347,8 @@ class SplashFunctionRun {
       return false;
     }
     // With collisions in the air the grains' lateral positions matter, but the draws carry
-    // no lateral direction (splash_function.hpp: outgoing grains move in the x–z plane), so
-    // every grain of a cloud would share its trigger's y. Each outgoing grain instead leaves
+    // no lateral position (and older tables no lateral speed either), so every grain of a
+    // cloud would share its trigger's y. Each outgoing grain instead leaves
     // at a y drawn across the box: a laterally uniform cloud, as the DEM bed's is at
     // saturation, without the lateral clustering of one splash's ejecta.
     const double y = collider_ ? c_.bed.width * uniform01(rng_) : at.y;
