@@ -144,6 +144,8 @@ const auto kPositive = [](double v) { return v > 0.0; };
 const auto kNonNegative = [](double v) { return v >= 0.0; };
 const auto kImpactAngle = [](double v) { return v > 0.0 && v <= 90.0; };
 const auto kAngle = [](double v) { return v >= -180.0 && v <= 180.0; };
+const auto kHeight = [](double v) { return std::abs(v) <= 1.0; };  // m above h
+constexpr const char* kHeightRule = "must be a height in [-1, 1] m";
 
 }  // namespace
 
@@ -330,14 +332,11 @@ SplashCalibration splash_calibration_from_json(const nlohmann::json& document,
                      "must be a speed in [-rebound_speed, rebound_speed] (m/s)");
       }
       if (item.contains("rebound_liftoff_height")) {
-        row.rebound_liftoff_height = read.number(
-            item, "rebound_liftoff_height", row_path,
-            [](double v) { return std::abs(v) <= 1.0; }, "must be a height in [-1, 1] m");
+        row.rebound_liftoff_height =
+            read.number(item, "rebound_liftoff_height", row_path, kHeight, kHeightRule);
       }
       if (item.contains("contact_height")) {
-        row.contact_height = read.number(
-            item, "contact_height", row_path,
-            [](double v) { return std::abs(v) <= 1.0; }, "must be a height in [-1, 1] m");
+        row.contact_height = read.number(item, "contact_height", row_path, kHeight, kHeightRule);
       }
       if (const auto bed = item.find("bed"); bed != item.end()) {
         if (bed->is_number_integer() && bed->get<long long>() >= 0 && bed->get<long long>() < 64)
@@ -380,9 +379,8 @@ SplashCalibration splash_calibration_from_json(const nlohmann::json& document,
             continue;
           SplashEjectum ejectum;
           if (e.contains("liftoff_height")) {
-            ejectum.liftoff_height = read.number(
-                e, "liftoff_height", e_path, [](double v) { return std::abs(v) <= 1.0; },
-                "must be a height in [-1, 1] m");
+            ejectum.liftoff_height =
+                read.number(e, "liftoff_height", e_path, kHeight, kHeightRule);
           }
           ejectum.speed = read.number(e, "speed", e_path, kNonNegative, "must be >= 0");
           ejectum.angle_deg = read.number(e, "angle_deg", e_path, kAngle, "must be in [-180, 180]");

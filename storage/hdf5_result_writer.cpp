@@ -301,6 +301,18 @@ struct Hdf5ResultWriter::State {
     bonds_structure = true;
   }
 
+  // The /splash columns added after the first layout (name, unit), per table.
+  static std::vector<std::pair<std::string, const char*>> added_splash_columns(
+      const std::string& table) {
+    std::vector<std::pair<std::string, const char*>> added = {{"liftoff_height", "m"},
+                                                              {"streamwise_velocity", "m s-1"}};
+    if (table == "/splash/rebound/") added.push_back({"contact_height", "m"});
+    return added;
+  }
+  void create_double_column(const std::string& path, const char* unit) {
+    create_series(path, H5T_IEEE_F64LE, H5T_NATIVE_DOUBLE, {}, kSeriesChunkRows, nullptr, unit);
+  }
+
   void create_splash_structure() {
     create_group(file.get(), "/splash/rebound");
     create_series("/splash/realization", H5T_STD_I32LE, H5T_NATIVE_INT32, {}, kSeriesChunkRows,
@@ -313,10 +325,6 @@ struct Hdf5ResultWriter::State {
                   nullptr, nullptr);
     create_series("/splash/time", H5T_IEEE_F64LE, H5T_NATIVE_DOUBLE, {}, kSeriesChunkRows, nullptr,
                   "s");
-    create_series("/splash/liftoff_height", H5T_IEEE_F64LE, H5T_NATIVE_DOUBLE, {},
-                  kSeriesChunkRows, nullptr, "m");
-    create_series("/splash/streamwise_velocity", H5T_IEEE_F64LE, H5T_NATIVE_DOUBLE, {},
-                  kSeriesChunkRows, nullptr, "m s-1");
     const std::string r = "/splash/rebound/";
     create_series(r + "realization", H5T_STD_I32LE, H5T_NATIVE_INT32, {}, kSeriesChunkRows, nullptr,
                   nullptr);
@@ -328,12 +336,9 @@ struct Hdf5ResultWriter::State {
                   nullptr);
     create_series(r + "vertical_restitution", H5T_IEEE_F64LE, H5T_NATIVE_DOUBLE, {},
                   kSeriesChunkRows, nullptr, nullptr);
-    create_series(r + "contact_height", H5T_IEEE_F64LE, H5T_NATIVE_DOUBLE, {}, kSeriesChunkRows,
-                  nullptr, "m");
-    create_series(r + "liftoff_height", H5T_IEEE_F64LE, H5T_NATIVE_DOUBLE, {}, kSeriesChunkRows,
-                  nullptr, "m");
-    create_series(r + "streamwise_velocity", H5T_IEEE_F64LE, H5T_NATIVE_DOUBLE, {},
-                  kSeriesChunkRows, nullptr, "m s-1");
+    for (const std::string table : {"/splash/", "/splash/rebound/"})
+      for (const auto& [column, unit] : added_splash_columns(table))
+        create_double_column(table + column, unit);
     splash_structure = true;
   }
 
@@ -466,28 +471,24 @@ struct Hdf5ResultWriter::State {
           ++keep;
         std::vector<std::pair<std::string, hid_t>> columns = {{"speed", H5T_NATIVE_DOUBLE},
                                                               {"angle_deg", H5T_NATIVE_DOUBLE}};
-        // Columns (name, unit) that files of earlier versions lack: created there, zero-filled.
-        std::vector<std::pair<std::string, const char*>> added = {
-            {"liftoff_height", "m"}, {"streamwise_velocity", "m s-1"}};
         if (table == "/splash/") {
           columns.push_back({"diameter", H5T_NATIVE_DOUBLE});
           columns.push_back({"time", H5T_NATIVE_DOUBLE});
         } else {
           columns.push_back({"rebounded", H5T_NATIVE_UINT8});
           columns.push_back({"vertical_restitution", H5T_NATIVE_DOUBLE});
-          added.push_back({"contact_height", "m"});
         }
         for (const auto& [column, type] : columns) {
           adopt(table + column, type);
           keep = std::min(keep, at(table + column).rows);
         }
-        for (const auto& [column, unit] : added) {
+        // Files of earlier versions lack these: created there, zero-filled.
+        for (const auto& [column, unit] : added_splash_columns(table)) {
           if (link_exists(file.get(), table + column)) {
             adopt(table + column, H5T_NATIVE_DOUBLE);
             keep = std::min(keep, at(table + column).rows);
           } else {
-            create_series(table + column, H5T_IEEE_F64LE, H5T_NATIVE_DOUBLE, {}, kSeriesChunkRows,
-                          nullptr, unit);
+            create_double_column(table + column, unit);
             extend_to(at(table + column), keep);
           }
           columns.push_back({column, H5T_NATIVE_DOUBLE});
