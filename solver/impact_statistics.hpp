@@ -109,6 +109,11 @@ class ImpactTracker {
   void save(SolverState& state, const std::string& prefix) const;
   void load(const SolverState& state, const std::string& prefix);
 
+  // Whether grain i is saltating: its flight has lifted its bottom to h + <d> and it has not
+  // struck the bed since (a collision in the air above h + <d> does not end the flight).
+  // False for a grain not yet observed.
+  bool saltating(std::size_t i) const { return i < grains_.size() && grains_[i].high != 0; }
+
  private:
   struct Grain {
     std::uint8_t in_contact = 1, high = 0, pending = 0;

@@ -41,11 +41,19 @@ void for_each_column(Series& s, F f) {
   f("cloud_velocity", s.cloud_velocity);
   f("airborne_mass", s.airborne_mass);
 }
+// Columns that checkpoints written before them lack: a resumed run fills them with `from`'s
+// values (before session 17, V_p was airborne_velocity).
+template <class Series, class F>
+void for_each_later_column(Series& s, F f) {
+  f("airborne_velocity", s.airborne_velocity, s.cloud_velocity);
+}
 
 void save_series(const SaltationSeries& series, SolverState& state) {
-  for_each_column(series, [&](const char* name, const std::vector<double>& column) {
+  const auto save = [&](const char* name, const std::vector<double>& column, auto&&...) {
     state.reals[std::string("series/") + name] = column;
-  });
+  };
+  for_each_column(series, save);
+  for_each_later_column(series, save);
   // The profile rows, band by band (mass, then momentum, of each row).
   std::vector<double>& profile = state.reals["series/profile"];
   profile.clear();
@@ -64,6 +72,11 @@ void load_series(const SolverState& state, SaltationSeries& series) {
       throw std::invalid_argument(std::string("saltation checkpoint: series/") + name +
                                   " is missing or of the wrong length");
     column = it->second;
+  });
+  for_each_later_column(series, [&](const char* name, std::vector<double>& column,
+                                    const std::vector<double>& from) {
+    const auto it = state.reals.find(std::string("series/") + name);
+    column = it != state.reals.end() && it->second.size() == from.size() ? it->second : from;
   });
   // A checkpoint without the profile (written before it existed) resumes without it.
   series.profile.clear();
@@ -311,6 +324,7 @@ nlohmann::json run_saltation_scene(const JobConfig& c, RunContext& context) {
   const auto record = [&](std::int64_t s) {
     const auto& airborne = air_forces.airborne();
     double momentum = 0.0, momentum_air = 0.0, mass_air = 0.0;
+    double momentum_saltating = 0.0, mass_saltating = 0.0;
     std::int64_t count_air = 0;
     AirborneProfile heights;
     const double h = air.bed_height(), d = c.material.diameter_mean;
@@ -324,6 +338,10 @@ nlohmann::json run_saltation_scene(const JobConfig& c, RunContext& context) {
         ++count_air;
         heights.add((p.position[i].z - p.radius[i] - h) / d, p.mass[i], p.velocity[i].x);
       }
+      if (tracker.saltating(i)) {
+        momentum_saltating += mv;
+        mass_saltating += p.mass[i];
+      }
     }
     series.profile.push_back(heights);
     const double t = dem.time();
@@ -333,7 +351,8 @@ nlohmann::json run_saltation_scene(const JobConfig& c, RunContext& context) {
     series.flux_air.push_back(momentum_air / area);
     series.shear.push_back(air.surface_shear_velocity());
     series.height.push_back(air.bed_height());
-    series.cloud_velocity.push_back(mass_air > 0 ? momentum_air / mass_air : 0.0);
+    series.cloud_velocity.push_back(mass_saltating > 0 ? momentum_saltating / mass_saltating : 0.0);
+    series.airborne_velocity.push_back(mass_air > 0 ? momentum_air / mass_air : 0.0);
     series.airborne_mass.push_back(mass_air / area);
     if (context.sink) {
       const BondCounts b = bonds_broken();
@@ -350,6 +369,7 @@ nlohmann::json run_saltation_scene(const JobConfig& c, RunContext& context) {
                     {"surface_shear_velocity", series.shear.back()},
                     {"bed_height", series.height.back()},
                     {"cloud_velocity", series.cloud_velocity.back()},
+                    {"airborne_velocity", series.airborne_velocity.back()},
                     {"airborne_mass", series.airborne_mass.back()},
                     {"air_momentum_loss", m.air_loss_per_area},
                     {"grain_momentum_gain", m.grain_gain_per_area}};

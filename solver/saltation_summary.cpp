@@ -14,6 +14,13 @@ nlohmann::json finite_or_null(double x) {
   return std::isfinite(x) ? nlohmann::json(x) : nlohmann::json(nullptr);
 }
 
+double mean_from(const std::vector<double>& v, std::size_t from) {
+  if (v.size() <= from) return 0.0;
+  double sum = 0.0;
+  for (std::size_t k = from; k < v.size(); ++k) sum += v[k];
+  return sum / static_cast<double>(v.size() - from);
+}
+
 }  // namespace
 
 void AirborneProfile::add(double bottom_d, double mass_kg, double velocity_x) {
@@ -31,11 +38,7 @@ SaltationFitSummary saltation_fit_summary(const SaltationSeries& series, const J
   GrainInAir grain{d, c.material.density, c.wind.air_density, c.gravity};
   const FluidThresholds fluid = fluid_thresholds(grain, c.material.cohesion);
   const std::size_t from = it.valid ? it.window_begin : series.time.size() / 2;
-  double vp = 0.0;
-  for (std::size_t k = from; k < series.cloud_velocity.size(); ++k) vp += series.cloud_velocity[k];
-  vp = series.cloud_velocity.size() > from
-           ? vp / static_cast<double>(series.cloud_velocity.size() - from)
-           : 0.0;
+  const double vp = mean_from(series.cloud_velocity, from);
 
   SaltationFitSummary out;
   out.cloud_velocity = vp;
@@ -59,6 +62,18 @@ SaltationFitSummary saltation_fit_summary(const SaltationSeries& series, const J
               {"saturated_mass_flux_error", finite_or_null(fit.saturated_mass_flux_error)},
               {"saturation_length_error", finite_or_null(fit.saturation_length_error)}};
   s["cloud_velocity"] = vp;
+  // Eq. (6) again with X from every airborne grain's mean velocity (the low hops below
+  // h + <d> included): the definition of V_p before session 17, for comparison.
+  if (series.airborne_velocity.size() == series.time.size()) {
+    const SaturationFit airborne =
+        fit_saturation(series.time, series.flux, series.airborne_velocity);
+    s["fit"]["airborne_cloud"] = {
+        {"cloud_velocity", mean_from(series.airborne_velocity, from)},
+        {"saturated_mass_flux", airborne.saturated_mass_flux},
+        {"saturation_length", airborne.saturation_length},
+        {"x0", airborne.offset},
+        {"converged", airborne.converged}};
+  }
   // The samples of impact_window_start's window: from its first time on.
   const std::size_t first = static_cast<std::size_t>(
       std::lower_bound(series.time.begin(), series.time.end(), impact_window_start(series, out)) -

@@ -8,7 +8,9 @@
 //  * the Shao & Lu and Clifton fluid thresholds of the job's grain and cohesion, and the
 //    ratios u_tau,it / u*_ft;
 //  * cloud_velocity: mean V_p over the saturated window (the last half of the run when the
-//    window is not valid), which the caller turns into η_f;
+//    window is not valid), which the caller turns into η_f. V_p is the saltation cloud's
+//    (SaltationSeries::cloud_velocity); fit.airborne_cloud repeats the fit with every
+//    airborne grain's mean velocity (airborne_velocity), the definition before session 17;
 //  * airborne_profile: where the airborne grains fly, over the same window: mass per area,
 //    streamwise flux and mean streamwise velocity per band of the grain's bottom height
 //    above h (AirborneProfile::kEdges, in <d>). Both bed models count a grain airborne by
@@ -45,7 +47,12 @@ struct SaltationSeries {
   std::vector<double> flux_air;        // Q of airborne grains only
   std::vector<double> shear;           // u_tau,0 (m/s)
   std::vector<double> height;          // h (m)
-  std::vector<double> cloud_velocity;  // V_p (m/s)
+  // V_p (m/s): the mass-weighted mean V_x of the saltation cloud, the saltating grains (those
+  // whose flight lifted their bottom to h + <d>, as impact_statistics.hpp counts them).
+  std::vector<double> cloud_velocity;
+  // The same over every airborne grain (the bed model's own rule, as airborne_mass): the
+  // V_p of sessions 1-16, which also counts the low hops below h + <d>.
+  std::vector<double> airborne_velocity;
   std::vector<double> airborne_mass;   // kg/m²
   std::vector<AirborneProfile> profile;  // may be empty: no airborne_profile key
   double area = 0.0;                     // L_x L_y (m²), for the profile

@@ -121,6 +121,7 @@ class SplashFunctionRun {
       compact();
       impacts_.close_row(time);
       double momentum = 0.0, mass = 0.0, kinetic = 0.0;
+      double momentum_saltating = 0.0, mass_saltating = 0.0;
       AirborneProfile heights;
       const double d = c_.material.diameter_mean;
       for (std::size_t i = 0; i < p_.size(); ++i) {
@@ -129,6 +130,10 @@ class SplashFunctionRun {
         kinetic += 0.5 * p_.mass[i] * norm2(p_.velocity[i]);
         heights.add((p_.position[i].z - p_.radius[i] - surface_) / d, p_.mass[i],
                     p_.velocity[i].x);
+        if (risen_[i]) {
+          momentum_saltating += p_.mass[i] * p_.velocity[i].x;
+          mass_saltating += p_.mass[i];
+        }
       }
       series.profile.push_back(heights);
       series.time.push_back(time);
@@ -136,7 +141,9 @@ class SplashFunctionRun {
       series.flux_air.push_back(momentum / area_);
       series.shear.push_back(air_.surface_shear_velocity());
       series.height.push_back(surface_);
-      series.cloud_velocity.push_back(mass > 0.0 ? momentum / mass : 0.0);
+      series.cloud_velocity.push_back(mass_saltating > 0.0 ? momentum_saltating / mass_saltating
+                                                           : 0.0);
+      series.airborne_velocity.push_back(mass > 0.0 ? momentum / mass : 0.0);
       series.airborne_mass.push_back(mass / area_);
       wall_at_output.push_back(
           std::chrono::duration<double>(std::chrono::steady_clock::now() - loop_start).count());
@@ -154,6 +161,7 @@ class SplashFunctionRun {
                       {"surface_shear_velocity", series.shear.back()},
                       {"bed_height", surface_},
                       {"cloud_velocity", series.cloud_velocity.back()},
+                      {"airborne_velocity", series.airborne_velocity.back()},
                       {"airborne_mass", series.airborne_mass.back()},
                       {"air_momentum_loss", m.air_loss_per_area},
                       {"grain_momentum_gain", m.grain_gain_per_area},

@@ -33,6 +33,7 @@ const std::map<std::string, std::string>& observable_units() {
       {"surface_shear_velocity", "m s-1"},
       {"bed_height", "m"},
       {"cloud_velocity", "m s-1"},
+      {"airborne_velocity", "m s-1"},
       {"wind_profile", "m s-1"},
   };
   return units;

@@ -129,6 +129,9 @@ TEST(RunCommand, SmallSaltationRecordsTheContractObservablesAndBalancesMomentum)
   for (const char* key : {"impact_threshold", "saturated_mass_flux", "saturation_length",
                           "saturation_length_scaled", "cloud_velocity"})
     EXPECT_TRUE(s[key].is_number() && std::isfinite(s[key].get<double>())) << key;
+  // The same fit with every airborne grain's mean velocity (V_p before session 17).
+  for (const char* key : {"cloud_velocity", "saturated_mass_flux", "saturation_length", "x0"})
+    EXPECT_TRUE(std::isfinite(s["fit"]["airborne_cloud"][key].get<double>())) << key;
   for (const char* key : {"shao_lu", "clifton"}) {
     EXPECT_TRUE(std::isfinite(s["fluid_threshold"][key].get<double>()));
     EXPECT_TRUE(std::isfinite(s["threshold_ratio"][key].get<double>()));
@@ -148,7 +151,7 @@ TEST(RunCommand, SmallSaltationRecordsTheContractObservablesAndBalancesMomentum)
   saltus::storage::Hdf5ResultReader reader(out / "result.h5");
   const auto names = reader.observable_names();
   for (const char* name : {"mass_flux", "surface_shear_velocity", "bed_height", "cloud_velocity",
-                           "airborne_mass", "wind_profile", "airborne_count", "kinetic_energy",
+                           "airborne_velocity", "airborne_mass", "wind_profile", "airborne_count", "kinetic_energy",
                            "bonds_broken_tension", "bonds_broken_shear"})
     EXPECT_NE(std::find(names.begin(), names.end(), name), names.end()) << name;
   // The clear-air start: u_tau,0 begins at u* = 0.25 m/s.

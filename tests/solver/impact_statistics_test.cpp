@@ -91,19 +91,28 @@ TEST(ImpactTracker, SlowImpactorIsDepositedAndALiftedBedGrainIsAnEjection) {
 
 TEST(ImpactTracker, LowHopsAreNotImpactsAndLongStaysAreDeposits) {
   Script s(1);
-  // A bed grain hops without reaching h + <d>: neither an ejection nor, on landing, an impact.
+  EXPECT_FALSE(s.tracker.saltating(0));  // not yet observed
+  // A bed grain hops without reaching h + <d>: neither an ejection nor, on landing, an impact,
+  // and never part of the saltation cloud.
   s.set(0, kSurface + 0.5 * kD, {0.1, 0.0, 0.05}, false);
   s.step();
+  EXPECT_FALSE(s.tracker.saltating(0));
   s.set(0, kInBed, {0.1, 0.0, -0.05}, true);
   s.step();
+  EXPECT_FALSE(s.tracker.saltating(0));
   s.stats.close_row(s.time);
   EXPECT_EQ(s.stats.summary(0.0, 1.0)["impacts"], 0);
   EXPECT_EQ(s.stats.summary(0.0, 1.0)["ejections"], 0);
   // A saltating grain that strikes and keeps rolling in contact past the timeout is deposited.
   s.set(0, kHigh, {0.6, 0.0, -0.3}, false);
   s.step();  // counts as an ejection: it rose from the bed
+  EXPECT_TRUE(s.tracker.saltating(0));
+  s.set(0, kSurface + 0.5 * kD, {0.6, 0.0, -0.3}, false);  // descending below h + <d>: still
+  s.step();
+  EXPECT_TRUE(s.tracker.saltating(0));
   s.set(0, kInBed, {0.3, 0.0, 0.0}, true);
   s.step();
+  EXPECT_FALSE(s.tracker.saltating(0));  // struck the bed: the flight is over
   for (int k = 0; k < 10; ++k) s.step(0.5 * ImpactTracker::kPendingTimeout / 4);
   s.stats.close_row(s.time);
   const auto j = s.stats.summary(0.0, 1.0);
@@ -118,6 +127,7 @@ TEST(ImpactTracker, ATouchAboveTheSplashHeightIsACollisionInTheAirNotAnImpact) {
   s.step();
   s.set(0, kHigh, {0.9, 0.0, 0.1}, true);  // touches another grain, bottom above h + <d>
   s.step();
+  EXPECT_TRUE(s.tracker.saltating(0));  // a collision in the air does not end the flight
   s.set(0, kHigh, {0.9, 0.0, 0.1}, false);  // flies on: no rebound, no ejection
   s.step();
   s.set(0, kInBed, {0.9, 0.0, -0.3}, true);  // then strikes the bed

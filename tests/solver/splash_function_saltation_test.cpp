@@ -286,6 +286,43 @@ TEST(SplashFunctionSaltation, LaunchesWhatCanRiseToTheCalibrationsLiftoffHeight)
   EXPECT_GT(launched[1], 0);
 }
 
+// V_p, the saltation cloud's velocity, counts only the saltating grains (those whose flight
+// rose to h + <d>). Over a table whose impacts never rebound and eject only low hops (a rise
+// of 0.52 <d>, launched because the table was recorded at h + <d>/4), the cloud is the
+// trigger alone until it lands and empty after it, while the airborne grains still move.
+TEST(SplashFunctionSaltation, TheCloudVelocityCountsOnlyTheSaltatingGrains) {
+  SplashCalibration t = table_of_two_speeds([](SplashImpactRecord& row) {
+    row.rebounded = false;
+    row.ejecta = {{0.07, 40.0, 2e-4}, {0.07, 40.0, 2e-4}};
+  });
+  t.liftoff_height = 0.25;
+  JobConfig c = splash_function_job(0.1);
+  c.impactor.speed = 0.5;
+  c.numerics.output_interval = 1e-4;  // rows while the trigger is still in flight
+  c.wind.shear_velocity = 0.05;  // a weak wind whose lift cannot raise a low hop to h + <d>
+  c.wind.turbulence = false;  // nor vertical kicks
+  c.splash_function.airborne_collisions = false;
+  c.splash_function.calibration = std::make_shared<const SplashCalibration>(t);
+  validate(c);
+  RowSink sink;
+  run(c, &sink);
+  int before = 0, after = 0;
+  for (const ObservableRow& row : sink.rows) {
+    const double cloud = row.values.at("cloud_velocity");
+    const double airborne = row.values.at("airborne_velocity");
+    if (row.values.at("impact_count") == 0.0) {  // the trigger alone, saltating
+      EXPECT_DOUBLE_EQ(cloud, airborne) << "t = " << row.time;
+      ++before;
+    } else if (row.values.at("airborne_count") > 0.0) {
+      EXPECT_EQ(cloud, 0.0) << "t = " << row.time;
+      EXPECT_GT(airborne, 0.0) << "t = " << row.time;
+      ++after;
+    }
+  }
+  EXPECT_GT(before, 0);
+  EXPECT_GT(after, 5);
+}
+
 // A table drawn from the Kok & Renno splash function over the default calibration grid,
 // 12 impacts a point, as a calibration job would record them.
 std::shared_ptr<const SplashCalibration> kok_renno_table() {
