@@ -12,8 +12,8 @@ impact statistics of the saturated window (rebounds, V_r/V_i, ejections per impa
 CAL is the output folder of a splash_calibration job, e.g.
     saltus run cal.json --out CAL,  cal.json = {"scene": "splash_calibration", "seed": 1,
                                                 "numerics": {"threads": 2}}
-The DEM reference defaults to the DEM bed's seeds 1-5 on the same box
-(bench/results/saltation_dem_vs_splash_function.json, dem_reference).
+The DEM reference is the DEM bed's seeds 1-5 on the same box
+(bench/results/saltation_dem_vs_splash_function.json, saltation_cloud_velocity_session17).
 """
 import argparse
 import concurrent.futures
@@ -25,8 +25,11 @@ import sys
 import tempfile
 
 HERE = os.path.dirname(os.path.abspath(__file__))
-DEM_REFERENCE = {"saturated_mass_flux": 2.746e-3, "saturation_length": 0.0203,
+# V_p of the saltating grains (session 17); and the fit with every airborne grain's V_p,
+# the definition before it (the summaries' fit.airborne_cloud).
+DEM_REFERENCE = {"saturated_mass_flux": 2.740e-3, "saturation_length": 0.0302,
                  "impact_threshold": 0.0989}
+DEM_REFERENCE_AIRBORNE_CLOUD = {"saturated_mass_flux": 2.744e-3, "saturation_length": 0.0203}
 DEM_IMPACTS = {"rebound_fraction": 0.82, "mean_rebound_ratio": 0.64, "ejections_per_impact": 0.23}
 BOX = {"length": 0.02, "width": 0.004, "height": 0.0024, "porosity": 0.6}
 
@@ -86,6 +89,12 @@ def main():
                   if s.get("impact_statistics", {}).get(key) is not None]
         impacts[key] = mean_and_error(values)[0]
     result["impact_statistics"] = impacts
+    # The same fit with V_p of every airborne grain, the definition before session 17.
+    result["airborne_cloud"] = {}
+    for key, reference in DEM_REFERENCE_AIRBORNE_CLOUD.items():
+        values = [s["fit"]["airborne_cloud"][key] for s in summaries
+                  if s["fit"].get("airborne_cloud", {}).get("converged")]
+        result["airborne_cloud"][key] = 100.0 * (mean_and_error(values)[0] / reference - 1.0)
 
     print(f"{result['converged']} of {args.seeds} fits converged; table: {result['calibration']}")
     for key in DEM_REFERENCE:
@@ -94,6 +103,9 @@ def main():
               f"against the DEM bed's {DEM_REFERENCE[key]:.4g}")
     for key, dem in DEM_IMPACTS.items():
         print(f"  {key:22s} {impacts[key]:.3f}   (DEM bed {dem})")
+    old = result["airborne_cloud"]
+    print(f"  with V_p of every airborne grain (before session 17): Q_s {old['saturated_mass_flux']:+.1f} %,"
+          f" L_s {old['saturation_length']:+.1f} % against the DEM bed's")
     if args.json:
         with open(args.json, "w") as f:
             json.dump(result, f, indent=1)
