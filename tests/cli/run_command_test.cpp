@@ -151,8 +151,8 @@ TEST(RunCommand, SmallSaltationRecordsTheContractObservablesAndBalancesMomentum)
   saltus::storage::Hdf5ResultReader reader(out / "result.h5");
   const auto names = reader.observable_names();
   for (const char* name : {"mass_flux", "surface_shear_velocity", "bed_height", "cloud_velocity",
-                           "airborne_velocity", "airborne_mass", "wind_profile", "airborne_count", "kinetic_energy",
-                           "bonds_broken_tension", "bonds_broken_shear"})
+                           "airborne_velocity", "airborne_mass", "wind_profile", "airborne_count",
+                           "kinetic_energy", "bonds_broken_tension", "bonds_broken_shear"})
     EXPECT_NE(std::find(names.begin(), names.end(), name), names.end()) << name;
   // The clear-air start: u_tau,0 begins at u* = 0.25 m/s.
   const auto shear = reader.observable("surface_shear_velocity");

@@ -193,7 +193,7 @@ TEST(SplashFunctionSaltation, AirborneCollisionsAreCountedAndKeepTheBudgets) {
   const double gain = s.at("momentum_budget").at("grain_gain_per_area").get<double>();
   EXPECT_NEAR(loss, gain, 1e-9 * gain);
   EXPECT_EQ(run(c).at("grain_budget"), g);
-  c.splash_function.airborne_collisions = false;
+  c.splash_function.airborne_collisions = false;  // nor collisions that throw one up
   const nlohmann::json apart = run(c);
   EXPECT_GT(apart.at("grain_budget").at("impacts").get<std::int64_t>(), 100);
   EXPECT_EQ(apart.at("grain_budget").at("collisions").get<std::int64_t>(), 0);
@@ -301,7 +301,7 @@ TEST(SplashFunctionSaltation, TheCloudVelocityCountsOnlyTheSaltatingGrains) {
   c.numerics.output_interval = 1e-4;  // rows while the trigger is still in flight
   c.wind.shear_velocity = 0.05;  // a weak wind whose lift cannot raise a low hop to h + <d>
   c.wind.turbulence = false;  // nor vertical kicks
-  c.splash_function.airborne_collisions = false;
+  c.splash_function.airborne_collisions = false;  // nor collisions that throw one up
   c.splash_function.calibration = std::make_shared<const SplashCalibration>(t);
   validate(c);
   RowSink sink;
