@@ -45,13 +45,15 @@ void ImpactStatistics::impact(const Impact& e) {
     ++b.rebounds;
     b.rebound_ratio_sum += e.rebound_speed / e.speed;
     b.rebound_angle_sum += e.rebound_angle_deg;
+    b.rebound_streamwise_sum += e.rebound_streamwise / e.speed;
   }
 }
 
-void ImpactStatistics::ejection(double speed, double angle_deg) {
+void ImpactStatistics::ejection(double speed, double angle_deg, double streamwise) {
   ++current_.ejections;
   current_.ejection_speed_sum += speed;
   current_.ejection_angle_sum += angle_deg;
+  current_.ejection_streamwise_sum += streamwise;
 }
 
 void ImpactStatistics::collision() { ++current_.collisions; }
@@ -73,6 +75,7 @@ void add(ImpactStatistics::Bin& to, const ImpactStatistics::Bin& b) {
   to.rebound_ratio_sum += b.rebound_ratio_sum;
   to.rebound_angle_sum += b.rebound_angle_sum;
   to.spin_ratio_sum += b.spin_ratio_sum;
+  to.rebound_streamwise_sum += b.rebound_streamwise_sum;
 }
 
 nlohmann::json ratio_or_null(std::int64_t part, std::int64_t whole) {
@@ -88,7 +91,8 @@ nlohmann::json bin_json(const ImpactStatistics::Bin& b) {
           {"mean_impact_angle_deg", mean_or_null(b.angle_sum, b.impacts)},
           {"mean_impact_spin_ratio", mean_or_null(b.spin_ratio_sum, b.spins)},
           {"mean_rebound_ratio", mean_or_null(b.rebound_ratio_sum, b.rebounds)},
-          {"mean_rebound_angle_deg", mean_or_null(b.rebound_angle_sum, b.rebounds)}};
+          {"mean_rebound_angle_deg", mean_or_null(b.rebound_angle_sum, b.rebounds)},
+          {"mean_rebound_streamwise_ratio", mean_or_null(b.rebound_streamwise_sum, b.rebounds)}};
 }
 
 }  // namespace
@@ -96,7 +100,7 @@ nlohmann::json bin_json(const ImpactStatistics::Bin& b) {
 nlohmann::json ImpactStatistics::summary(double from, double area) const {
   std::array<Bin, kBins> bins{};
   std::int64_t ejections = 0, collisions = 0;
-  double ejection_speed = 0.0, ejection_angle = 0.0;
+  double ejection_speed = 0.0, ejection_angle = 0.0, ejection_streamwise = 0.0;
   double start = from, end = from;
   bool any = false;
   for (std::size_t r = 0; r < rows_.size(); ++r) {
@@ -110,6 +114,7 @@ nlohmann::json ImpactStatistics::summary(double from, double area) const {
     collisions += row.collisions;
     ejection_speed += row.ejection_speed_sum;
     ejection_angle += row.ejection_angle_sum;
+    ejection_streamwise += row.ejection_streamwise_sum;
   }
   Bin all;
   nlohmann::json by_speed = nlohmann::json::array();
@@ -133,6 +138,7 @@ nlohmann::json ImpactStatistics::summary(double from, double area) const {
               {"ejections_per_impact", ratio_or_null(ejections, all.impacts)},
               {"mean_ejection_speed", mean_or_null(ejection_speed, ejections)},
               {"mean_ejection_angle_deg", mean_or_null(ejection_angle, ejections)},
+              {"mean_ejection_streamwise_speed", mean_or_null(ejection_streamwise, ejections)},
               {"by_impact_speed", std::move(by_speed)}});
   return out;
 }
@@ -221,10 +227,11 @@ void ImpactTracker::visit(std::size_t i, const Particles& p, bool touching, doub
                     .spin_ratio = g.impact_spin_ratio,
                     .rebounded = true,
                     .rebound_speed = norm(u),
-                    .rebound_angle_deg = elevation_deg(u)});
+                    .rebound_angle_deg = elevation_deg(u),
+                    .rebound_streamwise = u.x});
       g.pending = 0;
     } else {
-      stats.ejection(norm(u), elevation_deg(u));
+      stats.ejection(norm(u), elevation_deg(u), u.x);
     }
   }
 }
@@ -235,10 +242,12 @@ void ImpactTracker::resolve_deposit(Grain& g, ImpactStatistics& stats) {
   g.pending = 0;
 }
 
-// Rows as flat records: time, per bin (impacts, rebounds, spins, five sums), ejections, two
-// sums, collisions.
+// Rows as flat records: time, per bin (impacts, rebounds, spins, six sums), ejections, three
+// sums, collisions; under "rows_v2". Checkpoints written before the streamwise sums hold
+// "rows", each bin two reals and each row one shorter; they load with those sums 0.
 namespace {
-constexpr std::size_t kRowWidth = 1 + 8 * ImpactStatistics::kBins + 4;
+constexpr std::size_t kRowWidth = 1 + 9 * ImpactStatistics::kBins + 5;
+constexpr std::size_t kOldRowWidth = 1 + 8 * ImpactStatistics::kBins + 4;
 constexpr std::size_t kGrainWidth = 13;  // ImpactTracker::Grain's reals
 
 void append_row(const ImpactStatistics::Row& row, std::vector<double>& out) {
@@ -246,12 +255,14 @@ void append_row(const ImpactStatistics::Row& row, std::vector<double>& out) {
   for (const auto& b : row.bins)
     out.insert(out.end(), {static_cast<double>(b.impacts), static_cast<double>(b.rebounds),
                            static_cast<double>(b.spins), b.speed_sum, b.angle_sum,
-                           b.rebound_ratio_sum, b.rebound_angle_sum, b.spin_ratio_sum});
+                           b.rebound_ratio_sum, b.rebound_angle_sum, b.spin_ratio_sum,
+                           b.rebound_streamwise_sum});
   out.insert(out.end(), {static_cast<double>(row.ejections), row.ejection_speed_sum,
-                         row.ejection_angle_sum, static_cast<double>(row.collisions)});
+                         row.ejection_angle_sum, static_cast<double>(row.collisions),
+                         row.ejection_streamwise_sum});
 }
 
-ImpactStatistics::Row read_row(const double* x) {
+ImpactStatistics::Row read_row(const double* x, bool old) {
   ImpactStatistics::Row row;
   row.time = *x++;
   for (auto& b : row.bins) {
@@ -263,12 +274,14 @@ ImpactStatistics::Row read_row(const double* x) {
     b.rebound_ratio_sum = x[5];
     b.rebound_angle_sum = x[6];
     b.spin_ratio_sum = x[7];
-    x += 8;
+    if (!old) b.rebound_streamwise_sum = x[8];
+    x += old ? 8 : 9;
   }
   row.ejections = static_cast<std::int64_t>(x[0]);
   row.ejection_speed_sum = x[1];
   row.ejection_angle_sum = x[2];
   row.collisions = static_cast<std::int64_t>(x[3]);
+  if (!old) row.ejection_streamwise_sum = x[4];
   return row;
 }
 
@@ -281,20 +294,23 @@ const std::vector<double>& reals_at(const SolverState& state, const std::string&
 }  // namespace
 
 void ImpactStatistics::save(SolverState& state, const std::string& prefix) const {
-  auto& out = state.reals[prefix + "rows"];
+  auto& out = state.reals[prefix + "rows_v2"];
   out.clear();
   for (const Row& row : rows_) append_row(row, out);
   append_row(current_, out);  // the open row last
 }
 
 void ImpactStatistics::load(const SolverState& state, const std::string& prefix) {
-  const auto& in = reals_at(state, prefix + "rows");
-  if (in.empty() || in.size() % kRowWidth != 0)
-    throw std::invalid_argument("checkpoint: " + prefix + "rows has the wrong length");
+  const bool old = !state.reals.contains(prefix + "rows_v2");
+  const std::string name = prefix + (old ? "rows" : "rows_v2");
+  const std::size_t width = old ? kOldRowWidth : kRowWidth;
+  const auto& in = reals_at(state, name);
+  if (in.empty() || in.size() % width != 0)
+    throw std::invalid_argument("checkpoint: " + name + " has the wrong length");
   rows_.clear();
-  for (std::size_t k = 0; k + kRowWidth < in.size(); k += kRowWidth)
-    rows_.push_back(read_row(in.data() + k));
-  current_ = read_row(in.data() + in.size() - kRowWidth);
+  for (std::size_t k = 0; k + width < in.size(); k += width)
+    rows_.push_back(read_row(in.data() + k, old));
+  current_ = read_row(in.data() + in.size() - width, old);
 }
 
 void ImpactTracker::save(SolverState& state, const std::string& prefix) const {

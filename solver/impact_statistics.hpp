@@ -46,6 +46,7 @@ class ImpactStatistics {
     double speed_sum = 0.0, angle_sum = 0.0;                 // of impacts
     double rebound_ratio_sum = 0.0, rebound_angle_sum = 0.0;  // of rebounds (V_r/V_i, deg)
     double spin_ratio_sum = 0.0;                              // of impacts with a spin
+    double rebound_streamwise_sum = 0.0;  // of rebounds: V_r,x / V_i (signed, +x downwind)
   };
   struct Impact {
     double speed = 0.0;      // V_i (m/s)
@@ -55,6 +56,7 @@ class ImpactStatistics {
     double spin_ratio = std::numeric_limits<double>::quiet_NaN();
     bool rebounded = false;
     double rebound_speed = 0.0, rebound_angle_deg = 0.0;  // V_r (m/s), elevation (deg)
+    double rebound_streamwise = 0.0;  // V_r,x (m/s), signed: how much of V_r goes downwind
   };
   struct Row {
     double time = 0.0;  // the row closes at this time (s)
@@ -62,12 +64,14 @@ class ImpactStatistics {
     std::int64_t ejections = 0;
     std::int64_t collisions = 0;  // contacts of saltating grains above h + <d>
     double ejection_speed_sum = 0.0, ejection_angle_sum = 0.0;
+    double ejection_streamwise_sum = 0.0;  // Σ V_x (m/s) at lift-off
   };
 
   // An impact resolved as a rebound (rebounded) or a deposit. Non-finite or non-positive
   // impact speeds are ignored.
   void impact(const Impact& event);
-  void ejection(double speed, double angle_deg);
+  // An ejection of speed V, elevation angle α and streamwise velocity V_x (signed, m/s).
+  void ejection(double speed, double angle_deg, double streamwise);
   // A saltating grain touched something while its bottom was above h + <d>: a collision in
   // the air (another grain), which is neither an impact nor ends the flight.
   void collision();

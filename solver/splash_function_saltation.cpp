@@ -306,6 +306,7 @@ class SplashFunctionRun {
                outcome_.rebound_streamwise_speed, direction, heading);
     const bool rebound_rises =
         rebounded && rises(outcome_.rebound_speed, outcome_.rebound_angle_deg, rebound_bottom);
+    const double rebound_streamwise = rebounded ? p_.velocity.back().x : 0.0;
     if (rebounded) {
       ++budget_.rebounds;
     } else {
@@ -317,18 +318,21 @@ class SplashFunctionRun {
                        .angle_deg = hit.angle_deg,
                        .rebounded = true,
                        .rebound_speed = outcome_.rebound_speed,
-                       .rebound_angle_deg = elevation(outcome_.rebound_angle_deg)});
+                       .rebound_angle_deg = elevation(outcome_.rebound_angle_deg),
+                       .rebound_streamwise = rebound_streamwise});
     else if (saltating)
       impacts_.impact({.speed = hit.speed, .angle_deg = hit.angle_deg});
     else if (rebound_rises)  // a low hop that now rises to h + <d>: as the DEM tracker counts it
-      impacts_.ejection(outcome_.rebound_speed, elevation(outcome_.rebound_angle_deg));
+      impacts_.ejection(outcome_.rebound_speed, elevation(outcome_.rebound_angle_deg),
+                        rebound_streamwise);
     for (const SplashEjectum& e : outcome_.ejecta) {
       const double bottom = bottom_at(e.liftoff_height);
       if (launch(at, bottom, e.liftoff_height.has_value(), 0.5 * e.diameter, e.speed, e.angle_deg,
                  e.streamwise_speed, direction, heading)) {
         ++budget_.ejected;
         budget_.ejected_mass += p_.mass.back();
-        if (rises(e.speed, e.angle_deg, bottom)) impacts_.ejection(e.speed, elevation(e.angle_deg));
+        if (rises(e.speed, e.angle_deg, bottom))
+          impacts_.ejection(e.speed, elevation(e.angle_deg), p_.velocity.back().x);
       } else {
         ++budget_.not_lifted;
       }

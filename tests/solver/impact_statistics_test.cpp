@@ -4,6 +4,7 @@
 #include "solver/impact_statistics.hpp"
 
 #include <cmath>
+#include <vector>
 
 #include <gtest/gtest.h>
 
@@ -151,8 +152,8 @@ TEST(ImpactStatistics, SummaryCountsOnlyRowsAfterTheWindowStart) {
   stats.close_row(1.0);
   stats.impact({.speed = 0.6, .angle_deg = 10.0, .spin_ratio = 0.2});  // row 2, (1, 2]
   stats.impact({.speed = 0.7, .angle_deg = 14.0, .spin_ratio = 0.6, .rebounded = true,
-                .rebound_speed = 0.35, .rebound_angle_deg = 30.0});
-  stats.ejection(0.2, 60.0);
+                .rebound_speed = 0.35, .rebound_angle_deg = 30.0, .rebound_streamwise = -0.07});
+  stats.ejection(0.2, 60.0, 0.08);
   stats.close_row(2.0);
   const auto j = stats.summary(1.0, 0.5);
   EXPECT_EQ(j["impacts"], 2);
@@ -164,6 +165,8 @@ TEST(ImpactStatistics, SummaryCountsOnlyRowsAfterTheWindowStart) {
   EXPECT_DOUBLE_EQ(j["mean_rebound_ratio"].get<double>(), 0.5);
   EXPECT_DOUBLE_EQ(j["ejections_per_impact"].get<double>(), 0.5);
   EXPECT_DOUBLE_EQ(j["mean_impact_spin_ratio"].get<double>(), 0.4);
+  EXPECT_DOUBLE_EQ(j["mean_rebound_streamwise_ratio"].get<double>(), -0.1);
+  EXPECT_DOUBLE_EQ(j["mean_ejection_streamwise_speed"].get<double>(), 0.08);
   EXPECT_EQ(j["by_impact_speed"][2]["impacts"], 2);  // [0.5, 1)
   EXPECT_TRUE(stats.summary(0.0, 0.5)["by_impact_speed"][1]["mean_impact_spin_ratio"].is_null());
   EXPECT_EQ(j["by_impact_speed"][1]["impacts"], 0);  // row 1's impact is before the window
@@ -178,9 +181,9 @@ TEST(ImpactStatistics, CheckpointRoundTripIsExact) {
   s.set(0, kInBed, {0.8, 0.0, -0.3}, true);  // an impact left open across the checkpoint
   s.step();
   s.stats.impact({.speed = 0.4, .angle_deg = 12.0, .spin_ratio = 0.5, .rebounded = true,
-                  .rebound_speed = 0.2, .rebound_angle_deg = 33.0});
+                  .rebound_speed = 0.2, .rebound_angle_deg = 33.0, .rebound_streamwise = -0.1});
   s.stats.close_row(s.time);
-  s.stats.ejection(0.1, 50.0);  // in the open row
+  s.stats.ejection(0.1, 50.0, 0.05);  // in the open row
   SolverState state;
   s.tracker.save(state, "t/");
   s.stats.save(state, "s/");
@@ -204,9 +207,37 @@ TEST(ImpactStatistics, CheckpointRoundTripIsExact) {
   EXPECT_EQ(j["impacts"], 2);
   EXPECT_EQ(j["ejections"], 1);
   EXPECT_DOUBLE_EQ(j["rebound_fraction"].get<double>(), 1.0);
+  // The tracked rebound's streamwise velocity is its V_x where it left the bed, over V_i of
+  // its last step in the air.
+  EXPECT_DOUBLE_EQ(j["mean_rebound_streamwise_ratio"].get<double>(),
+                   0.5 * (-0.1 / 0.4 + 0.3 / std::hypot(1.0, 0.5)));
+  EXPECT_DOUBLE_EQ(j["mean_ejection_streamwise_speed"].get<double>(), 0.05);
+
+  // A checkpoint from before the streamwise sums ("rows", two reals a bin and one a row
+  // fewer) loads with them 0 and the rest as it was.
+  SolverState old = state;
+  std::vector<double> rows;
+  const std::vector<double>& now = state.reals.at("s/rows_v2");
+  const std::size_t width = 1 + 9 * ImpactStatistics::kBins + 5;
+  ASSERT_EQ(now.size() % width, 0u);
+  for (std::size_t k = 0; k < now.size(); k += width) {
+    rows.push_back(now[k]);
+    for (std::size_t b = 0; b < ImpactStatistics::kBins; ++b)
+      rows.insert(rows.end(), now.begin() + k + 1 + 9 * b, now.begin() + k + 1 + 9 * b + 8);
+    rows.insert(rows.end(), now.begin() + k + width - 5, now.begin() + k + width - 1);
+  }
+  old.reals.erase("s/rows_v2");
+  old.reals["s/rows"] = rows;
+  ImpactStatistics restored;
+  restored.load(old, "s/");
+  const auto before = restored.summary(0.0, 1.0);
+  EXPECT_EQ(before["impacts"], 1);
+  EXPECT_EQ(before["ejections"], 0);  // the open row is not in the summary
+  EXPECT_DOUBLE_EQ(before["mean_rebound_ratio"].get<double>(), 0.5);
+  EXPECT_DOUBLE_EQ(before["mean_rebound_streamwise_ratio"].get<double>(), 0.0);
 
   SolverState broken = state;
-  broken.reals["s/rows"].pop_back();
+  broken.reals["s/rows_v2"].pop_back();
   EXPECT_THROW(stats.load(broken, "s/"), std::invalid_argument);
   broken = state;
   broken.integers["t/pending"] = {99};
