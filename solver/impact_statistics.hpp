@@ -13,9 +13,12 @@
 //  * ejections: any other grain that leaves contact and lifts its bottom to h + <d>; speed
 //    and angle at the end of its last contact.
 // With the splash-function bed these are the drawn outcomes, counted by the same rules: an
-// impact is a strike of the surface plane by a grain whose flight rose to h + <d>, a rebound
-// or ejectum one the model launches fast enough to rise to h + <d> (a calibration with
-// liftoff_height < 1 also launches lower hops, which are not counted).
+// impact is a strike of the surface plane by a grain whose flight rose to h + <d>; its
+// rebound, and each ejectum, counts once its own flight (drag, lift and turbulence included)
+// lifts its bottom to h + <d>, a rebound only within kPendingTimeout of its impact (later, as
+// here, its impact is a deposit and its rise an ejection). A rebound that strikes the bed
+// again before it rises was a deposit; an ejectum (or a calibration's low hop, liftoff_height
+// < 1) that never rises is not counted.
 //
 // Tallies are kept per output row (ImpactStatistics::close_row) so that the summary can
 // count the saturated window only, binned by impact speed.

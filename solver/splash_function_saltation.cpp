@@ -40,6 +40,15 @@ struct Heading {
   double x = 1.0, y = 0.0;
 };
 
+// An outgoing grain not yet counted in impact_statistics: it counts once its flight lifts
+// its bottom to h + <d>, as the DEM bed's tracker counts its grains (impact_statistics.hpp).
+struct PendingOutcome {
+  enum Kind : std::uint8_t { kNone, kRebound, kEjection };
+  Kind kind = kNone;
+  double impact_speed = 0.0, impact_angle_deg = 0.0, impact_time = 0.0;  // kRebound's impact
+  double speed = 0.0, angle_deg = 0.0, streamwise = 0.0;  // at launch: V, elevation, V_x
+};
+
 // Cumulative bookkeeping of the grain list (counts and kg).
 struct GrainBudget {
   std::int64_t impacts = 0, rebounds = 0, ejected = 0, deposited = 0, not_lifted = 0;
@@ -85,6 +94,7 @@ class SplashFunctionRun {
     initial_mass_ = p_.mass[trigger];
     airborne_.assign(1, 1);
     risen_.assign(1, 1);  // its bottom starts at h + d_i
+    pending_.assign(1, PendingOutcome{});
     air_.initialize(0.0, p_, airborne_);
     air_.add_forces(p_, airborne_, 0.0);  // forces only: no draw, no budget
 
@@ -211,7 +221,10 @@ class SplashFunctionRun {
       if (!airborne_[i]) continue;
       p_.velocity[i] += (0.5 * dt) * (p_.inv_mass[i] * p_.force[i] + gravity);
       p_.position[i] += dt * p_.velocity[i];
-      if (p_.position[i].z - p_.radius[i] >= saltating) risen_[i] = 1;
+      if (!risen_[i] && p_.position[i].z - p_.radius[i] >= saltating) {
+        risen_[i] = 1;
+        count_risen(i, time + dt);
+      }
     }
     if (collider_) collide(dt);
     // Impacts in grain order, one random stream: deterministic. New grains go to the end
@@ -219,6 +232,7 @@ class SplashFunctionRun {
     // A grain strikes the bed where the DEM calibration's impactors first touched it:
     // contact_height above h, for its descent angle (0 for Kok & Renno).
     const double highest_contact = surface_ + splash_.max_contact_height();
+    impact_time_ = time + dt;
     for (std::size_t i = 0; i < n; ++i) {
       if (!airborne_[i] || !(p_.velocity[i].z < 0.0)) continue;
       const double bottom = p_.position[i].z - p_.radius[i];
@@ -282,10 +296,12 @@ class SplashFunctionRun {
 
     ++budget_.impacts;
     // The statistics count as the DEM bed's tracker does (impact_statistics.hpp): an impact
-    // only of a grain whose flight rose to h + <d>; a rebound or ejectum only if it can
-    // rise that high from the contact height it leaves. A calibration with liftoff_height
-    // < 1 also launches lower hops.
+    // only of a grain whose flight rose to h + <d>; its rebound, or an ejectum, once its own
+    // flight lifts it that high (count_risen). A calibration with liftoff_height < 1 also
+    // launches lower hops, which count only if the wind carries them up to h + <d>.
     const bool saltating = risen_[i] != 0;
+    // A rebound that struck again before it rose to h + <d>: its impact was a deposit.
+    if (pending_[i].kind == PendingOutcome::kRebound) count_deposit(pending_[i]);
     remove(i);
     // Elevation above the horizontal of an outgoing angle α in (0°, 180°).
     const auto elevation = [](double alpha) { return alpha <= 90.0 ? alpha : 180.0 - alpha; };
@@ -294,45 +310,38 @@ class SplashFunctionRun {
     const auto bottom_at = [&](const std::optional<double>& liftoff) {
       return liftoff ? surface_ + *liftoff : contact;
     };
-    const auto rises = [&](double speed, double angle_deg, double bottom) {
-      const double rise = std::max(0.0, surface_ + c_.material.diameter_mean - bottom);
-      return vertical_speed(speed, angle_deg) >= std::sqrt(2.0 * c_.gravity * rise);
-    };
     const double rebound_bottom = bottom_at(outcome_.rebound_liftoff_height);
     const bool rebounded =
         outcome_.rebounded &&
         launch(at, rebound_bottom, outcome_.rebound_liftoff_height.has_value(), radius,
                outcome_.rebound_speed, outcome_.rebound_angle_deg,
                outcome_.rebound_streamwise_speed, direction, heading);
-    const bool rebound_rises =
-        rebounded && rises(outcome_.rebound_speed, outcome_.rebound_angle_deg, rebound_bottom);
-    const double rebound_streamwise = rebounded ? p_.velocity.back().x : 0.0;
     if (rebounded) {
       ++budget_.rebounds;
+      // A low hop (not saltating) that rises to h + <d> counts as an ejection, as the DEM
+      // tracker counts it.
+      pending_.back() = {.kind = saltating ? PendingOutcome::kRebound : PendingOutcome::kEjection,
+                         .impact_speed = hit.speed,
+                         .impact_angle_deg = hit.angle_deg,
+                         .impact_time = impact_time_,
+                         .speed = outcome_.rebound_speed,
+                         .angle_deg = elevation(outcome_.rebound_angle_deg),
+                         .streamwise = p_.velocity.back().x};
     } else {
       ++budget_.deposited;
       budget_.deposited_mass += p_.mass[i];
+      if (saltating) impacts_.impact({.speed = hit.speed, .angle_deg = hit.angle_deg});
     }
-    if (saltating && rebound_rises)
-      impacts_.impact({.speed = hit.speed,
-                       .angle_deg = hit.angle_deg,
-                       .rebounded = true,
-                       .rebound_speed = outcome_.rebound_speed,
-                       .rebound_angle_deg = elevation(outcome_.rebound_angle_deg),
-                       .rebound_streamwise = rebound_streamwise});
-    else if (saltating)
-      impacts_.impact({.speed = hit.speed, .angle_deg = hit.angle_deg});
-    else if (rebound_rises)  // a low hop that now rises to h + <d>: as the DEM tracker counts it
-      impacts_.ejection(outcome_.rebound_speed, elevation(outcome_.rebound_angle_deg),
-                        rebound_streamwise);
     for (const SplashEjectum& e : outcome_.ejecta) {
       const double bottom = bottom_at(e.liftoff_height);
       if (launch(at, bottom, e.liftoff_height.has_value(), 0.5 * e.diameter, e.speed, e.angle_deg,
                  e.streamwise_speed, direction, heading)) {
         ++budget_.ejected;
         budget_.ejected_mass += p_.mass.back();
-        if (rises(e.speed, e.angle_deg, bottom))
-          impacts_.ejection(e.speed, elevation(e.angle_deg), p_.velocity.back().x);
+        pending_.back() = {.kind = PendingOutcome::kEjection,
+                           .speed = e.speed,
+                           .angle_deg = elevation(e.angle_deg),
+                           .streamwise = p_.velocity.back().x};
       } else {
         ++budget_.not_lifted;
       }
@@ -377,6 +386,7 @@ class SplashFunctionRun {
     }
     airborne_.push_back(1);
     risen_.push_back(0);
+    pending_.push_back(PendingOutcome{});
     ++live_;
     return true;
   }
@@ -415,6 +425,7 @@ class SplashFunctionRun {
         p_.image_x[next] = p_.image_x[i];
         p_.image_y[next] = p_.image_y[i];
         risen_[next] = risen_[i];
+        pending_[next] = pending_[i];
         if (i < uz.size()) uz[next] = uz[i];
         if (i < was.size()) was[next] = was[i];
       }
@@ -428,7 +439,34 @@ class SplashFunctionRun {
     was.resize(next, 0);
     airborne_.assign(next, 1);
     risen_.resize(next);
+    pending_.resize(next);
     air_.load(state);
+  }
+
+  // Grain i's flight has just lifted its bottom to h + <d> (at `time`): its outcome counts.
+  // A rebound that took longer than the DEM tracker waits (ImpactTracker::kPendingTimeout)
+  // counts as that tracker counts it: its impact a deposit, its rise an ejection.
+  void count_risen(std::size_t i, double time) {
+    PendingOutcome& o = pending_[i];
+    if (o.kind == PendingOutcome::kRebound &&
+        time - o.impact_time <= ImpactTracker::kPendingTimeout) {
+      impacts_.impact({.speed = o.impact_speed,
+                       .angle_deg = o.impact_angle_deg,
+                       .rebounded = true,
+                       .rebound_speed = o.speed,
+                       .rebound_angle_deg = o.angle_deg,
+                       .rebound_streamwise = o.streamwise});
+    } else if (o.kind != PendingOutcome::kNone) {
+      if (o.kind == PendingOutcome::kRebound) count_deposit(o);
+      impacts_.ejection(o.speed, o.angle_deg, o.streamwise);
+    }
+    o.kind = PendingOutcome::kNone;
+  }
+
+  // The impact of a rebound that did not rise to h + <d> in time: a deposit.
+  void count_deposit(PendingOutcome& o) {
+    impacts_.impact({.speed = o.impact_speed, .angle_deg = o.impact_angle_deg});
+    o.kind = PendingOutcome::kNone;
   }
 
   double fragmentation_number_at(double cloud_velocity) const {
@@ -509,6 +547,8 @@ class SplashFunctionRun {
   Particles p_;
   std::vector<std::uint8_t> airborne_;  // 1 = in the air, 0 = removed slot until compact()
   std::vector<std::uint8_t> risen_;     // 1 = its bottom reached h + <d> in this flight
+  std::vector<PendingOutcome> pending_;  // its launch, until it counts (count_risen)
+  double impact_time_ = 0.0;             // the time of the impact being drawn (s)
   std::size_t live_ = 1;
   SplashOutcome outcome_;
   GrainBudget budget_;
