@@ -165,10 +165,10 @@ void ImpactTracker::observe(const Particles& p, const std::vector<std::uint16_t>
   }
   if (moving) {
     for (const std::uint32_t i : *moving)
-      visit(i, p, contacts[i] > 0, threshold, time, stats);
+      visit(i, p, contacts[i] > 0, surface, threshold, time, stats);
   } else {
     for (std::size_t i = 0; i < n; ++i)
-      visit(i, p, contacts[i] > 0, threshold, time, stats);
+      visit(i, p, contacts[i] > 0, surface, threshold, time, stats);
   }
   // Impacts still open: a deposit once the grain rests, sleeps or stays too long.
   for (std::size_t k = 0; k < pending_.size();) {
@@ -177,7 +177,7 @@ void ImpactTracker::observe(const Particles& p, const std::vector<std::uint16_t>
     bool done = !g.pending;  // resolved as a rebound in visit()
     if (!done && ((p.flags[i] & kAsleep) || time - g.impact_time > kPendingTimeout ||
                   (g.in_contact && norm2(p.velocity[i]) < slow * slow))) {
-      resolve_deposit(g, stats);
+      resolve_deposit(i, stats);
       done = true;
     }
     if (done) {
@@ -189,8 +189,8 @@ void ImpactTracker::observe(const Particles& p, const std::vector<std::uint16_t>
   }
 }
 
-void ImpactTracker::visit(std::size_t i, const Particles& p, bool touching, double threshold,
-                          double time, ImpactStatistics& stats) {
+void ImpactTracker::visit(std::size_t i, const Particles& p, bool touching, double surface,
+                          double threshold, double time, ImpactStatistics& stats) {
   if (p.flags[i] & kFixed) return;
   Grain& g = grains_[i];
   const Vec3& v = p.velocity[i];
@@ -199,12 +199,15 @@ void ImpactTracker::visit(std::size_t i, const Particles& p, bool touching, doub
       if (g.high && p.position[i].z - p.radius[i] >= threshold) {
         stats.collision();  // a touch above h + <d>: another grain in the air, not the bed
       } else if (g.high) {  // a saltating grain strikes the bed
-        if (g.pending) resolve_deposit(g, stats);
+        if (g.pending) resolve_deposit(i, stats);
         g.pending = 1;
         g.impact_speed = norm(g.last_air_velocity);
         g.impact_angle_deg = -elevation_deg(g.last_air_velocity);
         g.impact_spin_ratio = spin_ratio(g.last_air_velocity, g.last_air_spin, p.radius[i]);
         g.impact_time = time;
+        if (recorder_)
+          recorder_->impact(i, time, p.position[i], g.last_air_velocity,
+                            p.position[i].z - p.radius[i] - surface, 2.0 * p.radius[i]);
         pending_.push_back(static_cast<std::uint32_t>(i));
         g.high = 0;
       }
@@ -215,6 +218,7 @@ void ImpactTracker::visit(std::size_t i, const Particles& p, bool touching, doub
   if (g.in_contact) {
     g.liftoff_velocity = v;
     g.in_contact = 0;
+    if (recorder_) recorder_->lost_contact(i, p.position[i], p.position[i].z - p.radius[i] - surface);
   }
   g.last_air_velocity = v;
   g.last_air_spin = p.angular_velocity[i];
@@ -229,14 +233,18 @@ void ImpactTracker::visit(std::size_t i, const Particles& p, bool touching, doub
                     .rebound_speed = norm(u),
                     .rebound_angle_deg = elevation_deg(u),
                     .rebound_streamwise = u.x});
+      if (recorder_) recorder_->rebound(i, u);
       g.pending = 0;
     } else {
       stats.ejection(norm(u), elevation_deg(u), u.x);
+      if (recorder_) recorder_->ejection(i, time, u, 2.0 * p.radius[i]);
     }
   }
 }
 
-void ImpactTracker::resolve_deposit(Grain& g, ImpactStatistics& stats) {
+void ImpactTracker::resolve_deposit(std::size_t i, ImpactStatistics& stats) {
+  Grain& g = grains_[i];
+  if (recorder_) recorder_->deposit(i);
   stats.impact(
       {.speed = g.impact_speed, .angle_deg = g.impact_angle_deg, .spin_ratio = g.impact_spin_ratio});
   g.pending = 0;

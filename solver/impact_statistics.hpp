@@ -34,6 +34,7 @@
 
 #include "solver/checkpoint.hpp"
 #include "solver/particles.hpp"
+#include "solver/splash_table_recorder.hpp"
 
 namespace saltus::solver {
 
@@ -121,6 +122,10 @@ class ImpactTracker {
   // False for a grain not yet observed.
   bool saltating(std::size_t i) const { return i < grains_.size() && grains_[i].high != 0; }
 
+  // Also hands every impact, rebound, deposit and ejection to `recorder` (nullptr: none), for
+  // an in-situ splash table (splash_table_recorder.hpp).
+  void set_recorder(SplashTableRecorder* recorder) { recorder_ = recorder; }
+
  private:
   struct Grain {
     std::uint8_t in_contact = 1, high = 0, pending = 0;
@@ -129,13 +134,14 @@ class ImpactTracker {
     Vec3 liftoff_velocity;   // at the end of its last contact
     double impact_speed = 0.0, impact_angle_deg = 0.0, impact_spin_ratio = 0.0, impact_time = 0.0;
   };
-  void visit(std::size_t i, const Particles& p, bool touching, double threshold, double time,
-             ImpactStatistics& stats);
-  void resolve_deposit(Grain& g, ImpactStatistics& stats);
+  void visit(std::size_t i, const Particles& p, bool touching, double surface, double threshold,
+             double time, ImpactStatistics& stats);
+  void resolve_deposit(std::size_t i, ImpactStatistics& stats);
 
   std::vector<Grain> grains_;
   std::vector<std::uint32_t> pending_;  // grains with an unresolved impact
   bool started_ = false;
+  SplashTableRecorder* recorder_ = nullptr;
 };
 
 }  // namespace saltus::solver

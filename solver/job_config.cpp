@@ -359,6 +359,7 @@ JobConfig job_config_from_json(const json& document) {
       ObjectReader o(*v, "/output", errors);
       o.boolean("snapshots", c.output.snapshots);
       o.number("snapshot_interval", c.output.snapshot_interval, 0.0, kHuge, true);
+      o.boolean("splash_table", c.output.splash_table);
     }
   }
   errors.throw_if_any();
@@ -377,6 +378,9 @@ void validate(const JobConfig& c) {
                "is required for a cohesive bed (material.cohesion > 0): the Kok & Renno (2009) "
                "fallback describes loose beds only; embed the calibration of a "
                "splash_calibration job on this material");
+  if (c.output.splash_table && (c.scene != Scene::kSaltation || c.bed_model != BedModel::kDem))
+    errors.add("/output/splash_table",
+               "records the DEM bed's impacts: only for the saltation scene with bed_model dem");
   if (c.splash_function.uncertainty_tables > 0 && c.bed_model != BedModel::kSplashFunction)
     errors.add("/splash_function/uncertainty_tables",
                "is only used with bed_model splash_function; set it to 0 or set the bed model");
@@ -514,7 +518,8 @@ json to_json(const JobConfig& c) {
                    {"multirate", n.multirate},
                    {"multirate_max_ratio", n.multirate_max_ratio}};
   j["output"] = {{"snapshots", c.output.snapshots},
-                 {"snapshot_interval", c.output.snapshot_interval}};
+                 {"snapshot_interval", c.output.snapshot_interval},
+                 {"splash_table", c.output.splash_table}};
   return j;
 }
 

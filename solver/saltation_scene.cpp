@@ -4,6 +4,7 @@
 #include <chrono>
 #include <cmath>
 #include <numbers>
+#include <optional>
 #include <stdexcept>
 #include <string>
 
@@ -17,8 +18,11 @@
 #include "solver/impact_statistics.hpp"
 #include "solver/saltation_summary.hpp"
 #include "solver/scene_setup.hpp"
+#include "solver/splash_function.hpp"
 #include "solver/splash_function_saltation.hpp"
+#include "solver/splash_table_recorder.hpp"
 #include "solver/thresholds.hpp"
+#include "solver/version.hpp"
 
 namespace saltus::solver {
 
@@ -265,6 +269,11 @@ nlohmann::json run_saltation_scene(const JobConfig& c, RunContext& context) {
   // comparison with the splash-function bed.
   ImpactTracker tracker;
   ImpactStatistics impacts;
+  std::optional<SplashTableRecorder> splash_table;
+  if (c.output.splash_table) {
+    splash_table.emplace(c.bed.length, c.bed.width, d);
+    tracker.set_recorder(&*splash_table);
+  }
   if (context.resume && context.checkpoints && first_step > 1) {
     if (auto state = context.checkpoints->load()) {
       tracker.load(*state, "impacts/tracker/");
@@ -422,7 +431,20 @@ nlohmann::json run_saltation_scene(const JobConfig& c, RunContext& context) {
   nlohmann::json s = common_summary(total, dt, n, loop_seconds, eta);
   s.update(fitted.keys);
   s["bed_model"] = "dem";
-  s["impact_statistics"] = impacts.summary(impact_window_start(series, fitted), area);
+  const double window = impact_window_start(series, fitted);
+  s["impact_statistics"] = impacts.summary(window, area);
+  if (splash_table) {
+    const double eta_per_speed = fragmentation_number(bed.mean_grain_mass, bed.mean_bond_stiffness,
+                                                      1.0, c.material.cohesion);
+    const SplashCalibration table = splash_table->table(
+        window, eta_per_speed, c.gravity,
+        "saltus " + saltus_version() + " saltation (DEM bed) seed " + std::to_string(c.seed) +
+            ", impacts after t = " + std::to_string(window) + " s");
+    s["splash_table"] = {{"calibration", splash_calibration_to_json(table)},
+                         {"impacts", table.impacts.size()},
+                         {"from", window},
+                         {"ejecta_unattributed", splash_table->unattributed(window)}};
+  }
   const Counters k = counters();
   s["neighbor_list"] = {{"rebuilds", k.rebuilds}, {"reanchored_grains", k.reanchors}};
   s["multirate"] = {{"enabled", c.numerics.multirate},

@@ -548,6 +548,14 @@ TEST(SplashFunctionSaltation, ConfigRefusesWhatTheModelCannotRun) {
             "/splash_function/uncertainty_tables");  // no table to resample
   EXPECT_EQ(first_path(R"({"scene": "saltation", "splash_function": {"uncertainty_tables": 4}})"),
             "/splash_function/uncertainty_tables");  // bed_model dem
+  // The in-situ table records the DEM bed's impacts.
+  EXPECT_EQ(first_path(R"({"scene": "saltation", "bed_model": "splash_function",
+                            "output": {"splash_table": true}})"),
+            "/output/splash_table");
+  EXPECT_EQ(first_path(R"({"scene": "splash", "output": {"splash_table": true}})"),
+            "/output/splash_table");
+  EXPECT_TRUE(parse(R"({"scene": "saltation", "output": {"splash_table": true}})").output.splash_table);
+  EXPECT_FALSE(parse(R"({"scene": "saltation"})").output.splash_table);
   EXPECT_EQ(first_path(R"({"scene": "saltation", "bed_model": "splash_function", "gravity": 3.71,
                             "splash_function": {"uncertainty_tables": 65, "calibration": )" + table + "}}"),
             "/splash_function/uncertainty_tables");
