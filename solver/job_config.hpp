@@ -158,7 +158,7 @@ struct OutputConfig {
   bool snapshots = true;
   double snapshot_interval = 1.0e-3;  // s
   // Saltation with the DEM bed: the summary's splash_table, a splash-function table of the
-  // bed's own impacts over the saturated window (splash_table_recorder.hpp).
+  // bed's own impacts over the run (splash_table_recorder.hpp).
   bool splash_table = false;
 };
 

@@ -436,14 +436,13 @@ nlohmann::json run_saltation_scene(const JobConfig& c, RunContext& context) {
   if (splash_table) {
     const double eta_per_speed = fragmentation_number(bed.mean_grain_mass, bed.mean_bond_stiffness,
                                                       1.0, c.material.cohesion);
+    // The whole run: the onset's fast impacts are the table's only fast ones.
     const SplashCalibration table = splash_table->table(
-        window, eta_per_speed, c.gravity,
-        "saltus " + saltus_version() + " saltation (DEM bed) seed " + std::to_string(c.seed) +
-            ", impacts after t = " + std::to_string(window) + " s");
+        0.0, eta_per_speed, c.gravity,
+        "saltus " + saltus_version() + " saltation (DEM bed) seed " + std::to_string(c.seed));
     s["splash_table"] = {{"calibration", splash_calibration_to_json(table)},
                          {"impacts", table.impacts.size()},
-                         {"from", window},
-                         {"ejecta_unattributed", splash_table->unattributed(window)}};
+                         {"ejecta_unattributed", splash_table->unattributed(0.0)}};
   }
   const Counters k = counters();
   s["neighbor_list"] = {{"rebuilds", k.rebuilds}, {"reanchored_grains", k.reanchors}};

@@ -128,13 +128,17 @@ std::int64_t SplashTableRecorder::unattributed(double from) const {
 
 SplashCalibration SplashTableRecorder::table(double from, double fragmentation_per_speed,
                                              double gravity, const std::string& source) const {
-  // Cell means of V_i and θ_i over the rows the table takes.
+  // Cell means of V_i, and θ_i's mean over each angle bin (all speeds): the splash function
+  // interpolates in V_i along lines of one θ_i, so each bin's points share one angle.
   using Cell = std::pair<std::size_t, std::size_t>;
   struct Sums {
-    double speed = 0.0, angle = 0.0;
+    double sum = 0.0;
     std::size_t n = 0;
+    void add(double v) { sum += v, ++n; }
+    double mean() const { return sum / static_cast<double>(n); }
   };
   std::map<Cell, Sums> cells;
+  std::array<Sums, kAngleEdges.size() - 1> angles{};
   // An impact angle in (0°, 90°], as a table's (a grain can touch the bed moving up).
   const auto taken = [from](const Row& row) {
     return row.time > from && !row.open && row.record.impact_angle_deg > 0.0;
@@ -144,10 +148,9 @@ SplashCalibration SplashTableRecorder::table(double from, double fragmentation_p
   };
   for (const Row& row : rows_) {
     if (!taken(row)) continue;
-    Sums& s = cells[cell(row.record)];
-    s.speed += row.record.impact_speed;
-    s.angle += row.record.impact_angle_deg;
-    ++s.n;
+    const Cell k = cell(row.record);
+    cells[k].add(row.record.impact_speed);
+    angles[k.second].add(row.record.impact_angle_deg);
   }
   SplashCalibration t;
   t.source = source;
@@ -156,12 +159,12 @@ SplashCalibration SplashTableRecorder::table(double from, double fragmentation_p
   t.common_impact_points = false;
   for (const Row& row : rows_) {
     if (!taken(row)) continue;
-    const Sums& s = cells.at(cell(row.record));
-    const double speed = s.speed / static_cast<double>(s.n);
+    const Cell k = cell(row.record);
+    const double speed = cells.at(k).mean();
     SplashImpactRecord r = row.record;
     const double factor = speed / r.impact_speed;
     r.impact_speed = speed;
-    r.impact_angle_deg = s.angle / static_cast<double>(s.n);
+    r.impact_angle_deg = angles[k.second].mean();
     r.impactor_diameter = mean_diameter_;
     r.fragmentation_number = fragmentation_per_speed * speed;
     if (r.rebounded) {

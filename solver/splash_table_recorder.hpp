@@ -19,9 +19,12 @@
 //    ejectum to some impact keeps the bed's ejections per impact, which sets how much of the
 //    cloud is young. An ejectum with no impact in the window is counted as unattributed.
 // The table (table()) bins the rows into points of the splash function: impact speed by
-// kSpeedEdges and angle by kAngleEdges, each row's V_i and θ_i set to its cell's mean and
-// its V_r (and V_r,x) scaled by the same factor as V_i, so that V_r/V_i is kept; d_i is set
-// to <d>. Ejecta speeds are kept (they depend little on V_i within a cell).
+// kSpeedEdges and angle by kAngleEdges, each row's V_i set to its cell's mean (its V_r and
+// V_r,x scaled by the same factor, so that V_r/V_i is kept) and θ_i to its angle bin's mean
+// over all speeds (the splash function interpolates along lines of one angle); d_i is set
+// to <d>. Ejecta speeds are kept (they depend little on V_i within a cell). A run's
+// table spans all of it, onset included: the fast impacts of the onset are the table's only
+// fast ones, and a splash-function bed started by one fast grain needs them.
 //
 // Not checkpointed: a run resumed from a checkpoint records the impacts after the resume.
 // No allocation per step beyond the rows themselves.
