@@ -12,6 +12,8 @@ impact statistics of the saturated window (rebounds, V_r/V_i, ejections per impa
 CAL is the output folder of a splash_calibration job, e.g.
     saltus run cal.json --out CAL,  cal.json = {"scene": "splash_calibration", "seed": 1,
                                                 "numerics": {"threads": 2}}
+or of a DEM saltation job with "output": {"splash_table": true} (its summary's splash_table:
+the DEM bed's own impacts; README, "A table from the DEM bed's own impacts").
 The DEM reference is the DEM bed's seeds 1-5 on the same box
 (bench/results/saltation_dem_vs_splash_function.json, saltation_cloud_velocity_session17).
 """
@@ -28,7 +30,7 @@ HERE = os.path.dirname(os.path.abspath(__file__))
 # V_p of the saltating grains (session 17); and the fit with every airborne grain's V_p,
 # the definition before it (the summaries' fit.airborne_cloud).
 DEM_REFERENCE = {"saturated_mass_flux": 2.740e-3, "saturation_length": 0.0302,
-                 "impact_threshold": 0.0989}
+                 "impact_threshold": 0.0989, "cloud_velocity": 0.405}
 DEM_REFERENCE_AIRBORNE_CLOUD = {"saturated_mass_flux": 2.744e-3, "saturation_length": 0.0203}
 DEM_IMPACTS = {"rebound_fraction": 0.82, "mean_rebound_ratio": 0.64, "ejections_per_impact": 0.23}
 BOX = {"length": 0.02, "width": 0.004, "height": 0.0024, "porosity": 0.6}
@@ -62,7 +64,8 @@ def mean_and_error(values):
 
 def main():
     parser = argparse.ArgumentParser(description=__doc__.split("\n\n")[0])
-    parser.add_argument("calibration", help="summary.json of a splash_calibration job")
+    parser.add_argument("calibration", help="summary.json of a splash_calibration job, or of "
+                        "a DEM saltation job run with output.splash_table")
     parser.add_argument("--seeds", type=int, default=36)
     parser.add_argument("--jobs", type=int, default=2)
     parser.add_argument("--saltus", default=os.path.join(HERE, "..", "build", "cli", "saltus"))
@@ -71,7 +74,8 @@ def main():
                         help='more numerics keys for every run, e.g. \'{"time_step": 1e-5}\'')
     args = parser.parse_args()
     with open(args.calibration) as f:
-        table = json.load(f)["calibration"]
+        summary = json.load(f)
+    table = summary["calibration"] if "calibration" in summary else summary["splash_table"]["calibration"]
 
     with tempfile.TemporaryDirectory() as folder:
         with concurrent.futures.ThreadPoolExecutor(args.jobs) as pool:
@@ -89,6 +93,11 @@ def main():
                   if s.get("impact_statistics", {}).get(key) is not None]
         impacts[key] = mean_and_error(values)[0]
     result["impact_statistics"] = impacts
+    # Outgoing grains the bed model could not launch (too slow to rise to the table's height).
+    launched = [s["grain_budget"] for s in summaries if "grain_budget" in s]
+    not_lifted = sum(b["not_lifted"] for b in launched)
+    outgoing = not_lifted + sum(b["rebounds"] + b["ejected"] for b in launched)
+    result["not_lifted_fraction"] = not_lifted / outgoing if outgoing else float("nan")
     # The same fit with V_p of every airborne grain, the definition before session 17.
     result["airborne_cloud"] = {}
     for key, reference in DEM_REFERENCE_AIRBORNE_CLOUD.items():
@@ -103,6 +112,8 @@ def main():
               f"against the DEM bed's {DEM_REFERENCE[key]:.4g}")
     for key, dem in DEM_IMPACTS.items():
         print(f"  {key:22s} {impacts[key]:.3f}   (DEM bed {dem})")
+    print(f"  not launched (cannot rise to the table's height): {100 * result['not_lifted_fraction']:.1f} % "
+          "of the drawn rebounds and ejecta")
     old = result["airborne_cloud"]
     print(f"  with V_p of every airborne grain (before session 17): Q_s {old['saturated_mass_flux']:+.1f} %,"
           f" L_s {old['saturation_length']:+.1f} % against the DEM bed's")
