@@ -75,7 +75,8 @@ def main():
     args = parser.parse_args()
     with open(args.calibration) as f:
         summary = json.load(f)
-    table = summary["calibration"] if "calibration" in summary else summary["splash_table"]["calibration"]
+    table = (summary["calibration"] if "calibration" in summary
+             else summary["splash_table"]["calibration"])
 
     with tempfile.TemporaryDirectory() as folder:
         with concurrent.futures.ThreadPoolExecutor(args.jobs) as pool:
@@ -112,8 +113,8 @@ def main():
               f"against the DEM bed's {DEM_REFERENCE[key]:.4g}")
     for key, dem in DEM_IMPACTS.items():
         print(f"  {key:22s} {impacts[key]:.3f}   (DEM bed {dem})")
-    print(f"  not launched (cannot rise to the table's height): {100 * result['not_lifted_fraction']:.1f} % "
-          "of the drawn rebounds and ejecta")
+    print(f"  not launched (cannot rise to the table's height): "
+          f"{100 * result['not_lifted_fraction']:.1f} % of the drawn rebounds and ejecta")
     old = result["airborne_cloud"]
     print(f"  with V_p of every airborne grain (before session 17): Q_s {old['saturated_mass_flux']:+.1f} %,"
           f" L_s {old['saturation_length']:+.1f} % against the DEM bed's")

@@ -218,7 +218,8 @@ void ImpactTracker::visit(std::size_t i, const Particles& p, bool touching, doub
   if (g.in_contact) {
     g.liftoff_velocity = v;
     g.in_contact = 0;
-    if (recorder_) recorder_->lost_contact(i, p.position[i], p.position[i].z - p.radius[i] - surface);
+    if (recorder_)
+      recorder_->lost_contact(i, p.position[i], p.position[i].z - p.radius[i] - surface);
   }
   g.last_air_velocity = v;
   g.last_air_spin = p.angular_velocity[i];
@@ -252,7 +253,7 @@ void ImpactTracker::resolve_deposit(std::size_t i, ImpactStatistics& stats) {
 
 // Rows as flat records: time, per bin (impacts, rebounds, spins, six sums), ejections, three
 // sums, collisions; under "rows_v2". Checkpoints written before the streamwise sums hold
-// "rows", each bin two reals and each row one shorter; they load with those sums 0.
+// "rows", one real fewer a bin and one fewer at the end of a row; they load with those sums 0.
 namespace {
 constexpr std::size_t kRowWidth = 1 + 9 * ImpactStatistics::kBins + 5;
 constexpr std::size_t kOldRowWidth = 1 + 8 * ImpactStatistics::kBins + 4;

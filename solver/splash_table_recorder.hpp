@@ -27,7 +27,7 @@
 // fast ones, and a splash-function bed started by one fast grain needs them.
 //
 // Not checkpointed: a run resumed from a checkpoint records the impacts after the resume.
-// No allocation per step beyond the rows themselves.
+// Allocates only as rows come and as its per-grain array grows to the highest grain seen.
 #pragma once
 
 #include <array>

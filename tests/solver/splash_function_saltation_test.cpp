@@ -554,7 +554,8 @@ TEST(SplashFunctionSaltation, ConfigRefusesWhatTheModelCannotRun) {
             "/output/splash_table");
   EXPECT_EQ(first_path(R"({"scene": "splash", "output": {"splash_table": true}})"),
             "/output/splash_table");
-  EXPECT_TRUE(parse(R"({"scene": "saltation", "output": {"splash_table": true}})").output.splash_table);
+  EXPECT_TRUE(
+      parse(R"({"scene": "saltation", "output": {"splash_table": true}})").output.splash_table);
   EXPECT_FALSE(parse(R"({"scene": "saltation"})").output.splash_table);
   EXPECT_EQ(first_path(R"({"scene": "saltation", "bed_model": "splash_function", "gravity": 3.71,
                             "splash_function": {"uncertainty_tables": 65, "calibration": )" + table + "}}"),
