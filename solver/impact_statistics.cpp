@@ -9,13 +9,6 @@ namespace saltus::solver {
 
 namespace {
 
-constexpr double kDegreesPerRadian = 180.0 / 3.14159265358979323846;
-
-// Elevation of a velocity above the horizontal (deg), negative when it moves down.
-double elevation_deg(const Vec3& v) {
-  return std::atan2(v.z, std::hypot(v.x, v.y)) * kDegreesPerRadian;
-}
-
 // R (ω × ẑ)·v_h / |v_h|²: the spin in the rolling direction of horizontal motion.
 double spin_ratio(const Vec3& v, const Vec3& w, double radius) {
   const double h2 = v.x * v.x + v.y * v.y;

@@ -11,12 +11,6 @@ namespace saltus::solver {
 
 namespace {
 
-constexpr double kDegreesPerRadian = 180.0 / 3.14159265358979323846;
-
-double elevation_deg(const Vec3& v) {
-  return std::atan2(v.z, std::hypot(v.x, v.y)) * kDegreesPerRadian;
-}
-
 template <std::size_t N>
 std::size_t cell_of(const std::array<double, N>& edges, double value) {
   std::size_t k = 0;

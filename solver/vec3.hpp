@@ -48,4 +48,9 @@ inline bool is_finite(const Vec3& a) {
   return std::isfinite(a.x) && std::isfinite(a.y) && std::isfinite(a.z);
 }
 
+// Elevation of a velocity above the horizontal (deg), negative when it moves down.
+inline double elevation_deg(const Vec3& v) {
+  return std::atan2(v.z, std::hypot(v.x, v.y)) * (180.0 / 3.14159265358979323846);
+}
+
 }  // namespace saltus::solver
