@@ -13,7 +13,8 @@ CAL is the output folder of a splash_calibration job, e.g.
     saltus run cal.json --out CAL,  cal.json = {"scene": "splash_calibration", "seed": 1,
                                                 "numerics": {"threads": 2}}
 or of a DEM saltation job with "output": {"splash_table": true} (its summary's splash_table:
-the DEM bed's own impacts; README, "A table from the DEM bed's own impacts").
+the DEM bed's own impacts; README, "A table from the DEM bed's own impacts"), or a table
+such as `saltus merge-calibrations` writes (README, "Pooled tables").
 The DEM reference is the DEM bed's seeds 1-5 on the same box
 (bench/results/saltation_dem_vs_splash_function.json, saltation_cloud_velocity_session17).
 """
@@ -75,8 +76,14 @@ def main():
     args = parser.parse_args()
     with open(args.calibration) as f:
         summary = json.load(f)
-    table = (summary["calibration"] if "calibration" in summary
-             else summary["splash_table"]["calibration"])
+    # A calibration job's summary, a DEM saltation summary with a splash table, or a table
+    # (e.g. the pooled one `saltus merge-calibrations` writes).
+    if "calibration" in summary:
+        table = summary["calibration"]
+    elif "splash_table" in summary:
+        table = summary["splash_table"]["calibration"]
+    else:
+        table = summary
 
     with tempfile.TemporaryDirectory() as folder:
         with concurrent.futures.ThreadPoolExecutor(args.jobs) as pool:

@@ -3,6 +3,7 @@
 #pragma once
 
 #include <string>
+#include <vector>
 
 namespace saltus::cli {
 
@@ -31,6 +32,13 @@ struct ServeOptions {
   double cancel_grace_seconds = -1;  // < 0 = the default (10 s)
 };
 int serve_command(const ServeOptions& options);
+
+// Pools calibration tables (cli/merge_command.cpp).
+struct MergeOptions {
+  std::vector<std::string> inputs;  // summaries or tables, at least two
+  std::string out_path;             // the pooled table (JSON)
+};
+int merge_command(const MergeOptions& options);
 
 // The client verbs: talk to a daemon over REST (shared/contract.md "Command line").
 struct ClientOptions {

@@ -44,6 +44,19 @@ int main(int argc, char** argv) {
   serve_cmd->add_option("--cancel-grace", serve.cancel_grace_seconds,
                         "seconds between SIGTERM and SIGKILL");
 
+  saltus::cli::MergeOptions merge;
+  auto* merge_cmd = app.add_subcommand(
+      "merge-calibrations",
+      "pool the calibration tables of several jobs (same material and setup, other seeds) "
+      "into one table for splash_function.calibration");
+  merge_cmd->add_option("inputs", merge.inputs,
+                        "splash_calibration summaries (or saltation summaries with a "
+                        "splash_table, or tables)")
+      ->required()
+      ->expected(2, -1)
+      ->check(CLI::ExistingFile);
+  merge_cmd->add_option("--out", merge.out_path, "the pooled table (JSON)")->required();
+
   saltus::cli::ClientOptions client;
   auto add_client = [&](const char* name, const char* help) {
     auto* cmd = app.add_subcommand(name, help);
@@ -69,6 +82,7 @@ int main(int argc, char** argv) {
   try {
     if (*run_cmd) return saltus::cli::run_command(run);
     if (*serve_cmd) return saltus::cli::serve_command(serve);
+    if (*merge_cmd) return saltus::cli::merge_command(merge);
     if (*submit_cmd) return saltus::cli::submit_command(client);
     if (*status_cmd) return saltus::cli::status_command(client);
     if (*wait_cmd) return saltus::cli::wait_command(client);

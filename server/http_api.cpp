@@ -1,5 +1,6 @@
 #include "server/http_api.hpp"
 
+#include <algorithm>
 #include <fstream>
 #include <random>
 #include <regex>
@@ -14,6 +15,7 @@
 #include "server/problem.hpp"
 #include "solver/job_config.hpp"
 #include "solver/job_estimate.hpp"
+#include "solver/splash_function.hpp"
 #include "solver/version.hpp"
 #include "storage/atomic_file.hpp"
 
@@ -213,6 +215,92 @@ Answer problem_answer(int status, const std::string& slug, const std::string& ti
   return {status, body.dump(), "application/problem+json", {}};
 }
 
+// splash_function.calibration_jobs: ids of succeeded calibration jobs on this daemon whose
+// tables the job uses, pooled when there are several (solver::merge_calibrations). They are
+// resolved here, before validation, into splash_function.calibration, so the stored job
+// holds its own table: deleting a calibration job, or a restart, changes nothing for it, and
+// a table of megabytes need not pass max_body_bytes. Returns the problems, at
+// /splash_function/calibration_jobs[/k].
+std::vector<solver::FieldError> resolve_calibration_jobs(ApiContext& ctx, json& doc) {
+  std::vector<solver::FieldError> errors;
+  if (!doc.is_object()) return errors;
+  const auto sf = doc.find("splash_function");
+  if (sf == doc.end() || !sf->is_object()) return errors;
+  const auto ids = sf->find("calibration_jobs");
+  if (ids == sf->end()) return errors;
+  const std::string at = "/splash_function/calibration_jobs";
+  if (!ids->is_array() || ids->empty() || ids->size() > 64) {
+    errors.push_back({at, "must be an array of 1 to 64 job ids"});
+    return errors;
+  }
+  if (const auto c = sf->find("calibration"); c != sf->end() && !c->is_null())
+    errors.push_back({at, "names tables, and splash_function.calibration gives one: give one "
+                          "of the two"});
+  std::vector<solver::SplashCalibration> tables;
+  std::vector<std::string> names;
+  for (std::size_t k = 0; k < ids->size(); ++k) {
+    const std::string path = at + "/" + std::to_string(k);
+    const json& item = (*ids)[k];
+    if (!item.is_string() || !valid_job_id(item.get<std::string>())) {
+      errors.push_back({path, "must be a job id: j_ followed by 16 lowercase hex digits"});
+      continue;
+    }
+    const std::string id = item.get<std::string>();
+    if (std::find(names.begin(), names.end(), id) != names.end()) {
+      errors.push_back({path, "names " + id + " twice: its beds would count twice"});
+      continue;
+    }
+    names.push_back(id);
+    const auto job = ctx.store.get(id);
+    if (!job) {
+      errors.push_back({path, "no job with id " + id});
+      continue;
+    }
+    if (job->state != JobState::kSucceeded) {
+      errors.push_back({path, id + " is " + storage::job_state_name(job->state) +
+                                  "; only a succeeded job has a table"});
+      continue;
+    }
+    json summary;
+    try {
+      std::ifstream in(job_paths(ctx.jobs_dir, id).summary);
+      summary = json::parse(in);
+    } catch (const std::exception&) {
+      errors.push_back({path, id + " has no readable summary"});
+      continue;
+    }
+    const json* table = solver::find_calibration_table(summary);
+    if (table == nullptr) {
+      errors.push_back({path, id + " is a " + job->scene +
+                                  " job without a calibration table (a splash_calibration "
+                                  "job, or a saltation job with output.splash_table, has one)"});
+      continue;
+    }
+    try {
+      tables.push_back(solver::splash_calibration_from_json(*table, path));
+    } catch (const solver::ConfigError& e) {
+      for (const auto& fe : e.errors()) errors.push_back(fe);
+    }
+  }
+  if (!errors.empty()) return errors;
+  solver::SplashCalibration table;
+  if (tables.size() == 1) {
+    table = std::move(tables.front());
+  } else {
+    try {
+      table = solver::merge_calibrations(tables, at);
+    } catch (const solver::ConfigError& e) {
+      return e.errors();
+    }
+  }
+  std::string joined;
+  for (const std::string& id : names) joined += (joined.empty() ? "" : ", ") + id;
+  table.source = "calibration_jobs " + joined + ": " + table.source;
+  (*sf)["calibration"] = solver::splash_calibration_to_json(table);
+  sf->erase("calibration_jobs");
+  return errors;
+}
+
 // Validates and queues one job. `replayable` is set for answers worth storing under an
 // Idempotency-Key (not the 429, whose retry should be tried afresh).
 Answer submit_job(ApiContext& ctx, const std::string& body, const std::string& owner,
@@ -225,7 +313,8 @@ Answer submit_job(ApiContext& ctx, const std::string& body, const std::string& o
     return problem_answer(400, "invalid-json", "Bad Request",
                           std::string("the body is not JSON: ") + e.what());
   }
-  const auto errors = validate_job_document(doc);
+  auto errors = resolve_calibration_jobs(ctx, doc);
+  if (errors.empty()) errors = validate_job_document(doc);
   if (!errors.empty()) {
     return problem_answer(422, "invalid-config", "Invalid job config",
                           std::to_string(errors.size()) + " field(s) of the config are invalid",

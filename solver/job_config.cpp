@@ -293,6 +293,13 @@ JobConfig job_config_from_json(const json& document) {
           for (const auto& fe : e.errors()) errors.add(fe.path, fe.message);
         }
       }
+      // The daemon replaces calibration_jobs by the table itself (server/http_api.cpp); a
+      // config that still names them is run without a daemon.
+      if (f.find("calibration_jobs"))
+        errors.add("/splash_function/calibration_jobs",
+                   "names jobs of a daemon, which embeds their table when it takes the job; "
+                   "without a daemon embed the table as splash_function.calibration (saltus "
+                   "merge-calibrations pools the summaries of several)");
       f.boolean("airborne_collisions", c.splash_function.airborne_collisions);
       f.integer("uncertainty_tables", c.splash_function.uncertainty_tables, 0, 64);
     }

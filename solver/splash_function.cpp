@@ -223,6 +223,129 @@ SplashCalibration bootstrap_calibration(const SplashCalibration& calibration, st
   return replicate;
 }
 
+namespace {
+
+// A table's bed diameter and fragmentation number, as its rows give them (+infinity for a
+// loose bed: rows written with null).
+struct TableMaterial {
+  double mean_diameter = 0.0;
+  double fragmentation_number = kInfinity;
+};
+
+TableMaterial table_material(const SplashCalibration& table) {
+  TableMaterial m;
+  double diameter_sum = 0.0, eta_sum = 0.0;
+  std::size_t eta_rows = 0;
+  for (const SplashImpactRecord& row : table.impacts) {
+    diameter_sum += row.mean_diameter > 0.0 ? row.mean_diameter : row.impactor_diameter;
+    if (std::isfinite(row.fragmentation_number)) {
+      eta_sum += row.fragmentation_number;
+      ++eta_rows;
+    }
+  }
+  if (!table.impacts.empty()) m.mean_diameter = diameter_sum / static_cast<double>(table.impacts.size());
+  if (eta_rows > 0) m.fragmentation_number = eta_sum / static_cast<double>(eta_rows);
+  return m;
+}
+
+bool relatively_equal(double a, double b, double tolerance) {
+  return std::abs(a - b) <= tolerance * std::max(std::abs(a), std::abs(b));
+}
+
+std::string eta_text(double eta) { return std::isfinite(eta) ? std::to_string(eta) : "null (loose bed)"; }
+
+}  // namespace
+
+const nlohmann::json* find_calibration_table(const nlohmann::json& document) {
+  if (!document.is_object()) return nullptr;
+  if (const auto c = document.find("calibration"); c != document.end() && c->is_object())
+    return &*c;
+  if (const auto t = document.find("splash_table"); t != document.end() && t->is_object())
+    if (const auto c = t->find("calibration"); c != t->end() && c->is_object()) return &*c;
+  // A summary's "impacts" is a count; a table's is its rows.
+  if (const auto rows = document.find("impacts"); rows != document.end() && rows->is_array())
+    return &document;
+  return nullptr;
+}
+
+SplashCalibration merge_calibrations(const std::vector<SplashCalibration>& tables,
+                                     const std::string& path) {
+  FieldErrors errors;
+  if (tables.size() < 2) {
+    errors.add(path.empty() ? "/" : path, "needs at least two tables to pool, got " +
+                                              std::to_string(tables.size()));
+    errors.throw_if_any();
+  }
+  const SplashCalibration& first = tables.front();
+  const TableMaterial reference = table_material(first);
+  std::map<std::string, std::size_t> sources;
+  for (std::size_t k = 0; k < tables.size(); ++k) {
+    const SplashCalibration& t = tables[k];
+    const std::string at = path + "/" + std::to_string(k);
+    if (t.impacts.empty()) errors.add(at + "/impacts", "has no rows");
+    if (!t.source.empty()) {
+      const auto [it, inserted] = sources.try_emplace(t.source, k);
+      if (!inserted)
+        errors.add(at + "/source", "is the source of table " + std::to_string(it->second) +
+                                       " too (\"" + t.source +
+                                       "\"): the same table twice would count its beds twice");
+    }
+    if (k == 0) continue;
+    if (t.gravity != first.gravity)
+      errors.add(at + "/gravity", "is " + std::to_string(t.gravity) + " m/s², table 0's " +
+                                      std::to_string(first.gravity));
+    if (t.liftoff_height != first.liftoff_height)
+      errors.add(at + "/liftoff_height",
+                 "is " + std::to_string(t.liftoff_height) + " <d>, table 0's " +
+                     std::to_string(first.liftoff_height) +
+                     ": the tables count their rebounds and ejecta differently");
+    if (t.common_impact_points != first.common_impact_points)
+      errors.add(at + "/impact_points",
+                 std::string("is ") + (t.common_impact_points ? "common" : "independent") +
+                     ", table 0's " + (first.common_impact_points ? "common" : "independent"));
+    if (t.impacts.empty() || first.impacts.empty()) continue;
+    const TableMaterial m = table_material(t);
+    if (!relatively_equal(m.mean_diameter, reference.mean_diameter, 1e-6))
+      errors.add(at + "/impacts", "have a mean bed diameter of " + std::to_string(m.mean_diameter) +
+                                      " m, table 0's " + std::to_string(reference.mean_diameter));
+    const bool loose = !std::isfinite(m.fragmentation_number);
+    const bool loose0 = !std::isfinite(reference.fragmentation_number);
+    if (loose != loose0 ||
+        (!loose && !relatively_equal(m.fragmentation_number, reference.fragmentation_number, 1e-3)))
+      errors.add(at + "/impacts", "have the fragmentation number " +
+                                      eta_text(m.fragmentation_number) + ", table 0's " +
+                                      eta_text(reference.fragmentation_number) +
+                                      ": the tables are of different materials");
+  }
+  errors.throw_if_any();
+
+  SplashCalibration merged;
+  merged.gravity = first.gravity;
+  merged.liftoff_height = first.liftoff_height;
+  merged.common_impact_points = first.common_impact_points;
+  merged.source = "pooled from " + std::to_string(tables.size()) + " tables:";
+  long long offset = 0;
+  for (std::size_t k = 0; k < tables.size(); ++k) {
+    merged.source += (k == 0 ? " " : " | ") + (tables[k].source.empty() ? "(no source)" : tables[k].source);
+    int labels = 0;
+    for (const SplashImpactRecord& row : tables[k].impacts) {
+      SplashImpactRecord pooled = row;
+      const long long bed = offset + row.bed;
+      if (bed > kMaxCalibrationBedLabel) {
+        errors.add(path + "/" + std::to_string(k) + "/impacts",
+                   "take the pooled table past " + std::to_string(kMaxCalibrationBedLabel + 1) +
+                       " beds");
+        errors.throw_if_any();
+      }
+      pooled.bed = static_cast<int>(bed);
+      labels = std::max(labels, row.bed + 1);
+      merged.impacts.push_back(std::move(pooled));
+    }
+    offset += labels;
+  }
+  return merged;
+}
+
 nlohmann::json splash_calibration_to_json(const SplashCalibration& calibration) {
   nlohmann::json impacts = nlohmann::json::array();
   for (const SplashImpactRecord& row : calibration.impacts) {
@@ -339,10 +462,12 @@ SplashCalibration splash_calibration_from_json(const nlohmann::json& document,
         row.contact_height = read.number(item, "contact_height", row_path, kHeight, kHeightRule);
       }
       if (const auto bed = item.find("bed"); bed != item.end()) {
-        if (bed->is_number_integer() && bed->get<long long>() >= 0 && bed->get<long long>() < 64)
+        if (bed->is_number_integer() && bed->get<long long>() >= 0 &&
+            bed->get<long long>() <= kMaxCalibrationBedLabel)
           row.bed = static_cast<int>(bed->get<long long>());
         else
-          errors.add(row_path + "/bed", "must be an integer in [0, 63]");
+          errors.add(row_path + "/bed", "must be an integer in [0, " +
+                                          std::to_string(kMaxCalibrationBedLabel) + "]");
       }
       row.impact_speed = read.number(item, "impact_speed", row_path, kPositive, "must be > 0");
       row.impact_angle_deg =

@@ -145,6 +145,26 @@ SplashCalibration splash_calibration_from_json(const nlohmann::json& document,
 // function of the generator's state (raw 64-bit draws, as draw()).
 SplashCalibration bootstrap_calibration(const SplashCalibration& calibration, std::mt19937_64& rng);
 
+// One table from the rows of several tables of the same DEM setup: calibration jobs of
+// different seeds, run side by side (on a cluster, say), pooled into the larger table that
+// a saltation job needs (README, "Pooled tables"). The rows come in input order. Each
+// table's beds stay beds of their own: bed b of table k becomes bed b + the number of bed
+// labels (largest bed + 1) of tables 0..k-1, so a bootstrap replicate still draws whole
+// beds. The source lists the inputs' sources. Throws one ConfigError listing every reason,
+// at "<path>/<k>/<field>" for table k, when there are fewer than two tables, a table has no
+// rows, two tables have the same non-empty source (the same job given twice), or a table
+// differs from table 0 in gravity, liftoff_height, impact_points, the bed's mean diameter
+// (relative 1e-6) or its fragmentation number (relative 1e-3; null only with null), so
+// that a pooled table never mixes two materials or two splash criteria.
+SplashCalibration merge_calibrations(const std::vector<SplashCalibration>& tables,
+                                     const std::string& path = "");
+// The largest bed label a table row may carry (pooled tables renumber their beds).
+inline constexpr int kMaxCalibrationBedLabel = 65535;
+// The calibration table in a document: a splash_calibration job's summary ("calibration"),
+// a DEM saltation job's summary with output.splash_table ("splash_table"/"calibration"), or
+// the document itself if it is a table (an array "impacts"); nullptr if none.
+const nlohmann::json* find_calibration_table(const nlohmann::json& document);
+
 struct SplashImpact {
   double speed = 0.0;      // V_i (m/s)
   double angle_deg = 0.0;  // θ_i below the horizontal, in (0, 90]

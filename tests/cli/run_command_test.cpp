@@ -82,6 +82,66 @@ TEST(RunCommand, TimeStepAboveTheStabilityLimitIsRefusedBeforeTheRun) {
   EXPECT_NE(o.output.find("stability limit"), std::string::npos) << o.output;
 }
 
+// `saltus merge-calibrations`: two calibration jobs of other seeds pooled into one table
+// that a saltation job embeds; the same job twice, or a file without a table, is exit 2
+// naming the file; a config naming daemon jobs is refused by `saltus run`.
+TEST(RunCommand, MergeCalibrationsPoolsTwoJobsIntoATableASaltationRunUses) {
+  const auto calibration = [](int seed) {
+    return R"({"scene": "splash_calibration", "seed": )" + std::to_string(seed) +
+           R"(, "realizations": 2, "bed": {"length": 0.002, "width": 0.002, "height": 0.001},
+              "numerics": {"duration": 0.01},
+              "calibration": {"speeds": [0.5, 1.0], "angles_deg": [30]}})";
+  };
+  const fs::path a = scratch("cal_a"), b = scratch("cal_b");
+  ASSERT_EQ(run_saltus(calibration(1), a).status, 0);
+  ASSERT_EQ(run_saltus(calibration(2), b).status, 0);
+  const auto merge = [](const std::string& inputs, const fs::path& out) {
+    const fs::path log = out.string() + ".log";
+    const std::string command = std::string(SALTUS_BINARY) + " merge-calibrations " + inputs +
+                                " --out " + out.string() + " > " + log.string() + " 2>&1";
+    const int raw = std::system(command.c_str());
+    std::stringstream text;
+    text << std::ifstream(log).rdbuf();
+    return Outcome{WIFEXITED(raw) ? WEXITSTATUS(raw) : -1, text.str()};
+  };
+  const std::string sa = (a / "summary.json").string(), sb = (b / "summary.json").string();
+  const fs::path pooled = scratch("pooled.json");
+  const Outcome merged = merge(sa + " " + sb, pooled);
+  ASSERT_EQ(merged.status, 0) << merged.output;
+  nlohmann::json table;
+  std::ifstream(pooled) >> table;
+  EXPECT_EQ(table["impacts"].size(), 8u);  // 2 points x 2 impacts, each job
+  EXPECT_NE(table["source"].get<std::string>().find("seed 1"), std::string::npos);
+  EXPECT_NE(table["source"].get<std::string>().find("seed 2"), std::string::npos);
+
+  nlohmann::json saltation = {
+      {"scene", "saltation"},
+      {"bed", {{"length", 0.004}, {"width", 0.002}, {"height", 0.001}, {"porosity", 0.6}}},
+      {"numerics", {{"duration", 0.01}}},
+      {"output", {{"snapshots", false}}},
+      {"bed_model", "splash_function"},
+      {"splash_function", {{"calibration", table}}}};
+  const Outcome run = run_saltus(saltation.dump(), scratch("pooled_run"));
+  EXPECT_EQ(run.status, 0) << run.output;
+
+  const Outcome twice = merge(sa + " " + sa, scratch("twice.json"));
+  EXPECT_EQ(twice.status, 2);
+  EXPECT_NE(twice.output.find("the same table twice"), std::string::npos) << twice.output;
+  const fs::path collision = scratch("collision_for_merge");
+  ASSERT_EQ(run_saltus(R"({"scene": "collision"})", collision).status, 0);
+  const Outcome no_table = merge(sa + " " + (collision / "summary.json").string(),
+                                 scratch("none.json"));
+  EXPECT_EQ(no_table.status, 2);
+  EXPECT_NE(no_table.output.find("holds no calibration table"), std::string::npos)
+      << no_table.output;
+
+  saltation["splash_function"] = {{"calibration_jobs", {"j_0123456789abcdef"}}};
+  const Outcome daemon_only = run_saltus(saltation.dump(), scratch("daemon_only"));
+  EXPECT_EQ(daemon_only.status, 2);
+  EXPECT_NE(daemon_only.output.find("/splash_function/calibration_jobs"), std::string::npos)
+      << daemon_only.output;
+}
+
 TEST(RunCommand, SmallSplashReportsEverySummaryKeyFinite) {
   const fs::path out = scratch("splash");
   const Outcome o = run_saltus(

@@ -279,6 +279,9 @@ TEST(Validation, SchemaAcceptsExactlyTheKeysOfTheTypedConfig) {
         EXPECT_EQ(sch.value("additionalProperties", true), false) << path;
         std::set<std::string> schema_keys, doc_keys;
         for (const auto& [k, v] : sch["properties"].items()) {
+          // The daemon replaces it by splash_function.calibration before the typed parser
+          // sees the config (resolve_calibration_jobs), which refuses it elsewhere.
+          if (path + "/" + k == "/splash_function/calibration_jobs") continue;
           schema_keys.insert(k);
           if (v.value("type", json()) == "object") same_keys(v, doc[k], path + "/" + k);
         }
@@ -569,6 +572,76 @@ TEST(EndToEnd, CollisionSceneWithTheRealSolver) {
   auto h5 = s.client->Get(("/v1/jobs/" + id + "/result.h5").c_str(), {{"Range", "bytes=0-7"}});
   ASSERT_EQ(h5->status, 206);
   EXPECT_EQ(h5->body, std::string("\x89HDF\r\n\x1a\n", 8));
+}
+
+// splash_function.calibration_jobs: a saltation job names finished calibration jobs; the
+// daemon pools their tables and embeds the result, so the stored job needs neither them nor
+// a body holding megabytes of table. Wrong references are 422s at the reference's path.
+TEST(EndToEnd, SaltationJobPoolsTheTablesOfCalibrationJobsItNames) {
+  TestServer s([](auto& o) { o.worker_command = {SALTUS_BINARY, "run"}; });
+  const json small_bed = {{"length", 0.002}, {"width", 0.002}, {"height", 0.001}};
+  const auto calibration = [&](int seed) {
+    return json{{"scene", "splash_calibration"}, {"seed", seed}, {"realizations", 2},
+                {"bed", small_bed}, {"numerics", {{"duration", 0.01}}},
+                {"calibration", {{"speeds", {0.5, 1.0}}, {"angles_deg", {30}}}}};
+  };
+  const std::string a = s.submit_ok(calibration(1));
+  const std::string b = s.submit_ok(calibration(2));
+  const std::string collision = s.submit_ok({{"scene", "collision"}});
+  for (const std::string& id : {a, b, collision})
+    ASSERT_EQ(s.wait_for_state(id, "succeeded", std::chrono::seconds(120)).value("state", ""),
+              "succeeded")
+        << read_text(s.job_dir(id) / "job.log");
+  const auto rows_of = [&](const std::string& id) {
+    const json summary = json::parse(s.client->Get(("/v1/jobs/" + id + "/summary").c_str())->body);
+    return summary["calibration"]["impacts"].size();
+  };
+  const std::size_t rows = rows_of(a) + rows_of(b);
+  ASSERT_EQ(rows, 8u);  // 2 points x 2 impacts, each job
+
+  const auto saltation = [&](const json& ids) {
+    return json{{"scene", "saltation"}, {"bed", {{"length", 0.004}, {"width", 0.002},
+                                                 {"height", 0.001}, {"porosity", 0.6}}},
+                {"numerics", {{"duration", 0.01}}}, {"output", {{"snapshots", false}}},
+                {"bed_model", "splash_function"}, {"splash_function", {{"calibration_jobs", ids}}}};
+  };
+  const std::string pooled = s.submit_ok(saltation({a, b}));
+  const json job = s.wait_for_state(pooled, "succeeded", std::chrono::seconds(120));
+  ASSERT_EQ(job.value("state", ""), "succeeded") << read_text(s.job_dir(pooled) / "job.log");
+  const json& table = job["config"]["splash_function"]["calibration"];
+  EXPECT_FALSE(job["config"]["splash_function"].contains("calibration_jobs"));
+  EXPECT_EQ(table["impacts"].size(), rows);
+  const std::string source = table.value("source", "");
+  EXPECT_NE(source.find("calibration_jobs " + a + ", " + b), std::string::npos) << source;
+  std::set<int> beds;
+  for (const json& row : table["impacts"]) beds.insert(row.value("bed", 0));
+  EXPECT_EQ(beds.size(), 4u) << "each job's two beds stay beds of their own";
+  // The stored config holds the table: the job runs again from it without a daemon.
+  const json stored = json::parse(read_text(s.job_dir(pooled) / "config.json"));
+  EXPECT_EQ(stored["splash_function"]["calibration"]["impacts"].size(), rows);
+
+  const std::string at = "/splash_function/calibration_jobs";
+  const std::vector<std::pair<json, std::string>> refused = {
+      {json::array({"j_0000000000000000"}), at + "/0"},  // no such job
+      {json::array({a, collision}), at + "/1"},           // no table in its summary
+      {json::array({a, a}), at + "/1"},                   // the same beds twice
+      {json::array({"nope"}), at + "/0"},
+      {json::array(), at},
+  };
+  for (const auto& [ids, path] : refused) {
+    SCOPED_TRACE(ids.dump());
+    auto res = s.submit(saltation(ids));
+    ASSERT_TRUE(res);
+    EXPECT_EQ(res->status, 422) << res->body;
+    const json problem = json::parse(res->body);
+    ASSERT_FALSE(problem["errors"].empty()) << res->body;
+    EXPECT_EQ(problem["errors"][0]["path"], path) << res->body;
+  }
+  json both = saltation({a});
+  both["splash_function"]["calibration"] = job["config"]["splash_function"]["calibration"];
+  auto res = s.submit(both);
+  ASSERT_TRUE(res);
+  EXPECT_EQ(res->status, 422) << res->body;
 }
 
 }  // namespace

@@ -288,7 +288,7 @@ TEST(SplashFunction, CalibrationJsonValidationNamesFields) {
   document["impacts"][0]["colour"] = "red";
   document["impacts"][0].erase("rebounded");
   document["liftoff_height"] = 0.0;
-  document["impacts"][1]["bed"] = 64;
+  document["impacts"][1]["bed"] = kMaxCalibrationBedLabel + 1;
   document["impact_points"] = "shared";
   try {
     splash_calibration_from_json(document, "/splash_calibration");
@@ -517,6 +517,93 @@ TEST(SplashFunction, ContactHeightInterpolatesTheLinesMeans) {
   EXPECT_EQ(splash_calibration_from_json(document).impacts[0].contact_height, 0.0);
   document["impacts"][1]["contact_height"] = 2.0;
   EXPECT_THROW(splash_calibration_from_json(document), ConfigError);
+}
+
+// Pooling tables of other seeds (merge_calibrations): every row kept, in input order, each
+// table's beds relabelled after the previous tables' so that none is shared; the pooled
+// table behaves as one table with all the rows; mismatched tables are refused by field.
+TEST(SplashFunction, MergedCalibrationsKeepEveryRowAndEachTablesBeds) {
+  SplashCalibration a = synthetic_calibration({0.5, 2.0}, 6, 41);
+  SplashCalibration b = synthetic_calibration({0.5, 2.0}, 4, 42);
+  SplashCalibration c = synthetic_calibration({0.5, 2.0}, 2, 43);
+  for (std::size_t k = 0; k < a.impacts.size(); ++k) a.impacts[k].bed = static_cast<int>(k % 3);
+  for (std::size_t k = 0; k < b.impacts.size(); ++k) b.impacts[k].bed = static_cast<int>(k % 2);
+  a.source = "seed 41";
+  b.source = "seed 42";
+  c.source = "seed 43";
+  a.common_impact_points = b.common_impact_points = c.common_impact_points = false;
+  const SplashCalibration merged = merge_calibrations({a, b, c});
+  ASSERT_EQ(merged.impacts.size(), a.impacts.size() + b.impacts.size() + c.impacts.size());
+  EXPECT_FALSE(merged.common_impact_points);
+  EXPECT_EQ(merged.gravity, a.gravity);
+  EXPECT_NE(merged.source.find("seed 41 | seed 42 | seed 43"), std::string::npos) << merged.source;
+  std::size_t k = 0;
+  for (const auto& [table, offset] : {std::pair{&a, 0}, std::pair{&b, 3}, std::pair{&c, 5}}) {
+    for (const SplashImpactRecord& row : table->impacts) {
+      SplashImpactRecord expected = row;
+      expected.bed = row.bed + offset;
+      EXPECT_EQ(merged.impacts[k], expected) << "row " << k;
+      ++k;
+    }
+  }
+  // As one table: the pooled point's mean is the row-weighted mean of the inputs'.
+  EXPECT_NO_THROW((void)SplashFunction::from_calibration(merged));
+  const double expected_count =
+      (6.0 * row_means(a, 2.0).count.mean + 4.0 * row_means(b, 2.0).count.mean +
+       2.0 * row_means(c, 2.0).count.mean) / 12.0;
+  EXPECT_NEAR(row_means(merged, 2.0).count.mean, expected_count, 1e-12);
+  // Its bed labels survive the JSON form, past the 64 beds of one calibration job.
+  SplashCalibration many = merged;
+  many.impacts.front().bed = 5000;
+  EXPECT_EQ(splash_calibration_from_json(splash_calibration_to_json(many)), many);
+
+  const auto paths_of = [](const std::vector<SplashCalibration>& tables) {
+    std::vector<std::string> paths;
+    try {
+      merge_calibrations(tables, "/in");
+    } catch (const ConfigError& e) {
+      for (const auto& fe : e.errors()) paths.push_back(fe.path);
+    }
+    return paths;
+  };
+  using Paths = std::vector<std::string>;
+  EXPECT_EQ(paths_of({a}), Paths{"/in"});
+  EXPECT_EQ(paths_of({a, a}), Paths{"/in/1/source"});
+  SplashCalibration other = b;
+  other.gravity = 3.71;
+  other.liftoff_height = 1.0;
+  a.liftoff_height = 0.35;
+  other.common_impact_points = true;
+  EXPECT_EQ(paths_of({a, other}),
+            (Paths{"/in/1/gravity", "/in/1/liftoff_height", "/in/1/impact_points"}));
+  SplashCalibration cohesive = b;
+  cohesive.liftoff_height = 0.35;
+  for (SplashImpactRecord& row : cohesive.impacts) row.fragmentation_number = 72.0;
+  EXPECT_EQ(paths_of({a, cohesive}), Paths{"/in/1/impacts"});
+  SplashCalibration wider = b;
+  wider.liftoff_height = 0.35;
+  for (SplashImpactRecord& row : wider.impacts) row.mean_diameter = 1.1 * kDiameter;
+  EXPECT_EQ(paths_of({a, wider}), Paths{"/in/1/impacts"});
+  SplashCalibration empty = b;
+  empty.liftoff_height = 0.35;
+  empty.impacts.clear();
+  EXPECT_EQ(paths_of({a, empty}), Paths{"/in/1/impacts"});
+}
+
+// find_calibration_table: a calibration job's summary, a DEM saltation summary with a
+// splash table, or a bare table (whose "impacts" is an array, not a summary's count).
+TEST(SplashFunction, FindsTheCalibrationTableOfASummaryOrATable) {
+  const nlohmann::json table = splash_calibration_to_json(synthetic_calibration({1.0}, 2, 5));
+  const nlohmann::json calibration_summary = {{"scene", "splash_calibration"}, {"impacts", 36},
+                                              {"calibration", table}};
+  const nlohmann::json saltation_summary = {{"scene", "saltation"},
+                                            {"splash_table", {{"calibration", table}}}};
+  EXPECT_EQ(find_calibration_table(calibration_summary), &calibration_summary["calibration"]);
+  EXPECT_EQ(find_calibration_table(saltation_summary),
+            &saltation_summary["splash_table"]["calibration"]);
+  EXPECT_EQ(find_calibration_table(table), &table);
+  EXPECT_EQ(find_calibration_table(nlohmann::json{{"impacts", 36}}), nullptr);
+  EXPECT_EQ(find_calibration_table(nlohmann::json::array()), nullptr);
 }
 
 }  // namespace
