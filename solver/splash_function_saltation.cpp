@@ -1,6 +1,7 @@
 #include "solver/splash_function_saltation.hpp"
 
 #include <algorithm>
+#include <set>
 #include <chrono>
 #include <cmath>
 #include <limits>
@@ -495,13 +496,32 @@ class SplashFunctionRun {
     s["bed_model"] = "splash_function";
     s["impact_statistics"] = impacts_.summary(impact_window_start(series, fitted), area_);
     const bool calibrated = c_.splash_function.calibration != nullptr;
-    s["splash_function"] = {
-        {"source", calibrated ? "calibration" : "kok_renno_2009"},
-        {"calibration_source", calibrated ? c_.splash_function.calibration->source : ""},
-        {"calibration_impacts", calibrated ? c_.splash_function.calibration->impacts.size() : 0},
-        {"calibration_points", splash_.points().size()},
-        {"note", calibrated ? "impacts resampled from the embedded DEM calibration table"
-                            : "no calibration given: Kok & Renno (2009) loose-bed fallback"}};
+    std::set<int> beds;
+    if (calibrated)
+      for (const SplashImpactRecord& row : c_.splash_function.calibration->impacts)
+        beds.insert(row.bed);
+    const std::size_t table_impacts =
+        calibrated ? c_.splash_function.calibration->impacts.size() : 0;
+    const std::size_t per_point =
+        splash_.points().empty() ? 0 : table_impacts / splash_.points().size();
+    std::string note = calibrated ? "impacts resampled from the embedded DEM calibration table"
+                                  : "no calibration given: Kok & Renno (2009) loose-bed fallback";
+    // README, "Pooled tables (session 19)": one default table (48 impacts a point over 8
+    // beds) moves Q_s by about ±5 % and L_s by about ±13 % from one calibration seed to
+    // the next; four pooled, by a few per cent.
+    if (calibrated && per_point < kPooledTableImpactsPerPoint)
+      note += "; a table of " + std::to_string(per_point) + " impacts a point over " +
+              std::to_string(beds.size()) +
+              " beds: Q_s and L_s move by about 5 and 13 % between tables of 48 a point; "
+              "pool four tables of other seeds (saltus merge-calibrations, or "
+              "splash_function.calibration_jobs)";
+    s["splash_function"] = {{"source", calibrated ? "calibration" : "kok_renno_2009"},
+                            {"calibration_source",
+                             calibrated ? c_.splash_function.calibration->source : ""},
+                            {"calibration_impacts", table_impacts},
+                            {"calibration_points", splash_.points().size()},
+                            {"calibration_beds", beds.size()},
+                            {"note", note}};
     const MomentumBudget m = air_.momentum();
     s["momentum_budget"] = {{"air_loss_per_area", m.air_loss_per_area},
                             {"grain_gain_per_area", m.grain_gain_per_area}};

@@ -69,6 +69,10 @@ namespace saltus::solver {
 // The trajectory step of the header (s).
 double splash_function_time_step(const JobConfig& config);
 
+// Below this many impacts a grid point the summary's splash_function.note says how much a
+// table of that size moves Q_s and L_s, and how to pool (README, "Pooled tables").
+inline constexpr std::size_t kPooledTableImpactsPerPoint = 192;
+
 nlohmann::json run_splash_function_saltation(const JobConfig& config, RunContext& context);
 
 }  // namespace saltus::solver

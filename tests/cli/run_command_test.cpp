@@ -122,7 +122,15 @@ TEST(RunCommand, MergeCalibrationsPoolsTwoJobsIntoATableASaltationRunUses) {
       {"bed_model", "splash_function"},
       {"splash_function", {{"calibration", table}}}};
   const Outcome run = run_saltus(saltation.dump(), scratch("pooled_run"));
-  EXPECT_EQ(run.status, 0) << run.output;
+  ASSERT_EQ(run.status, 0) << run.output;
+  nlohmann::json summary;
+  std::ifstream(scratch("pooled_run") / "summary.json") >> summary;
+  const nlohmann::json& sf = summary["splash_function"];
+  EXPECT_EQ(sf["calibration_impacts"], 8);
+  EXPECT_EQ(sf["calibration_beds"], 4) << "each job's two beds stay beds of their own";
+  EXPECT_NE(sf["note"].get<std::string>().find("a table of 4 impacts a point over 4 beds"),
+            std::string::npos)
+      << sf["note"];
 
   const Outcome twice = merge(sa + " " + sa, scratch("twice.json"));
   EXPECT_EQ(twice.status, 2);
