@@ -7,7 +7,10 @@ Runs the small saltation box of that comparison (100 x 20 x 12 <d>, 0.4 s) with
 prints the mean Q_s, L_s and u_tau,it of the converged fits against the DEM bed's, with the
 impact statistics of the saturated window (rebounds, V_r/V_i, ejections per impact).
 
-    python3 bench/splash_function_vs_dem.py CAL/summary.json [--seeds 36] [--jobs 2]
+    python3 bench/splash_function_vs_dem.py CAL/summary.json [--seeds 108] [--jobs 2]
+
+108 seeds (about a minute on 2 cores) put the standard error of the mean L_s near 2.5 %; the
+36 of sessions 8-18 left about 4 %, too much for a 10 % criterion (README, "Pooled tables").
 
 CAL is the output folder of a splash_calibration job, e.g.
     saltus run cal.json --out CAL,  cal.json = {"scene": "splash_calibration", "seed": 1,
@@ -67,7 +70,7 @@ def main():
     parser = argparse.ArgumentParser(description=__doc__.split("\n\n")[0])
     parser.add_argument("calibration", help="summary.json of a splash_calibration job, or of "
                         "a DEM saltation job run with output.splash_table")
-    parser.add_argument("--seeds", type=int, default=36)
+    parser.add_argument("--seeds", type=int, default=108)
     parser.add_argument("--jobs", type=int, default=2)
     parser.add_argument("--saltus", default=os.path.join(HERE, "..", "build", "cli", "saltus"))
     parser.add_argument("--json", help="write the means here")
