@@ -49,9 +49,10 @@ int main(int argc, char** argv) {
       "merge-calibrations",
       "pool the calibration tables of several jobs (same material and setup, other seeds) "
       "into one table for splash_function.calibration");
-  merge_cmd->add_option("inputs", merge.inputs,
-                        "splash_calibration summaries (or saltation summaries with a "
-                        "splash_table, or tables)")
+  merge_cmd
+      ->add_option("inputs", merge.inputs,
+                   "splash_calibration summaries (or saltation summaries with a "
+                   "splash_table, or tables)")
       ->required()
       ->expected(2, -1)
       ->check(CLI::ExistingFile);

@@ -38,9 +38,10 @@ int merge_command(const MergeOptions& options) {
     }
     const nlohmann::json* table = solver::find_calibration_table(document);
     if (table == nullptr) {
-      spdlog::error("{}: holds no calibration table (a splash_calibration summary's "
-                    "\"calibration\", a saltation summary's \"splash_table\", or a table)",
-                    input);
+      spdlog::error(
+          "{}: holds no calibration table (a splash_calibration summary's "
+          "\"calibration\", a saltation summary's \"splash_table\", or a table)",
+          input);
       bad = true;
       continue;
     }
@@ -59,8 +60,8 @@ int merge_command(const MergeOptions& options) {
     // Paths are "/k/field": name the file instead of the index.
     for (const auto& fe : e.errors()) {
       const std::size_t slash = fe.path.find('/', 1);
-      const std::string index = fe.path.substr(1, slash == std::string::npos ? std::string::npos
-                                                                              : slash - 1);
+      const std::string index =
+          fe.path.substr(1, slash == std::string::npos ? std::string::npos : slash - 1);
       std::string where = fe.path;
       try {
         where = options.inputs.at(std::stoul(index)) +

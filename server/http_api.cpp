@@ -234,8 +234,9 @@ std::vector<solver::FieldError> resolve_calibration_jobs(ApiContext& ctx, json& 
     return errors;
   }
   if (const auto c = sf->find("calibration"); c != sf->end() && !c->is_null())
-    errors.push_back({at, "names tables, and splash_function.calibration gives one: give one "
-                          "of the two"});
+    errors.push_back({at,
+                      "names tables, and splash_function.calibration gives one: give one "
+                      "of the two"});
   std::vector<solver::SplashCalibration> tables;
   std::vector<std::string> names;
   for (std::size_t k = 0; k < ids->size(); ++k) {

@@ -243,7 +243,8 @@ TableMaterial table_material(const SplashCalibration& table) {
       ++eta_rows;
     }
   }
-  if (!table.impacts.empty()) m.mean_diameter = diameter_sum / static_cast<double>(table.impacts.size());
+  if (!table.impacts.empty())
+    m.mean_diameter = diameter_sum / static_cast<double>(table.impacts.size());
   if (eta_rows > 0) m.fragmentation_number = eta_sum / static_cast<double>(eta_rows);
   return m;
 }
@@ -252,7 +253,9 @@ bool relatively_equal(double a, double b, double tolerance) {
   return std::abs(a - b) <= tolerance * std::max(std::abs(a), std::abs(b));
 }
 
-std::string eta_text(double eta) { return std::isfinite(eta) ? std::to_string(eta) : "null (loose bed)"; }
+std::string eta_text(double eta) {
+  return std::isfinite(eta) ? std::to_string(eta) : "null (loose bed)";
+}
 
 }  // namespace
 
@@ -272,8 +275,8 @@ SplashCalibration merge_calibrations(const std::vector<SplashCalibration>& table
                                      const std::string& path) {
   FieldErrors errors;
   if (tables.size() < 2) {
-    errors.add(path.empty() ? "/" : path, "needs at least two tables to pool, got " +
-                                              std::to_string(tables.size()));
+    errors.add(path.empty() ? "/" : path,
+               "needs at least two tables to pool, got " + std::to_string(tables.size()));
     errors.throw_if_any();
   }
   const SplashCalibration& first = tables.front();
@@ -326,15 +329,16 @@ SplashCalibration merge_calibrations(const std::vector<SplashCalibration>& table
   merged.source = "pooled from " + std::to_string(tables.size()) + " tables:";
   long long offset = 0;
   for (std::size_t k = 0; k < tables.size(); ++k) {
-    merged.source += (k == 0 ? " " : " | ") + (tables[k].source.empty() ? "(no source)" : tables[k].source);
+    merged.source +=
+        (k == 0 ? " " : " | ") + (tables[k].source.empty() ? "(no source)" : tables[k].source);
     int labels = 0;
     for (const SplashImpactRecord& row : tables[k].impacts) {
       SplashImpactRecord pooled = row;
       const long long bed = offset + row.bed;
       if (bed > kMaxCalibrationBedLabel) {
-        errors.add(path + "/" + std::to_string(k) + "/impacts",
-                   "take the pooled table past " + std::to_string(kMaxCalibrationBedLabel + 1) +
-                       " beds");
+        errors.add(
+            path + "/" + std::to_string(k) + "/impacts",
+            "take the pooled table past " + std::to_string(kMaxCalibrationBedLabel + 1) + " beds");
         errors.throw_if_any();
       }
       pooled.bed = static_cast<int>(bed);
@@ -466,8 +470,8 @@ SplashCalibration splash_calibration_from_json(const nlohmann::json& document,
             bed->get<long long>() <= kMaxCalibrationBedLabel)
           row.bed = static_cast<int>(bed->get<long long>());
         else
-          errors.add(row_path + "/bed", "must be an integer in [0, " +
-                                          std::to_string(kMaxCalibrationBedLabel) + "]");
+          errors.add(row_path + "/bed",
+                     "must be an integer in [0, " + std::to_string(kMaxCalibrationBedLabel) + "]");
       }
       row.impact_speed = read.number(item, "impact_speed", row_path, kPositive, "must be > 0");
       row.impact_angle_deg =

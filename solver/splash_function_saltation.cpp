@@ -1,13 +1,13 @@
 #include "solver/splash_function_saltation.hpp"
 
 #include <algorithm>
-#include <set>
 #include <chrono>
 #include <cmath>
 #include <limits>
 #include <numbers>
 #include <optional>
 #include <random>
+#include <set>
 
 #include "solver/air_model.hpp"
 #include "solver/airborne_collisions.hpp"
@@ -17,8 +17,8 @@
 #include "solver/saltation_summary.hpp"
 #include "solver/scene_setup.hpp"
 #include "solver/size_distribution.hpp"
-#include "solver/statistics.hpp"
 #include "solver/splash_function.hpp"
+#include "solver/statistics.hpp"
 #include "solver/thresholds.hpp"
 #include "solver/uniform01.hpp"
 #include "solver/wind_profile.hpp"
@@ -515,13 +515,13 @@ class SplashFunctionRun {
               " beds: Q_s and L_s move by about 5 and 13 % between tables of 48 a point; "
               "pool four tables of other seeds (saltus merge-calibrations, or "
               "splash_function.calibration_jobs)";
-    s["splash_function"] = {{"source", calibrated ? "calibration" : "kok_renno_2009"},
-                            {"calibration_source",
-                             calibrated ? c_.splash_function.calibration->source : ""},
-                            {"calibration_impacts", table_impacts},
-                            {"calibration_points", splash_.points().size()},
-                            {"calibration_beds", beds.size()},
-                            {"note", note}};
+    s["splash_function"] = {
+        {"source", calibrated ? "calibration" : "kok_renno_2009"},
+        {"calibration_source", calibrated ? c_.splash_function.calibration->source : ""},
+        {"calibration_impacts", table_impacts},
+        {"calibration_points", splash_.points().size()},
+        {"calibration_beds", beds.size()},
+        {"note", note}};
     const MomentumBudget m = air_.momentum();
     s["momentum_budget"] = {{"air_loss_per_area", m.air_loss_per_area},
                             {"grain_gain_per_area", m.grain_gain_per_area}};

@@ -137,8 +137,8 @@ TEST(RunCommand, MergeCalibrationsPoolsTwoJobsIntoATableASaltationRunUses) {
   EXPECT_NE(twice.output.find("the same table twice"), std::string::npos) << twice.output;
   const fs::path collision = scratch("collision_for_merge");
   ASSERT_EQ(run_saltus(R"({"scene": "collision"})", collision).status, 0);
-  const Outcome no_table = merge(sa + " " + (collision / "summary.json").string(),
-                                 scratch("none.json"));
+  const Outcome no_table =
+      merge(sa + " " + (collision / "summary.json").string(), scratch("none.json"));
   EXPECT_EQ(no_table.status, 2);
   EXPECT_NE(no_table.output.find("holds no calibration table"), std::string::npos)
       << no_table.output;

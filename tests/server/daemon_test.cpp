@@ -581,8 +581,11 @@ TEST(EndToEnd, SaltationJobPoolsTheTablesOfCalibrationJobsItNames) {
   TestServer s([](auto& o) { o.worker_command = {SALTUS_BINARY, "run"}; });
   const json small_bed = {{"length", 0.002}, {"width", 0.002}, {"height", 0.001}};
   const auto calibration = [&](int seed) {
-    return json{{"scene", "splash_calibration"}, {"seed", seed}, {"realizations", 2},
-                {"bed", small_bed}, {"numerics", {{"duration", 0.01}}},
+    return json{{"scene", "splash_calibration"},
+                {"seed", seed},
+                {"realizations", 2},
+                {"bed", small_bed},
+                {"numerics", {{"duration", 0.01}}},
                 {"calibration", {{"speeds", {0.5, 1.0}}, {"angles_deg", {30}}}}};
   };
   const std::string a = s.submit_ok(calibration(1));
@@ -600,10 +603,13 @@ TEST(EndToEnd, SaltationJobPoolsTheTablesOfCalibrationJobsItNames) {
   ASSERT_EQ(rows, 8u);  // 2 points x 2 impacts, each job
 
   const auto saltation = [&](const json& ids) {
-    return json{{"scene", "saltation"}, {"bed", {{"length", 0.004}, {"width", 0.002},
-                                                 {"height", 0.001}, {"porosity", 0.6}}},
-                {"numerics", {{"duration", 0.01}}}, {"output", {{"snapshots", false}}},
-                {"bed_model", "splash_function"}, {"splash_function", {{"calibration_jobs", ids}}}};
+    return json{
+        {"scene", "saltation"},
+        {"bed", {{"length", 0.004}, {"width", 0.002}, {"height", 0.001}, {"porosity", 0.6}}},
+        {"numerics", {{"duration", 0.01}}},
+        {"output", {{"snapshots", false}}},
+        {"bed_model", "splash_function"},
+        {"splash_function", {{"calibration_jobs", ids}}}};
   };
   const std::string pooled = s.submit_ok(saltation({a, b}));
   const json job = s.wait_for_state(pooled, "succeeded", std::chrono::seconds(120));
@@ -623,8 +629,8 @@ TEST(EndToEnd, SaltationJobPoolsTheTablesOfCalibrationJobsItNames) {
   const std::string at = "/splash_function/calibration_jobs";
   const std::vector<std::pair<json, std::string>> refused = {
       {json::array({"j_0000000000000000"}), at + "/0"},  // no such job
-      {json::array({a, collision}), at + "/1"},           // no table in its summary
-      {json::array({a, a}), at + "/1"},                   // the same beds twice
+      {json::array({a, collision}), at + "/1"},          // no table in its summary
+      {json::array({a, a}), at + "/1"},                  // the same beds twice
       {json::array({"nope"}), at + "/0"},
       {json::array(), at},
   };

@@ -550,7 +550,8 @@ TEST(SplashFunction, MergedCalibrationsKeepEveryRowAndEachTablesBeds) {
   EXPECT_NO_THROW((void)SplashFunction::from_calibration(merged));
   const double expected_count =
       (6.0 * row_means(a, 2.0).count.mean + 4.0 * row_means(b, 2.0).count.mean +
-       2.0 * row_means(c, 2.0).count.mean) / 12.0;
+       2.0 * row_means(c, 2.0).count.mean) /
+      12.0;
   EXPECT_NEAR(row_means(merged, 2.0).count.mean, expected_count, 1e-12);
   // Its bed labels survive the JSON form, past the 64 beds of one calibration job.
   SplashCalibration many = merged;
@@ -594,8 +595,8 @@ TEST(SplashFunction, MergedCalibrationsKeepEveryRowAndEachTablesBeds) {
 // splash table, or a bare table (whose "impacts" is an array, not a summary's count).
 TEST(SplashFunction, FindsTheCalibrationTableOfASummaryOrATable) {
   const nlohmann::json table = splash_calibration_to_json(synthetic_calibration({1.0}, 2, 5));
-  const nlohmann::json calibration_summary = {{"scene", "splash_calibration"}, {"impacts", 36},
-                                              {"calibration", table}};
+  const nlohmann::json calibration_summary = {
+      {"scene", "splash_calibration"}, {"impacts", 36}, {"calibration", table}};
   const nlohmann::json saltation_summary = {{"scene", "saltation"},
                                             {"splash_table", {{"calibration", table}}}};
   EXPECT_EQ(find_calibration_table(calibration_summary), &calibration_summary["calibration"]);
