@@ -225,6 +225,11 @@ SplashCalibration bootstrap_calibration(const SplashCalibration& calibration, st
 
 namespace {
 
+// The bed's mean diameter a row stands for: its recorded <d>, else its impactor's.
+double row_bed_diameter(const SplashImpactRecord& row) {
+  return row.mean_diameter > 0.0 ? row.mean_diameter : row.impactor_diameter;
+}
+
 // A table's bed diameter and fragmentation number, as its rows give them (+infinity for a
 // loose bed: rows written with null).
 struct TableMaterial {
@@ -237,7 +242,7 @@ TableMaterial table_material(const SplashCalibration& table) {
   double diameter_sum = 0.0, eta_sum = 0.0;
   std::size_t eta_rows = 0;
   for (const SplashImpactRecord& row : table.impacts) {
-    diameter_sum += row.mean_diameter > 0.0 ? row.mean_diameter : row.impactor_diameter;
+    diameter_sum += row_bed_diameter(row);
     if (std::isfinite(row.fragmentation_number)) {
       eta_sum += row.fragmentation_number;
       ++eta_rows;
@@ -559,7 +564,7 @@ SplashFunction SplashFunction::from_calibration(const SplashCalibration& calibra
     Point& point = function.points_[it->second];
     point.impacts.push_back(row);
     point.all_ejecta.insert(point.all_ejecta.end(), row.ejecta.begin(), row.ejecta.end());
-    diameter_sum += row.mean_diameter > 0.0 ? row.mean_diameter : row.impactor_diameter;
+    diameter_sum += row_bed_diameter(row);
     ++used;
   }
   if (used == 0) {
