@@ -63,6 +63,7 @@ void wear_bed(SettledBed& bed, const JobConfig& c, const BedWear& wear,
   std::mt19937_64 rng(c.seed ^ 0x3ea4b5u);
   std::uniform_real_distribution<double> uniform(0.0, 1.0);
   int unsettled = 0;
+  std::int64_t wear_steps = 0;
   for (int k = 0; k < wear.impacts; ++k) {
     auto& p = system.particles();
     const double h = surface.measure(p, {}).height;
@@ -81,8 +82,12 @@ void wear_bed(SettledBed& bed, const JobConfig& c, const BedWear& wear,
       if ((s + 1) % check_every == 0 && at_rest(system, slow)) break;
     }
     if (s == max_steps) ++unsettled;
+    wear_steps += std::min(s + 1, max_steps);
     if (progress) progress(0.9 * (k + 1) / wear.impacts);
   }
+  spdlog::info("bed wear: {} impacts of {} m/s at {} deg, {:.4g} s simulated ({} steps)",
+               wear.impacts, wear.speed, wear.angle_deg, static_cast<double>(wear_steps) * dt,
+               wear_steps);
   if (unsettled > 0)
     spdlog::warn("bed wear: {} of {} impacts still moving after {} s", unsettled, wear.impacts,
                  kMaxWearImpactTime);

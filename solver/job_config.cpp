@@ -198,7 +198,7 @@ JobConfig default_job_config(Scene scene) {
     case Scene::kSplashCalibration:
       c.bed = {20 * d, 10 * d, 12 * d, 0.6, BedBottom::kFixedLayer};
       c.numerics.duration = 0.05;  // per impact, as the splash scene
-      c.realizations = 48;         // per grid point (README: 12 over 4 beds missed by up to 43 %)
+      c.realizations = 192;        // per grid point (calibration.beds: why so many)
       c.output.snapshots = false;  // many short impacts; the table is the result
       // The saltating grains' spin: the DEM bed's impacts at saturation strike at a mean
       // spin ratio of 0.35-0.38 (impact_statistics, default box of the comparison).

@@ -101,23 +101,26 @@ struct CalibrationConfig {
   double liftoff_height = 0.35;
   // Independent settled beds the impacts of each point are spread over (realizations split
   // evenly, the first beds taking the remainder): one small bed's surface moves its splash
-  // statistics by more than their sampling error. Bed 0 is the job's seed, bed b > 0 the
-  // seed + b * kCalibrationBedSeedStride. With 48 impacts a point over 8 beds from
-  // independent impact points, four tables put the splash-function bed's Q_s, L_s and
-  // u_tau,it at -0.7 to +12 %, -9.8 to +12 % and +2.1 to +6.0 % of the DEM bed's (README);
-  // tables of twice the size (96 over 16) scatter nearly as much (+0.8 to +10, -4.9 to +17,
-  // +1.9 to +4.5 %) at twice the cost, so the default stays.
-  int beds = 8;
+  // statistics by more than their sampling error (each bed about 17 % of its own, README
+  // "Pooled tables"). Bed 0 is the job's seed, bed b > 0 the seed + b * kCalibrationBedSeedStride.
+  // The default table, 192 impacts a point over 32 gently worn beds, put the splash-function
+  // bed's Q_s, L_s and u_tau,it within 10 % of the DEM bed's on all four seeds tried (+2.5
+  // to +5.5, -1.0 to +9.0, +4.1 to +5.4 %); 48 over 8 (the default until session 19) did
+  // on 2 of 4 (README, "The default calibration").
+  int beds = 32;
   // Whether every grid point strikes the same spots of its beds (kCommon: the n-th impact
   // on bed b is one spot for all points) or each point its own (kIndependent).
   ImpactPoints impact_points = ImpactPoints::kIndependent;
   // Wear (bed_wear.hpp): before its recorded impacts, each bed takes this many impacts of
   // wear_speed and wear_angle_deg, one after another, which are not recorded; the table's
   // impacts then strike the worn bed, as the saltation bed's grains strike a bed earlier
-  // impacts have reworked. 0 = the freshly settled bed.
-  int wear_impacts = 0;
-  double wear_speed = 0.4;       // m/s: the DEM saltation bed's mean impact speed at saturation
-  double wear_angle_deg = 21.0;  // deg below the horizontal: its mean impact angle
+  // impacts have reworked. 0 = the freshly settled bed. Gentle wear (50 of 0.15 m/s at 30
+  // deg) settles the sticky deposit's loosest grains without the dents of faster impacts:
+  // 50 of 0.4 m/s at 21 deg (the DEM saltation bed's mean impact) put Q_s up to +26 % and
+  // L_s up to +46 % (README, "Bed wear").
+  int wear_impacts = 50;
+  double wear_speed = 0.15;      // m/s
+  double wear_angle_deg = 30.0;  // deg below the horizontal
 };
 inline constexpr std::uint64_t kCalibrationBedSeedStride = 1000003;
 

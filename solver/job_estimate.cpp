@@ -4,6 +4,7 @@
 #include <cmath>
 #include <numbers>
 
+#include "solver/bed_wear.hpp"
 #include "solver/settling_scene.hpp"
 #include "solver/splash_function_saltation.hpp"
 #include "solver/time_step.hpp"
@@ -23,7 +24,12 @@ JobEstimate estimate_job(const JobConfig& c) {
     case Scene::kSplash:
     case Scene::kSplashCalibration:
     case Scene::kSaltation: {
-      const double volume = c.bed.length * c.bed.width * c.bed.height * (1.0 - c.bed.porosity);
+      // Only bonds hold a packing looser than rolling deposition's (bed_builder.hpp): a
+      // cohesionless bed packs at kRollingSolidFraction whatever bed.porosity asks.
+      const double solid = c.material.cohesion > 0.0
+                               ? std::min(1.0 - c.bed.porosity, kRollingSolidFraction)
+                               : kRollingSolidFraction;
+      const double volume = c.bed.length * c.bed.width * c.bed.height * solid;
       e.particles = static_cast<std::int64_t>(std::ceil(volume / mean_volume)) + 1;
       break;
     }
@@ -43,16 +49,22 @@ JobEstimate estimate_job(const JobConfig& c) {
   const double dt = c.scene == Scene::kSettling ? settling_time_step(c)
                     : splash_function           ? splash_function_time_step(c)
                                                 : job_time_step(c);
-  e.steps = static_cast<std::int64_t>(std::ceil(c.numerics.duration / dt));
-  e.particle_steps = static_cast<double>(e.particles) * static_cast<double>(e.steps) *
-                     (c.scene == Scene::kSplash ? c.realizations : 1) *
-                     (c.scene == Scene::kSplashCalibration
-                          ? static_cast<double>(c.realizations * c.calibration.speeds.size() *
-                                                    c.calibration.angles_deg.size() +
-                                                // each bed's wear, an impact's worth apiece
-                                                c.calibration.beds * c.calibration.wear_impacts)
-                          : 1.0) *
-                     (splash_function ? 1.0 + c.splash_function.uncertainty_tables : 1.0);
+  const bool impacts = c.scene == Scene::kSplash || c.scene == Scene::kSplashCalibration;
+  const double simulated =
+      impacts ? std::min(c.numerics.duration, kImpactLengthEstimate) : c.numerics.duration;
+  e.steps = static_cast<std::int64_t>(std::ceil(simulated / dt));
+  double runs = 1.0;  // how many times `steps` are taken
+  if (c.scene == Scene::kSplash) runs = c.realizations;
+  if (c.scene == Scene::kSplashCalibration) {
+    runs = static_cast<double>(c.realizations) *
+           static_cast<double>(c.calibration.speeds.size() * c.calibration.angles_deg.size());
+    // each bed's wear impacts, at their own length
+    const double wear = std::min(kMaxWearImpactTime, kWearImpactLengthEstimate);
+    runs += static_cast<double>(c.calibration.beds) * c.calibration.wear_impacts *
+            std::ceil(wear / dt) / static_cast<double>(std::max<std::int64_t>(1, e.steps));
+  }
+  if (splash_function) runs = 1.0 + c.splash_function.uncertainty_tables;
+  e.particle_steps = static_cast<double>(e.particles) * static_cast<double>(e.steps) * runs;
   return e;
 }
 

@@ -235,7 +235,8 @@ nlohmann::json run_splash_calibration_scene(const JobConfig& c, RunContext& cont
                         {"fragmentation_number", s.at("fragmentation_number")},
                         {"bonds_broken", s.at("bonds_broken")},
                         {"bed", s.at("bed")},
-                        {"bed_from_cache", s.value("bed_from_cache", false)}});
+                        {"bed_from_cache", s.value("bed_from_cache", false)},
+                        {"simulated_time", s.at("simulated_time")}});
       const auto point_steps = s.at("steps").get<std::int64_t>();
       particles = s.at("particles").get<std::int64_t>();
       time_step = s.at("time_step").get<double>();

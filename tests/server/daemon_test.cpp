@@ -10,6 +10,7 @@
 #include "server/config_validation.hpp"
 #include "server/http_api.hpp"
 #include "solver/job_config.hpp"
+#include "solver/job_estimate.hpp"
 #include "storage/job_store.hpp"
 
 namespace saltus::testing {
@@ -509,6 +510,34 @@ TEST(Limits, AFullQueueAnswers429WithRetryAfter) {
   EXPECT_EQ(full->status, 429);
   EXPECT_FALSE(full->get_header_value("Retry-After").empty());
   EXPECT_EQ(json::parse(full->body)["limit"]["name"], "max_queued_jobs");
+}
+
+// Every scene's defaults fit the daemon's default limits (a default calibration or DEM
+// saltation job is not refused out of the box); a job over max_particle_steps is a 422 that
+// names the limit, with what it asked for.
+TEST(Limits, EverySceneDefaultFitsTheDefaultLimitsAndAJobOverOneIs422) {
+  const server::Limits defaults;
+  for (const solver::Scene scene :
+       {solver::Scene::kCollision, solver::Scene::kSettling, solver::Scene::kBed,
+        solver::Scene::kSplash, solver::Scene::kSplashCalibration, solver::Scene::kSaltation}) {
+    SCOPED_TRACE(solver::scene_name(scene));
+    const solver::JobEstimate e = solver::estimate_job(solver::default_job_config(scene));
+    EXPECT_LE(e.particles, defaults.max_particles);
+    EXPECT_LE(e.particle_steps, defaults.max_particle_steps);
+  }
+  TestServer s([](auto& o) {
+    o.workers = 0;
+    o.limits.max_particle_steps = 1e9;
+  });
+  EXPECT_EQ(s.submit({{"scene", "splash"}})->status, 202);
+  auto over = s.submit({{"scene", "splash"}, {"realizations", 20}});
+  ASSERT_TRUE(over);
+  EXPECT_EQ(over->status, 422);
+  const json problem = json::parse(over->body);
+  EXPECT_MATCHES_OPENAPI("Problem", problem);
+  EXPECT_EQ(problem["limit"]["name"], "max_particle_steps");
+  EXPECT_GT(problem["limit"]["requested"].get<double>(), 1e9);
+  EXPECT_EQ(problem["errors"][0]["path"], "/numerics/duration");
 }
 
 TEST(Errors, AnExceptionInAHandlerIsA500ProblemWithoutItsMessageInAHeader) {

@@ -28,8 +28,10 @@ struct Recorded {
   nlohmann::json points;
 };
 
-// A small bed: a few seconds a job.
+// A small bed, fresh (these tests are about the criterion and the impact points; bed_wear_test
+// wears beds): a few seconds a job.
 void use_small_bed(JobConfig& c) {
+  c.calibration.wear_impacts = 0;
   c.bed.length = 12 * c.material.diameter_mean;
   c.bed.width = 10 * c.material.diameter_mean;
   c.bed.height = 8 * c.material.diameter_mean;

@@ -520,8 +520,13 @@ TEST(SplashFunctionSaltation, ConfigRefusesWhatTheModelCannotRun) {
   EXPECT_EQ(low.calibration.liftoff_height, 0.25);
   EXPECT_EQ(job_config_from_json(to_json(low)).calibration.liftoff_height, 0.25);
   // Impacts of a point spread over beds: at most one bed per impact.
-  EXPECT_EQ(parse(R"({"scene": "splash_calibration"})").calibration.beds, 8);
-  EXPECT_EQ(parse(R"({"scene": "splash_calibration"})").realizations, 48);
+  // The defaults: 192 impacts a point over 32 beds, each worn by 50 gentle impacts.
+  const JobConfig defaults = parse(R"({"scene": "splash_calibration"})");
+  EXPECT_EQ(defaults.calibration.beds, 32);
+  EXPECT_EQ(defaults.realizations, 192);
+  EXPECT_EQ(defaults.calibration.wear_impacts, 50);
+  EXPECT_EQ(defaults.calibration.wear_speed, 0.15);
+  EXPECT_EQ(defaults.calibration.wear_angle_deg, 30.0);
   EXPECT_EQ(parse(R"({"scene": "splash_calibration", "realizations": 2})").calibration.beds, 2);
   EXPECT_EQ(first_path(R"({"scene": "splash_calibration", "realizations": 2,
                             "calibration": {"beds": 3}})"),
