@@ -104,9 +104,9 @@ struct CalibrationConfig {
   // statistics by more than their sampling error (each bed about 17 % of its own, README
   // "Pooled tables"). Bed 0 is the job's seed, bed b > 0 the seed + b * kCalibrationBedSeedStride.
   // The default table, 192 impacts a point over 32 gently worn beds, put the splash-function
-  // bed's Q_s, L_s and u_tau,it within 10 % of the DEM bed's on all four seeds tried (+2.5
-  // to +5.5, -1.0 to +9.0, +4.1 to +5.4 %); 48 over 8 (the default until session 19) did
-  // on 2 of 4 (README, "The default calibration").
+  // bed's Q_s, L_s and u_tau,it within 10 % of the DEM bed's on all five seeds tried (+1.5
+  // to +5.5, -1.0 to +9.0, +4.1 to +5.4 %); 48 over 8 (the default before session 20) did
+  // on 2 of 4 (README, "The default calibration (session 20)").
   int beds = 32;
   // Whether every grid point strikes the same spots of its beds (kCommon: the n-th impact
   // on bed b is one spot for all points) or each point its own (kIndependent).

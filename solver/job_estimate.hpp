@@ -19,11 +19,13 @@ namespace saltus::solver {
 inline constexpr double kRollingSolidFraction = 0.59;
 
 // Measured on the default calibration grid (18 points, default material and bed, fresh and
-// worn beds): the mean length of a point's impacts is 2.6-15.7 ms, 8.0 ms over all, and the
-// reference splash ends at 16 ms. So 16 ms: an upper estimate, about twice the mean.
+// worn beds): the mean length of a point's impacts is 2.6-15.7 ms, 8.0 ms over all (8.3 ms
+// over a default calibration's 3,456), and the reference splash ends at 16 ms. So 16 ms:
+// an upper estimate, about twice the mean.
 inline constexpr double kImpactLengthEstimate = 0.016;  // s simulated per splash impact
-// Measured: 50 wear impacts of 0.15 m/s at 30 deg on the default bed took 1.80 and 1.89 s
-// (36-38 ms each), the wear continuing until every grain has come to rest.
+// Measured: 50 wear impacts of 0.15 m/s at 30 deg on the default bed take 36-38 ms each on
+// two beds, 41 ms over the 32 beds of a default calibration, the wear continuing until
+// every grain has come to rest.
 inline constexpr double kWearImpactLengthEstimate = 0.04;  // s simulated per wear impact
 
 struct JobEstimate {

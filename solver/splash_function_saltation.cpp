@@ -506,15 +506,15 @@ class SplashFunctionRun {
         splash_.points().empty() ? 0 : table_impacts / splash_.points().size();
     std::string note = calibrated ? "impacts resampled from the embedded DEM calibration table"
                                   : "no calibration given: Kok & Renno (2009) loose-bed fallback";
-    // README, "Pooled tables (session 19)": one default table (48 impacts a point over 8
-    // beds) moves Q_s by about ±5 % and L_s by about ±13 % from one calibration seed to
-    // the next; four pooled, by a few per cent.
+    // README, "Pooled tables (session 19)": one table of 48 impacts a point over 8 beds (the
+    // default until session 20) moves Q_s by about ±5 % and L_s by about ±13 % from one
+    // calibration seed to the next; four pooled, or one default table, by a few per cent.
     if (calibrated && per_point < kPooledTableImpactsPerPoint)
       note += "; a table of " + std::to_string(per_point) + " impacts a point over " +
               std::to_string(beds.size()) +
               " beds: Q_s and L_s move by about 5 and 13 % between tables of 48 a point; "
-              "pool four tables of other seeds (saltus merge-calibrations, or "
-              "splash_function.calibration_jobs)";
+              "use a default calibration (192 a point over 32 beds) or pool four tables of "
+              "other seeds (saltus merge-calibrations, or splash_function.calibration_jobs)";
     s["splash_function"] = {
         {"source", calibrated ? "calibration" : "kok_renno_2009"},
         {"calibration_source", calibrated ? c_.splash_function.calibration->source : ""},
