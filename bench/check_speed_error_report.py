@@ -24,8 +24,23 @@ def main():
     binary, out = sys.argv[1], pathlib.Path(sys.argv[2])
     shutil.rmtree(out, ignore_errors=True)
     # Two shortcuts whose settings run, and the multirate key, which is skipped if unknown.
+    # Rows measured elsewhere (--saturated), as bench/splash_function_vs_dem.py writes them.
+    out.mkdir(parents=True)
+    saturated = {"source": "a synthetic measurement", "scene": "saltation, saturated",
+                 "reference": {"setting": "dem", "wall_seconds": 1000.0,
+                               "metrics": [{"name": "saturated_mass_flux", "value": 2.0e-3,
+                                            "stderr": 1e-5},
+                                           {"name": "saturation_length", "value": 0.03,
+                                            "stderr": 1e-3}]},
+                 "rows": [{"setting": "splash_function", "wall_seconds": 0.5,
+                           "metrics": [{"name": "saturated_mass_flux", "value": 2.1e-3,
+                                        "stderr": 1e-5},
+                                       {"name": "saturation_length", "value": 0.036,
+                                        "stderr": 1e-3}]}]}
+    (out / "saturated.json").write_text(json.dumps(saturated))
     subprocess.run([binary, "--quick", "--out", str(out), "--threads", "1",
-                    "--cases", "contact_steps,active_set,multirate"], check=True)
+                    "--cases", "contact_steps,active_set,multirate",
+                    "--saturated", str(out / "saturated.json")], check=True)
     report = json.loads((out / "speed_error.json").read_text())
     rows = report["rows"]
     if report["mode"] != "quick" or not rows:
@@ -35,7 +50,7 @@ def main():
     for row in rows:
         if not keys <= row.keys():
             fail(f"row lacks {keys - row.keys()}")
-        if row["status"] not in ("ok", "forced", "skipped", "failed"):
+        if row["status"] not in ("ok", "forced", "skipped", "failed", "measured"):
             fail(f"bad status {row['status']}")
         if row["status"] == "skipped" and not row["reason"]:
             fail("a skipped row must say why")
@@ -56,6 +71,17 @@ def main():
             if any(abs(m["relative_error"]) > 0 for m in group[0]["metrics"]
                    if m["relative_error"] is not None):
                 fail("the faithful row's error must be 0")
+    measured = [r for r in rows if r["status"] == "measured"]
+    if [r["faithful"] for r in measured] != [True, False]:
+        fail("the --saturated rows: its reference, then its row")
+    sf = measured[1]
+    if not (abs(sf["speedup"] - 2000.0) < 1e-9 and
+            abs(sf["metrics"][0]["relative_error"] - 0.05) < 1e-9 and
+            abs(sf["metrics"][1]["relative_error"] - 0.2) < 1e-9 and
+            sf["within_10_percent"] is False and sf["reason"] == "a synthetic measurement"):
+        fail(f"the measured row's speed-up and errors: {sf}")
+    if "a synthetic measurement" not in (out / "speed_error.md").read_text():
+        fail("the Markdown does not name the measured rows' source")
     if not [r for r in rows if r["shortcut"] == "multirate"]:
         fail("multirate rows missing (run or skipped)")
     md = (out / "speed_error.md").read_text().splitlines()

@@ -15,6 +15,11 @@
 //                      [--realizations N] [--reps N] [--threads N]
 //                      [--splash-duration S] [--saltation-duration S]
 //                      [--splash-box LxWxH] [--saltation-box LxWxH]   (boxes in <d>)
+//                      [--saturated FILE]
+// --saturated adds rows measured elsewhere, as bench/splash_function_vs_dem.py
+// --speed-error-rows writes them: the splash-function bed against the DEM bed at saturation
+// (100x20x12 <d>, 0.4 s), which no run of this report's size reaches (a DEM seed there takes
+// about 20 min). Their status is "measured" and their reason names the measurement.
 #include <algorithm>
 #include <chrono>
 #include <cmath>
@@ -57,6 +62,7 @@ struct Options {
   double saltation_duration = 0.02;
   std::vector<double> splash_box;     // L, W, H in <d>; empty = the contract's 20 x 10 x 12
   std::vector<double> saltation_box;  // L, W, H in <d>
+  std::filesystem::path saturated;    // rows measured elsewhere (--saturated); empty = none
 };
 
 struct Setting {
@@ -153,7 +159,7 @@ std::vector<Metric> metrics_of(const std::string& scene, const json& s) {
 }
 
 struct Run {
-  std::string status;  // "ok", "forced", "skipped", "failed"
+  std::string status;  // "ok", "forced", "skipped", "failed", "measured" (--saturated)
   std::string reason;
   double wall_seconds = NAN;  // median over reps
   std::vector<Metric> metrics;
@@ -310,8 +316,12 @@ void write_markdown(const std::vector<Row>& rows, const Options& o, const std::s
     }
     md << (r.faithful ? "reference" : (r.within_10_percent ? "yes" : "no"))
        << (r.run.status == "forced" ? " (refused by pre-flight; run with validation bypassed)" : "")
-       << " |\n";
+       << (r.run.status == "measured" ? " (measured, below)" : "") << " |\n";
   }
+  std::set<std::string> sources;
+  for (const Row& r : rows)
+    if (r.run.status == "measured" && sources.insert(r.run.reason).second)
+      md << "\nMeasured rows (" << r.scene << "): " << r.run.reason << ".\n";
   std::ofstream(o.out / "speed_error.md") << md.str();
 }
 
@@ -413,12 +423,72 @@ std::vector<double> parse_box(const std::string& text) {
   return box;
 }
 
+// Speed-up and relative error of every row of a group against its first (faithful) row.
+void compare_with_the_faithful_row(std::vector<Row>& group) {
+  const Row& ref = group.front();
+  const bool ref_ok = (ref.run.status == "ok" || ref.run.status == "measured") &&
+                      std::isfinite(ref.run.wall_seconds);
+  for (Row& row : group) {
+    const std::size_t n = row.run.metrics.size();
+    row.relative_error.assign(n, NAN);
+    row.relative_noise.assign(n, NAN);
+    if (!ref_ok || row.run.metrics.size() != ref.run.metrics.size()) continue;
+    row.speedup = ref.run.wall_seconds / row.run.wall_seconds;
+    bool within = true;
+    int compared = 0;
+    row.worst_error = 0.0;
+    for (std::size_t m = 0; m < n; ++m) {
+      const double a = row.run.metrics[m].value, b = ref.run.metrics[m].value;
+      const bool valid = row.run.metrics[m].valid && ref.run.metrics[m].valid;
+      const double err = valid && b != 0.0 ? (a - b) / std::abs(b) : NAN;
+      const double sa = row.run.metrics[m].stderr_, sb = ref.run.metrics[m].stderr_;
+      row.relative_error[m] = err;
+      row.relative_noise[m] = b != 0.0 ? std::hypot(sa, sb) / std::abs(b) : NAN;
+      // Metrics that are no measurement in either run (a fit that did not converge)
+      // are shown but do not decide; a row with none left is not within.
+      if (!std::isfinite(err)) continue;
+      ++compared;
+      within = within && std::abs(err) <= 0.1;
+      row.worst_error = std::max(row.worst_error, std::abs(err));
+    }
+    row.within_10_percent = within && compared > 0;
+    if (compared == 0) row.worst_error = NAN;
+  }
+}
+
+// The rows of a --saturated file: its reference first (the faithful row), then its rows.
+std::vector<Row> measured_rows(const std::filesystem::path& file) {
+  std::ifstream in(file);
+  if (!in) throw std::invalid_argument("cannot read --saturated " + file.string());
+  const json doc = json::parse(in);
+  auto number = [](const json& j) { return j.is_number() ? j.get<double>() : NAN; };
+  auto row_of = [&](const json& r, bool faithful) {
+    Row row;
+    row.shortcut = "bed_model";
+    row.key = "bed_model";
+    row.setting = r.at("setting").get<std::string>();
+    row.scene = doc.at("scene").get<std::string>();
+    row.faithful = faithful;
+    row.run.status = "measured";
+    row.run.reason = doc.at("source").get<std::string>();
+    row.run.wall_seconds = number(r.at("wall_seconds"));
+    for (const json& m : r.at("metrics"))
+      row.run.metrics.push_back(
+          {m.at("name").get<std::string>(), number(m.at("value")), number(m.at("stderr")), true});
+    return row;
+  };
+  std::vector<Row> group = {row_of(doc.at("reference"), true)};
+  for (const json& r : doc.at("rows")) group.push_back(row_of(r, false));
+  compare_with_the_faithful_row(group);
+  return group;
+}
+
 int usage(const char* message) {
   std::cerr << message
             << "\nusage: speed_error_report [--quick] [--out DIR] [--cases a,b] "
                "[--scenes splash,saltation] [--realizations N] [--reps N] [--threads N] "
                "[--splash-duration S] [--saltation-duration S] [--splash-box LxWxH] "
-               "[--saltation-box LxWxH]\n";
+               "[--saltation-box LxWxH] [--saturated FILE]\n";
   return 2;
 }
 
@@ -467,6 +537,8 @@ int main(int argc, char** argv) {
         o.splash_box = parse_box(value());
       else if (a == "--saltation-box")
         o.saltation_box = parse_box(value());
+      else if (a == "--saturated")
+        o.saturated = value();
       else
         throw std::invalid_argument("unknown option " + a);
     }
@@ -510,35 +582,15 @@ int main(int argc, char** argv) {
         row.run = done[id];
         group.push_back(row);
       }
-      const Row& ref = group.front();
-      const bool ref_ok = ref.run.status == "ok" && std::isfinite(ref.run.wall_seconds);
-      for (Row& row : group) {
-        const std::size_t n = row.run.metrics.size();
-        row.relative_error.assign(n, NAN);
-        row.relative_noise.assign(n, NAN);
-        if (!ref_ok || row.run.metrics.size() != ref.run.metrics.size()) continue;
-        row.speedup = ref.run.wall_seconds / row.run.wall_seconds;
-        bool within = true;
-        int compared = 0;
-        row.worst_error = 0.0;
-        for (std::size_t m = 0; m < n; ++m) {
-          const double a = row.run.metrics[m].value, b = ref.run.metrics[m].value;
-          const bool valid = row.run.metrics[m].valid && ref.run.metrics[m].valid;
-          const double err = valid && b != 0.0 ? (a - b) / std::abs(b) : NAN;
-          const double sa = row.run.metrics[m].stderr_, sb = ref.run.metrics[m].stderr_;
-          row.relative_error[m] = err;
-          row.relative_noise[m] = b != 0.0 ? std::hypot(sa, sb) / std::abs(b) : NAN;
-          // Metrics that are no measurement in either run (a fit that did not converge)
-          // are shown but do not decide; a row with none left is not within.
-          if (!std::isfinite(err)) continue;
-          ++compared;
-          within = within && std::abs(err) <= 0.1;
-          row.worst_error = std::max(row.worst_error, std::abs(err));
-        }
-        row.within_10_percent = within && compared > 0;
-        if (compared == 0) row.worst_error = NAN;
-      }
+      compare_with_the_faithful_row(group);
       for (Row& row : group) rows.push_back(std::move(row));
+    }
+  }
+  if (!o.saturated.empty()) {
+    try {
+      for (Row& row : measured_rows(o.saturated)) rows.push_back(std::move(row));
+    } catch (const std::exception& e) {
+      return usage(e.what());
     }
   }
   write_json(rows, o, command);

@@ -8,6 +8,7 @@ prints the mean Q_s, L_s and u_tau,it of the converged fits against the DEM bed'
 impact statistics of the saturated window (rebounds, V_r/V_i, ejections per impact).
 
     python3 bench/splash_function_vs_dem.py CAL/summary.json [--seeds 108] [--jobs 2]
+        [--json MEANS.json] [--speed-error-rows bench/results/speed_error_saturated.json]
 
 108 seeds (about a minute on 2 cores) put the standard error of the mean L_s near 2.5 %; the
 36 of sessions 8-18 left about 4 %, too much for a 10 % criterion (README, "Pooled tables").
@@ -35,6 +36,10 @@ HERE = os.path.dirname(os.path.abspath(__file__))
 # the definition before it (the summaries' fit.airborne_cloud).
 DEM_REFERENCE = {"saturated_mass_flux": 2.740e-3, "saturation_length": 0.0302,
                  "impact_threshold": 0.0989, "cloud_velocity": 0.405}
+DEM_REFERENCE_STDERR = {"saturated_mass_flux": 5.13e-5, "saturation_length": 1.35e-3,
+                        "impact_threshold": 1.08e-3, "cloud_velocity": 0.0109}
+# The DEM runs' wall time: 887-1164 s each (median 1148 s) on one thread, two at a time.
+DEM_WALL_SECONDS = 1148.4
 DEM_REFERENCE_AIRBORNE_CLOUD = {"saturated_mass_flux": 2.744e-3, "saturation_length": 0.0203}
 DEM_IMPACTS = {"rebound_fraction": 0.82, "mean_rebound_ratio": 0.64, "ejections_per_impact": 0.23}
 BOX = {"length": 0.02, "width": 0.004, "height": 0.0024, "porosity": 0.6}
@@ -74,6 +79,10 @@ def main():
     parser.add_argument("--jobs", type=int, default=2)
     parser.add_argument("--saltus", default=os.path.join(HERE, "..", "build", "cli", "saltus"))
     parser.add_argument("--json", help="write the means here")
+    parser.add_argument("--speed-error-rows",
+                        help="write the saturated comparison here as rows for "
+                             "bench/speed_error_report --saturated (bench/results/"
+                             "speed_error_saturated.json)")
     parser.add_argument("--numerics", type=json.loads, default={},
                         help='more numerics keys for every run, e.g. \'{"time_step": 1e-5}\'')
     args = parser.parse_args()
@@ -116,6 +125,9 @@ def main():
                   if s["fit"].get("airborne_cloud", {}).get("converged")]
         result["airborne_cloud"][key] = 100.0 * (mean_and_error(values)[0] / reference - 1.0)
 
+    walls = sorted(s["wall_seconds"] for s in summaries)
+    result["wall_seconds_median"] = walls[len(walls) // 2]
+
     print(f"{result['converged']} of {args.seeds} fits converged; table: {result['calibration']}")
     for key in DEM_REFERENCE:
         r = result[key]
@@ -128,9 +140,28 @@ def main():
     old = result["airborne_cloud"]
     print(f"  with V_p of every airborne grain (before session 17): Q_s {old['saturated_mass_flux']:+.1f} %,"
           f" L_s {old['saturation_length']:+.1f} % against the DEM bed's")
+    print(f"  wall time of a run {result['wall_seconds_median']:.2f} s (median; one thread, "
+          f"{args.jobs} at a time), the DEM bed's {DEM_WALL_SECONDS:.0f} s")
     if args.json:
         with open(args.json, "w") as f:
             json.dump(result, f, indent=1)
+    if args.speed_error_rows:
+        metrics = ("saturated_mass_flux", "saturation_length", "impact_threshold")
+        rows = {
+            "source": f"bench/splash_function_vs_dem.py --seeds {args.seeds}: the DEM bed's "
+                      f"seeds 1-5 against the splash function's {result['converged']} converged "
+                      f"seeds of {args.seeds} on the table \"{table['source']}\", one thread a "
+                      "run, two at a time",
+            "scene": "saltation, saturated (100x20x12 <d>, 0.4 s)",
+            "reference": {"setting": "dem (seeds 1-5)", "wall_seconds": DEM_WALL_SECONDS,
+                          "metrics": [{"name": k, "value": DEM_REFERENCE[k],
+                                       "stderr": DEM_REFERENCE_STDERR[k]} for k in metrics]},
+            "rows": [{"setting": "splash_function, DEM-calibrated table",
+                      "wall_seconds": result["wall_seconds_median"],
+                      "metrics": [{"name": k, "value": result[k]["mean"],
+                                   "stderr": result[k]["stderr"]} for k in metrics]}]}
+        with open(args.speed_error_rows, "w") as f:
+            json.dump(rows, f, indent=1)
     return 0
 
 
