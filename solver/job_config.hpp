@@ -103,10 +103,11 @@ struct CalibrationConfig {
   // evenly, the first beds taking the remainder): one small bed's surface moves its splash
   // statistics by more than their sampling error (each bed about 17 % of its own, README
   // "Pooled tables"). Bed 0 is the job's seed, bed b > 0 the seed + b * kCalibrationBedSeedStride.
-  // The default table, 192 impacts a point over 32 gently worn beds, put the splash-function
-  // bed's Q_s, L_s and u_tau,it within 10 % of the DEM bed's on all five seeds tried (+1.5
-  // to +5.5, -1.0 to +9.0, +4.1 to +5.4 %); 48 over 8 (the default before session 20) did
-  // on 2 of 4 (README, "The default calibration (session 20)").
+  // With the default table, 192 impacts a point over 32 gently worn beds, the splash-function
+  // bed's Q_s, L_s and u_tau,it sit +5.3, +7.3 and +4.8 % from the DEM bed's over seven
+  // seeds, one table scattering by ±2.9, ±6.3 and ±0.5 % (5 of 7 within 10 % on all three);
+  // 48 over 8 fresh beds (the default before session 20) came within 10 % on 1-3 of 4
+  // (README, "The default calibration (session 20)").
   int beds = 32;
   // Whether every grid point strikes the same spots of its beds (kCommon: the n-th impact
   // on bed b is one spot for all points) or each point its own (kIndependent).
