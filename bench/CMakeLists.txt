@@ -18,3 +18,8 @@ if(SALTUS_BUILD_TESTS)
   set_tests_properties(Bench.SpeedErrorReportQuickWritesWellFormedFiles PROPERTIES
                        LABELS default TIMEOUT 600)
 endif()
+
+# Whether the first two CPUs are independent cores (bench/peer_bench.sh records it).
+find_package(Threads REQUIRED)
+add_executable(cpu_pair_probe cpu_pair_probe.cpp)
+target_link_libraries(cpu_pair_probe PRIVATE Threads::Threads saltus_warnings)

@@ -32,6 +32,13 @@ saltus() {
   OMP_PROC_BIND=true OMP_WAIT_POLICY=active "$bench" "$work/common/bed.txt" "$steps" "$1"
 }
 
+# Whether the two CPUs are independent cores now (bench/cpu_pair_probe.cpp): the two-thread
+# figures of both codes mean little where they share one.
+probe="$build/bench/cpu_pair_probe"
+probe_json() { if [ -x "$probe" ]; then "$probe"; else echo null; fi; }
+probe_before=$(probe_json)
+echo "cpu pair before: $probe_before"
+
 : >"$work/runs.jsonl"
 for rep in $(seq 1 "$reps"); do
   for t in 1 2; do
@@ -39,7 +46,9 @@ for rep in $(seq 1 "$reps"); do
     lammps "$t" | tee -a "$work/runs.jsonl"
   done
 done
-date -u +"{\"run_at\":\"%Y-%m-%dT%H:%M:%SZ\",\"host_cores\":$(nproc),\"steps\":$steps,\"reps\":$reps}" >>"$results"
+probe_after=$(probe_json)
+echo "cpu pair after: $probe_after"
+date -u +"{\"run_at\":\"%Y-%m-%dT%H:%M:%SZ\",\"host_cores\":$(nproc),\"steps\":$steps,\"reps\":$reps,\"cpu_pair_before\":$probe_before,\"cpu_pair_after\":$probe_after}" >>"$results"
 cat "$work/runs.jsonl" >>"$results"
 python3 - "$work/runs.jsonl" <<'PY'
 import json, statistics, sys

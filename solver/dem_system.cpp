@@ -33,6 +33,13 @@ double damping_callback(const void* context, double k, double mi, double mj) {
 // otherwise keep one out-of-line copy and call it per pair.
 #define SALTUS_INLINE __attribute__((always_inline))
 
+// One turn of a spin wait.
+inline void spin_pause() {
+#if defined(__x86_64__) || defined(__i386__)
+  __builtin_ia32_pause();
+#endif
+}
+
 // The contact of grain i with the flat wall at z = 0, by the same law as grain pairs: adds
 // its force and torque into f and t, counts it and raises `worst` (overlap / diameter); a
 // grain off the wall (or fixed) loses its wall history. `velocities()` gives the full-step
@@ -425,7 +432,7 @@ void DemSystem::compute_forces() {
 // the incidence lists uses, so the sums are bit for bit the gather's. Such a grain is then
 // finished by the same thread without waiting for the others (when no external force
 // needs all contact counts first); the few shared grains, reached from two chunks, gather
-// the stored pair forces after a barrier.
+// the stored pair forces once every chunk's pair loop is done.
 void DemSystem::compute_forces_all() {
   auto& p = particles_;
   auto& L = list_;
@@ -456,8 +463,14 @@ void DemSystem::compute_forces_all() {
   ContactState* state = L.state.data();
   Vec3* moments = L.bond_moment.empty() ? nullptr : L.bond_moment.data();
   PairForce* pair_force = L.pair_force.data();
-  Vec3* force_sum = pair_force_sum_.data();
-  Vec3* torque_sum = pair_torque_sum_.data();
+  // With the fused finish (no external force) a grain's pair sums build up in its own
+  // force and torque, which nothing reads before its finish completes them: one pair of
+  // grain arrays less to stream through per step. External forces see the pair sums
+  // apart (and the grains' forces of the last step) until the finish after them.
+  const bool has_external = external_ != nullptr;
+  const bool fused = !has_external;
+  Vec3* force_sum = fused ? p.force.data() : pair_force_sum_.data();
+  Vec3* torque_sum = fused ? p.torque.data() : pair_torque_sum_.data();
   std::uint16_t* contact_sum = pair_contacts_.data();
 
   const bool wall = settings_.box.wall_at_bottom;
@@ -477,11 +490,9 @@ void DemSystem::compute_forces_all() {
   std::uint8_t* wake = wake_.data();
   std::uint16_t* contact_count = contact_count_.data();
   ContactState* wall_state = wall_state_.data();
-  const bool has_external = external_ != nullptr;
-  const bool fused = !has_external;
   // run(): each grain, once finished, is kicked and drifted for the next step by the same
   // thread. Only the chunk's own pairs read a grain that is not shared, and they are done
-  // by then; shared grains are finished, and then kicked, after the barrier.
+  // by then; shared grains are finished, and then kicked, once every pair loop is done.
   const bool prekick = fused && prekick_next_;
   const KickArgs kick = kick_args();
   double moved2 = 0.0;
@@ -561,6 +572,18 @@ void DemSystem::compute_forces_all() {
       bad = std::min(bad, static_cast<std::ptrdiff_t>(i));
   };
 
+  // With the fused finish, a shared grain can be gathered once every chunk's pair loop is
+  // done: each thread signals the end of its pair loop, and a thread that has finished its
+  // own grains starts on its share of the shared grains then, not at a barrier behind the
+  // other threads' own grains. No other grain's finish or kick reads or writes a shared
+  // grain's data, so the results are those of a barrier there.
+  struct alignas(64) Signal {
+    std::atomic<std::ptrdiff_t> value{0};
+  };
+  constexpr int kMaxSignalled = 64;
+  const bool signalled = chunks <= kMaxSignalled;
+  Signal pairs_done[kMaxSignalled];
+
   std::int64_t broken_tension = 0, broken_shear = 0;
   double worst_ratio = 0.0;
   const std::ptrdiff_t none = static_cast<std::ptrdiff_t>(n);
@@ -606,7 +629,7 @@ void DemSystem::compute_forces_all() {
         }
         const Vec3 nxf = cross(normal, f);
         const PairForce pf{f, -arm_i * nxf - m, -arm_j * nxf + m};
-        pair_force[k] = pf;
+        if (shared[i] | shared[j]) pair_force[k] = pf;  // only a shared grain gathers it
         worst_ratio = std::max(worst_ratio, overlap / (2.0 * std::min(r[i], r[j])));
         if (!(s.flags & kTouching)) return;
         if (!shared[i]) {
@@ -630,6 +653,7 @@ void DemSystem::compute_forces_all() {
         const std::uint32_t group = static_cast<std::uint32_t>(lanes);
         for (const std::uint32_t stop = std::min(k_end, k + group); k < stop; ++k) scalar_pair(k);
       }
+      if (signalled) pairs_done[c].value.store(1, std::memory_order_release);
       if (fused) {
         // Eight or four at a time where the grains need only their pair sums and the kick
         // (pair_kernel.hpp, the same results bit for bit); a group that needs more (a shared,
@@ -659,13 +683,19 @@ void DemSystem::compute_forces_all() {
         kick_run(row_end);
       }
     }
-    if (fused) {
+    auto finish_shared = [&](std::ptrdiff_t m) SALTUS_INLINE {
+      finish(shared_grains[m], worst_ratio, first_bad);
+      if (prekick) kick_grain(kick, shared_grains[m], true, moved2);
+    };
+    if (fused && signalled) {
+      for (int c = 0; c < chunks; ++c)
+        while (pairs_done[c].value.load(std::memory_order_acquire) == 0) spin_pause();
+      const std::ptrdiff_t from = shared_count * me / team, to = shared_count * (me + 1) / team;
+      for (std::ptrdiff_t m = from; m < to; ++m) finish_shared(m);
+    } else if (fused) {
 #pragma omp barrier
 #pragma omp for schedule(static)
-      for (std::ptrdiff_t m = 0; m < shared_count; ++m) {
-        finish(shared_grains[m], worst_ratio, first_bad);
-        if (prekick) kick_grain(kick, shared_grains[m], true, moved2);
-      }
+      for (std::ptrdiff_t m = 0; m < shared_count; ++m) finish_shared(m);
     }
   }
   if (prekick) {
@@ -1108,7 +1138,10 @@ void DemSystem::set_active_set(const ActiveSetSettings& settings) {
   a.sleep_steps = std::max(a.sleep_steps, a.check_interval);
   const bool was_enabled = settings_.active_set.enabled;
   settings_.active_set = a;
-  if (was_enabled && !a.enabled) wake_all();
+  // Off -> on as well: the pair loop with the active set off stores the pair forces only
+  // for pairs with a shared grain, so no grain may be frozen (asleep, its pairs' stored
+  // forces summed once) before the active pair loop has evaluated its pairs.
+  if (was_enabled != a.enabled) wake_all();
   lists_dirty_ = true;
   lists_full_ = true;
 }

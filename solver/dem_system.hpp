@@ -333,7 +333,8 @@ class DemSystem {
   // per grain and step; the pair list cut into chunks of consecutive first grains, one per
   // thread; the pair-force sums of the grains whose pairs all lie in their own chunk,
   // accumulated in pair order by that chunk's thread (the fixed order of the gather). A
-  // grain with a pair in an earlier chunk is `shared` and gathers from pair_force.
+  // grain with a pair in an earlier chunk is `shared` and gathers from pair_force, which
+  // this path stores only for the pairs of shared grains.
   std::vector<Vec3> predicted_velocity_;
   std::vector<Vec3> predicted_angular_velocity_;
   std::vector<Vec3> pair_force_sum_;

@@ -35,7 +35,11 @@ struct NeighborList {
   std::vector<ContactState> state;
   std::vector<double> stiffness;               // k_n of the pair (N/m)
   std::vector<double> damping;                 // c_n of the pair (N s/m)
-  std::vector<PairForce> pair_force;           // filled by the pair loop for touching pairs
+  // The last force of each touching pair, for the sums that gather it: the active-set
+  // pair loop stores every pair it evaluates (a sleeping grain's sums are frozen from
+  // them), the loop over all pairs only those of grains shared between threads' chunks
+  // (DemSystem::compute_forces_all). The grains' own forces are Particles::force.
+  std::vector<PairForce> pair_force;
   // Elastic moment of each intact parallel bond on the second grain (N m; bond_law.hpp
   // BondMomentLaw), kept beside `state` so that the paper's contact bonds, which carry
   // none, do not pay for it: empty unless NeighborListSettings::bond_moments.

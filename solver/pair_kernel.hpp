@@ -27,7 +27,7 @@ struct PairKernelArgs {
   const double* stiffness = nullptr;
   const double* damping = nullptr;
   ContactState* state = nullptr;
-  PairForce* pair_force = nullptr;
+  PairForce* pair_force = nullptr;  // stored only for pairs with a shared grain
   // Sums of the grains whose pairs all lie in the caller's chunk (shared[i] == 0): pair
   // forces are added into them in pair order, as the scalar loop does.
   const std::uint8_t* shared = nullptr;

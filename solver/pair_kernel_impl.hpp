@@ -193,7 +193,8 @@ struct LaneSums {
     ContactState& state = a.state[k];
     const PairForce pf{lane<W>(out.force, l), lane<W>(out.torque_first, l),
                        lane<W>(out.torque_second, l)};
-    a.pair_force[k] = pf;
+    // Only a shared grain's gather reads the stored pair force (NeighborList::pair_force).
+    if (a.shared[i] | a.shared[j]) a.pair_force[k] = pf;
     worst_ratio = std::max(worst_ratio, out.ratio[l]);
     if (ended) {
       state = {};

@@ -92,10 +92,10 @@ TEST(Bond, BreaksInShearAtStrengthThenSlidesAtCoulomb) {
     system.step();
     p.position[1] = start + system.time_step() * Vec3{1e-4, 0, 0};
     p.velocity[1] = {1e-4, 0, 0};
-    const PairForce& f = system.neighbors().pair_force[0];
+    const Vec3 f = system.particles().force[1];  // the pair's only force on grain 1
     const Vec3 n{0, 0, 1};
-    const double fn = dot(f.force_on_second, n);
-    const Vec3 ft = f.force_on_second - fn * n;
+    const double fn = dot(f, n);
+    const Vec3 ft = f - fn * n;
     EXPECT_LE(norm(ft), 0.5 * fn * (1 + 1e-9) + 1e-18);
   }
 }
