@@ -55,11 +55,7 @@ struct Avx512 {
                                 &base[idx[4]].x, &base[idx[5]].x, &base[idx[6]].x, &base[idx[7]].x};
     return transpose(p);
   }
-  static Wide3<V> contiguous3(const Vec3* q) {
-    const double* const p[8] = {&q[0].x, &q[1].x, &q[2].x, &q[3].x,
-                                &q[4].x, &q[5].x, &q[6].x, &q[7].x};
-    return transpose(p);
-  }
+  static Wide3<V> contiguous3(const Vec3* q) { return load_grains(q); }
   static Wide3<V> transpose_states(const ContactState* s) {
     const double* const p[8] = {&s[0].shear_force.x, &s[1].shear_force.x, &s[2].shear_force.x,
                                 &s[3].shear_force.x, &s[4].shear_force.x, &s[5].shear_force.x,
