@@ -414,7 +414,9 @@ void DemSystem::refresh_forces() {
   const double saved_dt = settings_.time_step;
   settings_.time_step = 0.0;
   if (!settings_.active_set.enabled) predict_velocities();
+  store_all_pair_forces_ = true;
   compute_forces();
+  store_all_pair_forces_ = false;
   settings_.time_step = saved_dt;
   law_.time_step = dt;
 }
@@ -463,6 +465,8 @@ void DemSystem::compute_forces_all() {
   ContactState* state = L.state.data();
   Vec3* moments = L.bond_moment.empty() ? nullptr : L.bond_moment.data();
   PairForce* pair_force = L.pair_force.data();
+  const bool store_all = store_all_pair_forces_;
+  pair_forces_complete_ = store_all;
   // With the fused finish (no external force) a grain's pair sums build up in its own
   // force and torque, which nothing reads before its finish completes them: one pair of
   // grain arrays less to stream through per step. External forces see the pair sums
@@ -509,6 +513,7 @@ void DemSystem::compute_forces_all() {
                               .damping = damping,
                               .state = state,
                               .pair_force = pair_force,
+                              .store_all_pair_forces = store_all,
                               .shared = shared,
                               .force_sum = force_sum,
                               .torque_sum = torque_sum,
@@ -629,7 +634,8 @@ void DemSystem::compute_forces_all() {
         }
         const Vec3 nxf = cross(normal, f);
         const PairForce pf{f, -arm_i * nxf - m, -arm_j * nxf + m};
-        if (shared[i] | shared[j]) pair_force[k] = pf;  // only a shared grain gathers it
+        // Only a shared grain gathers it (and a grain put to sleep, after refresh_forces).
+        if (store_all | shared[i] | shared[j]) pair_force[k] = pf;
         worst_ratio = std::max(worst_ratio, overlap / (2.0 * std::min(r[i], r[j])));
         if (!(s.flags & kTouching)) return;
         if (!shared[i]) {
@@ -893,6 +899,7 @@ void DemSystem::compute_forces_active() {
     for (std::ptrdiff_t m = 0; m < gathered; ++m) gather_grain(m, first_bad, worst_ratio, woke);
   }
   max_overlap_ratio_ = worst_ratio;
+  pair_forces_complete_ = true;  // every pair of a moving grain; frozen ones were before
 
   if (first_bad < n) throw SimulationError(step_ + 1, first_bad, "non-finite velocity");
   if (max_overlap_ratio_ > settings_.max_overlap_ratio) throw_overlap_error();
@@ -1148,6 +1155,9 @@ void DemSystem::set_active_set(const ActiveSetSettings& settings) {
 
 std::size_t DemSystem::sleep_resting_grains() {
   if (!settings_.active_set.enabled) return 0;
+  // A grain put to sleep sums its pairs' stored forces once (update_active_lists); the
+  // scenes call refresh_forces() just before, which stores them all.
+  if (!pair_forces_complete_) refresh_forces();
   std::size_t count = 0;
   for (std::size_t i = 0; i < particles_.size(); ++i) {
     if (particles_.flags[i] & (kFixed | kAsleep)) continue;

@@ -284,6 +284,12 @@ class DemSystem {
   // it did (prekicked_), so step() skips its own kick_and_drift.
   bool prekick_next_ = false;
   bool prekicked_ = false;
+  // The loop over all pairs stores pair forces only for pairs with a shared grain, except
+  // in refresh_forces(), which stores them all (store_all_pair_forces_). Whether
+  // NeighborList::pair_force holds the last force of every touching pair, as a sleeping
+  // grain's frozen sums need (sleep_resting_grains).
+  bool store_all_pair_forces_ = false;
+  bool pair_forces_complete_ = false;
   // Active set: grains that move, pairs with at least one of them, and the grains whose
   // forces are gathered (movers and their sleeping neighbours). Indices in ascending order.
   std::vector<std::uint32_t> awake_;

@@ -27,7 +27,8 @@ struct PairKernelArgs {
   const double* stiffness = nullptr;
   const double* damping = nullptr;
   ContactState* state = nullptr;
-  PairForce* pair_force = nullptr;  // stored only for pairs with a shared grain
+  PairForce* pair_force = nullptr;  // stored for pairs with a shared grain, or all
+  bool store_all_pair_forces = false;
   // Sums of the grains whose pairs all lie in the caller's chunk (shared[i] == 0): pair
   // forces are added into them in pair order, as the scalar loop does.
   const std::uint8_t* shared = nullptr;

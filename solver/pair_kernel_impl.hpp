@@ -194,7 +194,7 @@ struct LaneSums {
     const PairForce pf{lane<W>(out.force, l), lane<W>(out.torque_first, l),
                        lane<W>(out.torque_second, l)};
     // Only a shared grain's gather reads the stored pair force (NeighborList::pair_force).
-    if (a.shared[i] | a.shared[j]) a.pair_force[k] = pf;
+    if (a.store_all_pair_forces | a.shared[i] | a.shared[j]) a.pair_force[k] = pf;
     worst_ratio = std::max(worst_ratio, out.ratio[l]);
     if (ended) {
       state = {};

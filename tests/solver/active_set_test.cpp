@@ -66,6 +66,47 @@ TEST(ActiveSet, SettledBedSleepsAndNoGrainMovesInAHundredThousandSteps) {
   }
 }
 
+// Steps with the active set off store pair forces only where threads share a grain (here
+// none are left from before: they are cleared). A grain put to sleep right after such a
+// step must still freeze the true sum of its pairs' forces: woken beside it, a grain makes
+// it gathered again, and its force must be the one it slept with.
+TEST(ActiveSet, AGrainPutToSleepAfterStepsWithoutTheActiveSetKeepsItsForce) {
+  for (const int threads : {1, 2}) {
+    const JobConfig c = small_bed(0.0);
+    SettledBed bed = build_settled_bed(c, threads);
+    DemSystem& system = *bed.system;
+    for (auto& f : system.neighbors().pair_force) f = {};
+    system.run(1);  // active set off
+    system.set_active_set(on());
+    const std::size_t asleep = system.sleep_resting_grains();
+    const std::size_t n = system.particles().size();
+    ASSERT_GT(asleep, n / 2) << threads << " threads";
+    // Wake the sleeping grain nearest the bed's middle, halfway up; its neighbours are
+    // gathered at the next force evaluation (at rest: refresh_forces moves nothing).
+    const Vec3 middle{0.5 * c.bed.length, 0.5 * c.bed.width, 0.5 * bed.height};
+    std::size_t woken = n;
+    for (std::size_t i = 0; i < n; ++i) {
+      if (!(system.particles().flags[i] & kAsleep)) continue;
+      if (woken == n || norm(system.particles().position[i] - middle) <
+                            norm(system.particles().position[woken] - middle))
+        woken = i;
+    }
+    ASSERT_LT(woken, n);
+    system.particles().flags[woken] &= static_cast<std::uint8_t>(~kAsleep);
+    system.set_active_set(system.active_set());  // the lists again, from the flags
+    system.refresh_forces();
+    const double weight = bed.mean_grain_mass * c.gravity;
+    int changed = 0;
+    for (std::size_t i = 0; i < n; ++i) {
+      if (!(system.particles().flags[i] & kAsleep)) continue;
+      // The pair with the woken grain is evaluated again (at rest, without its dashpot's
+      // last step): about 1e-5 of a weight. A frozen sum that misses pairs: about one.
+      if (norm(system.particles().force[i] - system.sleep_forces()[i]) > 1e-3 * weight) ++changed;
+    }
+    EXPECT_EQ(changed, 0) << threads << " threads: sleeping grains whose force changed";
+  }
+}
+
 // The small loose bed, settled, with the active set on and every resting grain asleep.
 SettledBed sleeping_loose_bed(const JobConfig& c) {
   SettledBed bed = build_settled_bed(c, 2);
