@@ -1145,9 +1145,9 @@ void DemSystem::set_active_set(const ActiveSetSettings& settings) {
   a.sleep_steps = std::max(a.sleep_steps, a.check_interval);
   const bool was_enabled = settings_.active_set.enabled;
   settings_.active_set = a;
-  // Off -> on as well: the pair loop with the active set off stores the pair forces only
-  // for pairs with a shared grain, so no grain may be frozen (asleep, its pairs' stored
-  // forces summed once) before the active pair loop has evaluated its pairs.
+  // Off -> on as well: a grain still asleep from a restored state would freeze (sum once)
+  // pair forces that the loop over all pairs did not store. Grains go to sleep again by
+  // sleep_resting_grains(), from complete pair forces, or after active steps.
   if (was_enabled != a.enabled) wake_all();
   lists_dirty_ = true;
   lists_full_ = true;
