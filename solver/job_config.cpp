@@ -442,6 +442,12 @@ void validate(const JobConfig& c) {
   const bool has_bed = c.scene == Scene::kBed || c.scene == Scene::kSplash ||
                        c.scene == Scene::kSaltation || c.scene == Scene::kSplashCalibration;
   if (has_bed) {
+    // Without gravity no bed settles (its grains rest on nothing) and no ejected grain
+    // falls back: the run would spend its settling budget and report a meaningless splash.
+    if (!(c.gravity > 0.0))
+      errors.add("/gravity", std::string("must be > 0 for scene ") + scene_name(c.scene) +
+                                 ": a bed needs gravity to settle; only the collision and "
+                                 "settling scenes may run without it");
     const double d_max = 2.0 * m.diameter_mean;
     if (c.bed.length < 5 * d_max) errors.add("/bed/length", "must be at least 10 mean diameters");
     if (c.bed.width < 5 * d_max) errors.add("/bed/width", "must be at least 10 mean diameters");

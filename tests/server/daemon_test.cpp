@@ -228,6 +228,7 @@ TEST(Validation, InvalidConfigsGetProblemDetailsWithPointers) {
        {{"scene", "splash"}, {"numerics", {{"time_step", 1e-3}}}},
        422,
        "/numerics/time_step"},
+      {"a bed without gravity", {{"scene", "splash"}, {"gravity", 0.0}}, 422, "/gravity"},
       {"missing scene", {{"seed", 3}}, 422, "/scene"},
       {"unknown scene", {{"scene", "dune"}}, 422, "/scene"},
       {"over the particle limit", {{"scene", "saltation"}}, 422, "/bed"},

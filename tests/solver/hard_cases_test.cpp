@@ -156,6 +156,22 @@ TEST(HardCases, TimeStepJustAboveTheStabilityLimitIsRefusedSayingWhatToChange) {
   EXPECT_NE(find_error(refusals(to_json(splash)), "/numerics/time_step"), nullptr);
 }
 
+TEST(HardCases, ABedSceneWithoutGravityIsRefusedButACollisionRunsWithout) {
+  // A splash at g = 0 used to run: 8 minutes of settling a bed that cannot settle, then a
+  // splash whose ejecta never fall back and a Froude number of null.
+  for (const char* scene : {"bed", "splash", "saltation", "splash_calibration"}) {
+    const auto errors = refusals({{"scene", scene}, {"gravity", 0.0}});
+    const FieldError* e = find_error(errors, "/gravity");
+    ASSERT_NE(e, nullptr) << scene;
+    EXPECT_TRUE(contains(e->message, "must be > 0")) << e->message;
+    EXPECT_TRUE(contains(e->message, scene)) << e->message;
+  }
+  EXPECT_EQ(find_error(refusals({{"scene", "splash"}, {"gravity", 1.35}}), "/gravity"), nullptr);
+  EXPECT_EQ(default_job_config(Scene::kCollision).gravity, 0.0);
+  EXPECT_TRUE(refusals({{"scene", "collision"}}).empty());
+  EXPECT_TRUE(refusals({{"scene", "settling"}, {"gravity", 0.0}}).empty());
+}
+
 // --- impacts at 10x the reference speed ---------------------------------------------------
 
 TEST(HardCases, TenTimesTheReferenceImpactIsRefusedNamingSpeedAndStiffness) {
