@@ -9,11 +9,14 @@
 // when the difference exceeds twice its standard error (from the summaries), so that noise
 // cannot pass for the effect. P1, P3 and P6 are asserted against the bed at porosity 0.6;
 // P5 (the rebound) against the bed of equal packing, since at 0.6 against 0.41 the packing
-// lowers the rebound more than cohesion raises it (README, Validation). ~5 min on 2 cores.
+// lowers the rebound more than cohesion raises it (README, Validation). The two beds of
+// equal packing are one deposit struck at the same spots, so P5's difference and its
+// standard error are taken impact by impact (from result.h5). ~5 min on 2 cores.
 //
 // The summaries stay in the scratch folder printed by the test (copied to
 // bench/results/validation_splash_{loose,cohesive,cohesive_dense}.json with the command that
 // ran them).
+#include <algorithm>
 #include <cmath>
 #include <cstdlib>
 #include <filesystem>
@@ -22,10 +25,13 @@
 #include <sstream>
 #include <string>
 #include <utility>
+#include <vector>
 
 #include <gtest/gtest.h>
 #include <nlohmann/json.hpp>
 #include <sys/wait.h>
+
+#include "storage/hdf5_result_reader.hpp"
 
 namespace {
 
@@ -45,10 +51,14 @@ Stat stat(const nlohmann::json& summary, const char* key) {
           s.at("count").get<long>()};
 }
 
+fs::path job_folder(const std::string& name) {
+  return fs::temp_directory_path() / "saltus_validation" / name;
+}
+
 // Runs one splash job through the binary; returns its summary.json.
 // porosity < 0: the contract's default.
 nlohmann::json run_splash(const std::string& name, double cohesion, double porosity = -1.0) {
-  const fs::path out = fs::temp_directory_path() / "saltus_validation" / name;
+  const fs::path out = job_folder(name);
   fs::remove_all(out);
   fs::create_directories(out.parent_path());
   nlohmann::json config = {{"scene", "splash"},
@@ -114,6 +124,45 @@ Peak histogram_peak(const nlohmann::json& summary) {
   return ::testing::AssertionFailure() << m.str();
 }
 
+// The rebound of each impact on bed b minus that of the same impact on bed a, in V_r/V_i,
+// over the realizations where the impactor rebounded from both. The two jobs must strike
+// the same spots of the same deposit (same seed and packing): the impactor's first contact
+// is then at the same height on both beds (within 1e-3 <d>), which is checked.
+struct PairedDifference {
+  double mean = 0.0, stderr_ = 0.0;
+  int count = 0, higher = 0;
+};
+
+PairedDifference paired_rebound_difference(const std::string& a, const std::string& b) {
+  const saltus::storage::Hdf5ResultReader ra(job_folder(a) / "result.h5");
+  const saltus::storage::Hdf5ResultReader rb(job_folder(b) / "result.h5");
+  const double impact_speed = ra.config().at("impactor").at("speed").get<double>();
+  const double diameter = ra.config().at("material").at("diameter_mean").get<double>();
+  EXPECT_EQ(impact_speed, rb.config().at("impactor").at("speed").get<double>());
+  const auto rows_a = ra.rebounds(), rows_b = rb.rebounds();
+  EXPECT_EQ(rows_a.size(), rows_b.size());
+  std::vector<double> d;
+  for (std::size_t k = 0; k < std::min(rows_a.size(), rows_b.size()); ++k) {
+    const auto &x = rows_a[k], &y = rows_b[k];
+    EXPECT_EQ(x.realization, y.realization);
+    // The deposit settled with bonds lies ~1e-7 m (5e-4 <d>) from the one settled without.
+    EXPECT_NEAR(x.contact_height, y.contact_height, 1e-3 * diameter)
+        << "realization " << x.realization;
+    if (x.rebounded && y.rebounded) d.push_back((y.speed - x.speed) / impact_speed);
+  }
+  PairedDifference p;
+  p.count = static_cast<int>(d.size());
+  if (p.count < 2) return p;
+  for (const double v : d) {
+    p.mean += v / p.count;
+    p.higher += v > 0.0;
+  }
+  double ss = 0.0;
+  for (const double v : d) ss += (v - p.mean) * (v - p.mean);
+  p.stderr_ = std::sqrt(ss / (p.count - 1) / p.count);
+  return p;
+}
+
 TEST(SplashValidation, LooseAndCohesiveBedsFollowThePaperClaims) {
   const nlohmann::json loose = run_splash("splash_loose", 0.0);
   const nlohmann::json cohesive = run_splash("splash_cohesive", 1e-4);
@@ -157,9 +206,17 @@ TEST(SplashValidation, LooseAndCohesiveBedsFollowThePaperClaims) {
                                       stat(loose, "splash_speed_ratio")))
         << "P3, V_s/V_i " << what << " vs loose";
   }
-  // P5: the rebound restitution increases with cohesion, at equal packing.
-  EXPECT_TRUE(significantly_greater(e_dense, e_loose))
-      << "P5, V_r/V_i cohesive vs loose at the loose bed's packing";
+  // P5: the rebound restitution increases with cohesion, at equal packing. The two beds are
+  // one deposit struck at the same spots, so the comparison is impact by impact: most of
+  // the spread of V_r/V_i (about 0.13 from spot to spot) is common to both beds, while
+  // cohesion moves each impact's rebound by about 0.01 (README, Validation).
+  const PairedDifference p5 = paired_rebound_difference("splash_loose", "splash_cohesive_dense");
+  std::cout << "P5, paired: V_r/V_i cohesive at the loose packing minus loose " << p5.mean << " +- "
+            << p5.stderr_ << " over " << p5.count << " impacts, higher in " << p5.higher << "\n";
+  EXPECT_GE(p5.count, kRealizations * 3 / 4);
+  EXPECT_GT(p5.mean, 2.0 * p5.stderr_)
+      << "P5, V_r/V_i cohesive vs loose at the loose bed's packing, impact by impact: " << p5.mean
+      << " +- " << p5.stderr_ << " over " << p5.count << " impacts";
   // Reported, not asserted: the rebound at the paper's porosity (lower than the loose bed's).
   std::cout << "rebound e: loose " << e_loose.mean << " +- " << e_loose.stderr_
             << ", cohesive at 0.6 " << e_cohesive.mean << " +- " << e_cohesive.stderr_
