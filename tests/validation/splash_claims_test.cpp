@@ -11,7 +11,9 @@
 // P5 (the rebound) against the bed of equal packing, since at 0.6 against 0.41 the packing
 // lowers the rebound more than cohesion raises it (README, Validation). The two beds of
 // equal packing are one deposit struck at the same spots, so P5's difference and its
-// standard error are taken impact by impact (from result.h5). ~5 min on 2 cores.
+// standard error are taken impact by impact (from result.h5). Two more jobs check P5 along
+// eta_f at porosity 0.6 the same way: F_phi = 1e-7 and 1e-3 N on one deposit. ~12 min on
+// 2 cores.
 //
 // The summaries stay in the scratch folder printed by the test (copied to
 // bench/results/validation_splash_{loose,cohesive,cohesive_dense}.json with the command that
@@ -146,8 +148,7 @@ PairedDifference paired_rebound_difference(const std::string& a, const std::stri
     const auto &x = rows_a[k], &y = rows_b[k];
     EXPECT_EQ(x.realization, y.realization);
     // The deposit settled with bonds lies ~1e-7 m (5e-4 <d>) from the one settled without.
-    EXPECT_NEAR(x.contact_height, y.contact_height, 1e-3 * diameter)
-        << "realization " << x.realization;
+    EXPECT_NEAR(x.contact_height, y.contact_height, 1e-3 * diameter) << "realization " << x.realization;
     if (x.rebounded && y.rebounded) d.push_back((y.speed - x.speed) / impact_speed);
   }
   PairedDifference p;
@@ -211,12 +212,30 @@ TEST(SplashValidation, LooseAndCohesiveBedsFollowThePaperClaims) {
   // the spread of V_r/V_i (about 0.13 from spot to spot) is common to both beds, while
   // cohesion moves each impact's rebound by about 0.01 (README, Validation).
   const PairedDifference p5 = paired_rebound_difference("splash_loose", "splash_cohesive_dense");
-  std::cout << "P5, paired: V_r/V_i cohesive at the loose packing minus loose " << p5.mean << " +- "
-            << p5.stderr_ << " over " << p5.count << " impacts, higher in " << p5.higher << "\n";
+  std::cout << "P5, paired: V_r/V_i cohesive at the loose packing minus loose " << p5.mean
+            << " +- " << p5.stderr_ << " over " << p5.count << " impacts, higher in "
+            << p5.higher << "\n";
   EXPECT_GE(p5.count, kRealizations * 3 / 4);
   EXPECT_GT(p5.mean, 2.0 * p5.stderr_)
-      << "P5, V_r/V_i cohesive vs loose at the loose bed's packing, impact by impact: " << p5.mean
-      << " +- " << p5.stderr_ << " over " << p5.count << " impacts";
+      << "P5, V_r/V_i cohesive vs loose at the loose bed's packing, impact by impact: "
+      << p5.mean << " +- " << p5.stderr_ << " over " << p5.count << " impacts";
+  // P5 along eta_f at the paper's porosity, as the paper's Fig. 2g-i has it: one sticky
+  // deposit (the recipe's deposit does not depend on F_phi), bonded at 1e-7 N (eta_f ~ 7e4)
+  // and at 1e-3 N (eta_f ~ 7), struck at the same spots. The bonds must survive the impact
+  // for the rebound to rise: at 1e-7 N most of them break, at 1e-3 N about one.
+  const nlohmann::json weak = run_splash("splash_cohesive_weak", 1e-7);
+  const nlohmann::json strong = run_splash("splash_cohesive_strong", 1e-3);
+  EXPECT_EQ(weak.at("bed").at("porosity"), strong.at("bed").at("porosity"));  // one deposit
+  const PairedDifference p5_eta =
+      paired_rebound_difference("splash_cohesive_weak", "splash_cohesive_strong");
+  std::cout << "P5, paired at porosity " << strong.at("bed").at("porosity")
+            << ": V_r/V_i at F_phi 1e-3 N minus 1e-7 N " << p5_eta.mean << " +- "
+            << p5_eta.stderr_ << " over " << p5_eta.count << " impacts, higher in "
+            << p5_eta.higher << "\n";
+  EXPECT_GE(p5_eta.count, kRealizations * 3 / 4);
+  EXPECT_GT(p5_eta.mean, 2.0 * p5_eta.stderr_)
+      << "P5, V_r/V_i at F_phi 1e-3 N vs 1e-7 N at porosity 0.6, impact by impact: "
+      << p5_eta.mean << " +- " << p5_eta.stderr_ << " over " << p5_eta.count << " impacts";
   // Reported, not asserted: the rebound at the paper's porosity (lower than the loose bed's).
   std::cout << "rebound e: loose " << e_loose.mean << " +- " << e_loose.stderr_
             << ", cohesive at 0.6 " << e_cohesive.mean << " +- " << e_cohesive.stderr_
