@@ -33,6 +33,7 @@
 #include <nlohmann/json.hpp>
 #include <sys/wait.h>
 
+#include "solver/statistics.hpp"
 #include "storage/hdf5_result_reader.hpp"
 
 namespace {
@@ -131,8 +132,8 @@ Peak histogram_peak(const nlohmann::json& summary) {
 // the same spots of the same deposit (same seed and packing): the impactor's first contact
 // is then at the same height on both beds (within 1e-3 <d>), which is checked.
 struct PairedDifference {
-  double mean = 0.0, stderr_ = 0.0;
-  int count = 0, higher = 0;
+  saltus::solver::MeanAndError difference;
+  int higher = 0;  // impacts that rebounded faster from bed b
 };
 
 PairedDifference paired_rebound_difference(const std::string& a, const std::string& b) {
@@ -148,20 +149,26 @@ PairedDifference paired_rebound_difference(const std::string& a, const std::stri
     const auto &x = rows_a[k], &y = rows_b[k];
     EXPECT_EQ(x.realization, y.realization);
     // The deposit settled with bonds lies ~1e-7 m (5e-4 <d>) from the one settled without.
-    EXPECT_NEAR(x.contact_height, y.contact_height, 1e-3 * diameter) << "realization " << x.realization;
+    EXPECT_NEAR(x.contact_height, y.contact_height, 1e-3 * diameter)
+        << "realization " << x.realization;
     if (x.rebounded && y.rebounded) d.push_back((y.speed - x.speed) / impact_speed);
   }
-  PairedDifference p;
-  p.count = static_cast<int>(d.size());
-  if (p.count < 2) return p;
-  for (const double v : d) {
-    p.mean += v / p.count;
-    p.higher += v > 0.0;
-  }
-  double ss = 0.0;
-  for (const double v : d) ss += (v - p.mean) * (v - p.mean);
-  p.stderr_ = std::sqrt(ss / (p.count - 1) / p.count);
+  PairedDifference p{saltus::solver::mean_and_standard_error(d), 0};
+  for (const double v : d) p.higher += v > 0.0;
   return p;
+}
+
+// P5 impact by impact: the rebound from bed b above that from bed a by more than twice the
+// standard error of the paired differences, over at least 3/4 of the impacts.
+void expect_paired_rise(const std::string& a, const std::string& b, const std::string& what) {
+  const PairedDifference p = paired_rebound_difference(a, b);
+  const auto& d = p.difference;
+  std::cout << "P5, paired: V_r/V_i " << what << ": " << d.mean << " +- " << d.standard_error
+            << " over " << d.count << " impacts, higher in " << p.higher << "\n";
+  EXPECT_GE(d.count, static_cast<std::size_t>(kRealizations * 3 / 4)) << "P5, " << what;
+  EXPECT_GT(d.mean, 2.0 * d.standard_error)
+      << "P5, V_r/V_i " << what << ", impact by impact: " << d.mean << " +- " << d.standard_error
+      << " over " << d.count << " impacts";
 }
 
 TEST(SplashValidation, LooseAndCohesiveBedsFollowThePaperClaims) {
@@ -211,14 +218,8 @@ TEST(SplashValidation, LooseAndCohesiveBedsFollowThePaperClaims) {
   // one deposit struck at the same spots, so the comparison is impact by impact: most of
   // the spread of V_r/V_i (about 0.13 from spot to spot) is common to both beds, while
   // cohesion moves each impact's rebound by about 0.01 (README, Validation).
-  const PairedDifference p5 = paired_rebound_difference("splash_loose", "splash_cohesive_dense");
-  std::cout << "P5, paired: V_r/V_i cohesive at the loose packing minus loose " << p5.mean
-            << " +- " << p5.stderr_ << " over " << p5.count << " impacts, higher in "
-            << p5.higher << "\n";
-  EXPECT_GE(p5.count, kRealizations * 3 / 4);
-  EXPECT_GT(p5.mean, 2.0 * p5.stderr_)
-      << "P5, V_r/V_i cohesive vs loose at the loose bed's packing, impact by impact: "
-      << p5.mean << " +- " << p5.stderr_ << " over " << p5.count << " impacts";
+  expect_paired_rise("splash_loose", "splash_cohesive_dense",
+                     "cohesive at the loose packing minus loose");
   // P5 along eta_f at the paper's porosity, as the paper's Fig. 2g-i has it: one sticky
   // deposit (the recipe's deposit does not depend on F_phi), bonded at 1e-7 N (eta_f ~ 7e4)
   // and at 1e-3 N (eta_f ~ 7), struck at the same spots. The bonds must survive the impact
@@ -226,16 +227,8 @@ TEST(SplashValidation, LooseAndCohesiveBedsFollowThePaperClaims) {
   const nlohmann::json weak = run_splash("splash_cohesive_weak", 1e-7);
   const nlohmann::json strong = run_splash("splash_cohesive_strong", 1e-3);
   EXPECT_EQ(weak.at("bed").at("porosity"), strong.at("bed").at("porosity"));  // one deposit
-  const PairedDifference p5_eta =
-      paired_rebound_difference("splash_cohesive_weak", "splash_cohesive_strong");
-  std::cout << "P5, paired at porosity " << strong.at("bed").at("porosity")
-            << ": V_r/V_i at F_phi 1e-3 N minus 1e-7 N " << p5_eta.mean << " +- "
-            << p5_eta.stderr_ << " over " << p5_eta.count << " impacts, higher in "
-            << p5_eta.higher << "\n";
-  EXPECT_GE(p5_eta.count, kRealizations * 3 / 4);
-  EXPECT_GT(p5_eta.mean, 2.0 * p5_eta.stderr_)
-      << "P5, V_r/V_i at F_phi 1e-3 N vs 1e-7 N at porosity 0.6, impact by impact: "
-      << p5_eta.mean << " +- " << p5_eta.stderr_ << " over " << p5_eta.count << " impacts";
+  expect_paired_rise("splash_cohesive_weak", "splash_cohesive_strong",
+                     "F_phi 1e-3 N minus 1e-7 N at porosity 0.6");
   // Reported, not asserted: the rebound at the paper's porosity (lower than the loose bed's).
   std::cout << "rebound e: loose " << e_loose.mean << " +- " << e_loose.stderr_
             << ", cohesive at 0.6 " << e_cohesive.mean << " +- " << e_cohesive.stderr_
