@@ -349,8 +349,10 @@ void DemSystem::resize_step_buffers() {
   const std::size_t n = particles_.size();
   predicted_velocity_.resize(n);
   predicted_angular_velocity_.resize(n);
-  pair_force_sum_.resize(n);
-  pair_torque_sum_.resize(n);
+  // The pair sums apart from the grains' force and torque are needed only beside an
+  // external force (compute_forces_all); without one they stay empty.
+  pair_force_sum_.resize(external_ ? n : 0);
+  pair_torque_sum_.resize(external_ ? n : 0);
   pair_contacts_.resize(n);
   partition_dirty_ = true;
 }
@@ -409,16 +411,22 @@ void DemSystem::refresh_forces() {
   land_all_flyers();
   if (rebuild_pending_) rebuild_neighbors();
   // Evaluate forces at the current state with a zero time step so that no history moves.
-  const double dt = law_.time_step;
+  // The time steps and the store flag come back even if the force pass throws (an
+  // unstable state is reported as an error; the system must stay as it was set up).
+  struct Restore {
+    DemSystem& s;
+    double law_dt, dt;
+    ~Restore() {
+      s.store_all_pair_forces_ = false;
+      s.settings_.time_step = dt;
+      s.law_.time_step = law_dt;
+    }
+  } restore{*this, law_.time_step, settings_.time_step};
   law_.time_step = 0.0;
-  const double saved_dt = settings_.time_step;
   settings_.time_step = 0.0;
   if (!settings_.active_set.enabled) predict_velocities();
   store_all_pair_forces_ = true;
   compute_forces();
-  store_all_pair_forces_ = false;
-  settings_.time_step = saved_dt;
-  law_.time_step = dt;
 }
 
 void DemSystem::compute_forces() {
@@ -473,6 +481,7 @@ void DemSystem::compute_forces_all() {
   // apart (and the grains' forces of the last step) until the finish after them.
   const bool has_external = external_ != nullptr;
   const bool fused = !has_external;
+  if (has_external && pair_force_sum_.size() != n) resize_step_buffers();
   Vec3* force_sum = fused ? p.force.data() : pair_force_sum_.data();
   Vec3* torque_sum = fused ? p.torque.data() : pair_torque_sum_.data();
   std::uint16_t* contact_sum = pair_contacts_.data();

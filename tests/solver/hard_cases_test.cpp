@@ -13,6 +13,7 @@
 
 #include "solver/bed_scene.hpp"
 #include "solver/collision_scene.hpp"
+#include "solver/dem_system.hpp"
 #include "solver/errors.hpp"
 #include "solver/job_config.hpp"
 #include "solver/preflight.hpp"
@@ -401,6 +402,34 @@ TEST(HardCases, UndisturbedBedWithActiveSetStaysPutAndDecays) {
   EXPECT_LT(r.max_overlap_ratio, 1e-3);
 }
 
+// A force refresh that stops on a too-deep overlap leaves the system as it was set up: its
+// time step (refresh_forces() evaluates at a zero one) and a later step that moves grains.
+TEST(HardCases, AForceRefreshThatStopsOnADeepOverlapKeepsTheTimeStep) {
+  constexpr double r = 0.5 * kD, rho = 2650.0;
+  Particles p;
+  p.add({1e-3, 1e-3, 1e-3}, r, rho);
+  p.add({1e-3, 1e-3, 1e-3 + 2.0 * r * 0.8}, r, rho);  // overlap 20 % of d
+  DemSettings s;
+  s.box = {2e-3, 2e-3, false};
+  s.stiffness.youngs_modulus = 1e7;
+  s.gravity = 0.0;
+  s.time_step = 1e-7;
+  s.threads = 1;
+  DemSystem system(std::move(p), s);
+  system.rebuild_neighbors();
+  EXPECT_THROW(system.refresh_forces(), SimulationError);
+  EXPECT_EQ(system.time_step(), 1e-7);
+  EXPECT_EQ(system.settings().time_step, 1e-7);
+  // Pulled apart and set moving, the pair runs on at that time step.
+  auto& q = system.particles();
+  q.position[1].z = 1e-3 + 3.0 * r;
+  q.velocity[1] = {0.0, 0.0, 1.0};
+  system.rebuild_neighbors();
+  system.refresh_forces();
+  system.step();
+  EXPECT_NEAR(system.particles().position[1].z, 1e-3 + 3.0 * r + 1e-7, 1e-15);
+  EXPECT_EQ(system.particles().position[0].z, 1e-3);
+}
 
 }  // namespace
 }  // namespace saltus::solver
