@@ -5,6 +5,7 @@
 #include <cmath>
 #include <limits>
 #include <string>
+#include <thread>
 #include <utility>
 
 #include <omp.h>
@@ -33,11 +34,20 @@ double damping_callback(const void* context, double k, double mi, double mj) {
 // otherwise keep one out-of-line copy and call it per pair.
 #define SALTUS_INLINE __attribute__((always_inline))
 
-// One turn of a spin wait.
-inline void spin_pause() {
+// The loop over all pairs is cut into at most this many chunks, one per thread; threads
+// beyond it have no pairs there.
+constexpr int kMaxChunks = 64;
+
+// One turn of a spin wait: a pause, and after a few thousand of them a yield, so that a
+// thread waiting for one that is not running (more threads than cores) gives the core up.
+inline void spin_pause(int& turns) {
+  if (++turns < 4096) {
 #if defined(__x86_64__) || defined(__i386__)
-  __builtin_ia32_pause();
+    __builtin_ia32_pause();
 #endif
+    return;
+  }
+  std::this_thread::yield();
 }
 
 // The contact of grain i with the flat wall at z = 0, by the same law as grain pairs: adds
@@ -363,30 +373,70 @@ void DemSystem::partition_pairs(int chunks) {
   const std::size_t pairs = L.size();
   resize_step_buffers();
   chunks = std::max(1, chunks);
-  chunk_first_.assign(static_cast<std::size_t>(chunks) + 1, 0);
-  for (int c = 1; c < chunks; ++c) {
-    const std::size_t target = pairs * static_cast<std::size_t>(c) / static_cast<std::size_t>(chunks);
-    const auto at = std::lower_bound(L.offset.begin(), L.offset.end(), target);
-    chunk_first_[c] = std::max(chunk_first_[c - 1],
-                               static_cast<std::uint32_t>(std::min<std::ptrdiff_t>(
-                                   at - L.offset.begin(), static_cast<std::ptrdiff_t>(n))));
-  }
-  chunk_first_[chunks] = static_cast<std::uint32_t>(n);
-  // A grain is shared when a pair of an earlier chunk reaches it; its first incident pair
-  // (the lowest pair index) has the lowest first grain.
-  shared_.assign(n, 0);
-  shared_grains_.clear();
-  int c = 0;
-  for (std::uint32_t i = 0; i < n; ++i) {
-    while (i >= chunk_first_[c + 1]) ++c;
-    const std::uint32_t e = L.incident_offset[i];
-    if (e == L.incident_offset[i + 1]) continue;
-    const std::uint32_t code = L.incident[e];
-    if ((code & 1u) && L.first[code >> 1] < chunk_first_[c]) {
-      shared_[i] = 1;
-      shared_grains_.push_back(i);
+  const auto cuts = static_cast<std::size_t>(chunks) + 1;
+  // A grain is shared when a pair of an earlier chunk reaches it. Such a pair is evaluated
+  // twice: by its own chunk, which adds only into its first grain and keeps its history,
+  // and first of all, as a ghost, by the chunk of its second grain, which adds only into
+  // that grain and leaves the history as it found it. Each grain's sums then stay in pair
+  // order (a shared grain's ghosts come before its own chunk's pairs), all in one thread.
+  auto chunk_of = [&](std::uint32_t i) {
+    return static_cast<int>(std::upper_bound(chunk_first_.begin() + 1, chunk_first_.end(), i) -
+                            (chunk_first_.begin() + 1));
+  };
+  // Chunks of consecutive first grains with about equal work, a ghost counted as a pair:
+  // ghost_offset_[c] is the number of ghosts in the chunks before c.
+  auto cut = [&] {
+    const std::size_t work = pairs + ghost_offset_[chunks];
+    for (int c = 1; c < chunks; ++c) {
+      const std::size_t share =
+          work * static_cast<std::size_t>(c) / static_cast<std::size_t>(chunks);
+      const std::size_t target = share - std::min<std::size_t>(share, ghost_offset_[c]);
+      const auto at = std::lower_bound(L.offset.begin(), L.offset.end(), target);
+      chunk_first_[c] = std::max(chunk_first_[c - 1],
+                                 static_cast<std::uint32_t>(std::min<std::ptrdiff_t>(
+                                     at - L.offset.begin(), static_cast<std::ptrdiff_t>(n))));
     }
+  };
+  auto count_ghosts = [&] {
+    ghost_offset_.assign(cuts, 0);
+    cross_begin_.assign(static_cast<std::size_t>(chunks), 0);
+    for (int c = 0; c < chunks; ++c) {
+      const std::uint32_t k_begin = L.offset[chunk_first_[c]];
+      const std::uint32_t k_end = L.offset[chunk_first_[c + 1]];
+      cross_begin_[c] = k_end;
+      for (std::uint32_t k = k_begin; k < k_end; ++k) {
+        if (L.second[k] < chunk_first_[c + 1]) continue;
+        cross_begin_[c] = std::min(cross_begin_[c], k);
+        ++ghost_offset_[chunk_of(L.second[k]) + 1];
+      }
+    }
+    for (int c = 0; c < chunks; ++c) ghost_offset_[c + 1] += ghost_offset_[c];
+  };
+  chunk_first_.assign(cuts, 0);
+  chunk_first_[chunks] = static_cast<std::uint32_t>(n);
+  ghost_offset_.assign(cuts, 0);
+  cut();
+  count_ghosts();
+  cut();  // once more, with the ghosts of the first cut
+  count_ghosts();
+
+  shared_.assign(n, 0);
+  ghost_pairs_.resize(ghost_offset_[chunks]);
+  std::vector<std::uint32_t> fill(ghost_offset_.begin(), ghost_offset_.end() - 1);
+  for (std::uint32_t k = 0; k < L.offset[n]; ++k) {
+    const int c = chunk_of(L.second[k]);
+    if (L.first[k] >= chunk_first_[c]) continue;
+    ghost_pairs_[fill[c]++] = k;
+    shared_[L.second[k]] = 1;
   }
+  shared_grains_.clear();
+  shared_offset_.assign(cuts, 0);
+  for (int c = 0; c < chunks; ++c) {
+    shared_offset_[c] = static_cast<std::uint32_t>(shared_grains_.size());
+    for (std::uint32_t i = chunk_first_[c]; i < chunk_first_[c + 1]; ++i)
+      if (shared_[i]) shared_grains_.push_back(i);
+  }
+  shared_offset_[chunks] = static_cast<std::uint32_t>(shared_grains_.size());
   chunks_ = chunks;
   partition_dirty_ = false;
 }
@@ -438,11 +488,11 @@ void DemSystem::compute_forces() {
 
 // The active set off: every pair, then every grain. Each chunk of the pair list (pairs of
 // consecutive first grains, one chunk per thread) adds its pair forces straight into the
-// sums of the grains whose pairs all lie in it, in pair order: the order the gather over
-// the incidence lists uses, so the sums are bit for bit the gather's. Such a grain is then
-// finished by the same thread without waiting for the others (when no external force
-// needs all contact counts first); the few shared grains, reached from two chunks, gather
-// the stored pair forces once every chunk's pair loop is done.
+// sums of its own grains, in pair order: the order the gather over the incidence lists
+// uses, so the sums are bit for bit the gather's. The few pairs from an earlier chunk into
+// a chunk's grains (into its shared grains) it evaluates once more itself, first, as
+// ghosts (partition_pairs). Each grain is then finished by its chunk's thread without
+// waiting for the others (when no external force needs all contact counts first).
 void DemSystem::compute_forces_all() {
   auto& p = particles_;
   auto& L = list_;
@@ -450,7 +500,7 @@ void DemSystem::compute_forces_all() {
   const std::ptrdiff_t pairs = static_cast<std::ptrdiff_t>(L.size());
   const int threads = settings_.threads > 0 ? settings_.threads : omp_get_max_threads();
   const bool parallel = pairs >= settings_.parallel_min_pairs;
-  const int chunks = parallel ? threads : 1;
+  const int chunks = parallel ? std::min(threads, kMaxChunks) : 1;
   if (partition_dirty_ || chunks != chunks_ || shared_.size() != n) partition_pairs(chunks);
   if (predicted_velocity_.size() != n) resize_step_buffers();
 
@@ -463,7 +513,10 @@ void DemSystem::compute_forces_all() {
   const std::uint8_t* shared = shared_.data();
   const std::uint32_t* chunk_first = chunk_first_.data();
   const std::uint32_t* shared_grains = shared_grains_.data();
-  const std::ptrdiff_t shared_count = static_cast<std::ptrdiff_t>(shared_grains_.size());
+  const std::uint32_t* shared_offset = shared_offset_.data();
+  const std::uint32_t* ghost_pairs = ghost_pairs_.data();
+  const std::uint32_t* ghost_offset = ghost_offset_.data();
+  const std::uint32_t* cross_begin = cross_begin_.data();
   const std::uint32_t* offset = L.offset.data();
   const std::uint32_t* first = L.first.data();
   const std::uint32_t* second = L.second.data();
@@ -504,8 +557,9 @@ void DemSystem::compute_forces_all() {
   std::uint16_t* contact_count = contact_count_.data();
   ContactState* wall_state = wall_state_.data();
   // run(): each grain, once finished, is kicked and drifted for the next step by the same
-  // thread. Only the chunk's own pairs read a grain that is not shared, and they are done
-  // by then; shared grains are finished, and then kicked, once every pair loop is done.
+  // thread: a grain that is not shared once its chunk's pairs are done (the later chunks'
+  // ghosts that read it are done before), a shared grain once the earlier chunks' pairs
+  // that read it are done too.
   const bool prekick = fused && prekick_next_;
   const KickArgs kick = kick_args();
   double moved2 = 0.0;
@@ -523,7 +577,6 @@ void DemSystem::compute_forces_all() {
                               .state = state,
                               .pair_force = pair_force,
                               .store_all_pair_forces = store_all,
-                              .shared = shared,
                               .force_sum = force_sum,
                               .torque_sum = torque_sum,
                               .contact_sum = contact_sum,
@@ -551,22 +604,8 @@ void DemSystem::compute_forces_all() {
   // Grain i after its pair forces are summed: wall contact, external force, second half
   // kick (as in compute_forces_active's gather).
   auto finish = [&](std::size_t i, double& worst, std::ptrdiff_t& bad) SALTUS_INLINE {
-    Vec3 f, t;
-    std::uint16_t contacts = 0;
-    if (shared[i]) {
-      for (std::uint32_t e = L.incident_offset[i]; e < L.incident_offset[i + 1]; ++e) {
-        const std::uint32_t code = L.incident[e];
-        const std::uint32_t k = code >> 1;
-        if (!(state[k].flags & kTouching)) continue;
-        const PairForce& pf = pair_force[k];
-        ++contacts;
-        add_pair_share(code, pf, f, t);
-      }
-    } else {
-      f = force_sum[i];
-      t = torque_sum[i];
-      contacts = contact_sum[i];
-    }
+    Vec3 f = force_sum[i], t = torque_sum[i];
+    std::uint16_t contacts = contact_sum[i];
     if (wall)
       add_wall_contact(
           law, settings_.stiffness, zeta_, r[i], x[i].z, mass[i],
@@ -586,17 +625,20 @@ void DemSystem::compute_forces_all() {
       bad = std::min(bad, static_cast<std::ptrdiff_t>(i));
   };
 
-  // With the fused finish, a shared grain can be gathered once every chunk's pair loop is
-  // done: each thread signals the end of its pair loop, and a thread that has finished its
-  // own grains starts on its share of the shared grains then, not at a barrier behind the
-  // other threads' own grains. No other grain's finish or kick reads or writes a shared
-  // grain's data, so the results are those of a barrier there.
+  // Each thread first evaluates its chunks' ghosts (the pairs of earlier chunks into their
+  // shared grains), then their own pairs. A chunk changes the histories of its pairs into
+  // later chunks only once those chunks have read them as ghosts (ghosts_done), and a
+  // shared grain moves for the next step only once the earlier chunks' pairs that read it
+  // are done (pairs_done). No other grain's finish or kick reads or writes another chunk's
+  // data, so no thread waits at a barrier for the others' grains.
   struct alignas(64) Signal {
-    std::atomic<std::ptrdiff_t> value{0};
+    std::atomic<int> value{0};
   };
-  constexpr int kMaxSignalled = 64;
-  const bool signalled = chunks <= kMaxSignalled;
-  Signal pairs_done[kMaxSignalled];
+  Signal ghosts_done[kMaxChunks];
+  Signal pairs_done[kMaxChunks];
+  auto wait_for = [](const Signal& s) {
+    for (int turns = 0; s.value.load(std::memory_order_acquire) == 0;) spin_pause(turns);
+  };
 
   std::int64_t broken_tension = 0, broken_shear = 0;
   double worst_ratio = 0.0;
@@ -607,6 +649,64 @@ void DemSystem::compute_forces_all() {
     num_threads(threads)
   {
     const int team = omp_get_num_threads(), me = omp_get_thread_num();
+    // Pair k through the contact law. Its own chunk (kGhost false) adds it into its first
+    // grain, and into its second where that lies in the chunk too (second < own_end), and
+    // keeps its history; as a ghost it is added into the second grain only, from a copy of
+    // the history that is then dropped.
+    auto scalar_pair = [&]<bool kGhost>(std::uint32_t k, std::uint32_t own_end) SALTUS_INLINE {
+      ContactState copy;
+      if constexpr (kGhost) copy = state[k];
+      ContactState& s = kGhost ? copy : state[k];
+      const std::uint32_t i = first[k], j = second[k];
+      const Vec3 d = x[j] + shift[k] - x[i];
+      const double reach = r[i] + r[j];
+      const double dist2 = norm2(d);
+      if (dist2 >= reach * reach && !(s.flags & kBonded)) {
+        if (s.flags) s.flags = 0;
+        return;
+      }
+      const double dist = std::sqrt(dist2);
+      const Vec3 normal = (1.0 / dist) * d;
+      const double overlap = reach - dist;
+      const double arm_i = r[i] - 0.5 * overlap, arm_j = r[j] - 0.5 * overlap;
+      // Dashpots see the full-step velocity predicted from the last acceleration
+      // (kick_and_drift_over, predict_velocities).
+      const Vec3 contact_velocity = (v_pred[j] - arm_j * cross(w_pred[j], normal)) -
+                                    (v_pred[i] + arm_i * cross(w_pred[i], normal));
+      Vec3 f, m, moment_copy;
+      Vec3* moment = nullptr;
+      if (moments) {
+        moment = moments + k;
+        if constexpr (kGhost) moment_copy = *moment, moment = &moment_copy;
+      }
+      const BondBreak broken =
+          law.force(normal, overlap, contact_velocity, w_pred[j] - w_pred[i], std::min(r[i], r[j]),
+                    stiffness[k], damping[k], s, moment, f, m);
+      const Vec3 nxf = cross(normal, f);
+      const PairForce pf{f, -arm_i * nxf - m, -arm_j * nxf + m};
+      if constexpr (!kGhost) {
+        if (broken != BondBreak::kNone) {
+          broken_tension += broken == BondBreak::kTension;
+          broken_shear += broken == BondBreak::kShear;
+        }
+        // Only a grain put to sleep reads it, after refresh_forces.
+        if (store_all) pair_force[k] = pf;
+        worst_ratio = std::max(worst_ratio, overlap / (2.0 * std::min(r[i], r[j])));
+      }
+      if (!(s.flags & kTouching)) return;
+      if constexpr (!kGhost) {
+        force_sum[i] -= pf.force_on_second;
+        torque_sum[i] += pf.torque_first;
+        ++contact_sum[i];
+      }
+      if (kGhost || j < own_end) {
+        force_sum[j] += pf.force_on_second;
+        torque_sum[j] += pf.torque_second;
+        ++contact_sum[j];
+      }
+    };
+    const std::uint32_t group = static_cast<std::uint32_t>(lanes);
+
     for (int c = me; c < chunks; c += team) {
       const std::uint32_t row_begin = chunk_first[c], row_end = chunk_first[c + 1];
       for (std::uint32_t i = row_begin; i < row_end; ++i) {
@@ -614,103 +714,65 @@ void DemSystem::compute_forces_all() {
         torque_sum[i] = {};
         contact_sum[i] = 0;
       }
-      auto scalar_pair = [&](std::uint32_t k) {
-        ContactState& s = state[k];
-        const std::uint32_t i = first[k], j = second[k];
-        const Vec3 d = x[j] + shift[k] - x[i];
-        const double reach = r[i] + r[j];
-        const double dist2 = norm2(d);
-        if (dist2 >= reach * reach && !(s.flags & kBonded)) {
-          if (s.flags) s.flags = 0;
-          return;
-        }
-        const double dist = std::sqrt(dist2);
-        const Vec3 normal = (1.0 / dist) * d;
-        const double overlap = reach - dist;
-        const double arm_i = r[i] - 0.5 * overlap, arm_j = r[j] - 0.5 * overlap;
-        // Dashpots see the full-step velocity predicted from the last acceleration
-        // (kick_and_drift_over, predict_velocities).
-        const Vec3 contact_velocity = (v_pred[j] - arm_j * cross(w_pred[j], normal)) -
-                                      (v_pred[i] + arm_i * cross(w_pred[i], normal));
-        Vec3 f, m;
-        const BondBreak broken =
-            law.force(normal, overlap, contact_velocity, w_pred[j] - w_pred[i],
-                      std::min(r[i], r[j]), stiffness[k], damping[k], s,
-                      moments ? moments + k : nullptr, f, m);
-        if (broken != BondBreak::kNone) {
-          broken_tension += broken == BondBreak::kTension;
-          broken_shear += broken == BondBreak::kShear;
-        }
-        const Vec3 nxf = cross(normal, f);
-        const PairForce pf{f, -arm_i * nxf - m, -arm_j * nxf + m};
-        // Only a shared grain gathers it (and a grain put to sleep, after refresh_forces).
-        if (store_all | shared[i] | shared[j]) pair_force[k] = pf;
-        worst_ratio = std::max(worst_ratio, overlap / (2.0 * std::min(r[i], r[j])));
-        if (!(s.flags & kTouching)) return;
-        if (!shared[i]) {
-          force_sum[i] -= pf.force_on_second;
-          torque_sum[i] += pf.torque_first;
-          ++contact_sum[i];
-        }
-        if (!shared[j]) {
-          force_sum[j] += pf.force_on_second;
-          torque_sum[j] += pf.torque_second;
-          ++contact_sum[j];
-        }
-      };
+      for (std::uint32_t g = ghost_offset[c], g_end = ghost_offset[c + 1]; g < g_end;) {
+        if (vector) g = evaluate_ghost_pairs(lanes, law, kernel, ghost_pairs, g, g_end);
+        for (const std::uint32_t stop = std::min(g_end, g + group); g < stop; ++g)
+          scalar_pair.template operator()<true>(ghost_pairs[g], row_end);
+      }
+      ghosts_done[c].value.store(1, std::memory_order_release);
+    }
+
+    for (int c = me; c < chunks; c += team) {
+      const std::uint32_t row_begin = chunk_first[c], row_end = chunk_first[c + 1];
+      PairKernelArgs own = kernel;
+      own.own_end = row_end;
       // Runs of unbonded pairs go eight or four at a time through the vector path
       // (pair_kernel.hpp, the same results bit for bit); a group holding a bonded pair, and
       // the last few pairs, take the scalar one, still in pair order.
-      std::uint32_t k = offset[row_begin];
-      const std::uint32_t k_end = offset[row_end];
-      while (k < k_end) {
-        if (vector) k = evaluate_unbonded_pairs(lanes, law, kernel, k, k_end, worst_ratio);
-        const std::uint32_t group = static_cast<std::uint32_t>(lanes);
-        for (const std::uint32_t stop = std::min(k_end, k + group); k < stop; ++k) scalar_pair(k);
-      }
-      if (signalled) pairs_done[c].value.store(1, std::memory_order_release);
-      if (fused) {
-        // Eight or four at a time where the grains need only their pair sums and the kick
-        // (pair_kernel.hpp, the same results bit for bit); a group that needs more (a shared,
-        // sleeping or wall grain) and the last few grains are finished one by one.
-        // With prekick, runs of up to 16 groups finished that way are kicked together while
-        // they are still in the first-level cache.
-        const std::uint32_t group = static_cast<std::uint32_t>(lanes);
-        std::uint32_t kick_from = row_begin;  // the vector-finished grains not yet kicked
-        auto kick_run = [&](std::uint32_t end) {
-          if (prekick && kick_from < end) kick_grains(lanes, kick, kick_from, end, moved2);
-          kick_from = end;
-        };
-        for (std::uint32_t i = row_begin; i < row_end;) {
-          if (lanes > 1 && i + group <= row_end && finish_grains(lanes, finish_args, i, first_bad)) {
-            i += group;
-            if (i - kick_from >= 16 * group) kick_run(i);
-            continue;
-          }
-          kick_run(i);
-          for (const std::uint32_t stop = std::min(row_end, i + group); i < stop; ++i) {
-            if (shared[i]) continue;
-            finish(i, worst_ratio, first_bad);
-            if (prekick) kick_grain(kick, i, true, moved2);
-          }
-          kick_from = i;
+      auto run_pairs = [&](std::uint32_t k, std::uint32_t k_end) {
+        while (k < k_end) {
+          if (vector) k = evaluate_unbonded_pairs(lanes, law, own, k, k_end, worst_ratio);
+          for (const std::uint32_t stop = std::min(k_end, k + group); k < stop; ++k)
+            scalar_pair.template operator()<false>(k, row_end);
         }
-        kick_run(row_end);
+      };
+      run_pairs(offset[row_begin], cross_begin[c]);
+      for (int later = c + 1; later < chunks; ++later) wait_for(ghosts_done[later]);
+      run_pairs(cross_begin[c], offset[row_end]);
+      pairs_done[c].value.store(1, std::memory_order_release);
+      if (!fused) continue;
+      // Eight or four at a time where the grains need only their pair sums and the kick
+      // (pair_kernel.hpp, the same results bit for bit); a group that needs more (a shared,
+      // sleeping or wall grain) and the last few grains are finished one by one.
+      // With prekick, runs of up to 16 groups finished that way are kicked together while
+      // they are still in the first-level cache; shared grains are kicked last.
+      std::uint32_t kick_from = row_begin;  // the vector-finished grains not yet kicked
+      auto kick_run = [&](std::uint32_t end) {
+        if (prekick && kick_from < end) kick_grains(lanes, kick, kick_from, end, moved2);
+        kick_from = end;
+      };
+      for (std::uint32_t i = row_begin; i < row_end;) {
+        if (lanes > 1 && i + group <= row_end && finish_grains(lanes, finish_args, i, first_bad)) {
+          i += group;
+          if (i - kick_from >= 16 * group) kick_run(i);
+          continue;
+        }
+        kick_run(i);
+        for (const std::uint32_t stop = std::min(row_end, i + group); i < stop; ++i) {
+          finish(i, worst_ratio, first_bad);
+          if (prekick && !shared[i]) kick_grain(kick, i, true, moved2);
+        }
+        kick_from = i;
       }
+      kick_run(row_end);
     }
-    auto finish_shared = [&](std::ptrdiff_t m) SALTUS_INLINE {
-      finish(shared_grains[m], worst_ratio, first_bad);
-      if (prekick) kick_grain(kick, shared_grains[m], true, moved2);
-    };
-    if (fused && signalled) {
-      for (int c = 0; c < chunks; ++c)
-        while (pairs_done[c].value.load(std::memory_order_acquire) == 0) spin_pause();
-      const std::ptrdiff_t from = shared_count * me / team, to = shared_count * (me + 1) / team;
-      for (std::ptrdiff_t m = from; m < to; ++m) finish_shared(m);
-    } else if (fused) {
-#pragma omp barrier
-#pragma omp for schedule(static)
-      for (std::ptrdiff_t m = 0; m < shared_count; ++m) finish_shared(m);
+
+    if (prekick) {
+      for (int c = me; c < chunks; c += team) {
+        for (int earlier = 0; earlier < c; ++earlier) wait_for(pairs_done[earlier]);
+        for (std::uint32_t m = shared_offset[c]; m < shared_offset[c + 1]; ++m)
+          kick_grain(kick, shared_grains[m], true, moved2);
+      }
     }
   }
   if (prekick) {

@@ -284,8 +284,8 @@ class DemSystem {
   // it did (prekicked_), so step() skips its own kick_and_drift.
   bool prekick_next_ = false;
   bool prekicked_ = false;
-  // The loop over all pairs stores pair forces only for pairs with a shared grain, except
-  // in refresh_forces(), which stores them all (store_all_pair_forces_). Whether
+  // The loop over all pairs stores no pair forces, except in refresh_forces(), which
+  // stores them all (store_all_pair_forces_). Whether
   // NeighborList::pair_force holds the last force of every touching pair, as a sleeping
   // grain's frozen sums need (sleep_resting_grains).
   bool store_all_pair_forces_ = false;
@@ -337,10 +337,10 @@ class DemSystem {
   std::int64_t flight_steps_saved_ = 0;
   // Active set off (compute_forces_all): the full-step velocities the dashpots see, once
   // per grain and step; the pair list cut into chunks of consecutive first grains, one per
-  // thread; the pair-force sums of the grains whose pairs all lie in their own chunk,
-  // accumulated in pair order by that chunk's thread (the fixed order of the gather). A
-  // grain with a pair in an earlier chunk is `shared` and gathers from pair_force, which
-  // this path stores only for the pairs of shared grains.
+  // thread; the pair-force sums of each chunk's grains, accumulated in pair order by that
+  // chunk's thread (the fixed order of the gather). A grain with a pair in an earlier chunk
+  // is `shared`: that pair is also evaluated, as a ghost, by the grain's own chunk
+  // (partition_pairs).
   std::vector<Vec3> predicted_velocity_;
   std::vector<Vec3> predicted_angular_velocity_;
   std::vector<Vec3> pair_force_sum_;
@@ -348,7 +348,11 @@ class DemSystem {
   std::vector<std::uint16_t> pair_contacts_;
   std::vector<std::uint32_t> chunk_first_;  // chunks + 1 boundaries in first-grain index
   std::vector<std::uint8_t> shared_;
-  std::vector<std::uint32_t> shared_grains_;
+  std::vector<std::uint32_t> shared_grains_;  // ascending, chunk by chunk
+  std::vector<std::uint32_t> shared_offset_;  // chunks + 1 boundaries in shared_grains_
+  std::vector<std::uint32_t> ghost_pairs_;    // per chunk, ascending: the pairs of earlier
+  std::vector<std::uint32_t> ghost_offset_;   // chunks into its grains (chunks + 1 bounds)
+  std::vector<std::uint32_t> cross_begin_;    // per chunk: its first pair into a later one
   int chunks_ = 0;
   bool partition_dirty_ = true;
 };

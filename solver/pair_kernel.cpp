@@ -9,6 +9,12 @@ std::uint32_t evaluate_pairs_avx2(const ContactLaw& law, const PairKernelArgs& a
                                   std::uint32_t begin, std::uint32_t end, double& worst_ratio);
 std::uint32_t evaluate_pairs_avx512(const ContactLaw& law, const PairKernelArgs& a,
                                     std::uint32_t begin, std::uint32_t end, double& worst_ratio);
+std::uint32_t evaluate_ghosts_avx2(const ContactLaw& law, const PairKernelArgs& a,
+                                   const std::uint32_t* ghosts, std::uint32_t begin,
+                                   std::uint32_t end);
+std::uint32_t evaluate_ghosts_avx512(const ContactLaw& law, const PairKernelArgs& a,
+                                     const std::uint32_t* ghosts, std::uint32_t begin,
+                                     std::uint32_t end);
 std::ptrdiff_t kick_grains_avx512(const KickArgs& a, std::ptrdiff_t begin, std::ptrdiff_t end,
                                   double& moved2);
 std::ptrdiff_t kick_grains_avx2(const KickArgs& a, std::ptrdiff_t begin, std::ptrdiff_t end,
@@ -35,6 +41,14 @@ std::uint32_t evaluate_unbonded_pairs(int lanes, const ContactLaw& law, const Pa
   return begin;
 }
 
+std::uint32_t evaluate_ghost_pairs(int lanes, const ContactLaw& law, const PairKernelArgs& a,
+                                   const std::uint32_t* ghosts, std::uint32_t begin,
+                                   std::uint32_t end) {
+  if (lanes >= 8) return evaluate_ghosts_avx512(law, a, ghosts, begin, end);
+  if (lanes >= 4) return evaluate_ghosts_avx2(law, a, ghosts, begin, end);
+  return begin;
+}
+
 std::ptrdiff_t kick_grains(int lanes, const KickArgs& a, std::ptrdiff_t begin,
                            std::ptrdiff_t end, double& moved2) {
   if (lanes >= 8) return kick_grains_avx512(a, begin, end, moved2);
@@ -54,6 +68,11 @@ int pair_kernel_lanes() { return 1; }
 
 std::uint32_t evaluate_unbonded_pairs(int, const ContactLaw&, const PairKernelArgs&,
                                       std::uint32_t begin, std::uint32_t, double&) {
+  return begin;
+}
+
+std::uint32_t evaluate_ghost_pairs(int, const ContactLaw&, const PairKernelArgs&,
+                                   const std::uint32_t*, std::uint32_t begin, std::uint32_t) {
   return begin;
 }
 

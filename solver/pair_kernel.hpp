@@ -27,11 +27,12 @@ struct PairKernelArgs {
   const double* stiffness = nullptr;
   const double* damping = nullptr;
   ContactState* state = nullptr;
-  PairForce* pair_force = nullptr;  // stored for pairs with a shared grain, or all
+  PairForce* pair_force = nullptr;  // stored only where store_all_pair_forces
   bool store_all_pair_forces = false;
-  // Sums of the grains whose pairs all lie in the caller's chunk (shared[i] == 0): pair
-  // forces are added into them in pair order, as the scalar loop does.
-  const std::uint8_t* shared = nullptr;
+  // The sums of the caller's chunk's grains [.., own_end): pair forces are added into them
+  // in pair order, as the scalar loop does. A second grain at or past own_end belongs to a
+  // later chunk, which adds the pair itself (as a ghost, DemSystem::partition_pairs).
+  std::uint32_t own_end = 0;
   Vec3* force_sum = nullptr;
   Vec3* torque_sum = nullptr;
   std::uint16_t* contact_sum = nullptr;
@@ -50,6 +51,14 @@ int pair_kernel_lanes();
 std::uint32_t evaluate_unbonded_pairs(int lanes, const ContactLaw& law, const PairKernelArgs& a,
                                       std::uint32_t begin, std::uint32_t end,
                                       double& worst_ratio);
+
+// Evaluates the ghost pairs ghosts[begin..end) (pair indices of earlier chunks, ascending)
+// in groups of `lanes` while a whole group fits and none of its pairs is bonded, adding
+// each into its second grain's sums only and writing no history, exactly as the scalar
+// ghost loop would; returns the first ghost it did not evaluate (== begin for lanes 1).
+std::uint32_t evaluate_ghost_pairs(int lanes, const ContactLaw& law, const PairKernelArgs& a,
+                                   const std::uint32_t* ghosts, std::uint32_t begin,
+                                   std::uint32_t end);
 
 // What DemSystem::kick_and_drift_over<false> reads and writes.
 struct KickArgs {
@@ -80,7 +89,7 @@ struct FinishArgs {
   const Vec3* force_sum = nullptr;
   const Vec3* torque_sum = nullptr;
   const std::uint16_t* contact_sum = nullptr;
-  const std::uint8_t* shared = nullptr;
+  const std::uint8_t* shared = nullptr;  // kicked for the next step only later: not here
   const std::uint8_t* flags = nullptr;
   const double* radius = nullptr;
   const Vec3* position = nullptr;

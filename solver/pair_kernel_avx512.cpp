@@ -136,6 +136,12 @@ std::uint32_t evaluate_pairs_avx512(const ContactLaw& law, const PairKernelArgs&
                   : evaluate_pairs<Avx512>(law, a, begin, end, worst_ratio);
 }
 
+std::uint32_t evaluate_ghosts_avx512(const ContactLaw& law, const PairKernelArgs& a,
+                                     const std::uint32_t* ghosts, std::uint32_t begin,
+                                     std::uint32_t end) {
+  return evaluate_ghosts<Avx512>(law, a, ghosts, begin, end);
+}
+
 #pragma GCC pop_options
 
 }  // namespace saltus::solver

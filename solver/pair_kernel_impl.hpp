@@ -175,13 +175,12 @@ struct WideLaw {
 struct LaneSums {
   explicit LaneSums(const PairKernelArgs& args) : a(args) {}
   const PairKernelArgs& a;
-  std::uint32_t row = UINT32_MAX;
-  bool row_sums = false;
+  std::uint32_t row = UINT32_MAX;  // none yet
   Vec3 row_force, row_torque;
   std::uint16_t row_contacts = 0;
 
   void flush() {
-    if (!row_sums) return;
+    if (row == UINT32_MAX) return;
     a.force_sum[row] = row_force;
     a.torque_sum[row] = row_torque;
     a.contact_sum[row] = row_contacts;
@@ -193,8 +192,8 @@ struct LaneSums {
     ContactState& state = a.state[k];
     const PairForce pf{lane<W>(out.force, l), lane<W>(out.torque_first, l),
                        lane<W>(out.torque_second, l)};
-    // Only a shared grain's gather reads the stored pair force (NeighborList::pair_force).
-    if (a.store_all_pair_forces | a.shared[i] | a.shared[j]) a.pair_force[k] = pf;
+    // Only a grain put to sleep reads the stored pair force, after refresh_forces.
+    if (a.store_all_pair_forces) a.pair_force[k] = pf;
     worst_ratio = std::max(worst_ratio, out.ratio[l]);
     if (ended) {
       state = {};
@@ -205,19 +204,14 @@ struct LaneSums {
     if (i != row) {
       flush();
       row = i;
-      row_sums = !a.shared[row];
-      if (row_sums) {
-        row_force = a.force_sum[row];
-        row_torque = a.torque_sum[row];
-        row_contacts = a.contact_sum[row];
-      }
+      row_force = a.force_sum[row];
+      row_torque = a.torque_sum[row];
+      row_contacts = a.contact_sum[row];
     }
-    if (row_sums) {
-      row_force -= pf.force_on_second;
-      row_torque += pf.torque_first;
-      ++row_contacts;
-    }
-    if (!a.shared[j]) {
+    row_force -= pf.force_on_second;
+    row_torque += pf.torque_first;
+    ++row_contacts;
+    if (j < a.own_end) {  // else a later chunk adds it, as a ghost
       a.force_sum[j] += pf.force_on_second;
       a.torque_sum[j] += pf.torque_second;
       ++a.contact_sum[j];
@@ -384,6 +378,49 @@ std::uint32_t evaluate_pairs_screened(const ContactLaw& law, const PairKernelArg
   }
   sums.flush();
   return k;
+}
+
+// Ghosts (DemSystem::partition_pairs): the pairs ghosts[g..end) of earlier chunks, W at a
+// time, into the sums of their second grains only, from their histories as they are (none
+// is written). Stops before a group that holds a bonded pair; returns the first ghost it
+// did not evaluate. A lane adds what the pair's own chunk computes for it, bit for bit.
+template <class S>
+std::uint32_t evaluate_ghosts(const ContactLaw& law, const PairKernelArgs& a,
+                              const std::uint32_t* ghosts, std::uint32_t g, std::uint32_t end) {
+  constexpr int W = S::kLanes;
+  const WideLaw<S> wide(law);
+  WideLanes<W> out;
+  for (; g + W <= end; g += W) {
+    const std::uint32_t* kk = ghosts + g;
+    alignas(64) std::uint32_t i[W], j[W];
+    unsigned touching_bits = 0, any = 0;
+    for (int l = 0; l < W; ++l) {
+      i[l] = a.first[kk[l]];
+      j[l] = a.second[kk[l]];
+      const std::uint8_t f = a.state[kk[l]].flags;
+      any |= f;
+      touching_bits |= static_cast<unsigned>(f & kTouching) << l;
+    }
+    if (any & kBonded) break;
+    const auto xi = S::gather3(a.position, i), xj = S::gather3(a.position, j);
+    const Wide3<typename S::V> d = sub(add(xj, S::gather3(a.shift, kk)), xi);
+    const typename S::V ri = S::gather(a.radius, i), rj = S::gather(a.radius, j);
+    const typename S::V reach = ri + rj, dist2 = wdot(d, d);
+    const unsigned near = S::bits(S::not_greater_equal(dist2, reach * reach));
+    if (near == 0) continue;
+    const unsigned ended = wide(
+        d, ri, rj, dist2, S::gather(a.stiffness, kk), S::gather(a.damping, kk),
+        S::gather3(a.velocity, i), S::gather3(a.velocity, j), S::gather3(a.angular_velocity, i),
+        S::gather3(a.angular_velocity, j), S::gather_states(a.state, kk), touching_bits, out);
+    for (unsigned m = near & ~ended; m; m &= m - 1) {
+      const int l = __builtin_ctz(m);
+      const std::uint32_t second = j[l];
+      a.force_sum[second] += lane<W>(out.force, l);
+      a.torque_sum[second] += lane<W>(out.torque_second, l);
+      ++a.contact_sum[second];
+    }
+  }
+  return g;
 }
 
 // A half kick of the moving lanes, as in DemSystem: v += (dt/2 / m) F, v_z -= (dt/2) g,

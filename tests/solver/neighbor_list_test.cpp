@@ -259,8 +259,9 @@ std::uint64_t run_dense(int threads, bool active_set = false, int first_run = 0)
 TEST(DemSystem, DeterminismHashIsIdenticalAcrossRunsAndThreadCounts) {
   const std::uint64_t one = run_dense(1);
   EXPECT_EQ(one, run_dense(1));
-  // Two to four chunks of the pair list: the grains that pairs of an earlier chunk reach
-  // (hundreds here, as the grains lie in random order) gather their pair forces.
+  // Two to four chunks of the pair list: the pairs of an earlier chunk into a chunk's grains
+  // (thousands here, as the grains lie in random order; bonded ones among them) are
+  // evaluated again by that chunk as ghosts.
   EXPECT_EQ(one, run_dense(2));
   EXPECT_EQ(one, run_dense(3));
   EXPECT_EQ(one, run_dense(4));

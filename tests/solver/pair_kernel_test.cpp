@@ -1,7 +1,8 @@
 // The vector paths (solver/pair_kernel.hpp: pairs, kick and drift) against the scalar
 // loops: a dense, moving, partly bonded cloud on a wall with some fixed grains, with new
 // contacts, separations, Coulomb slip and bond breaks, must end in the same state bit for
-// bit at one and two threads.
+// bit at one to three threads (two and three chunks of the pair list, each with its ghosts:
+// the pairs of the earlier chunks into its grains, vector and scalar).
 #include "solver/pair_kernel.hpp"
 
 #include <cstring>
@@ -96,8 +97,14 @@ TEST(PairKernel, VectorPathEndsInTheScalarLoopsStateBitForBit) {
     int lanes, threads;
     bool screen;
   };
-  for (const Path path :
-       {Path{4, 1, true}, {4, 2, true}, {8, 1, true}, {8, 2, true}, {4, 1, false}, {8, 2, false}}) {
+  for (const Path path : {Path{4, 1, true},
+                          {4, 2, true},
+                          {4, 3, true},
+                          {8, 1, true},
+                          {8, 2, true},
+                          {8, 3, true},
+                          {4, 1, false},
+                          {8, 2, false}}) {
     const auto [lanes, threads, screen] = path;
     if (lanes > pair_kernel_lanes()) continue;
     SCOPED_TRACE(testing::Message() << lanes << " lanes, " << threads << " threads, "
