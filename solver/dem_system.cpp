@@ -399,17 +399,19 @@ void DemSystem::partition_pairs(int chunks) {
   };
   auto count_ghosts = [&] {
     ghost_offset_.assign(cuts, 0);
-    cross_begin_.assign(static_cast<std::size_t>(chunks), 0);
+    crossing_.clear();
+    crossing_offset_.assign(cuts, 0);
     for (int c = 0; c < chunks; ++c) {
+      crossing_offset_[c] = static_cast<std::uint32_t>(crossing_.size());
       const std::uint32_t k_begin = L.offset[chunk_first_[c]];
       const std::uint32_t k_end = L.offset[chunk_first_[c + 1]];
-      cross_begin_[c] = k_end;
       for (std::uint32_t k = k_begin; k < k_end; ++k) {
         if (L.second[k] < chunk_first_[c + 1]) continue;
-        cross_begin_[c] = std::min(cross_begin_[c], k);
+        crossing_.push_back(k);
         ++ghost_offset_[chunk_of(L.second[k]) + 1];
       }
     }
+    crossing_offset_[chunks] = static_cast<std::uint32_t>(crossing_.size());
     for (int c = 0; c < chunks; ++c) ghost_offset_[c + 1] += ghost_offset_[c];
   };
   chunk_first_.assign(cuts, 0);
@@ -420,6 +422,7 @@ void DemSystem::partition_pairs(int chunks) {
   cut();  // once more, with the ghosts of the first cut
   count_ghosts();
 
+  next_state_.resize(crossing_.empty() ? 0 : pairs);
   shared_.assign(n, 0);
   ghost_pairs_.resize(ghost_offset_[chunks]);
   std::vector<std::uint32_t> fill(ghost_offset_.begin(), ghost_offset_.end() - 1);
@@ -516,7 +519,9 @@ void DemSystem::compute_forces_all() {
   const std::uint32_t* shared_offset = shared_offset_.data();
   const std::uint32_t* ghost_pairs = ghost_pairs_.data();
   const std::uint32_t* ghost_offset = ghost_offset_.data();
-  const std::uint32_t* cross_begin = cross_begin_.data();
+  const std::uint32_t* crossing = crossing_.data();
+  const std::uint32_t* crossing_offset = crossing_offset_.data();
+  ContactState* next_state = next_state_.data();
   const std::uint32_t* offset = L.offset.data();
   const std::uint32_t* first = L.first.data();
   const std::uint32_t* second = L.second.data();
@@ -575,6 +580,7 @@ void DemSystem::compute_forces_all() {
                               .stiffness = stiffness,
                               .damping = damping,
                               .state = state,
+                              .next_state = next_state,
                               .pair_force = pair_force,
                               .store_all_pair_forces = store_all,
                               .force_sum = force_sum,
@@ -626,11 +632,12 @@ void DemSystem::compute_forces_all() {
   };
 
   // Each thread first evaluates its chunks' ghosts (the pairs of earlier chunks into their
-  // shared grains), then their own pairs. A chunk changes the histories of its pairs into
-  // later chunks only once those chunks have read them as ghosts (ghosts_done), and a
-  // shared grain moves for the next step only once the earlier chunks' pairs that read it
-  // are done (pairs_done). No other grain's finish or kick reads or writes another chunk's
-  // data, so no thread waits at a barrier for the others' grains.
+  // shared grains), then their own pairs. A chunk's pairs into later chunks write their new
+  // histories aside, copied in once those chunks have read the old ones as ghosts
+  // (ghosts_done); its grains move for the next step only then too. A shared grain moves
+  // only once the earlier chunks' pairs that read it are done (pairs_done). No other grain's finish
+  // or kick reads or writes another chunk's data, so no thread waits at a barrier for the others'
+  // grains.
   struct alignas(64) Signal {
     std::atomic<int> value{0};
   };
@@ -654,10 +661,10 @@ void DemSystem::compute_forces_all() {
     // keeps its history; as a ghost it is added into the second grain only, from a copy of
     // the history that is then dropped.
     auto scalar_pair = [&]<bool kGhost>(std::uint32_t k, std::uint32_t own_end) SALTUS_INLINE {
+      const std::uint32_t i = first[k], j = second[k];
       ContactState copy;
       if constexpr (kGhost) copy = state[k];
-      ContactState& s = kGhost ? copy : state[k];
-      const std::uint32_t i = first[k], j = second[k];
+      ContactState& s = kGhost ? copy : j < own_end ? state[k] : next_state[k];
       const Vec3 d = x[j] + shift[k] - x[i];
       const double reach = r[i] + r[j];
       const double dist2 = norm2(d);
@@ -736,9 +743,19 @@ void DemSystem::compute_forces_all() {
             scalar_pair.template operator()<false>(k, row_end);
         }
       };
-      run_pairs(offset[row_begin], cross_begin[c]);
-      for (int later = c + 1; later < chunks; ++later) wait_for(ghosts_done[later]);
-      run_pairs(cross_begin[c], offset[row_end]);
+      // The pairs into later chunks write their new histories aside (next_state) until
+      // those chunks have read the old ones as ghosts. Parallel bonds' moments are not set
+      // aside: there the pairs wait for the ghosts first.
+      const std::uint32_t* cross = crossing + crossing_offset[c];
+      const std::uint32_t crosses = crossing_offset[c + 1] - crossing_offset[c];
+      for (std::uint32_t m = 0; m < crosses; ++m) next_state[cross[m]] = state[cross[m]];
+      auto wait_for_ghosts = [&] {
+        for (int later = c + 1; later < chunks; ++later) wait_for(ghosts_done[later]);
+      };
+      if (moments) wait_for_ghosts();
+      run_pairs(offset[row_begin], offset[row_end]);
+      wait_for_ghosts();
+      for (std::uint32_t m = 0; m < crosses; ++m) state[cross[m]] = next_state[cross[m]];
       pairs_done[c].value.store(1, std::memory_order_release);
       if (!fused) continue;
       // Eight or four at a time where the grains need only their pair sums and the kick

@@ -352,7 +352,11 @@ class DemSystem {
   std::vector<std::uint32_t> shared_offset_;  // chunks + 1 boundaries in shared_grains_
   std::vector<std::uint32_t> ghost_pairs_;    // per chunk, ascending: the pairs of earlier
   std::vector<std::uint32_t> ghost_offset_;   // chunks into its grains (chunks + 1 bounds)
-  std::vector<std::uint32_t> cross_begin_;    // per chunk: its first pair into a later one
+  std::vector<std::uint32_t> crossing_;       // per chunk, ascending: its pairs into later
+  std::vector<std::uint32_t> crossing_offset_;  // chunks (chunks + 1 bounds)
+  // The new histories of the crossing pairs, copied into the list once the later chunks
+  // have read the old ones as ghosts (indexed by pair; only crossing pairs are touched).
+  std::vector<ContactState> next_state_;
   int chunks_ = 0;
   bool partition_dirty_ = true;
 };

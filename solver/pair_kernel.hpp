@@ -27,6 +27,8 @@ struct PairKernelArgs {
   const double* stiffness = nullptr;
   const double* damping = nullptr;
   ContactState* state = nullptr;
+  // Where a pair into a later chunk (second grain at or past own_end) writes its new history.
+  ContactState* next_state = nullptr;
   PairForce* pair_force = nullptr;  // stored only where store_all_pair_forces
   bool store_all_pair_forces = false;
   // The sums of the caller's chunk's grains [.., own_end): pair forces are added into them

@@ -189,7 +189,7 @@ struct LaneSums {
   template <int W>
   [[gnu::always_inline]] void add(const WideLanes<W>& out, int l, bool ended, std::uint32_t k,
                                   std::uint32_t i, std::uint32_t j, double& worst_ratio) {
-    ContactState& state = a.state[k];
+    ContactState& state = j < a.own_end ? a.state[k] : a.next_state[k];
     const PairForce pf{lane<W>(out.force, l), lane<W>(out.torque_first, l),
                        lane<W>(out.torque_second, l)};
     // Only a grain put to sleep reads the stored pair force, after refresh_forces.
@@ -257,8 +257,10 @@ template <class S>
   const typename S::V reach = r.ri + r.rj;
   r.dist2 = wdot(r.d, r.d);
   r.near = S::bits(S::not_greater_equal(r.dist2, reach * reach));
-  for (unsigned far = flagged_bits & ~r.near; far; far &= far - 1)
-    a.state[k + __builtin_ctz(far)].flags = 0;
+  for (unsigned far = flagged_bits & ~r.near; far; far &= far - 1) {
+    const std::uint32_t kk = k + static_cast<std::uint32_t>(__builtin_ctz(far));
+    (a.second[kk] < a.own_end ? a.state : a.next_state)[kk].flags = 0;
+  }
   return r;
 }
 
