@@ -759,29 +759,21 @@ void DemSystem::compute_forces_all() {
       pairs_done[c].value.store(1, std::memory_order_release);
       if (!fused) continue;
       // Eight or four at a time where the grains need only their pair sums and the kick
-      // (pair_kernel.hpp, the same results bit for bit); a group that needs more (a shared,
-      // sleeping or wall grain) and the last few grains are finished one by one.
-      // With prekick, runs of up to 16 groups finished that way are kicked together while
-      // they are still in the first-level cache; shared grains are kicked last.
-      std::uint32_t kick_from = row_begin;  // the vector-finished grains not yet kicked
-      auto kick_run = [&](std::uint32_t end) {
-        if (prekick && kick_from < end) kick_grains(lanes, kick, kick_from, end, moved2);
-        kick_from = end;
-      };
+      // (pair_kernel.hpp, the same results bit for bit), with prekick kicked for the next
+      // step in the same pass; a group that needs more (a shared, sleeping or wall grain)
+      // and the last few grains are finished one by one. Shared grains are kicked last.
+      const KickArgs* kick_now = prekick ? &kick : nullptr;
       for (std::uint32_t i = row_begin; i < row_end;) {
-        if (lanes > 1 && i + group <= row_end && finish_grains(lanes, finish_args, i, first_bad)) {
+        if (lanes > 1 && i + group <= row_end &&
+            finish_grains(lanes, finish_args, i, first_bad, kick_now, moved2)) {
           i += group;
-          if (i - kick_from >= 16 * group) kick_run(i);
           continue;
         }
-        kick_run(i);
         for (const std::uint32_t stop = std::min(row_end, i + group); i < stop; ++i) {
           finish(i, worst_ratio, first_bad);
           if (prekick && !shared[i]) kick_grain(kick, i, true, moved2);
         }
-        kick_from = i;
       }
-      kick_run(row_end);
     }
 
     if (prekick) {

@@ -111,7 +111,9 @@ struct FinishArgs {
 // The finish of grains i..i+lanes-1 (their pair sums, then the second half kick), exactly
 // as the scalar finish, when none of them is shared, asleep or on the wall (lanes 8 or 4;
 // 1: never): returns whether it did. Lowers first_bad to the first grain whose
-// velocity became non-finite.
-bool finish_grains(int lanes, const FinishArgs& a, std::ptrdiff_t i, std::ptrdiff_t& first_bad);
+// velocity became non-finite. With `kick`, it then kicks and drifts the same grains for the
+// next step, exactly as kick_grains, raising moved2.
+bool finish_grains(int lanes, const FinishArgs& a, std::ptrdiff_t i, std::ptrdiff_t& first_bad,
+                   const KickArgs* kick, double& moved2);
 
 }  // namespace saltus::solver

@@ -136,8 +136,9 @@ std::ptrdiff_t kick_grains_avx2(const KickArgs& a, std::ptrdiff_t begin, std::pt
   return kick_lanes<Avx2>(a, begin, end, moved2);
 }
 
-bool finish_grains_avx2(const FinishArgs& a, std::ptrdiff_t i, std::ptrdiff_t& first_bad) {
-  return finish_lanes<Avx2>(a, i, first_bad);
+bool finish_grains_avx2(const FinishArgs& a, std::ptrdiff_t i, std::ptrdiff_t& first_bad,
+                        const KickArgs* kick, double& moved2) {
+  return finish_lanes<Avx2>(a, i, first_bad, kick, moved2);
 }
 
 #pragma GCC pop_options

@@ -126,8 +126,9 @@ std::ptrdiff_t kick_grains_avx512(const KickArgs& a, std::ptrdiff_t begin, std::
   return kick_lanes<Avx512>(a, begin, end, moved2);
 }
 
-bool finish_grains_avx512(const FinishArgs& a, std::ptrdiff_t i, std::ptrdiff_t& first_bad) {
-  return finish_lanes<Avx512>(a, i, first_bad);
+bool finish_grains_avx512(const FinishArgs& a, std::ptrdiff_t i, std::ptrdiff_t& first_bad,
+                          const KickArgs* kick, double& moved2) {
+  return finish_lanes<Avx512>(a, i, first_bad, kick, moved2);
 }
 
 std::uint32_t evaluate_pairs_avx512(const ContactLaw& law, const PairKernelArgs& a,

@@ -437,17 +437,51 @@ template <class S, class V = typename S::V, class M = typename S::M>
   if (!freeze_rotation) w = select3<S>(w, add(w, scale(t, half_ii)), moves);
 }
 
-// DemSystem::kick_and_drift_over<false>, W grains at a time, the same operations in the
-// same order: a grain that is fixed, asleep or in free flight keeps x, v and w.
-template <class S>
-std::ptrdiff_t kick_lanes(const KickArgs& a, std::ptrdiff_t i, std::ptrdiff_t end, double& moved2) {
-  using V = typename S::V;
+// DemSystem::kick_and_drift_over<false> for the W grains from i, given their force f,
+// torque t, velocity v and spin w, the same operations in the same order: a grain not in
+// `moving` (fixed, asleep or in free flight) keeps x, v and w. Raises `most` lane by lane
+// to the squared displacements since the last rebuild of the grains that moved.
+template <class S, class V = typename S::V>
+[[gnu::always_inline]] inline void kick_group(const KickArgs& a, std::ptrdiff_t i, unsigned moving,
+                                              const Wide3<V>& f, const Wide3<V>& t, Wide3<V> v,
+                                              Wide3<V> w, V& most) {
   using V3 = Wide3<V>;
-  constexpr int W = S::kLanes;
-  constexpr unsigned all = (1u << W) - 1u;
   const double half_step = 0.5 * a.time_step;
   const V dt = S::splat(a.time_step), half = S::splat(half_step);
   const V half_g = S::splat(half_step * a.gravity), zero = S::zero();
+  const auto moves = S::from_bits(moving);
+  const V im = S::load(a.inv_mass + i), ii = S::load(a.inv_inertia + i);
+  if (moving) {
+    half_kick<S>(v, w, f, t, half * im, half * ii, half_g, moves, a.freeze_rotation);
+    const V3 x = S::load_grains(a.position + i);
+    const V3 drifted = add(x, scale(v, dt));
+    S::store_grains(a.position + i, select3<S>(x, drifted, moves));
+    S::store_grains(a.velocity + i, v);
+    S::store_grains(a.angular_velocity + i, w);
+    const V3 moved = sub(drifted, S::load_grains(a.reference_position + i));
+    const V d2 = wdot(moved, moved);
+    most = S::select(most, d2, S::both(moves, S::less(most, d2)));
+  }
+  // full_step_velocity and the predicted spin
+  V3 u = add(v, scale(f, half * im));
+  u.z = S::select(u.z, u.z - half_g, S::less(zero, im));
+  S::store_grains(a.predicted_velocity + i, u);
+  S::store_grains(a.predicted_angular_velocity + i, add(w, scale(t, half * ii)));
+}
+
+template <class S>
+[[gnu::always_inline]] inline void raise_to_lanes(double& moved2, typename S::V most) {
+  alignas(64) double lanes[S::kLanes];
+  S::store(lanes, most);
+  for (const double d2 : lanes) moved2 = std::max(moved2, d2);
+}
+
+// kick_group over grains [i, end), W at a time.
+template <class S>
+std::ptrdiff_t kick_lanes(const KickArgs& a, std::ptrdiff_t i, std::ptrdiff_t end, double& moved2) {
+  using V = typename S::V;
+  constexpr int W = S::kLanes;
+  constexpr unsigned all = (1u << W) - 1u;
   V most = S::splat(moved2);
   for (; i + W <= end; i += W) {
     unsigned still_bits = 0;
@@ -455,39 +489,21 @@ std::ptrdiff_t kick_lanes(const KickArgs& a, std::ptrdiff_t i, std::ptrdiff_t en
       const bool still = (a.flags[i + l] & (kFixed | kAsleep | kFlying)) != 0;
       still_bits |= static_cast<unsigned>(still) << l;
     }
-    const unsigned moving = ~still_bits & all;
-    const auto moves = S::from_bits(moving);
-    const V im = S::load(a.inv_mass + i), ii = S::load(a.inv_inertia + i);
-    const V3 f = S::load_grains(a.force + i), t = S::load_grains(a.torque + i);
-    V3 v = S::load_grains(a.velocity + i), w = S::load_grains(a.angular_velocity + i);
-    if (moving) {
-      half_kick<S>(v, w, f, t, half * im, half * ii, half_g, moves, a.freeze_rotation);
-      const V3 x = S::load_grains(a.position + i);
-      const V3 drifted = add(x, scale(v, dt));
-      S::store_grains(a.position + i, select3<S>(x, drifted, moves));
-      S::store_grains(a.velocity + i, v);
-      S::store_grains(a.angular_velocity + i, w);
-      const V3 moved = sub(drifted, S::load_grains(a.reference_position + i));
-      const V d2 = wdot(moved, moved);
-      most = S::select(most, d2, S::both(moves, S::less(most, d2)));
-    }
-    // full_step_velocity and the predicted spin
-    V3 u = add(v, scale(f, half * im));
-    u.z = S::select(u.z, u.z - half_g, S::less(zero, im));
-    S::store_grains(a.predicted_velocity + i, u);
-    S::store_grains(a.predicted_angular_velocity + i, add(w, scale(t, half * ii)));
+    kick_group<S>(a, i, ~still_bits & all, S::load_grains(a.force + i),
+                  S::load_grains(a.torque + i), S::load_grains(a.velocity + i),
+                  S::load_grains(a.angular_velocity + i), most);
   }
-  alignas(64) double lanes[W];
-  S::store(lanes, most);
-  for (const double d2 : lanes) moved2 = std::max(moved2, d2);
+  raise_to_lanes<S>(moved2, most);
   return i;
 }
 
 // The fused finish of compute_forces_all for W grains that are neither shared, asleep nor
 // on the wall: force and torque from the pair sums, then second_half_kick unless the grain
-// is fixed or in free flight, the same operations in the same order.
+// is fixed or in free flight, the same operations in the same order; and with `kick`, the
+// next step's kick and drift of the same grains (kick_group) straight after.
 template <class S>
-bool finish_lanes(const FinishArgs& a, std::ptrdiff_t i, std::ptrdiff_t& first_bad) {
+bool finish_lanes(const FinishArgs& a, std::ptrdiff_t i, std::ptrdiff_t& first_bad,
+                  const KickArgs* kick, double& moved2) {
   using V = typename S::V;
   using V3 = Wide3<V>;
   constexpr int W = S::kLanes;
@@ -509,18 +525,28 @@ bool finish_lanes(const FinishArgs& a, std::ptrdiff_t i, std::ptrdiff_t& first_b
   S::store_grains(a.force + i, f);
   S::store_grains(a.torque + i, t);
   const unsigned moving = ~still_bits & all;
-  if (!moving) return true;
-  const auto moves = S::from_bits(moving);
-  const double half_step = 0.5 * a.time_step;
-  const V half = S::splat(half_step), half_g = S::splat(half_step * a.gravity);
-  const V im = S::load(a.inv_mass + i), ii = S::load(a.inv_inertia + i);
+  if (!moving && !kick) return true;
   V3 v = S::load_grains(a.velocity + i), w = S::load_grains(a.angular_velocity + i);
-  half_kick<S>(v, w, f, t, half * im, half * ii, half_g, moves, a.freeze_rotation);
-  S::store_grains(a.velocity + i, v);
-  S::store_grains(a.angular_velocity + i, w);
-  // std::isfinite(v.x + v.y + v.z + w.x + w.y + w.z): s - s is 0 exactly when s is finite.
-  const V sum = v.x + v.y + v.z + w.x + w.y + w.z;
-  const unsigned bad = moving & ~S::bits(S::equal(sum - sum, S::zero()));
-  if (bad) first_bad = std::min(first_bad, i + __builtin_ctz(bad));
+  if (moving) {
+    const auto moves = S::from_bits(moving);
+    const double half_step = 0.5 * a.time_step;
+    const V half = S::splat(half_step), half_g = S::splat(half_step * a.gravity);
+    const V im = S::load(a.inv_mass + i), ii = S::load(a.inv_inertia + i);
+    half_kick<S>(v, w, f, t, half * im, half * ii, half_g, moves, a.freeze_rotation);
+    if (!kick) {  // else the kick stores them
+      S::store_grains(a.velocity + i, v);
+      S::store_grains(a.angular_velocity + i, w);
+    }
+    // std::isfinite(v.x + v.y + v.z + w.x + w.y + w.z): s - s is 0 exactly when s is finite.
+    const V sum = v.x + v.y + v.z + w.x + w.y + w.z;
+    const unsigned bad = moving & ~S::bits(S::equal(sum - sum, S::zero()));
+    if (bad) first_bad = std::min(first_bad, i + __builtin_ctz(bad));
+  }
+  if (kick) {
+    // None of these grains is asleep: the kick moves the same ones.
+    V most = S::splat(moved2);
+    kick_group<S>(*kick, i, moving, f, t, v, w, most);
+    raise_to_lanes<S>(moved2, most);
+  }
   return true;
 }
