@@ -4,6 +4,7 @@
 #include <atomic>
 #include <cmath>
 #include <limits>
+#include <numeric>
 #include <string>
 #include <thread>
 #include <utility>
@@ -37,6 +38,12 @@ double damping_callback(const void* context, double k, double mi, double mj) {
 // The loop over all pairs is cut into at most this many chunks, one per thread; threads
 // beyond it have no pairs there.
 constexpr int kMaxChunks = 64;
+// A ghost pair costs about two listed pairs (per-thread timers, the peer bed). The chunks'
+// busy times are compared every kBalanceSteps steps; a spread above kBalanceSpread re-cuts
+// them, halfway to shares in proportion to their measured speeds.
+constexpr std::size_t kGhostWork = 2;
+constexpr int kBalanceSteps = 64;
+constexpr double kBalanceSpread = 0.03;
 
 // One turn of a spin wait: a pause, and after a few thousand of them a yield, so that a
 // thread waiting for one that is not running (more threads than cores) gives the core up.
@@ -385,12 +392,16 @@ void DemSystem::partition_pairs(int chunks) {
   };
   // Chunks of consecutive first grains with about equal work, a ghost counted as a pair:
   // ghost_offset_[c] is the number of ghosts in the chunks before c.
+  if (chunk_share_.size() != static_cast<std::size_t>(chunks))
+    chunk_share_.assign(static_cast<std::size_t>(chunks), 1.0 / chunks);
   auto cut = [&] {
-    const std::size_t work = pairs + ghost_offset_[chunks];
+    const std::size_t work = pairs + kGhostWork * ghost_offset_[chunks];
+    double before = 0.0;  // the share of the chunks before c
     for (int c = 1; c < chunks; ++c) {
-      const std::size_t share =
-          work * static_cast<std::size_t>(c) / static_cast<std::size_t>(chunks);
-      const std::size_t target = share - std::min<std::size_t>(share, ghost_offset_[c]);
+      before += chunk_share_[c - 1];
+      const auto share = static_cast<std::size_t>(before * static_cast<double>(work));
+      const std::size_t target =
+          share - std::min<std::size_t>(share, kGhostWork * ghost_offset_[c]);
       const auto at = std::lower_bound(L.offset.begin(), L.offset.end(), target);
       chunk_first_[c] = std::max(chunk_first_[c - 1],
                                  static_cast<std::uint32_t>(std::min<std::ptrdiff_t>(
@@ -440,8 +451,53 @@ void DemSystem::partition_pairs(int chunks) {
       if (shared_[i]) shared_grains_.push_back(i);
   }
   shared_offset_[chunks] = static_cast<std::uint32_t>(shared_grains_.size());
+  chunk_work_.resize(static_cast<std::size_t>(chunks));
+  for (int c = 0; c < chunks; ++c)
+    chunk_work_[c] = static_cast<double>(L.offset[chunk_first_[c + 1]] - L.offset[chunk_first_[c]] +
+                                         kGhostWork * (ghost_offset_[c + 1] - ghost_offset_[c]));
+  chunk_seconds_.assign(static_cast<std::size_t>(chunks), 0.0);
+  balance_steps_ = 0;
   chunks_ = chunks;
   partition_dirty_ = false;
+}
+
+// The chunks' shares of the work, halfway to shares in proportion to their measured speeds
+// (work per busy second; a chunk without work counts at the others' mean), where the
+// slowest took more than kBalanceSpread longer than the fastest; no share falls below a
+// quarter of an even one. The next force pass cuts the chunks anew.
+void DemSystem::rebalance_chunks() {
+  const std::size_t chunks = chunk_seconds_.size();
+  balance_steps_ = 0;
+  double fastest = chunk_seconds_[0], slowest = chunk_seconds_[0], work = 0.0;
+  double speed_sum = 0.0;
+  int timed = 0;
+  for (std::size_t c = 0; c < chunks; ++c) {
+    fastest = std::min(fastest, chunk_seconds_[c]);
+    slowest = std::max(slowest, chunk_seconds_[c]);
+    work += chunk_work_[c];
+    if (chunk_work_[c] > 0.0 && chunk_seconds_[c] > 0.0) {
+      speed_sum += chunk_work_[c] / chunk_seconds_[c];
+      ++timed;
+    }
+  }
+  if (timed > 0 && work > 0.0 && slowest > (1.0 + kBalanceSpread) * fastest) {
+    std::vector<double> speed(chunks, speed_sum / timed);
+    for (std::size_t c = 0; c < chunks; ++c)
+      if (chunk_work_[c] > 0.0 && chunk_seconds_[c] > 0.0)
+        speed[c] = chunk_work_[c] / chunk_seconds_[c];
+    const double speeds = std::accumulate(speed.begin(), speed.end(), 0.0);
+    const double floor = 0.25 / static_cast<double>(chunks);
+    double total = 0.0;
+    for (std::size_t c = 0; c < chunks; ++c) {
+      const double now = chunk_work_[c] / work;
+      chunk_share_[c] = std::max(floor, now + 0.5 * (speed[c] / speeds - now));
+      total += chunk_share_[c];
+    }
+    for (double& share : chunk_share_) share /= total;
+    partition_dirty_ = true;
+    ++rebalances_;
+  }
+  std::fill(chunk_seconds_.begin(), chunk_seconds_.end(), 0.0);
 }
 
 void DemSystem::step() {
@@ -522,6 +578,8 @@ void DemSystem::compute_forces_all() {
   const std::uint32_t* crossing = crossing_.data();
   const std::uint32_t* crossing_offset = crossing_offset_.data();
   ContactState* next_state = next_state_.data();
+  double* chunk_seconds = chunk_seconds_.data();
+  const bool balance = chunks > 1;
   const std::uint32_t* offset = L.offset.data();
   const std::uint32_t* first = L.first.data();
   const std::uint32_t* second = L.second.data();
@@ -715,6 +773,7 @@ void DemSystem::compute_forces_all() {
     const std::uint32_t group = static_cast<std::uint32_t>(lanes);
 
     for (int c = me; c < chunks; c += team) {
+      const double start = balance ? omp_get_wtime() : 0.0;
       const std::uint32_t row_begin = chunk_first[c], row_end = chunk_first[c + 1];
       for (std::uint32_t i = row_begin; i < row_end; ++i) {
         force_sum[i] = {};
@@ -727,9 +786,11 @@ void DemSystem::compute_forces_all() {
           scalar_pair.template operator()<true>(ghost_pairs[g], row_end);
       }
       ghosts_done[c].value.store(1, std::memory_order_release);
+      if (balance) chunk_seconds[c] += omp_get_wtime() - start;
     }
 
     for (int c = me; c < chunks; c += team) {
+      double start = balance ? omp_get_wtime() : 0.0;
       const std::uint32_t row_begin = chunk_first[c], row_end = chunk_first[c + 1];
       PairKernelArgs own = kernel;
       own.own_end = row_end;
@@ -754,10 +815,18 @@ void DemSystem::compute_forces_all() {
       };
       if (moments) wait_for_ghosts();
       run_pairs(offset[row_begin], offset[row_end]);
+      if (balance) chunk_seconds[c] += omp_get_wtime() - start;
       wait_for_ghosts();
+      if (balance) start = omp_get_wtime();
       for (std::uint32_t m = 0; m < crosses; ++m) state[cross[m]] = next_state[cross[m]];
       pairs_done[c].value.store(1, std::memory_order_release);
-      if (!fused) continue;
+      auto busy = [&] {
+        if (balance) chunk_seconds[c] += omp_get_wtime() - start;
+      };
+      if (!fused) {
+        busy();
+        continue;
+      }
       // Eight or four at a time where the grains need only their pair sums and the kick
       // (pair_kernel.hpp, the same results bit for bit), with prekick kicked for the next
       // step in the same pass; a group that needs more (a shared, sleeping or wall grain)
@@ -774,13 +843,16 @@ void DemSystem::compute_forces_all() {
           if (prekick && !shared[i]) kick_grain(kick, i, true, moved2);
         }
       }
+      busy();
     }
 
     if (prekick) {
       for (int c = me; c < chunks; c += team) {
         for (int earlier = 0; earlier < c; ++earlier) wait_for(pairs_done[earlier]);
+        const double start = balance ? omp_get_wtime() : 0.0;
         for (std::uint32_t m = shared_offset[c]; m < shared_offset[c + 1]; ++m)
           kick_grain(kick, shared_grains[m], true, moved2);
+        if (balance) chunk_seconds[c] += omp_get_wtime() - start;
       }
     }
   }
@@ -788,6 +860,7 @@ void DemSystem::compute_forces_all() {
     max_displacement2_ = moved2;
     prekicked_ = true;
   }
+  if (balance && ++balance_steps_ >= kBalanceSteps) rebalance_chunks();
   broken_tension_ += broken_tension;
   broken_shear_ += broken_shear;
 

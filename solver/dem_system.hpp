@@ -153,6 +153,8 @@ class DemSystem {
   std::int64_t touching_pairs() const;
   double max_overlap_ratio_last_step() const { return max_overlap_ratio_; }
   std::int64_t neighbor_rebuilds() const { return rebuilds_; }
+  // Times the loop over all pairs re-cut its chunks to the threads' measured speeds.
+  std::int64_t chunk_rebalances() const { return rebalances_; }
   // Isolated grains that moved half a skin and were re-anchored instead of a rebuild.
   std::int64_t neighbor_reanchors() const { return reanchors_; }
 
@@ -243,6 +245,7 @@ class DemSystem {
   void predict_velocities();
   void resize_step_buffers();
   void partition_pairs(int chunks);
+  void rebalance_chunks();
   [[noreturn]] void throw_overlap_error() const;
   void wrap_positions();
   int vector_lanes() const;  // the width of the vector paths this run uses (pair_lanes)
@@ -359,6 +362,15 @@ class DemSystem {
   std::vector<ContactState> next_state_;
   int chunks_ = 0;
   bool partition_dirty_ = true;
+  // Measured balance of the chunks: each chunk's share of the work (a listed pair 1, a
+  // ghost 2), its work under the current cut, and its busy seconds over the last steps.
+  // The cut follows the measured speeds; it never changes a result (each grain's sums are
+  // in pair order whatever the cut).
+  std::vector<double> chunk_share_;
+  std::vector<double> chunk_work_;
+  std::vector<double> chunk_seconds_;
+  int balance_steps_ = 0;
+  std::int64_t rebalances_ = 0;
 };
 
 }  // namespace saltus::solver

@@ -249,6 +249,11 @@ std::uint64_t run_dense(int threads, bool active_set = false, int first_run = 0)
     system.run(2000);
   }
   EXPECT_GT(system.neighbor_rebuilds(), 1);
+  if (threads > 2 && !active_set) {
+    // More threads than this machine's two cores: the chunks' busy times differ, and the
+    // cut follows them (which must not change a bit of the result).
+    EXPECT_GT(system.chunk_rebalances(), 0);
+  }
   if (active_set) {
     EXPECT_GT(system.sleep_events(), 100);
     EXPECT_GT(system.wake_events(), 10);
@@ -261,7 +266,7 @@ TEST(DemSystem, DeterminismHashIsIdenticalAcrossRunsAndThreadCounts) {
   EXPECT_EQ(one, run_dense(1));
   // Two to four chunks of the pair list: the pairs of an earlier chunk into a chunk's grains
   // (thousands here, as the grains lie in random order; bonded ones among them) are
-  // evaluated again by that chunk as ghosts.
+  // evaluated again by that chunk as ghosts, and the chunks are re-cut as they run.
   EXPECT_EQ(one, run_dense(2));
   EXPECT_EQ(one, run_dense(3));
   EXPECT_EQ(one, run_dense(4));
