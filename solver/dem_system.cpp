@@ -1,10 +1,10 @@
 #include "solver/dem_system.hpp"
 
 #include <algorithm>
+#include <array>
 #include <atomic>
 #include <cmath>
 #include <limits>
-#include <numeric>
 #include <string>
 #include <thread>
 #include <utility>
@@ -436,11 +436,11 @@ void DemSystem::partition_pairs(int chunks) {
   next_state_.resize(crossing_.empty() ? 0 : pairs);
   shared_.assign(n, 0);
   ghost_pairs_.resize(ghost_offset_[chunks]);
-  std::vector<std::uint32_t> fill(ghost_offset_.begin(), ghost_offset_.end() - 1);
-  for (std::uint32_t k = 0; k < L.offset[n]; ++k) {
-    const int c = chunk_of(L.second[k]);
-    if (L.first[k] >= chunk_first_[c]) continue;
-    ghost_pairs_[fill[c]++] = k;
+  // A chunk's ghosts are the earlier chunks' crossing pairs into it, ascending as they are.
+  std::array<std::uint32_t, kMaxChunks> fill{};
+  std::copy(ghost_offset_.begin(), ghost_offset_.end() - 1, fill.begin());
+  for (const std::uint32_t k : crossing_) {
+    ghost_pairs_[fill[chunk_of(L.second[k])]++] = k;
     shared_[L.second[k]] = 1;
   }
   shared_grains_.clear();
@@ -481,16 +481,18 @@ void DemSystem::rebalance_chunks() {
     }
   }
   if (timed > 0 && work > 0.0 && slowest > (1.0 + kBalanceSpread) * fastest) {
-    std::vector<double> speed(chunks, speed_sum / timed);
-    for (std::size_t c = 0; c < chunks; ++c)
-      if (chunk_work_[c] > 0.0 && chunk_seconds_[c] > 0.0)
-        speed[c] = chunk_work_[c] / chunk_seconds_[c];
-    const double speeds = std::accumulate(speed.begin(), speed.end(), 0.0);
+    const double mean_speed = speed_sum / timed;
+    auto speed = [&](std::size_t c) {
+      const bool measured = chunk_work_[c] > 0.0 && chunk_seconds_[c] > 0.0;
+      return measured ? chunk_work_[c] / chunk_seconds_[c] : mean_speed;
+    };
+    double speeds = 0.0;
+    for (std::size_t c = 0; c < chunks; ++c) speeds += speed(c);
     const double floor = 0.25 / static_cast<double>(chunks);
     double total = 0.0;
     for (std::size_t c = 0; c < chunks; ++c) {
       const double now = chunk_work_[c] / work;
-      chunk_share_[c] = std::max(floor, now + 0.5 * (speed[c] / speeds - now));
+      chunk_share_[c] = std::max(floor, now + 0.5 * (speed(c) / speeds - now));
       total += chunk_share_[c];
     }
     for (double& share : chunk_share_) share /= total;
