@@ -451,6 +451,7 @@ void DemSystem::partition_pairs(int chunks) {
       if (shared_[i]) shared_grains_.push_back(i);
   }
   shared_offset_[chunks] = static_cast<std::uint32_t>(shared_grains_.size());
+  group_deferred_.assign(n, 0);
   chunk_work_.resize(static_cast<std::size_t>(chunks));
   for (int c = 0; c < chunks; ++c)
     chunk_work_[c] = static_cast<double>(L.offset[chunk_first_[c + 1]] - L.offset[chunk_first_[c]] +
@@ -572,6 +573,8 @@ void DemSystem::compute_forces_all() {
   const Vec3* w_pred = predicted_angular_velocity_.data();
   const std::uint8_t* flags = p.flags.data();
   const std::uint8_t* shared = shared_.data();
+  std::uint8_t* group_deferred = group_deferred_.data();
+  enum : std::uint8_t { kSharedLater, kGroupLater, kGroupKicked };
   const std::uint32_t* chunk_first = chunk_first_.data();
   const std::uint32_t* shared_grains = shared_grains_.data();
   const std::uint32_t* shared_offset = shared_offset_.data();
@@ -651,7 +654,6 @@ void DemSystem::compute_forces_all() {
   const FinishArgs finish_args{.force_sum = force_sum,
                                .torque_sum = torque_sum,
                                .contact_sum = contact_sum,
-                               .shared = shared,
                                .flags = flags,
                                .radius = r,
                                .position = x,
@@ -831,18 +833,32 @@ void DemSystem::compute_forces_all() {
       }
       // Eight or four at a time where the grains need only their pair sums and the kick
       // (pair_kernel.hpp, the same results bit for bit), with prekick kicked for the next
-      // step in the same pass; a group that needs more (a shared, sleeping or wall grain)
-      // and the last few grains are finished one by one. Shared grains are kicked last.
-      const KickArgs* kick_now = prekick ? &kick : nullptr;
+      // step in the same pass; a group that needs more (a sleeping or wall grain) and the
+      // last few grains are finished one by one. A shared grain is kicked in this pass only
+      // once the earlier chunks' pairs are done; else last, with its whole group where that
+      // was finished eight or four at a time (group_deferred_).
+      bool earlier_done = c == 0;
+      auto shared_kick_now = [&](std::uint32_t i, std::uint32_t stop) {
+        bool any = false;
+        for (std::uint32_t l = i; l < stop; ++l) any |= shared[l] != 0;
+        if (!any || earlier_done) return true;
+        for (int earlier = 0; earlier < c; ++earlier)
+          if (pairs_done[earlier].value.load(std::memory_order_acquire) == 0) return false;
+        return earlier_done = true;
+      };
       for (std::uint32_t i = row_begin; i < row_end;) {
-        if (lanes > 1 && i + group <= row_end &&
-            finish_grains(lanes, finish_args, i, first_bad, kick_now, moved2)) {
+        const std::uint32_t stop = std::min(row_end, i + group);
+        const bool kick_here = prekick && shared_kick_now(i, stop);
+        if (lanes > 1 && stop == i + group &&
+            finish_grains(lanes, finish_args, i, first_bad, kick_here ? &kick : nullptr, moved2)) {
+          if (prekick) group_deferred[i] = kick_here ? kGroupKicked : kGroupLater;
           i += group;
           continue;
         }
-        for (const std::uint32_t stop = std::min(row_end, i + group); i < stop; ++i) {
+        if (prekick) group_deferred[i] = kick_here ? kGroupKicked : kSharedLater;
+        for (; i < stop; ++i) {
           finish(i, worst_ratio, first_bad);
-          if (prekick && !shared[i]) kick_grain(kick, i, true, moved2);
+          if (prekick && (kick_here || !shared[i])) kick_grain(kick, i, true, moved2);
         }
       }
       busy();
@@ -850,10 +866,20 @@ void DemSystem::compute_forces_all() {
 
     if (prekick) {
       for (int c = me; c < chunks; c += team) {
+        const std::uint32_t begin = shared_offset[c], end = shared_offset[c + 1];
+        const std::uint32_t row_begin = chunk_first[c];
+        auto group_of = [&](std::uint32_t m) {
+          return row_begin + (shared_grains[m] - row_begin) / group * group;
+        };
         for (int earlier = 0; earlier < c; ++earlier) wait_for(pairs_done[earlier]);
         const double start = balance ? omp_get_wtime() : 0.0;
-        for (std::uint32_t m = shared_offset[c]; m < shared_offset[c + 1]; ++m)
-          kick_grain(kick, shared_grains[m], true, moved2);
+        for (std::uint32_t m = begin; m < end; ++m) {
+          const std::uint32_t at = group_of(m);
+          if (group_deferred[at] == kSharedLater)
+            kick_grain(kick, shared_grains[m], true, moved2);
+          else if (group_deferred[at] == kGroupLater && (m == begin || group_of(m - 1) < at))
+            kick_grains(lanes, kick, at, at + group, moved2);  // at its first shared grain
+        }
         if (balance) chunk_seconds[c] += omp_get_wtime() - start;
       }
     }

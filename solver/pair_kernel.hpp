@@ -91,7 +91,6 @@ struct FinishArgs {
   const Vec3* force_sum = nullptr;
   const Vec3* torque_sum = nullptr;
   const std::uint16_t* contact_sum = nullptr;
-  const std::uint8_t* shared = nullptr;  // kicked for the next step only later: not here
   const std::uint8_t* flags = nullptr;
   const double* radius = nullptr;
   const Vec3* position = nullptr;
@@ -109,8 +108,8 @@ struct FinishArgs {
 };
 
 // The finish of grains i..i+lanes-1 (their pair sums, then the second half kick), exactly
-// as the scalar finish, when none of them is shared, asleep or on the wall (lanes 8 or 4;
-// 1: never): returns whether it did. Lowers first_bad to the first grain whose
+// as the scalar finish, when none of them is asleep or on the wall (lanes 8 or 4; 1:
+// never): returns whether it did. Lowers first_bad to the first grain whose
 // velocity became non-finite. With `kick`, it then kicks and drifts the same grains for the
 // next step, exactly as kick_grains, raising moved2.
 bool finish_grains(int lanes, const FinishArgs& a, std::ptrdiff_t i, std::ptrdiff_t& first_bad,

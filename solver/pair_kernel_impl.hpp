@@ -497,9 +497,9 @@ std::ptrdiff_t kick_lanes(const KickArgs& a, std::ptrdiff_t i, std::ptrdiff_t en
   return i;
 }
 
-// The fused finish of compute_forces_all for W grains that are neither shared, asleep nor
-// on the wall: force and torque from the pair sums, then second_half_kick unless the grain
-// is fixed or in free flight, the same operations in the same order; and with `kick`, the
+// The fused finish of compute_forces_all for W grains that are neither asleep nor on the
+// wall: force and torque from the pair sums, then second_half_kick unless the grain is
+// fixed or in free flight, the same operations in the same order; and with `kick`, the
 // next step's kick and drift of the same grains (kick_group) straight after.
 template <class S>
 bool finish_lanes(const FinishArgs& a, std::ptrdiff_t i, std::ptrdiff_t& first_bad,
@@ -510,7 +510,7 @@ bool finish_lanes(const FinishArgs& a, std::ptrdiff_t i, std::ptrdiff_t& first_b
   constexpr unsigned all = (1u << W) - 1u;
   unsigned still_bits = 0;
   for (int l = 0; l < W; ++l) {
-    if (a.shared[i + l] || (a.flags[i + l] & kAsleep)) return false;
+    if (a.flags[i + l] & kAsleep) return false;
     if (a.wall_state) {
       // add_wall_contact: no contact unless overlap > 0 and not fixed; a stale history
       // would need clearing, which the scalar finish does.
