@@ -452,6 +452,11 @@ void DemSystem::partition_pairs(int chunks) {
   }
   shared_offset_[chunks] = static_cast<std::uint32_t>(shared_grains_.size());
   group_deferred_.assign(n, 0);
+  uniform_parameters_ =
+      pairs > 0 &&
+      std::all_of(L.stiffness.begin(), L.stiffness.end(),
+                  [&](double k) { return k == L.stiffness[0]; }) &&
+      std::all_of(L.damping.begin(), L.damping.end(), [&](double c) { return c == L.damping[0]; });
   chunk_work_.resize(static_cast<std::size_t>(chunks));
   for (int c = 0; c < chunks; ++c)
     chunk_work_[c] = static_cast<double>(L.offset[chunk_first_[c + 1]] - L.offset[chunk_first_[c]] +
@@ -642,6 +647,7 @@ void DemSystem::compute_forces_all() {
                               .shift = shift,
                               .stiffness = stiffness,
                               .damping = damping,
+                              .uniform_parameters = uniform_parameters_,
                               .state = state,
                               .next_state = next_state,
                               .pair_force = pair_force,

@@ -121,7 +121,11 @@ class DemSystem {
   const DemSettings& settings() const { return settings_; }
   const ContactLaw& contact_law() const { return law_; }
   const NeighborList& neighbors() const { return list_; }
-  NeighborList& neighbors() { return list_; }
+  // Whoever may change the list has the pair chunks cut anew before the next force pass.
+  NeighborList& neighbors() {
+    partition_dirty_ = true;
+    return list_;
+  }
   std::int64_t step_count() const { return step_; }
   double time() const { return static_cast<double>(step_) * settings_.time_step; }
   double time_step() const { return settings_.time_step; }
@@ -366,6 +370,7 @@ class DemSystem {
   std::vector<ContactState> next_state_;
   int chunks_ = 0;
   bool partition_dirty_ = true;
+  bool uniform_parameters_ = false;  // every pair has the first's k_n and c_n
   // Measured balance of the chunks: each chunk's share of the work (a listed pair 1, a
   // ghost 2), its work under the current cut, and its busy seconds over the last steps.
   // The cut follows the measured speeds; it never changes a result (each grain's sums are

@@ -26,6 +26,9 @@ struct PairKernelArgs {
   const Vec3* shift = nullptr;
   const double* stiffness = nullptr;
   const double* damping = nullptr;
+  // Every pair has stiffness[0] and damping[0] (monodisperse grains, none fixed): the
+  // vector paths splat them instead of streaming the two arrays.
+  bool uniform_parameters = false;
   ContactState* state = nullptr;
   // Where a pair into a later chunk (second grain at or past own_end) writes its new history.
   ContactState* next_state = nullptr;

@@ -121,8 +121,11 @@ struct Avx2 {
 
 std::uint32_t evaluate_pairs_avx2(const ContactLaw& law, const PairKernelArgs& a,
                                   std::uint32_t begin, std::uint32_t end, double& worst_ratio) {
-  return a.screen ? evaluate_pairs_screened<Avx2>(law, a, begin, end, worst_ratio)
-                  : evaluate_pairs<Avx2>(law, a, begin, end, worst_ratio);
+  if (a.screen)
+    return a.uniform_parameters
+               ? evaluate_pairs_screened<Avx2, true>(law, a, begin, end, worst_ratio)
+               : evaluate_pairs_screened<Avx2, false>(law, a, begin, end, worst_ratio);
+  return evaluate_pairs<Avx2>(law, a, begin, end, worst_ratio);
 }
 
 std::uint32_t evaluate_ghosts_avx2(const ContactLaw& law, const PairKernelArgs& a,

@@ -272,6 +272,9 @@ std::uint32_t evaluate_pairs(const ContactLaw& law, const PairKernelArgs& a, std
   const WideLaw<S> wide(law);
   WideLanes<W> out;
   LaneSums sums(a);
+  const bool uniform = a.uniform_parameters;
+  const typename S::V kn_all = uniform ? S::splat(a.stiffness[0]) : S::zero();
+  const typename S::V damping_all = uniform ? S::splat(a.damping[0]) : S::zero();
   for (; k + W <= end; k += W) {
     ContactState* s = a.state + k;
     unsigned touching_bits, flagged_bits;
@@ -283,10 +286,11 @@ std::uint32_t evaluate_pairs(const ContactLaw& law, const PairKernelArgs& a, std
     const unsigned near = r.near;
     if (near == 0) continue;
 
-    const unsigned ended = wide(
-        r.d, r.ri, r.rj, r.dist2, S::load(a.stiffness + k), S::load(a.damping + k),
-        S::gather3(a.velocity, i), S::gather3(a.velocity, j), S::gather3(a.angular_velocity, i),
-        S::gather3(a.angular_velocity, j), S::transpose_states(s), touching_bits, out);
+    const unsigned ended =
+        wide(r.d, r.ri, r.rj, r.dist2, uniform ? kn_all : S::load(a.stiffness + k),
+             uniform ? damping_all : S::load(a.damping + k), S::gather3(a.velocity, i),
+             S::gather3(a.velocity, j), S::gather3(a.angular_velocity, i),
+             S::gather3(a.angular_velocity, j), S::transpose_states(s), touching_bits, out);
     for (unsigned m = near; m; m &= m - 1) {
       const int l = __builtin_ctz(m);
       sums.add<W>(out, l, (ended >> l) & 1u, k + l, i[l], j[l], worst_ratio);
@@ -300,7 +304,7 @@ std::uint32_t evaluate_pairs(const ContactLaw& law, const PairKernelArgs& a, std
 // (about half of a settled bed's list) are packed, in pair order, into a buffer that the law
 // then runs on W at a time. The results are those of evaluate_pairs bit for bit: a pair out
 // of reach only has its flags cleared in either.
-template <class S>
+template <class S, bool kUniform>
 std::uint32_t evaluate_pairs_screened(const ContactLaw& law, const PairKernelArgs& a,
                                       std::uint32_t k, std::uint32_t end, double& worst_ratio) {
   using V = typename S::V;
@@ -323,6 +327,9 @@ std::uint32_t evaluate_pairs_screened(const ContactLaw& law, const PairKernelArg
   const WideLaw<S> wide(law);
   WideLanes<W> out;
   LaneSums sums(a);
+  // kUniform (a.uniform_parameters): kn and damping are not packed but splat.
+  const V kn_all = kUniform ? S::splat(a.stiffness[0]) : S::zero();
+  const V damping_all = kUniform ? S::splat(a.damping[0]) : S::zero();
   // The law on packed entries [at, at + valid); the lanes past `valid` repeat entry `at`
   // and are not kept.
   auto run_law = [&](int at, int valid) __attribute__((always_inline)) {
@@ -334,11 +341,11 @@ std::uint32_t evaluate_pairs_screened(const ContactLaw& law, const PairKernelArg
     for (int l = 0; l < W; ++l)
       touching_bits |= static_cast<unsigned>(a.state[kk[l]].flags & kTouching) << l;
     const V3 d{S::load(b.dx + at), S::load(b.dy + at), S::load(b.dz + at)};
-    const unsigned ended =
-        wide(d, S::load(b.ri + at), S::load(b.rj + at), S::load(b.dist2 + at), S::load(b.kn + at),
-             S::load(b.damping + at), S::gather3(a.velocity, i), S::gather3(a.velocity, j),
-             S::gather3(a.angular_velocity, i), S::gather3(a.angular_velocity, j),
-             S::gather_states(a.state, kk), touching_bits, out);
+    const unsigned ended = wide(
+        d, S::load(b.ri + at), S::load(b.rj + at), S::load(b.dist2 + at),
+        kUniform ? kn_all : S::load(b.kn + at), kUniform ? damping_all : S::load(b.damping + at),
+        S::gather3(a.velocity, i), S::gather3(a.velocity, j), S::gather3(a.angular_velocity, i),
+        S::gather3(a.angular_velocity, j), S::gather_states(a.state, kk), touching_bits, out);
     for (int l = 0; l < valid; ++l)
       sums.add<W>(out, l, (ended >> l) & 1u, kk[l], i[l], j[l], worst_ratio);
   };
@@ -361,8 +368,10 @@ std::uint32_t evaluate_pairs_screened(const ContactLaw& law, const PairKernelArg
       S::pack(b.ri + count, r.ri, near);
       S::pack(b.rj + count, r.rj, near);
       S::pack(b.dist2 + count, r.dist2, near);
-      S::pack(b.kn + count, S::load(a.stiffness + k), near);
-      S::pack(b.damping + count, S::load(a.damping + k), near);
+      if constexpr (!kUniform) {
+        S::pack(b.kn + count, S::load(a.stiffness + k), near);
+        S::pack(b.damping + count, S::load(a.damping + k), near);
+      }
       S::pack_indices(b.i + count, a.first + k, near);
       S::pack_indices(b.j + count, a.second + k, near);
       S::pack_sequence(b.k + count, k, near);
@@ -392,6 +401,9 @@ std::uint32_t evaluate_ghosts(const ContactLaw& law, const PairKernelArgs& a,
   constexpr int W = S::kLanes;
   const WideLaw<S> wide(law);
   WideLanes<W> out;
+  const bool uniform = a.uniform_parameters;
+  const typename S::V kn_all = uniform ? S::splat(a.stiffness[0]) : S::zero();
+  const typename S::V damping_all = uniform ? S::splat(a.damping[0]) : S::zero();
   for (; g + W <= end; g += W) {
     const std::uint32_t* kk = ghosts + g;
     alignas(64) std::uint32_t i[W], j[W];
@@ -410,10 +422,11 @@ std::uint32_t evaluate_ghosts(const ContactLaw& law, const PairKernelArgs& a,
     const typename S::V reach = ri + rj, dist2 = wdot(d, d);
     const unsigned near = S::bits(S::not_greater_equal(dist2, reach * reach));
     if (near == 0) continue;
-    const unsigned ended = wide(
-        d, ri, rj, dist2, S::gather(a.stiffness, kk), S::gather(a.damping, kk),
-        S::gather3(a.velocity, i), S::gather3(a.velocity, j), S::gather3(a.angular_velocity, i),
-        S::gather3(a.angular_velocity, j), S::gather_states(a.state, kk), touching_bits, out);
+    const unsigned ended =
+        wide(d, ri, rj, dist2, uniform ? kn_all : S::gather(a.stiffness, kk),
+             uniform ? damping_all : S::gather(a.damping, kk), S::gather3(a.velocity, i),
+             S::gather3(a.velocity, j), S::gather3(a.angular_velocity, i),
+             S::gather3(a.angular_velocity, j), S::gather_states(a.state, kk), touching_bits, out);
     for (unsigned m = near & ~ended; m; m &= m - 1) {
       const int l = __builtin_ctz(m);
       const std::uint32_t second = j[l];

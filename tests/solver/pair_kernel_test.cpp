@@ -23,13 +23,16 @@ struct Outcome {
   std::int64_t touching_pairs = 0;
   std::int64_t intact_at_start = 0;
   std::int64_t rebuilds = 0;  // decided from the largest displacement since the last one
+  bool uniform = false;       // every listed pair had the same k_n and c_n at the start
 };
 
 bool same_bits(const std::vector<Vec3>& a, const std::vector<Vec3>& b) {
   return a.size() == b.size() && std::memcmp(a.data(), b.data(), a.size() * sizeof(Vec3)) == 0;
 }
 
-Outcome run_cloud(int lanes, int threads, bool screen = true) {
+// uniform: one radius and no fixed grain, so that every pair has the same k_n and c_n and
+// the vector paths splat them (PairKernelArgs::uniform_parameters).
+Outcome run_cloud(int lanes, int threads, bool screen = true, bool uniform = false) {
   const double d = 200e-6;
   const PeriodicBox box{16 * d, 16 * d, true};
   std::mt19937_64 rng(17);
@@ -42,11 +45,13 @@ Outcome run_cloud(int lanes, int threads, bool screen = true) {
   for (int ix = 0; ix < 16; ++ix)
     for (int iy = 0; iy < 16; ++iy)
       for (int iz = 0; iz < 8; ++iz) {
-        const double r = 0.5 * d * (0.96 + 0.05 * u(rng));
+        const double spread = u(rng);
+        const double r = 0.5 * d * (uniform ? 0.995 : 0.96 + 0.05 * spread);
         const Vec3 at{(ix + 0.5 + 0.01 * normal(rng)) * d, (iy + 0.5 + 0.01 * normal(rng)) * d,
                       (iz + 0.55) * d};
         // A fixed grain in every fifth site of the lowest layer.
-        const std::size_t i = p.add(at, r, 910.0, iz == 0 && (ix + iy) % 5 == 0 ? kFixed : 0);
+        const bool fixed = !uniform && iz == 0 && (ix + iy) % 5 == 0;
+        const std::size_t i = p.add(at, r, 910.0, fixed ? kFixed : 0);
         if (p.is_fixed(i)) continue;
         p.velocity[i] = {0.2 * normal(rng), 0.2 * normal(rng), 0.2 * normal(rng)};
         p.angular_velocity[i] = {2e3 * normal(rng), 2e3 * normal(rng), 2e3 * normal(rng)};
@@ -64,6 +69,11 @@ Outcome run_cloud(int lanes, int threads, bool screen = true) {
   DemSystem system(std::move(p), s);
   Outcome out;
   out.intact_at_start = system.install_bonds(0.0);
+  out.uniform = true;
+  for (std::size_t k = 0; k < system.neighbors().size(); ++k)
+    out.uniform = out.uniform &&
+                  system.neighbors().stiffness[k] == system.neighbors().stiffness[0] &&
+                  system.neighbors().damping[k] == system.neighbors().damping[0];
   system.run(1500);
   const auto& q = system.particles();
   out.position = q.position;
@@ -76,6 +86,24 @@ Outcome run_cloud(int lanes, int threads, bool screen = true) {
   out.touching_pairs = system.touching_pairs();
   out.rebuilds = system.neighbor_rebuilds();
   return out;
+}
+
+void expect_same(const Outcome& scalar, const Outcome& vec) {
+  EXPECT_TRUE(same_bits(scalar.position, vec.position));
+  EXPECT_TRUE(same_bits(scalar.velocity, vec.velocity));
+  EXPECT_TRUE(same_bits(scalar.angular_velocity, vec.angular_velocity));
+  ASSERT_EQ(scalar.touching.size(), vec.touching.size());
+  bool same_history = true;
+  for (std::size_t k = 0; k < vec.touching.size(); ++k)
+    same_history = same_history && vec.touching[k].flags == scalar.touching[k].flags &&
+                   std::memcmp(&vec.touching[k].shear_force, &scalar.touching[k].shear_force,
+                               sizeof(Vec3)) == 0;
+  EXPECT_TRUE(same_history);
+  EXPECT_EQ(scalar.rebuilds, vec.rebuilds);
+  EXPECT_EQ(scalar.contacts, vec.contacts);
+  EXPECT_EQ(scalar.bonds.intact, vec.bonds.intact);
+  EXPECT_EQ(scalar.bonds.broken_tension, vec.bonds.broken_tension);
+  EXPECT_EQ(scalar.bonds.broken_shear, vec.bonds.broken_shear);
 }
 
 TEST(PairKernel, VectorPathEndsInTheScalarLoopsStateBitForBit) {
@@ -91,6 +119,7 @@ TEST(PairKernel, VectorPathEndsInTheScalarLoopsStateBitForBit) {
   ASSERT_GT(scalar.bonds.broken_shear, 20);
   ASSERT_GT(scalar.touching_pairs, 800);
   ASSERT_GT(scalar.rebuilds, 1);
+  ASSERT_FALSE(scalar.uniform);
   // Both vector paths: pairs screened for reach and packed before the law, and every
   // listed pair through the law.
   struct Path {
@@ -109,23 +138,27 @@ TEST(PairKernel, VectorPathEndsInTheScalarLoopsStateBitForBit) {
     if (lanes > pair_kernel_lanes()) continue;
     SCOPED_TRACE(testing::Message() << lanes << " lanes, " << threads << " threads, "
                                     << (screen ? "screened" : "unscreened"));
-    const Outcome vec = run_cloud(lanes, threads, screen);
-    EXPECT_TRUE(same_bits(scalar.position, vec.position));
-    EXPECT_TRUE(same_bits(scalar.velocity, vec.velocity));
-    EXPECT_TRUE(same_bits(scalar.angular_velocity, vec.angular_velocity));
-    ASSERT_EQ(scalar.touching.size(), vec.touching.size());
-    bool same_history = true;
-    for (std::size_t k = 0; k < vec.touching.size(); ++k)
-      same_history = same_history && vec.touching[k].flags == scalar.touching[k].flags &&
-                     std::memcmp(&vec.touching[k].shear_force, &scalar.touching[k].shear_force,
-                                 sizeof(Vec3)) == 0;
-    EXPECT_TRUE(same_history);
-    EXPECT_EQ(scalar.rebuilds, vec.rebuilds);
-    EXPECT_EQ(scalar.contacts, vec.contacts);
-    EXPECT_EQ(scalar.bonds.intact, vec.bonds.intact);
-    EXPECT_EQ(scalar.bonds.broken_tension, vec.bonds.broken_tension);
-    EXPECT_EQ(scalar.bonds.broken_shear, vec.bonds.broken_shear);
+    expect_same(scalar, run_cloud(lanes, threads, screen));
   }
+}
+
+// One radius and no fixed grain: the vector paths read k_n and c_n once, not per pair (in
+// the pair loops, screened or not, and in the ghosts of two and three chunks).
+TEST(PairKernel, UniformContactParametersEndInTheScalarLoopsStateBitForBit) {
+  if (pair_kernel_lanes() < 4) GTEST_SKIP() << "this CPU has no AVX2: the scalar loop runs";
+  const Outcome scalar = run_cloud(1, 1, true, true);
+  ASSERT_TRUE(scalar.uniform);
+  ASSERT_GT(scalar.intact_at_start, 500);
+  ASSERT_GT(scalar.bonds.broken_tension + scalar.bonds.broken_shear, 50);
+  ASSERT_GT(scalar.touching_pairs, 800);
+  for (const int lanes : {4, 8})
+    for (const int threads : {1, 3})
+      for (const bool screen : {true, false}) {
+        if (lanes > pair_kernel_lanes()) continue;
+        SCOPED_TRACE(testing::Message() << lanes << " lanes, " << threads << " threads, "
+                                        << (screen ? "screened" : "unscreened"));
+        expect_same(scalar, run_cloud(lanes, threads, screen, true));
+      }
 }
 
 }  // namespace
