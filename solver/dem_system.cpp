@@ -664,6 +664,12 @@ void DemSystem::compute_forces_all() {
                                .radius = r,
                                .position = x,
                                .wall_state = wall ? wall_state : nullptr,
+                               .law = &law,
+                               .stiffness = &settings_.stiffness,
+                               .zeta = zeta_,
+                               .mass = mass,
+                               .predicted_velocity = v_pred,
+                               .predicted_angular_velocity = w_pred,
                                .inv_mass = im,
                                .inv_inertia = ii,
                                .force = f_out,
@@ -856,7 +862,8 @@ void DemSystem::compute_forces_all() {
         const std::uint32_t stop = std::min(row_end, i + group);
         const bool kick_here = prekick && shared_kick_now(i, stop);
         if (lanes > 1 && stop == i + group &&
-            finish_grains(lanes, finish_args, i, first_bad, kick_here ? &kick : nullptr, moved2)) {
+            finish_grains(lanes, finish_args, i, first_bad, worst_ratio,
+                          kick_here ? &kick : nullptr, moved2)) {
           if (prekick) group_deferred[i] = kick_here ? kGroupKicked : kGroupLater;
           i += group;
           continue;

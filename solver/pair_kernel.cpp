@@ -21,9 +21,9 @@ std::ptrdiff_t kick_grains_avx2(const KickArgs& a, std::ptrdiff_t begin, std::pt
                                 double& moved2);
 
 bool finish_grains_avx512(const FinishArgs& a, std::ptrdiff_t i, std::ptrdiff_t& first_bad,
-                          const KickArgs* kick, double& moved2);
+                          double& worst_ratio, const KickArgs* kick, double& moved2);
 bool finish_grains_avx2(const FinishArgs& a, std::ptrdiff_t i, std::ptrdiff_t& first_bad,
-                        const KickArgs* kick, double& moved2);
+                        double& worst_ratio, const KickArgs* kick, double& moved2);
 
 int pair_kernel_lanes() {
   static const int lanes = [] {
@@ -59,9 +59,9 @@ std::ptrdiff_t kick_grains(int lanes, const KickArgs& a, std::ptrdiff_t begin,
 }
 
 bool finish_grains(int lanes, const FinishArgs& a, std::ptrdiff_t i, std::ptrdiff_t& first_bad,
-                   const KickArgs* kick, double& moved2) {
-  if (lanes >= 8) return finish_grains_avx512(a, i, first_bad, kick, moved2);
-  if (lanes >= 4) return finish_grains_avx2(a, i, first_bad, kick, moved2);
+                   double& worst_ratio, const KickArgs* kick, double& moved2) {
+  if (lanes >= 8) return finish_grains_avx512(a, i, first_bad, worst_ratio, kick, moved2);
+  if (lanes >= 4) return finish_grains_avx2(a, i, first_bad, worst_ratio, kick, moved2);
   return false;
 }
 
@@ -84,8 +84,8 @@ std::ptrdiff_t kick_grains(int, const KickArgs&, std::ptrdiff_t begin, std::ptrd
   return begin;
 }
 
-bool finish_grains(int, const FinishArgs&, std::ptrdiff_t, std::ptrdiff_t&, const KickArgs*,
-                   double&) {
+bool finish_grains(int, const FinishArgs&, std::ptrdiff_t, std::ptrdiff_t&, double&,
+                   const KickArgs*, double&) {
   return false;
 }
 

@@ -9,6 +9,7 @@
 #include <cstdint>
 
 #include "solver/contact_law.hpp"
+#include "solver/contact_parameters.hpp"
 #include "solver/contact_state.hpp"
 #include "solver/neighbor_list.hpp"
 #include "solver/vec3.hpp"
@@ -97,7 +98,16 @@ struct FinishArgs {
   const std::uint8_t* flags = nullptr;
   const double* radius = nullptr;
   const Vec3* position = nullptr;
-  const ContactState* wall_state = nullptr;  // nullptr: no wall
+  // The flat wall at z = 0 (nullptr: none): each grain's contact with it, by `law` with
+  // k_n from `stiffness` and c_n from `zeta` and the grain's mass, the dashpots seeing the
+  // predicted full-step velocities (DemSystem's add_wall_contact).
+  ContactState* wall_state = nullptr;
+  const ContactLaw* law = nullptr;
+  const StiffnessModel* stiffness = nullptr;
+  double zeta = 0.0;
+  const double* mass = nullptr;
+  const Vec3* predicted_velocity = nullptr;
+  const Vec3* predicted_angular_velocity = nullptr;
   const double* inv_mass = nullptr;
   const double* inv_inertia = nullptr;
   Vec3* force = nullptr;
@@ -110,12 +120,13 @@ struct FinishArgs {
   bool freeze_rotation = false;
 };
 
-// The finish of grains i..i+lanes-1 (their pair sums, then the second half kick), exactly
-// as the scalar finish, when none of them is asleep or on the wall (lanes 8 or 4; 1:
-// never): returns whether it did. Lowers first_bad to the first grain whose
-// velocity became non-finite. With `kick`, it then kicks and drifts the same grains for the
-// next step, exactly as kick_grains, raising moved2.
+// The finish of grains i..i+lanes-1 (their pair sums and wall contacts, then the second
+// half kick), exactly as the scalar finish, when none of them is asleep or stands at or
+// below the wall (lanes 8 or 4; 1: never): returns whether it did. Lowers first_bad to the
+// first grain whose velocity became non-finite and raises worst_ratio to the largest wall
+// overlap / diameter. With `kick`, it then kicks and drifts the same grains for the next
+// step, exactly as kick_grains, raising moved2.
 bool finish_grains(int lanes, const FinishArgs& a, std::ptrdiff_t i, std::ptrdiff_t& first_bad,
-                   const KickArgs* kick, double& moved2);
+                   double& worst_ratio, const KickArgs* kick, double& moved2);
 
 }  // namespace saltus::solver

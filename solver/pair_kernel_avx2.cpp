@@ -1,6 +1,7 @@
 // The vector pair path for AVX2, four pairs at a time (pair_kernel_impl.hpp).
 #include <algorithm>
 #include <cstdint>
+#include <numbers>
 
 #include "solver/pair_kernel.hpp"
 
@@ -140,8 +141,8 @@ std::ptrdiff_t kick_grains_avx2(const KickArgs& a, std::ptrdiff_t begin, std::pt
 }
 
 bool finish_grains_avx2(const FinishArgs& a, std::ptrdiff_t i, std::ptrdiff_t& first_bad,
-                        const KickArgs* kick, double& moved2) {
-  return finish_lanes<Avx2>(a, i, first_bad, kick, moved2);
+                        double& worst_ratio, const KickArgs* kick, double& moved2) {
+  return finish_lanes<Avx2>(a, i, first_bad, worst_ratio, kick, moved2);
 }
 
 #pragma GCC pop_options

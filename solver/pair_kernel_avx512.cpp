@@ -2,6 +2,7 @@
 // (pair_kernel_impl.hpp).
 #include <algorithm>
 #include <cstdint>
+#include <numbers>
 
 #include "solver/pair_kernel.hpp"
 
@@ -127,8 +128,8 @@ std::ptrdiff_t kick_grains_avx512(const KickArgs& a, std::ptrdiff_t begin, std::
 }
 
 bool finish_grains_avx512(const FinishArgs& a, std::ptrdiff_t i, std::ptrdiff_t& first_bad,
-                          const KickArgs* kick, double& moved2) {
-  return finish_lanes<Avx512>(a, i, first_bad, kick, moved2);
+                          double& worst_ratio, const KickArgs* kick, double& moved2) {
+  return finish_lanes<Avx512>(a, i, first_bad, worst_ratio, kick, moved2);
 }
 
 std::uint32_t evaluate_pairs_avx512(const ContactLaw& law, const PairKernelArgs& a,

@@ -109,11 +109,20 @@ struct WideLaw {
                                              const V3& vi, const V3& vj, const V3& wi, const V3& wj,
                                              const V3& stored, unsigned touching_bits,
                                              WideLanes<W>& out) const {
-    const V3 zero3{zero, zero, zero};
     const V reach = ri + rj;
     const V dist = S::sqrt(dist2);
     const V3 n = scale(d, one / dist);
     const V overlap = reach - dist;
+    return from_overlap(n, overlap, ri, rj, kn, damping, vi, vj, wi, wj, stored, touching_bits,
+                        out);
+  }
+
+  // The same from the unit normal n (from the first grain to the second) and the overlap.
+  [[gnu::always_inline]] unsigned from_overlap(const V3& n, V overlap, V ri, V rj, V kn, V damping,
+                                               const V3& vi, const V3& vj, const V3& wi,
+                                               const V3& wj, const V3& stored,
+                                               unsigned touching_bits, WideLanes<W>& out) const {
+    const V3 zero3{zero, zero, zero};
     const V arm_i = ri - half * overlap, arm_j = rj - half * overlap;
     const V3 cv = sub(sub(vj, scale(wcross(wj, n), arm_j)), add(vi, scale(wcross(wi, n), arm_i)));
 
@@ -510,31 +519,77 @@ std::ptrdiff_t kick_lanes(const KickArgs& a, std::ptrdiff_t i, std::ptrdiff_t en
   return i;
 }
 
-// The fused finish of compute_forces_all for W grains that are neither asleep nor on the
-// wall: force and torque from the pair sums, then second_half_kick unless the grain is
-// fixed or in free flight, the same operations in the same order; and with `kick`, the
-// next step's kick and drift of the same grains (kick_group) straight after.
+// The fused finish of compute_forces_all for W grains none of which is asleep or stands at
+// or below the wall: force and torque from the pair sums and the wall contacts, then
+// second_half_kick unless the grain is fixed or in free flight, the same operations in the
+// same order; and with `kick`, the next step's kick and drift of the same grains
+// (kick_group) straight after.
 template <class S>
 bool finish_lanes(const FinishArgs& a, std::ptrdiff_t i, std::ptrdiff_t& first_bad,
-                  const KickArgs* kick, double& moved2) {
+                  double& worst_ratio, const KickArgs* kick, double& moved2) {
   using V = typename S::V;
   using V3 = Wide3<V>;
   constexpr int W = S::kLanes;
   constexpr unsigned all = (1u << W) - 1u;
-  unsigned still_bits = 0;
+  unsigned still_bits = 0, wall_bits = 0, stale_bits = 0;
   for (int l = 0; l < W; ++l) {
     if (a.flags[i + l] & kAsleep) return false;
+    const bool fixed = (a.flags[i + l] & kFixed) != 0;
     if (a.wall_state) {
-      // add_wall_contact: no contact unless overlap > 0 and not fixed; a stale history
-      // would need clearing, which the scalar finish does.
-      const bool fixed = (a.flags[i + l] & kFixed) != 0;
-      if (a.wall_state[i + l].flags || (a.radius[i + l] - a.position[i + l].z > 0.0 && !fixed))
-        return false;
+      // add_wall_contact: a contact where the overlap is positive and the grain not fixed;
+      // else a history to clear. A centre at or below the wall takes the scalar finish.
+      const double height = a.position[i + l].z;
+      if (!(height > 0.0)) return false;
+      if (a.radius[i + l] - height > 0.0 && !fixed)
+        wall_bits |= 1u << l;
+      else if (a.wall_state[i + l].flags)
+        stale_bits |= 1u << l;
     }
-    still_bits |= static_cast<unsigned>((a.flags[i + l] & (kFixed | kFlying)) != 0) << l;
+    still_bits |= static_cast<unsigned>(fixed || (a.flags[i + l] & kFlying)) << l;
   }
-  const V3 f = S::load_grains(a.force_sum + i), t = S::load_grains(a.torque_sum + i);
-  for (int l = 0; l < W; ++l) a.contact_count[i + l] = a.contact_sum[i + l];
+  V3 f = S::load_grains(a.force_sum + i), t = S::load_grains(a.torque_sum + i);
+  for (int l = 0; l < W; ++l)
+    a.contact_count[i + l] =
+        static_cast<std::uint16_t>(a.contact_sum[i + l] + ((wall_bits >> l) & 1u));
+  for (unsigned m = stale_bits; m; m &= m - 1) a.wall_state[i + __builtin_ctz(m)] = {};
+  if (wall_bits) {
+    // The wall as the first grain of a pair, of radius 0 and at rest: the normal (0, 0, 1),
+    // the overlap R - z, the grain's lever arm R - overlap / 2.
+    const V zero = S::zero();
+    const V3 rest{zero, zero, zero}, up{zero, zero, S::splat(1.0)};
+    const V height = S::load_grains(a.position + i).z;
+    const V radius = S::load(a.radius + i);
+    const V overlap = radius - height;
+    // wall_normal_stiffness and dashpot_coefficient (contact_parameters.cpp), the same
+    // expressions.
+    const StiffnessModel& model = *a.stiffness;
+    const V kn = model.fixed_normal_stiffness > 0.0
+                     ? S::splat(model.fixed_normal_stiffness)
+                     : S::splat(model.youngs_modulus) * S::splat(std::numbers::pi) * radius;
+    const V cn = S::splat(2.0) * S::splat(a.zeta) * S::sqrt(S::load(a.mass + i) * kn);
+    unsigned touching_bits = 0;
+    for (unsigned m = wall_bits; m; m &= m - 1) {
+      const int l = __builtin_ctz(m);
+      touching_bits |= static_cast<unsigned>(a.wall_state[i + l].flags & kTouching) << l;
+      worst_ratio =
+          std::max(worst_ratio, (a.radius[i + l] - a.position[i + l].z) / (2.0 * a.radius[i + l]));
+    }
+    WideLanes<W> out;
+    const WideLaw<S> wide(*a.law);
+    wide.from_overlap(up, overlap, zero, radius, kn, cn, rest,
+                      S::load_grains(a.predicted_velocity + i), rest,
+                      S::load_grains(a.predicted_angular_velocity + i),
+                      S::transpose_states(a.wall_state + i), touching_bits, out);
+    const V3 fw{S::load(out.force[0]), S::load(out.force[1]), S::load(out.force[2])};
+    const V arm = radius - S::splat(0.5) * overlap;
+    const auto on_wall = S::from_bits(wall_bits);
+    f = select3<S>(f, add(f, fw), on_wall);
+    t = select3<S>(t, add(t, scale(wcross(up, fw), S::negate(arm))), on_wall);
+    for (unsigned m = wall_bits; m; m &= m - 1) {
+      const int l = __builtin_ctz(m);
+      a.wall_state[i + l] = {lane<W>(out.elastic, l), kTouching};
+    }
+  }
   S::store_grains(a.force + i, f);
   S::store_grains(a.torque + i, t);
   const unsigned moving = ~still_bits & all;

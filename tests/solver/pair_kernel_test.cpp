@@ -1,8 +1,9 @@
 // The vector paths (solver/pair_kernel.hpp: pairs, kick and drift) against the scalar
 // loops: a dense, moving, partly bonded cloud on a wall with some fixed grains, with new
 // contacts, separations, Coulomb slip and bond breaks, must end in the same state bit for
-// bit at one to three threads (two and three chunks of the pair list, each with its ghosts:
-// the pairs of the earlier chunks into its grains, vector and scalar).
+// bit (grains, pair histories, wall histories) at one to three threads (two and three chunks of the
+// pair list, each with its ghosts: the pairs of the earlier chunks into its grains, vector and
+// scalar).
 #include "solver/pair_kernel.hpp"
 
 #include <cstring>
@@ -18,6 +19,7 @@ namespace {
 struct Outcome {
   std::vector<Vec3> position, velocity, angular_velocity;
   std::vector<ContactState> touching;   // contact states of the touching pairs, in list order
+  std::vector<ContactState> wall;       // each grain's contact state with the wall
   std::vector<std::uint16_t> contacts;  // per grain
   BondCounts bonds;
   std::int64_t touching_pairs = 0;
@@ -81,6 +83,7 @@ Outcome run_cloud(int lanes, int threads, bool screen = true, bool uniform = fal
   out.angular_velocity = q.angular_velocity;
   for (const ContactState& c : system.neighbors().state)
     if (c.flags & kTouching) out.touching.push_back(c);
+  out.wall = system.wall_contacts();
   out.bonds = system.bonds();
   out.contacts = system.contact_count();
   out.touching_pairs = system.touching_pairs();
@@ -99,6 +102,13 @@ void expect_same(const Outcome& scalar, const Outcome& vec) {
                    std::memcmp(&vec.touching[k].shear_force, &scalar.touching[k].shear_force,
                                sizeof(Vec3)) == 0;
   EXPECT_TRUE(same_history);
+  ASSERT_EQ(scalar.wall.size(), vec.wall.size());
+  bool same_wall = true;
+  for (std::size_t i = 0; i < vec.wall.size(); ++i)
+    same_wall =
+        same_wall && vec.wall[i].flags == scalar.wall[i].flags &&
+        std::memcmp(&vec.wall[i].shear_force, &scalar.wall[i].shear_force, sizeof(Vec3)) == 0;
+  EXPECT_TRUE(same_wall);
   EXPECT_EQ(scalar.rebuilds, vec.rebuilds);
   EXPECT_EQ(scalar.contacts, vec.contacts);
   EXPECT_EQ(scalar.bonds.intact, vec.bonds.intact);
