@@ -1,9 +1,9 @@
 // The vector paths (solver/pair_kernel.hpp: pairs, kick and drift) against the scalar
 // loops: a dense, moving, partly bonded cloud on a wall with some fixed grains, with new
 // contacts, separations, Coulomb slip and bond breaks, must end in the same state bit for
-// bit (grains, pair histories, wall histories) at one to three threads (two and three chunks of the
-// pair list, each with its ghosts: the pairs of the earlier chunks into its grains, vector and
-// scalar).
+// bit (grains, pair histories, wall histories) at one to three threads (two and three
+// chunks of the pair list, each with its ghosts: the pairs of the earlier chunks into its
+// grains, vector and scalar).
 #include "solver/pair_kernel.hpp"
 
 #include <cstring>
