@@ -132,7 +132,8 @@ std::uint32_t evaluate_pairs_avx2(const ContactLaw& law, const PairKernelArgs& a
 std::uint32_t evaluate_ghosts_avx2(const ContactLaw& law, const PairKernelArgs& a,
                                    const std::uint32_t* ghosts, std::uint32_t begin,
                                    std::uint32_t end) {
-  return evaluate_ghosts<Avx2>(law, a, ghosts, begin, end);
+  return a.screen ? evaluate_ghosts_screened<Avx2>(law, a, ghosts, begin, end)
+                  : evaluate_ghosts<Avx2>(law, a, ghosts, begin, end);
 }
 
 std::ptrdiff_t kick_grains_avx2(const KickArgs& a, std::ptrdiff_t begin, std::ptrdiff_t end,

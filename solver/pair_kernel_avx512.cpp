@@ -144,7 +144,8 @@ std::uint32_t evaluate_pairs_avx512(const ContactLaw& law, const PairKernelArgs&
 std::uint32_t evaluate_ghosts_avx512(const ContactLaw& law, const PairKernelArgs& a,
                                      const std::uint32_t* ghosts, std::uint32_t begin,
                                      std::uint32_t end) {
-  return evaluate_ghosts<Avx512>(law, a, ghosts, begin, end);
+  return a.screen ? evaluate_ghosts_screened<Avx512>(law, a, ghosts, begin, end)
+                  : evaluate_ghosts<Avx512>(law, a, ghosts, begin, end);
 }
 
 #pragma GCC pop_options

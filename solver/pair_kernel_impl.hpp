@@ -447,6 +447,104 @@ std::uint32_t evaluate_ghosts(const ContactLaw& law, const PairKernelArgs& a,
   return g;
 }
 
+// The same, screened as evaluate_pairs_screened does: W ghosts at a time are tested for
+// reach, and only those in reach are packed, in order, for the law. The same sums bit for
+// bit.
+template <class S>
+std::uint32_t evaluate_ghosts_screened(const ContactLaw& law, const PairKernelArgs& a,
+                                       const std::uint32_t* ghosts, std::uint32_t g,
+                                       std::uint32_t end) {
+  using V = typename S::V;
+  using V3 = Wide3<V>;
+  constexpr int W = S::kLanes;
+  constexpr int kBlock = 8 * W;         // ghosts screened before the law runs
+  constexpr int kCap = kBlock + 2 * W;  // + a carried remainder (< W) + a store's overrun
+  struct Packed {
+    alignas(64) double dx[kCap], dy[kCap], dz[kCap], ri[kCap], rj[kCap], dist2[kCap];
+    alignas(64) std::uint32_t k[kCap], i[kCap], j[kCap];
+    void copy(int to, int from) {
+      dx[to] = dx[from], dy[to] = dy[from], dz[to] = dz[from];
+      ri[to] = ri[from], rj[to] = rj[from], dist2[to] = dist2[from];
+      k[to] = k[from], i[to] = i[from], j[to] = j[from];
+    }
+  };
+  Packed b;
+  const WideLaw<S> wide(law);
+  WideLanes<W> out;
+  const bool uniform = a.uniform_parameters;
+  const V kn_all = uniform ? S::splat(a.stiffness[0]) : S::zero();
+  const V damping_all = uniform ? S::splat(a.damping[0]) : S::zero();
+  // The law on packed entries [at, at + valid); the lanes past `valid` repeat entry `at`
+  // and are not kept.
+  auto run_law = [&](int at, int valid) __attribute__((always_inline)) {
+    for (int l = valid; l < W; ++l) b.copy(at + l, at);
+    const std::uint32_t* i = b.i + at;
+    const std::uint32_t* j = b.j + at;
+    const std::uint32_t* kk = b.k + at;
+    unsigned touching_bits = 0;
+    for (int l = 0; l < W; ++l)
+      touching_bits |= static_cast<unsigned>(a.state[kk[l]].flags & kTouching) << l;
+    const V3 d{S::load(b.dx + at), S::load(b.dy + at), S::load(b.dz + at)};
+    const unsigned ended =
+        wide(d, S::load(b.ri + at), S::load(b.rj + at), S::load(b.dist2 + at),
+             uniform ? kn_all : S::gather(a.stiffness, kk),
+             uniform ? damping_all : S::gather(a.damping, kk), S::gather3(a.velocity, i),
+             S::gather3(a.velocity, j), S::gather3(a.angular_velocity, i),
+             S::gather3(a.angular_velocity, j), S::gather_states(a.state, kk), touching_bits, out);
+    for (int l = 0; l < valid; ++l) {
+      if ((ended >> l) & 1u) continue;
+      const std::uint32_t second = j[l];
+      a.force_sum[second] += lane<W>(out.force, l);
+      a.torque_sum[second] += lane<W>(out.torque_second, l);
+      ++a.contact_sum[second];
+    }
+  };
+  int count = 0;
+  for (bool more = true; more;) {
+    const std::uint32_t block_end = end - g > kBlock ? g + kBlock : end;
+    for (; g + W <= block_end; g += W) {
+      const std::uint32_t* kk = ghosts + g;
+      alignas(64) std::uint32_t i[W], j[W];
+      unsigned any = 0;
+      for (int l = 0; l < W; ++l) {
+        i[l] = a.first[kk[l]];
+        j[l] = a.second[kk[l]];
+        any |= a.state[kk[l]].flags;
+      }
+      if (any & kBonded) {
+        more = false;
+        break;
+      }
+      const auto xi = S::gather3(a.position, i), xj = S::gather3(a.position, j);
+      const V3 d = sub(add(xj, S::gather3(a.shift, kk)), xi);
+      const V ri = S::gather(a.radius, i), rj = S::gather(a.radius, j);
+      const V reach = ri + rj, dist2 = wdot(d, d);
+      const unsigned near = S::bits(S::not_greater_equal(dist2, reach * reach));
+      if (near == 0) continue;
+      S::pack(b.dx + count, d.x, near);
+      S::pack(b.dy + count, d.y, near);
+      S::pack(b.dz + count, d.z, near);
+      S::pack(b.ri + count, ri, near);
+      S::pack(b.rj + count, rj, near);
+      S::pack(b.dist2 + count, dist2, near);
+      S::pack_indices(b.i + count, i, near);
+      S::pack_indices(b.j + count, j, near);
+      S::pack_indices(b.k + count, kk, near);
+      count += __builtin_popcount(near);
+    }
+    if (g + W > end) more = false;
+    int at = 0;
+    for (; at + W <= count; at += W) run_law(at, W);
+    if (!more) {
+      if (at < count) run_law(at, count - at);
+      break;
+    }
+    for (int m = at; m < count; ++m) b.copy(m - at, m);
+    count -= at;
+  }
+  return g;
+}
+
 // A half kick of the moving lanes, as in DemSystem: v += (dt/2 / m) F, v_z -= (dt/2) g,
 // w += (dt/2 / J) T unless rotation is frozen.
 template <class S, class V = typename S::V, class M = typename S::M>
