@@ -357,9 +357,10 @@ class DemSystem {
   std::vector<std::uint8_t> shared_;
   std::vector<std::uint32_t> shared_grains_;  // ascending, chunk by chunk
   std::vector<std::uint32_t> shared_offset_;  // chunks + 1 boundaries in shared_grains_
-  // Per group of the vector finish (indexed by its first grain): it holds a shared grain
-  // and was finished before the earlier chunks' pairs were done, so all of it is kicked
-  // for the next step later, with the shared grains.
+  // Per group of the fused finish (indexed by its first grain), how its shared grains are
+  // kicked for the next step: later, one by one (it took the scalar finish); later, with
+  // the whole group (finished eight or four at a time before the earlier chunks' pairs
+  // were done); or already, in the finish.
   std::vector<std::uint8_t> group_deferred_;
   std::vector<std::uint32_t> ghost_pairs_;    // per chunk, ascending: the pairs of earlier
   std::vector<std::uint32_t> ghost_offset_;   // chunks into its grains (chunks + 1 bounds)
