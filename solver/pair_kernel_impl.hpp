@@ -309,58 +309,96 @@ std::uint32_t evaluate_pairs(const ContactLaw& law, const PairKernelArgs& a, std
   return k;
 }
 
+// The buffer of the screened paths: the pairs in reach from a block of groups of W, packed
+// in order (separation, radii, |d|^2, k_n and c_n where packed, pair and grain indices).
+template <int W>
+struct PackedPairs {
+  static constexpr int kBlock = 8 * W;         // listed pairs screened before the law runs
+  static constexpr int kCap = kBlock + 2 * W;  // + a carried remainder (< W) + a store's overrun
+  alignas(64) double dx[kCap], dy[kCap], dz[kCap], ri[kCap], rj[kCap], dist2[kCap], kn[kCap],
+      damping[kCap];
+  alignas(64) std::uint32_t k[kCap], i[kCap], j[kCap];
+
+  void copy(int to, int from) {
+    dx[to] = dx[from], dy[to] = dy[from], dz[to] = dz[from];
+    ri[to] = ri[from], rj[to] = rj[from], dist2[to] = dist2[from];
+    kn[to] = kn[from], damping[to] = damping[from];
+    k[to] = k[from], i[to] = i[from], j[to] = j[from];
+  }
+  // The geometry of the lanes in reach of r, from entry `at` on (the indices are the
+  // caller's).
+  template <class S>
+  [[gnu::always_inline]] void pack_reach(int at, const WideReach<S>& r) {
+    S::pack(dx + at, r.d.x, r.near);
+    S::pack(dy + at, r.d.y, r.near);
+    S::pack(dz + at, r.d.z, r.near);
+    S::pack(ri + at, r.ri, r.near);
+    S::pack(rj + at, r.rj, r.near);
+    S::pack(dist2 + at, r.dist2, r.near);
+  }
+  // law(at, valid) on the `count` packed entries W at a time, the lanes past `valid`
+  // repeating entry `at`; the last time (`last`) on the rest too, else the rest is carried
+  // to the front.
+  template <class Law>
+  [[gnu::always_inline]] void drain(int& count, bool last, Law&& law) {
+    int at = 0;
+    for (; at + W <= count; at += W) law(at, W);
+    if (last && at < count) {
+      for (int l = count - at; l < W; ++l) copy(at + l, at);
+      law(at, count - at);
+      at = count;
+    }
+    for (int m = at; m < count; ++m) copy(m - at, m);
+    count -= at;
+  }
+};
+
+// The law on the packed entries [at, at + W) of b, with k_n kn and c_n damping; returns the
+// lanes whose contact ends.
+template <class S>
+[[gnu::always_inline]] inline unsigned packed_law(const WideLaw<S>& wide, const PairKernelArgs& a,
+                                                  const PackedPairs<S::kLanes>& b, int at,
+                                                  typename S::V kn, typename S::V damping,
+                                                  WideLanes<S::kLanes>& out) {
+  constexpr int W = S::kLanes;
+  const std::uint32_t* i = b.i + at;
+  const std::uint32_t* j = b.j + at;
+  const std::uint32_t* kk = b.k + at;
+  unsigned touching_bits = 0;
+  for (int l = 0; l < W; ++l)
+    touching_bits |= static_cast<unsigned>(a.state[kk[l]].flags & kTouching) << l;
+  const Wide3<typename S::V> d{S::load(b.dx + at), S::load(b.dy + at), S::load(b.dz + at)};
+  return wide(d, S::load(b.ri + at), S::load(b.rj + at), S::load(b.dist2 + at), kn, damping,
+              S::gather3(a.velocity, i), S::gather3(a.velocity, j),
+              S::gather3(a.angular_velocity, i), S::gather3(a.angular_velocity, j),
+              S::gather_states(a.state, kk), touching_bits, out);
+}
+
 // The same, screened: W pairs at a time are first tested for reach, and only those in reach
 // (about half of a settled bed's list) are packed, in pair order, into a buffer that the law
 // then runs on W at a time. The results are those of evaluate_pairs bit for bit: a pair out
-// of reach only has its flags cleared in either.
+// of reach only has its flags cleared in either. kUniform (a.uniform_parameters): k_n and
+// c_n are splat, not packed.
 template <class S, bool kUniform>
 std::uint32_t evaluate_pairs_screened(const ContactLaw& law, const PairKernelArgs& a,
                                       std::uint32_t k, std::uint32_t end, double& worst_ratio) {
   using V = typename S::V;
-  using V3 = Wide3<V>;
   constexpr int W = S::kLanes;
-  constexpr int kBlock = 8 * W;         // listed pairs screened before the law runs
-  constexpr int kCap = kBlock + 2 * W;  // + a carried remainder (< W) + a store's overrun
-  struct Packed {
-    alignas(64) double dx[kCap], dy[kCap], dz[kCap], ri[kCap], rj[kCap], dist2[kCap], kn[kCap],
-        damping[kCap];
-    alignas(64) std::uint32_t k[kCap], i[kCap], j[kCap];
-    void copy(int to, int from) {
-      dx[to] = dx[from], dy[to] = dy[from], dz[to] = dz[from];
-      ri[to] = ri[from], rj[to] = rj[from], dist2[to] = dist2[from];
-      kn[to] = kn[from], damping[to] = damping[from];
-      k[to] = k[from], i[to] = i[from], j[to] = j[from];
-    }
-  };
-  Packed b;
+  PackedPairs<W> b;
   const WideLaw<S> wide(law);
   WideLanes<W> out;
   LaneSums sums(a);
-  // kUniform (a.uniform_parameters): kn and damping are not packed but splat.
   const V kn_all = kUniform ? S::splat(a.stiffness[0]) : S::zero();
   const V damping_all = kUniform ? S::splat(a.damping[0]) : S::zero();
-  // The law on packed entries [at, at + valid); the lanes past `valid` repeat entry `at`
-  // and are not kept.
   auto run_law = [&](int at, int valid) __attribute__((always_inline)) {
-    for (int l = valid; l < W; ++l) b.copy(at + l, at);
-    const std::uint32_t* i = b.i + at;
-    const std::uint32_t* j = b.j + at;
-    const std::uint32_t* kk = b.k + at;
-    unsigned touching_bits = 0;
-    for (int l = 0; l < W; ++l)
-      touching_bits |= static_cast<unsigned>(a.state[kk[l]].flags & kTouching) << l;
-    const V3 d{S::load(b.dx + at), S::load(b.dy + at), S::load(b.dz + at)};
-    const unsigned ended = wide(
-        d, S::load(b.ri + at), S::load(b.rj + at), S::load(b.dist2 + at),
-        kUniform ? kn_all : S::load(b.kn + at), kUniform ? damping_all : S::load(b.damping + at),
-        S::gather3(a.velocity, i), S::gather3(a.velocity, j), S::gather3(a.angular_velocity, i),
-        S::gather3(a.angular_velocity, j), S::gather_states(a.state, kk), touching_bits, out);
+    const unsigned ended = packed_law<S>(wide, a, b, at, kUniform ? kn_all : S::load(b.kn + at),
+                                         kUniform ? damping_all : S::load(b.damping + at), out);
     for (int l = 0; l < valid; ++l)
-      sums.add<W>(out, l, (ended >> l) & 1u, kk[l], i[l], j[l], worst_ratio);
+      sums.add<W>(out, l, (ended >> l) & 1u, b.k[at + l], b.i[at + l], b.j[at + l], worst_ratio);
   };
   int count = 0;
   for (bool more = true; more;) {
-    const std::uint32_t block_end = end - k > kBlock ? k + kBlock : end;
+    const std::uint32_t block_end = end - k > b.kBlock ? k + b.kBlock : end;
     for (; k + W <= block_end; k += W) {
       ContactState* s = a.state + k;
       unsigned touching_bits, flagged_bits;
@@ -369,32 +407,19 @@ std::uint32_t evaluate_pairs_screened(const ContactLaw& law, const PairKernelArg
         break;
       }
       const WideReach<S> r = reach_test<S>(a, k, flagged_bits);
-      const unsigned near = r.near;
-      if (near == 0) continue;
-      S::pack(b.dx + count, r.d.x, near);
-      S::pack(b.dy + count, r.d.y, near);
-      S::pack(b.dz + count, r.d.z, near);
-      S::pack(b.ri + count, r.ri, near);
-      S::pack(b.rj + count, r.rj, near);
-      S::pack(b.dist2 + count, r.dist2, near);
+      if (r.near == 0) continue;
+      b.template pack_reach<S>(count, r);
       if constexpr (!kUniform) {
-        S::pack(b.kn + count, S::load(a.stiffness + k), near);
-        S::pack(b.damping + count, S::load(a.damping + k), near);
+        S::pack(b.kn + count, S::load(a.stiffness + k), r.near);
+        S::pack(b.damping + count, S::load(a.damping + k), r.near);
       }
-      S::pack_indices(b.i + count, a.first + k, near);
-      S::pack_indices(b.j + count, a.second + k, near);
-      S::pack_sequence(b.k + count, k, near);
-      count += __builtin_popcount(near);
+      S::pack_indices(b.i + count, a.first + k, r.near);
+      S::pack_indices(b.j + count, a.second + k, r.near);
+      S::pack_sequence(b.k + count, k, r.near);
+      count += __builtin_popcount(r.near);
     }
     if (k + W > end) more = false;
-    int at = 0;
-    for (; at + W <= count; at += W) run_law(at, W);
-    if (!more) {
-      if (at < count) run_law(at, count - at);
-      break;
-    }
-    for (int m = at; m < count; ++m) b.copy(m - at, m);
-    count -= at;
+    b.drain(count, !more, run_law);
   }
   sums.flush();
   return k;
@@ -455,45 +480,21 @@ std::uint32_t evaluate_ghosts_screened(const ContactLaw& law, const PairKernelAr
                                        const std::uint32_t* ghosts, std::uint32_t g,
                                        std::uint32_t end) {
   using V = typename S::V;
-  using V3 = Wide3<V>;
   constexpr int W = S::kLanes;
-  constexpr int kBlock = 8 * W;         // ghosts screened before the law runs
-  constexpr int kCap = kBlock + 2 * W;  // + a carried remainder (< W) + a store's overrun
-  struct Packed {
-    alignas(64) double dx[kCap], dy[kCap], dz[kCap], ri[kCap], rj[kCap], dist2[kCap];
-    alignas(64) std::uint32_t k[kCap], i[kCap], j[kCap];
-    void copy(int to, int from) {
-      dx[to] = dx[from], dy[to] = dy[from], dz[to] = dz[from];
-      ri[to] = ri[from], rj[to] = rj[from], dist2[to] = dist2[from];
-      k[to] = k[from], i[to] = i[from], j[to] = j[from];
-    }
-  };
-  Packed b;
+  PackedPairs<W> b;
   const WideLaw<S> wide(law);
   WideLanes<W> out;
   const bool uniform = a.uniform_parameters;
   const V kn_all = uniform ? S::splat(a.stiffness[0]) : S::zero();
   const V damping_all = uniform ? S::splat(a.damping[0]) : S::zero();
-  // The law on packed entries [at, at + valid); the lanes past `valid` repeat entry `at`
-  // and are not kept.
   auto run_law = [&](int at, int valid) __attribute__((always_inline)) {
-    for (int l = valid; l < W; ++l) b.copy(at + l, at);
-    const std::uint32_t* i = b.i + at;
-    const std::uint32_t* j = b.j + at;
     const std::uint32_t* kk = b.k + at;
-    unsigned touching_bits = 0;
-    for (int l = 0; l < W; ++l)
-      touching_bits |= static_cast<unsigned>(a.state[kk[l]].flags & kTouching) << l;
-    const V3 d{S::load(b.dx + at), S::load(b.dy + at), S::load(b.dz + at)};
     const unsigned ended =
-        wide(d, S::load(b.ri + at), S::load(b.rj + at), S::load(b.dist2 + at),
-             uniform ? kn_all : S::gather(a.stiffness, kk),
-             uniform ? damping_all : S::gather(a.damping, kk), S::gather3(a.velocity, i),
-             S::gather3(a.velocity, j), S::gather3(a.angular_velocity, i),
-             S::gather3(a.angular_velocity, j), S::gather_states(a.state, kk), touching_bits, out);
+        packed_law<S>(wide, a, b, at, uniform ? kn_all : S::gather(a.stiffness, kk),
+                      uniform ? damping_all : S::gather(a.damping, kk), out);
     for (int l = 0; l < valid; ++l) {
       if ((ended >> l) & 1u) continue;
-      const std::uint32_t second = j[l];
+      const std::uint32_t second = b.j[at + l];
       a.force_sum[second] += lane<W>(out.force, l);
       a.torque_sum[second] += lane<W>(out.torque_second, l);
       ++a.contact_sum[second];
@@ -501,7 +502,7 @@ std::uint32_t evaluate_ghosts_screened(const ContactLaw& law, const PairKernelAr
   };
   int count = 0;
   for (bool more = true; more;) {
-    const std::uint32_t block_end = end - g > kBlock ? g + kBlock : end;
+    const std::uint32_t block_end = end - g > b.kBlock ? g + b.kBlock : end;
     for (; g + W <= block_end; g += W) {
       const std::uint32_t* kk = ghosts + g;
       alignas(64) std::uint32_t i[W], j[W];
@@ -515,32 +516,22 @@ std::uint32_t evaluate_ghosts_screened(const ContactLaw& law, const PairKernelAr
         more = false;
         break;
       }
-      const auto xi = S::gather3(a.position, i), xj = S::gather3(a.position, j);
-      const V3 d = sub(add(xj, S::gather3(a.shift, kk)), xi);
-      const V ri = S::gather(a.radius, i), rj = S::gather(a.radius, j);
-      const V reach = ri + rj, dist2 = wdot(d, d);
-      const unsigned near = S::bits(S::not_greater_equal(dist2, reach * reach));
-      if (near == 0) continue;
-      S::pack(b.dx + count, d.x, near);
-      S::pack(b.dy + count, d.y, near);
-      S::pack(b.dz + count, d.z, near);
-      S::pack(b.ri + count, ri, near);
-      S::pack(b.rj + count, rj, near);
-      S::pack(b.dist2 + count, dist2, near);
-      S::pack_indices(b.i + count, i, near);
-      S::pack_indices(b.j + count, j, near);
-      S::pack_indices(b.k + count, kk, near);
-      count += __builtin_popcount(near);
+      WideReach<S> r;
+      r.d = sub(add(S::gather3(a.position, j), S::gather3(a.shift, kk)), S::gather3(a.position, i));
+      r.ri = S::gather(a.radius, i);
+      r.rj = S::gather(a.radius, j);
+      const V reach = r.ri + r.rj;
+      r.dist2 = wdot(r.d, r.d);
+      r.near = S::bits(S::not_greater_equal(r.dist2, reach * reach));
+      if (r.near == 0) continue;
+      b.template pack_reach<S>(count, r);
+      S::pack_indices(b.i + count, i, r.near);
+      S::pack_indices(b.j + count, j, r.near);
+      S::pack_indices(b.k + count, kk, r.near);
+      count += __builtin_popcount(r.near);
     }
     if (g + W > end) more = false;
-    int at = 0;
-    for (; at + W <= count; at += W) run_law(at, W);
-    if (!more) {
-      if (at < count) run_law(at, count - at);
-      break;
-    }
-    for (int m = at; m < count; ++m) b.copy(m - at, m);
-    count -= at;
+    b.drain(count, !more, run_law);
   }
   return g;
 }
