@@ -122,18 +122,13 @@ struct Avx2 {
 
 std::uint32_t evaluate_pairs_avx2(const ContactLaw& law, const PairKernelArgs& a,
                                   std::uint32_t begin, std::uint32_t end, double& worst_ratio) {
-  if (a.screen)
-    return a.uniform_parameters
-               ? evaluate_pairs_screened<Avx2, true>(law, a, begin, end, worst_ratio)
-               : evaluate_pairs_screened<Avx2, false>(law, a, begin, end, worst_ratio);
-  return evaluate_pairs<Avx2>(law, a, begin, end, worst_ratio);
+  return evaluate_pairs_chosen<Avx2>(law, a, begin, end, worst_ratio);
 }
 
 std::uint32_t evaluate_ghosts_avx2(const ContactLaw& law, const PairKernelArgs& a,
                                    const std::uint32_t* ghosts, std::uint32_t begin,
                                    std::uint32_t end) {
-  return a.screen ? evaluate_ghosts_screened<Avx2>(law, a, ghosts, begin, end)
-                  : evaluate_ghosts<Avx2>(law, a, ghosts, begin, end);
+  return evaluate_ghosts_chosen<Avx2>(law, a, ghosts, begin, end);
 }
 
 std::ptrdiff_t kick_grains_avx2(const KickArgs& a, std::ptrdiff_t begin, std::ptrdiff_t end,

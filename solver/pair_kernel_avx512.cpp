@@ -134,18 +134,13 @@ bool finish_grains_avx512(const FinishArgs& a, std::ptrdiff_t i, std::ptrdiff_t&
 
 std::uint32_t evaluate_pairs_avx512(const ContactLaw& law, const PairKernelArgs& a,
                                     std::uint32_t begin, std::uint32_t end, double& worst_ratio) {
-  if (a.screen)
-    return a.uniform_parameters
-               ? evaluate_pairs_screened<Avx512, true>(law, a, begin, end, worst_ratio)
-               : evaluate_pairs_screened<Avx512, false>(law, a, begin, end, worst_ratio);
-  return evaluate_pairs<Avx512>(law, a, begin, end, worst_ratio);
+  return evaluate_pairs_chosen<Avx512>(law, a, begin, end, worst_ratio);
 }
 
 std::uint32_t evaluate_ghosts_avx512(const ContactLaw& law, const PairKernelArgs& a,
                                      const std::uint32_t* ghosts, std::uint32_t begin,
                                      std::uint32_t end) {
-  return a.screen ? evaluate_ghosts_screened<Avx512>(law, a, ghosts, begin, end)
-                  : evaluate_ghosts<Avx512>(law, a, ghosts, begin, end);
+  return evaluate_ghosts_chosen<Avx512>(law, a, ghosts, begin, end);
 }
 
 #pragma GCC pop_options

@@ -536,6 +536,22 @@ std::uint32_t evaluate_ghosts_screened(const ContactLaw& law, const PairKernelAr
   return g;
 }
 
+// The pair and ghost paths DemSettings::pair_screen and the contact parameters choose.
+template <class S>
+std::uint32_t evaluate_pairs_chosen(const ContactLaw& law, const PairKernelArgs& a,
+                                    std::uint32_t begin, std::uint32_t end, double& worst_ratio) {
+  if (!a.screen) return evaluate_pairs<S>(law, a, begin, end, worst_ratio);
+  return a.uniform_parameters ? evaluate_pairs_screened<S, true>(law, a, begin, end, worst_ratio)
+                              : evaluate_pairs_screened<S, false>(law, a, begin, end, worst_ratio);
+}
+template <class S>
+std::uint32_t evaluate_ghosts_chosen(const ContactLaw& law, const PairKernelArgs& a,
+                                     const std::uint32_t* ghosts, std::uint32_t begin,
+                                     std::uint32_t end) {
+  return a.screen ? evaluate_ghosts_screened<S>(law, a, ghosts, begin, end)
+                  : evaluate_ghosts<S>(law, a, ghosts, begin, end);
+}
+
 // A half kick of the moving lanes, as in DemSystem: v += (dt/2 / m) F, v_z -= (dt/2) g,
 // w += (dt/2 / J) T unless rotation is frozen.
 template <class S, class V = typename S::V, class M = typename S::M>
