@@ -3,9 +3,11 @@
 // e = 0.5 (the peers' dashpot, zeta = 0.215454), c_t = c_n / 2, mu = 0.5, dt = 3.88e-8 s,
 // skin 2e-5 m, 2x10^4 steps from the same initial bed file (id x y z r).
 //
-//   dem_bed_bench BED_FILE [steps] [threads] [lanes] [screen]
+//   dem_bed_bench BED_FILE [steps] [threads] [lanes] [screen] [order]
 // lanes: the pair path (DemSettings::pair_lanes): 0 = the widest the CPU has (default),
 // 1 = scalar, 4 = AVX2, 8 = AVX-512. screen: DemSettings::pair_screen, 1 (default) or 0.
+// order: `slab` (default) gives the grains slab_order (grain_order.hpp) as they are loaded,
+// the order Saltus runs a bed file in; `file` keeps the file's order (layers from the bottom).
 // prints one JSON line: particle_steps_per_second over the stepping loop only, loop and
 // setup seconds, peak RSS, final translational and rotational kinetic energy, h_surf.
 #include <chrono>
@@ -21,19 +23,25 @@
 #include <sys/resource.h>
 
 #include "solver/dem_system.hpp"
+#include "solver/grain_order.hpp"
 #include "solver/pair_kernel.hpp"
 
 using namespace saltus::solver;
 
 int main(int argc, char** argv) {
   if (argc < 2) {
-    std::cerr << "usage: dem_bed_bench BED_FILE [steps] [threads] [lanes] [screen]\n";
+    std::cerr << "usage: dem_bed_bench BED_FILE [steps] [threads] [lanes] [screen] [order]\n";
     return 2;
   }
   const long steps = argc > 2 ? std::stol(argv[2]) : 20000;
   const int threads = argc > 3 ? std::stoi(argv[3]) : 1;
   const int lanes = argc > 4 ? std::stoi(argv[4]) : 0;
   const bool screen = argc > 5 ? std::stoi(argv[5]) != 0 : true;
+  const std::string order = argc > 6 ? argv[6] : "slab";
+  if (order != "slab" && order != "file") {
+    std::cerr << "order must be slab or file\n";
+    return 2;
+  }
   const double d = 2e-4, density = 910.0, lx = 0.008, ly = 0.004;
 
   const auto setup_start = std::chrono::steady_clock::now();
@@ -55,6 +63,7 @@ int main(int argc, char** argv) {
   }
   DemSettings settings;
   settings.box = {lx, ly, true};
+  if (order == "slab") p = reordered(p, slab_order(p.position, settings.box, d));
   settings.stiffness.fixed_normal_stiffness = 5000.0;
   settings.stiffness.stiffness_ratio = 1.25;
   settings.damping_ratio = 0.2154537619662468;  // the peers' zeta for e = 0.5 (unclamped form)
@@ -98,23 +107,24 @@ int main(int argc, char** argv) {
   h /= top.size();
   rusage usage{};
   getrusage(RUSAGE_SELF, &usage);
-  nlohmann::json out = {{"code", "saltus"},
-                        {"threads", threads},
-                        {"pair_lanes", lanes > 0 ? std::min(lanes, pair_kernel_lanes())
-                                                 : pair_kernel_lanes()},
-                        {"pair_screen", screen},
-                        {"particles", q.size()},
-                        {"steps", steps},
-                        {"loop_seconds", loop},
-                        {"setup_seconds", setup},
-                        {"particle_steps_per_second", static_cast<double>(q.size()) * steps / loop},
-                        {"peak_rss_mb", usage.ru_maxrss / 1024.0},
-                        {"ke_trans", ke_trans},
-                        {"ke_rot", ke_rot},
-                        {"h_surf_d", h / d},
-                        {"touching_pairs", system.touching_pairs()},
-                        {"neighbor_pairs", system.neighbors().size()},
-                        {"rebuilds", system.neighbor_rebuilds()}};
+  nlohmann::json out = {
+      {"code", "saltus"},
+      {"threads", threads},
+      {"pair_lanes", lanes > 0 ? std::min(lanes, pair_kernel_lanes()) : pair_kernel_lanes()},
+      {"pair_screen", screen},
+      {"order", order},
+      {"particles", q.size()},
+      {"steps", steps},
+      {"loop_seconds", loop},
+      {"setup_seconds", setup},
+      {"particle_steps_per_second", static_cast<double>(q.size()) * steps / loop},
+      {"peak_rss_mb", usage.ru_maxrss / 1024.0},
+      {"ke_trans", ke_trans},
+      {"ke_rot", ke_rot},
+      {"h_surf_d", h / d},
+      {"touching_pairs", system.touching_pairs()},
+      {"neighbor_pairs", system.neighbors().size()},
+      {"rebuilds", system.neighbor_rebuilds()}};
   std::cout << out.dump() << std::endl;
   return 0;
 }
