@@ -51,22 +51,10 @@ Particles reordered(const Particles& p, std::span<const std::uint32_t> order) {
     seen[i] = 1;
   }
   Particles q;
-  auto carry = [&](auto& to, const auto& from) {
+  for_each_grain_array(q, p, [&](auto& to, const auto& from) {
     to.resize(n);
     for (std::size_t k = 0; k < n; ++k) to[k] = from[order[k]];
-  };
-  carry(q.position, p.position);
-  carry(q.velocity, p.velocity);
-  carry(q.angular_velocity, p.angular_velocity);
-  carry(q.force, p.force);
-  carry(q.torque, p.torque);
-  carry(q.radius, p.radius);
-  carry(q.mass, p.mass);
-  carry(q.inv_mass, p.inv_mass);
-  carry(q.inv_inertia, p.inv_inertia);
-  carry(q.flags, p.flags);
-  carry(q.image_x, p.image_x);
-  carry(q.image_y, p.image_y);
+  });
   return q;
 }
 

@@ -9,18 +9,7 @@ double sphere_mass(double diameter, double density) {
 }
 
 void Particles::reserve(std::size_t n) {
-  position.reserve(n);
-  velocity.reserve(n);
-  angular_velocity.reserve(n);
-  force.reserve(n);
-  torque.reserve(n);
-  radius.reserve(n);
-  mass.reserve(n);
-  inv_mass.reserve(n);
-  inv_inertia.reserve(n);
-  flags.reserve(n);
-  image_x.reserve(n);
-  image_y.reserve(n);
+  for_each_grain_array(*this, [n](auto& array) { array.reserve(n); });
 }
 
 std::size_t Particles::add(const Vec3& at, double grain_radius, double density,

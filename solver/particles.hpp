@@ -52,6 +52,31 @@ struct Particles {
   double kinetic_energy() const;  // translational + rotational, free grains only (J)
 };
 
+// Calls f(a.array, b.array) for each per-grain array of two grain sets, in the order they
+// are declared: the one list of them for code that moves whole grains.
+template <class A, class B, class F>
+void for_each_grain_array(A& a, B& b, F&& f) {
+  f(a.position, b.position);
+  f(a.velocity, b.velocity);
+  f(a.angular_velocity, b.angular_velocity);
+  f(a.force, b.force);
+  f(a.torque, b.torque);
+  f(a.radius, b.radius);
+  f(a.mass, b.mass);
+  f(a.inv_mass, b.inv_mass);
+  f(a.inv_inertia, b.inv_inertia);
+  f(a.flags, b.flags);
+  f(a.image_x, b.image_x);
+  f(a.image_y, b.image_y);
+}
+// f(array) for each per-grain array of one grain set.
+template <class P, class F>
+void for_each_grain_array(P& p, F&& f) {
+  for_each_grain_array(p, p, [&](auto& array, auto&) { f(array); });
+}
+// A new array in Particles belongs in the list above.
+static_assert(sizeof(Particles) == 12 * sizeof(std::vector<double>));
+
 // Mass of a sphere of diameter d and density rho (kg).
 double sphere_mass(double diameter, double density);
 

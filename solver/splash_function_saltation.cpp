@@ -413,18 +413,7 @@ class SplashFunctionRun {
     for (std::size_t i = 0; i < p_.size(); ++i) {
       if (!airborne_[i]) continue;
       if (next != i) {
-        p_.position[next] = p_.position[i];
-        p_.velocity[next] = p_.velocity[i];
-        p_.angular_velocity[next] = p_.angular_velocity[i];
-        p_.force[next] = p_.force[i];
-        p_.torque[next] = p_.torque[i];
-        p_.radius[next] = p_.radius[i];
-        p_.mass[next] = p_.mass[i];
-        p_.inv_mass[next] = p_.inv_mass[i];
-        p_.inv_inertia[next] = p_.inv_inertia[i];
-        p_.flags[next] = p_.flags[i];
-        p_.image_x[next] = p_.image_x[i];
-        p_.image_y[next] = p_.image_y[i];
+        for_each_grain_array(p_, [&](auto& array) { array[next] = array[i]; });
         risen_[next] = risen_[i];
         pending_[next] = pending_[i];
         if (i < uz.size()) uz[next] = uz[i];
@@ -432,10 +421,7 @@ class SplashFunctionRun {
       }
       ++next;
     }
-    const auto resize = [next](auto& v) { v.resize(next); };
-    resize(p_.position), resize(p_.velocity), resize(p_.angular_velocity), resize(p_.force);
-    resize(p_.torque), resize(p_.radius), resize(p_.mass), resize(p_.inv_mass);
-    resize(p_.inv_inertia), resize(p_.flags), resize(p_.image_x), resize(p_.image_y);
+    for_each_grain_array(p_, [next](auto& array) { array.resize(next); });
     uz.resize(next, 0.0);
     was.resize(next, 0);
     airborne_.assign(next, 1);

@@ -114,10 +114,33 @@ TEST(SlabOrder, RejectsABadCellBoxOrPosition) {
   EXPECT_EQ(order, (std::vector<std::uint32_t>{1, 0}));
 }
 
-void expect_same(const Vec3& a, const Vec3& b) {
-  EXPECT_EQ(a.x, b.x);
-  EXPECT_EQ(a.y, b.y);
-  EXPECT_EQ(a.z, b.z);
+// Every field of grain i, listed here apart from the solver's own list of them (at(): an
+// array left short fails the test).
+std::vector<double> grain_fields(const Particles& p, std::size_t i) {
+  const Vec3 &x = p.position.at(i), &v = p.velocity.at(i), &w = p.angular_velocity.at(i);
+  const Vec3 &f = p.force.at(i), &t = p.torque.at(i);
+  return {x.x,
+          x.y,
+          x.z,
+          v.x,
+          v.y,
+          v.z,
+          w.x,
+          w.y,
+          w.z,
+          f.x,
+          f.y,
+          f.z,
+          t.x,
+          t.y,
+          t.z,
+          p.radius.at(i),
+          p.mass.at(i),
+          p.inv_mass.at(i),
+          p.inv_inertia.at(i),
+          static_cast<double>(p.flags.at(i)),
+          static_cast<double>(p.image_x.at(i)),
+          static_cast<double>(p.image_y.at(i))};
 }
 
 TEST(Reordered, CarriesEveryFieldAndRejectsANonPermutation) {
@@ -136,21 +159,8 @@ TEST(Reordered, CarriesEveryFieldAndRejectsANonPermutation) {
   const auto order = slab_order(p.position, box, kD);
   const Particles q = reordered(p, order);
   ASSERT_EQ(q.size(), p.size());
-  for (std::size_t k = 0; k < q.size(); ++k) {
-    const std::size_t i = order[k];
-    expect_same(q.position[k], p.position[i]);
-    expect_same(q.velocity[k], p.velocity[i]);
-    expect_same(q.angular_velocity[k], p.angular_velocity[i]);
-    expect_same(q.force[k], p.force[i]);
-    expect_same(q.torque[k], p.torque[i]);
-    EXPECT_EQ(q.radius[k], p.radius[i]);
-    EXPECT_EQ(q.mass[k], p.mass[i]);
-    EXPECT_EQ(q.inv_mass[k], p.inv_mass[i]);
-    EXPECT_EQ(q.inv_inertia[k], p.inv_inertia[i]);
-    EXPECT_EQ(q.flags[k], p.flags[i]);
-    EXPECT_EQ(q.image_x[k], p.image_x[i]);
-    EXPECT_EQ(q.image_y[k], p.image_y[i]);
-  }
+  for (std::size_t k = 0; k < q.size(); ++k)
+    EXPECT_EQ(grain_fields(q, k), grain_fields(p, order[k])) << "grain " << k;
   std::vector<std::uint32_t> twice = order;
   twice[1] = twice[0];
   EXPECT_THROW(reordered(p, twice), std::invalid_argument);
