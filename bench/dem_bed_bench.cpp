@@ -6,8 +6,8 @@
 //   dem_bed_bench BED_FILE [steps] [threads] [lanes] [screen] [order]
 // lanes: the pair path (DemSettings::pair_lanes): 0 = the widest the CPU has (default),
 // 1 = scalar, 4 = AVX2, 8 = AVX-512. screen: DemSettings::pair_screen, 1 (default) or 0.
-// order: `slab` (default) gives the grains slab_order (grain_order.hpp) as they are loaded,
-// the order Saltus runs a bed file in; `file` keeps the file's order (layers from the bottom).
+// order: `slab` (default) puts the grains in slab_order (grain_order.hpp) as they are
+// loaded; `file` keeps the file's order (layers from the bottom).
 // prints one JSON line: particle_steps_per_second over the stepping loop only, loop and
 // setup seconds, peak RSS, final translational and rotational kinetic energy, h_surf.
 #include <chrono>

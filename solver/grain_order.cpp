@@ -15,9 +15,9 @@ std::vector<std::uint32_t> slab_order(std::span<const Vec3> positions, const Per
   if (!positive(box.length) || !positive(box.width))
     throw std::invalid_argument("slab order: box length and width must be positive");
   const bool across_x = box.length >= box.width;
+  // Cell indices as doubles: floor of a finite quotient never overflows.
   struct Key {
-    std::int64_t slab, layer, row;
-    double across;
+    double slab, layer, row, along;
     std::uint32_t index;
   };
   std::vector<Key> keys;
@@ -30,12 +30,12 @@ std::vector<std::uint32_t> slab_order(std::span<const Vec3> positions, const Per
     PeriodicBox::wrap(q.x, box.length);
     PeriodicBox::wrap(q.y, box.width);
     const double along = across_x ? q.x : q.y, side = across_x ? q.y : q.x;
-    auto at = [&](double v) { return static_cast<std::int64_t>(std::floor(v / cell)); };
+    auto at = [&](double v) { return std::floor(v / cell); };
     keys.push_back({at(along), at(q.z), at(side), along, static_cast<std::uint32_t>(i)});
   }
   std::sort(keys.begin(), keys.end(), [](const Key& a, const Key& b) {
-    return std::tie(a.slab, a.layer, a.row, a.across, a.index) <
-           std::tie(b.slab, b.layer, b.row, b.across, b.index);
+    return std::tie(a.slab, a.layer, a.row, a.along, a.index) <
+           std::tie(b.slab, b.layer, b.row, b.along, b.index);
   });
   std::vector<std::uint32_t> order(keys.size());
   for (std::size_t k = 0; k < keys.size(); ++k) order[k] = keys[k].index;

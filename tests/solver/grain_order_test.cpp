@@ -112,6 +112,9 @@ TEST(SlabOrder, RejectsABadCellBoxOrPosition) {
   // Outside the box counts at the periodic image: -0.5 d is 3.5 d, after 1.5 d.
   const auto order = slab_order(std::vector<Vec3>{{-0.5 * kD, 0, 0}, {1.5 * kD, 0, 0}}, box, kD);
   EXPECT_EQ(order, (std::vector<std::uint32_t>{1, 0}));
+  // A grain far above the box (a cell index past any integer type) sorts after the bed.
+  const auto high = slab_order(std::vector<Vec3>{{kD, kD, 1e300}, {kD, kD, kD}}, box, kD);
+  EXPECT_EQ(high, (std::vector<std::uint32_t>{1, 0}));
 }
 
 // Every field of grain i, listed here apart from the solver's own list of them (at(): an
