@@ -3,18 +3,23 @@
 // e = 0.5 (the peers' dashpot, zeta = 0.215454), c_t = c_n / 2, mu = 0.5, dt = 3.88e-8 s,
 // skin 2e-5 m, 2x10^4 steps from the same initial bed file (id x y z r).
 //
-//   dem_bed_bench BED_FILE [steps] [threads] [lanes] [screen] [order]
+//   dem_bed_bench BED_FILE [steps] [threads] [lanes] [screen] [order] [phases]
 // lanes: the pair path (DemSettings::pair_lanes): 0 = the widest the CPU has (default),
 // 1 = scalar, 4 = AVX2, 8 = AVX-512. screen: DemSettings::pair_screen, 1 (default) or 0.
 // order: `slab` (default) puts the grains in slab_order (grain_order.hpp) as they are
-// loaded; `file` keeps the file's order (layers from the bottom).
+// loaded; `file` keeps the file's order (layers from the bottom). phases: 1 times every
+// step's force pass (ForcePassLog, dem_system.hpp) and adds "phases": per thread, the median
+// microseconds of each phase of a step, and how much of the loop went to slow steps. Its
+// peak RSS then includes the log (40 B per step and thread).
 // prints one JSON line: particle_steps_per_second over the stepping loop only, loop and
 // setup seconds, peak RSS, final translational and rotational kinetic energy, h_surf.
+#include <algorithm>
 #include <chrono>
 #include <cmath>
 #include <cstdio>
 #include <fstream>
 #include <iostream>
+#include <iterator>
 #include <sstream>
 #include <string>
 #include <vector>
@@ -28,9 +33,63 @@
 
 using namespace saltus::solver;
 
+namespace {
+
+double median(std::vector<double> v) {
+  if (v.empty()) return 0.0;
+  std::nth_element(v.begin(), v.begin() + v.size() / 2, v.end());
+  return v[v.size() / 2];
+}
+
+// The pass log in microseconds: the step's wall time (median, mean, 99th percentile), the
+// share of the summed step times that steps above 1.5 x the median took beyond it, and per
+// thread the median of each phase (ForcePassLog's marks, in order).
+nlohmann::json phase_summary(const ForcePassLog& log) {
+  const std::size_t rows = log.rows(), stride = log.stride();
+  const int threads = log.threads;
+  auto at = [&](std::size_t row, std::size_t column) { return log.times[row * stride + column]; };
+  const std::size_t last = stride - 1;
+  std::vector<double> step(rows);
+  for (std::size_t k = 0; k < rows; ++k) step[k] = 1e6 * (at(k, last) - at(k, 0));
+  std::vector<double> sorted = step;
+  std::sort(sorted.begin(), sorted.end());
+  const double med = rows ? sorted[rows / 2] : 0.0;
+  double total = 0.0, slow = 0.0;
+  for (const double t : step) {
+    total += t;
+    if (t > 1.5 * med) slow += t - med;
+  }
+  static const char* const kPhases[] = {"fork",   "ghosts",       "own_pairs", "ghost_wait",
+                                        "grains", "shared_kicks", "join"};
+  static_assert(std::size(kPhases) == ForcePassLog::kMarks + 1);
+  nlohmann::json per_thread = nlohmann::json::array();
+  for (int t = 0; t < threads; ++t) {
+    nlohmann::json phases;
+    for (int m = 0; m <= ForcePassLog::kMarks; ++m) {
+      // From mark m - 1 (the pass's start for m = 0) to mark m (its end for the last).
+      const std::size_t from = m == 0 ? 0 : 1 + ForcePassLog::kMarks * t + (m - 1);
+      const std::size_t to = m == ForcePassLog::kMarks ? last : 1 + ForcePassLog::kMarks * t + m;
+      std::vector<double> d(rows);
+      for (std::size_t k = 0; k < rows; ++k) d[k] = 1e6 * (at(k, to) - at(k, from));
+      phases[kPhases[m]] = median(std::move(d));
+    }
+    per_thread.push_back(phases);
+  }
+  return {{"steps", rows},
+          {"step_us",
+           {{"median", med},
+            {"mean", rows ? total / static_cast<double>(rows) : 0.0},
+            {"p99", rows ? sorted[std::min(rows - 1, rows * 99 / 100)] : 0.0}}},
+          {"slow_step_share", total > 0.0 ? slow / total : 0.0},
+          {"per_thread_median_us", per_thread}};
+}
+
+}  // namespace
+
 int main(int argc, char** argv) {
   if (argc < 2) {
-    std::cerr << "usage: dem_bed_bench BED_FILE [steps] [threads] [lanes] [screen] [order]\n";
+    std::cerr << "usage: dem_bed_bench BED_FILE [steps] [threads] [lanes] [screen] [order] "
+                 "[phases]\n";
     return 2;
   }
   const long steps = argc > 2 ? std::stol(argv[2]) : 20000;
@@ -38,6 +97,7 @@ int main(int argc, char** argv) {
   const int lanes = argc > 4 ? std::stoi(argv[4]) : 0;
   const bool screen = argc > 5 ? std::stoi(argv[5]) != 0 : true;
   const std::string order = argc > 6 ? argv[6] : "slab";
+  const bool phases = argc > 7 ? std::stoi(argv[7]) != 0 : false;
   if (order != "slab" && order != "file") {
     std::cerr << "order must be slab or file\n";
     return 2;
@@ -80,6 +140,12 @@ int main(int argc, char** argv) {
   const double setup =
       std::chrono::duration<double>(std::chrono::steady_clock::now() - setup_start).count();
 
+  ForcePassLog log;
+  if (phases) {
+    log.threads = threads;
+    log.capacity = static_cast<std::size_t>(steps);
+    system.record_force_passes(&log);
+  }
   const auto start = std::chrono::steady_clock::now();
   system.run(steps);
   const double loop =
@@ -125,6 +191,7 @@ int main(int argc, char** argv) {
       {"touching_pairs", system.touching_pairs()},
       {"neighbor_pairs", system.neighbors().size()},
       {"rebuilds", system.neighbor_rebuilds()}};
+  if (phases) out["phases"] = phase_summary(log);
   std::cout << out.dump() << std::endl;
   return 0;
 }

@@ -5,6 +5,7 @@
 #include <atomic>
 #include <cmath>
 #include <limits>
+#include <stdexcept>
 #include <string>
 #include <thread>
 #include <utility>
@@ -372,6 +373,7 @@ void DemSystem::resize_step_buffers() {
   pair_torque_sum_.resize(external_ ? n : 0);
   pair_contacts_.resize(n);
   partition_dirty_ = true;
+  sums_zeroed_ = false;
 }
 
 void DemSystem::partition_pairs(int chunks) {
@@ -524,6 +526,14 @@ void DemSystem::step() {
   ++step_;
 }
 
+void DemSystem::record_force_passes(ForcePassLog* log) {
+  if (log && (log->threads < 1 || log->threads > kMaxChunks))
+    throw std::invalid_argument("record_force_passes: threads must be 1-" +
+                                std::to_string(kMaxChunks));
+  if (log) log->times.reserve(log->times.size() + log->capacity * log->stride());
+  pass_log_ = log;
+}
+
 void DemSystem::refresh_forces() {
   land_all_flyers();
   if (rebuild_pending_) rebuild_neighbors();
@@ -634,6 +644,19 @@ void DemSystem::compute_forces_all() {
   // ghosts that read it are done before), a shared grain once the earlier chunks' pairs
   // that read it are done too.
   const bool prekick = fused && prekick_next_;
+  // With the prekick each grain's sums are left at zero once it is kicked (the kick has its
+  // force and torque; nothing reads them before the next pass, inside run()), so that the
+  // next pass need not clear them first. run()'s last step stores the forces as usual.
+  const bool zero_sums = prekick;
+  const bool sums_zero = sums_zeroed_;
+  sums_zeroed_ = false;
+  auto clear_sums = [&](std::uint32_t i, std::uint32_t end) {
+    for (; i < end; ++i) {
+      force_sum[i] = {};
+      torque_sum[i] = {};
+      contact_sum[i] = 0;
+    }
+  };
   const KickArgs kick = kick_args();
   double moved2 = 0.0;
   const int lanes = vector_lanes();
@@ -679,7 +702,8 @@ void DemSystem::compute_forces_all() {
                                .angular_velocity = w_out,
                                .time_step = settings_.time_step,
                                .gravity = g,
-                               .freeze_rotation = freeze};
+                               .freeze_rotation = freeze,
+                               .zero_sums = zero_sums};
 
   // Grain i after its pair forces are summed: wall contact, external force, second half
   // kick (as in compute_forces_active's gather).
@@ -725,11 +749,25 @@ void DemSystem::compute_forces_all() {
   double worst_ratio = 0.0;
   const std::ptrdiff_t none = static_cast<std::ptrdiff_t>(n);
   std::ptrdiff_t first_bad = none;
+  // This pass's row of the pass log, if it is timed.
+  double* marks = nullptr;
+  int timed = 0;
+  if (pass_log_ && pass_log_->rows() < pass_log_->capacity) {
+    const std::size_t at = pass_log_->times.size();
+    pass_log_->times.resize(at + pass_log_->stride(), 0.0);  // reserved: no allocation
+    marks = pass_log_->times.data() + at;
+    timed = pass_log_->threads;
+    marks[0] = omp_get_wtime();
+  }
+  auto mark = [&](int thread, int which) {
+    if (marks && thread < timed) marks[1 + ForcePassLog::kMarks * thread + which] = omp_get_wtime();
+  };
 #pragma omp parallel reduction(+ : broken_tension, broken_shear) \
     reduction(max : worst_ratio, moved2) reduction(min : first_bad) if (parallel) \
     num_threads(threads)
   {
     const int team = omp_get_num_threads(), me = omp_get_thread_num();
+    mark(me, 0);
     // Pair k through the contact law. Its own chunk (kGhost false) adds it into its first
     // grain, and into its second where that lies in the chunk too (second < own_end), and
     // keeps its history; as a ghost it is added into the second grain only, from a copy of
@@ -791,17 +829,14 @@ void DemSystem::compute_forces_all() {
     for (int c = me; c < chunks; c += team) {
       const double start = balance ? omp_get_wtime() : 0.0;
       const std::uint32_t row_begin = chunk_first[c], row_end = chunk_first[c + 1];
-      for (std::uint32_t i = row_begin; i < row_end; ++i) {
-        force_sum[i] = {};
-        torque_sum[i] = {};
-        contact_sum[i] = 0;
-      }
+      if (!sums_zero) clear_sums(row_begin, row_end);
       for (std::uint32_t g = ghost_offset[c], g_end = ghost_offset[c + 1]; g < g_end;) {
         if (vector) g = evaluate_ghost_pairs(lanes, law, kernel, ghost_pairs, g, g_end);
         for (const std::uint32_t stop = std::min(g_end, g + group); g < stop; ++g)
           scalar_pair.template operator()<true>(ghost_pairs[g], row_end);
       }
       ghosts_done[c].value.store(1, std::memory_order_release);
+      mark(me, 1);
       if (balance) chunk_seconds[c] += omp_get_wtime() - start;
     }
 
@@ -832,7 +867,9 @@ void DemSystem::compute_forces_all() {
       if (moments) wait_for_ghosts();
       run_pairs(offset[row_begin], offset[row_end]);
       if (balance) chunk_seconds[c] += omp_get_wtime() - start;
+      mark(me, 2);
       wait_for_ghosts();
+      mark(me, 3);
       if (balance) start = omp_get_wtime();
       for (std::uint32_t m = 0; m < crosses; ++m) state[cross[m]] = next_state[cross[m]];
       pairs_done[c].value.store(1, std::memory_order_release);
@@ -871,11 +908,15 @@ void DemSystem::compute_forces_all() {
         if (prekick) group_deferred[i] = kick_here ? kGroupKicked : kSharedLater;
         for (; i < stop; ++i) {
           finish(i, worst_ratio, first_bad);
-          if (prekick && (kick_here || !shared[i])) kick_grain(kick, i, true, moved2);
+          if (prekick && (kick_here || !shared[i])) {
+            kick_grain(kick, i, true, moved2);
+            clear_sums(i, i + 1);
+          }
         }
       }
       busy();
     }
+    mark(me, 4);
 
     if (prekick) {
       for (int c = me; c < chunks; c += team) {
@@ -888,15 +929,20 @@ void DemSystem::compute_forces_all() {
         const double start = balance ? omp_get_wtime() : 0.0;
         for (std::uint32_t m = begin; m < end; ++m) {
           const std::uint32_t at = group_of(m);
-          if (group_deferred[at] == kSharedLater)
+          if (group_deferred[at] == kSharedLater) {
             kick_grain(kick, shared_grains[m], true, moved2);
-          else if (group_deferred[at] == kGroupLater && (m == begin || group_of(m - 1) < at))
+            clear_sums(shared_grains[m], shared_grains[m] + 1);
+          } else if (group_deferred[at] == kGroupLater && (m == begin || group_of(m - 1) < at)) {
             kick_grains(lanes, kick, at, at + group, moved2);  // at its first shared grain
+            clear_sums(at, at + group);
+          }
         }
         if (balance) chunk_seconds[c] += omp_get_wtime() - start;
       }
     }
+    mark(me, 5);
   }
+  if (marks) marks[1 + ForcePassLog::kMarks * timed] = omp_get_wtime();
   if (prekick) {
     max_displacement2_ = moved2;
     prekicked_ = true;
@@ -918,6 +964,7 @@ void DemSystem::compute_forces_all() {
 
   if (first_bad < none) throw SimulationError(step_ + 1, first_bad, "non-finite velocity");
   if (max_overlap_ratio_ > settings_.max_overlap_ratio) throw_overlap_error();
+  sums_zeroed_ = zero_sums;
 }
 
 // The active set on: pairs over the compact active list, and a gather of the stored pair

@@ -74,6 +74,22 @@ struct DemSettings {
   bool pair_screen = true;
 };
 
+// Timestamps (omp_get_wtime, s) of the force passes over all pairs (the active set off), to
+// see where the threads spend a step (bench/dem_bed_bench's `phases`). One row per pass:
+// the caller's thread before the parallel region; then for each timed thread its entry,
+// the end of its ghosts (the earlier chunks' pairs into its grains), the end of its own
+// pairs, the moment the later chunks had read its grains as ghosts, the end of its grains'
+// finish, and its exit (after the shared grains' kicks); then the caller's thread after the
+// region. Passes beyond `capacity` rows are not timed.
+struct ForcePassLog {
+  static constexpr int kMarks = 6;  // per thread
+  int threads = 1;                  // the first `threads` of the team are timed (1-64)
+  std::size_t capacity = 0;         // rows
+  std::vector<double> times;        // rows of stride() values
+  std::size_t stride() const { return 2 + kMarks * static_cast<std::size_t>(threads); }
+  std::size_t rows() const { return times.size() / stride(); }
+};
+
 // Forces other than contacts and gravity, added once per step after the pair forces.
 class ExternalForces {
  public:
@@ -133,6 +149,10 @@ class DemSystem {
   void set_step_count(std::int64_t step) { step_ = step; }
 
   void set_external_forces(ExternalForces* external) { external_ = external; }
+  // Times the force passes into `log` from now on (nullptr: off). Its rows are reserved
+  // here, so that timing allocates nothing in the step loop; throws std::invalid_argument
+  // for a thread count outside 1-64.
+  void record_force_passes(ForcePassLog* log);
   // Bond strength from now on (bed generation holds the deposit with strong bonds while it
   // settles, then gives them the job's cohesion).
   void set_bond_strength(double strength) { law_.bond_strength = strength; }
@@ -280,6 +300,7 @@ class DemSystem {
   std::vector<ContactState> wall_state_;
   std::vector<Vec3> external_force_;
   ExternalForces* external_ = nullptr;
+  ForcePassLog* pass_log_ = nullptr;
   std::int64_t step_ = 0;
   std::int64_t rebuilds_ = 0;
   std::int64_t broken_tension_ = 0;
@@ -371,6 +392,8 @@ class DemSystem {
   std::vector<ContactState> next_state_;
   int chunks_ = 0;
   bool partition_dirty_ = true;
+  // The last force pass left every grain's pair sums at zero (compute_forces_all, prekick).
+  bool sums_zeroed_ = false;
   bool uniform_parameters_ = false;  // every pair has the first's k_n and c_n
   // Measured balance of the chunks: each chunk's share of the work (a listed pair 1, a
   // ghost 2), its work under the current cut, and its busy seconds over the last steps.

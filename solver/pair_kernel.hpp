@@ -94,7 +94,7 @@ std::ptrdiff_t kick_grains(int lanes, const KickArgs& a, std::ptrdiff_t begin,
 struct FinishArgs {
   const Vec3* force_sum = nullptr;
   const Vec3* torque_sum = nullptr;
-  const std::uint16_t* contact_sum = nullptr;
+  std::uint16_t* contact_sum = nullptr;
   const std::uint8_t* flags = nullptr;
   const double* radius = nullptr;
   const Vec3* position = nullptr;
@@ -118,6 +118,9 @@ struct FinishArgs {
   double time_step = 0.0;
   double gravity = 0.0;
   bool freeze_rotation = false;
+  // With a kick: leave force, torque (the fused pair sums) and contact_sum at zero for the
+  // next pass instead of storing the force and torque (the kick has them).
+  bool zero_sums = false;
 };
 
 // The finish of grains i..i+lanes-1 (their pair sums and wall contacts, then the second

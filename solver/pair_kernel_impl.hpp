@@ -695,8 +695,15 @@ bool finish_lanes(const FinishArgs& a, std::ptrdiff_t i, std::ptrdiff_t& first_b
       a.wall_state[i + l] = {lane<W>(out.elastic, l), kTouching};
     }
   }
-  S::store_grains(a.force + i, f);
-  S::store_grains(a.torque + i, t);
+  if (kick && a.zero_sums) {
+    const V3 none{S::zero(), S::zero(), S::zero()};
+    S::store_grains(a.force + i, none);
+    S::store_grains(a.torque + i, none);
+    for (int l = 0; l < W; ++l) a.contact_sum[i + l] = 0;
+  } else {
+    S::store_grains(a.force + i, f);
+    S::store_grains(a.torque + i, t);
+  }
   const unsigned moving = ~still_bits & all;
   if (!moving && !kick) return true;
   V3 v = S::load_grains(a.velocity + i), w = S::load_grains(a.angular_velocity + i);

@@ -211,11 +211,17 @@ std::uint64_t state_hash(const Particles& p) {
   mix(p.position.data(), p.position.size() * sizeof(Vec3));
   mix(p.velocity.data(), p.velocity.size() * sizeof(Vec3));
   mix(p.angular_velocity.data(), p.angular_velocity.size() * sizeof(Vec3));
+  // The forces of the last step too: run() leaves them as step() does (its passes but the
+  // last leave the pair sums at zero for the next one).
+  mix(p.force.data(), p.force.size() * sizeof(Vec3));
+  mix(p.torque.data(), p.torque.size() * sizeof(Vec3));
   return h;
 }
 
 // first_run: 0 = run(2000); k > 0 = run(k), then run(2000 - k); -1 = 2000 single step()s.
-std::uint64_t run_dense(int threads, bool active_set = false, int first_run = 0) {
+// log: the force passes are timed into it.
+std::uint64_t run_dense(int threads, bool active_set = false, int first_run = 0,
+                        ForcePassLog* log = nullptr) {
   const double d = 200e-6;
   const PeriodicBox box{12 * d, 12 * d, true};
   static const Particles initial = random_grains(1200, box, 10 * d, 21, d, 0.0);
@@ -229,6 +235,7 @@ std::uint64_t run_dense(int threads, bool active_set = false, int first_run = 0)
   settings.parallel_min_grains = 0;
   DemSystem system(std::move(p), settings);
   system.install_bonds(0.0);
+  system.record_force_passes(log);
   if (active_set) {
     // Thresholds at the speeds of this cloud, so that grains fall asleep and wake often.
     ActiveSetSettings a;
@@ -270,6 +277,38 @@ TEST(DemSystem, DeterminismHashIsIdenticalAcrossRunsAndThreadCounts) {
   EXPECT_EQ(one, run_dense(2));
   EXPECT_EQ(one, run_dense(3));
   EXPECT_EQ(one, run_dense(4));
+}
+
+TEST(DemSystem, ForcePassLogTimesEachPassInOrderAndChangesNoResult) {
+  ForcePassLog log;
+  log.threads = 2;
+  log.capacity = 1500;  // of the 2000 passes
+  EXPECT_EQ(run_dense(2), run_dense(2, false, 0, &log));
+  ASSERT_EQ(log.rows(), 1500u);
+  const std::size_t stride = log.stride();
+  ASSERT_EQ(stride, 14u);
+  for (std::size_t k = 0; k < log.rows(); ++k) {
+    const double* row = log.times.data() + k * stride;
+    for (int t = 0; t < 2; ++t) {
+      // The pass's start, the thread's six marks, the pass's end: in order, none missing.
+      double before = row[0];
+      for (int m = 0; m < ForcePassLog::kMarks; ++m) {
+        const double mark = row[1 + ForcePassLog::kMarks * t + m];
+        ASSERT_GE(mark, before) << "pass " << k << " thread " << t << " mark " << m;
+        before = mark;
+      }
+      ASSERT_LE(before, row[stride - 1]) << "pass " << k << " thread " << t;
+    }
+    if (k > 0) {
+      EXPECT_GE(row[0], row[-1]);  // after the last pass ended
+    }
+  }
+  DemSystem system(Particles{}, dense_settings({1e-3, 1e-3, true}, 1));
+  ForcePassLog bad;
+  bad.threads = 0;
+  EXPECT_THROW(system.record_force_passes(&bad), std::invalid_argument);
+  bad.threads = 65;
+  EXPECT_THROW(system.record_force_passes(&bad), std::invalid_argument);
 }
 
 // run() kicks and drifts each grain for the next step inside the force pass (no active set,
