@@ -830,6 +830,16 @@ void DemSystem::compute_forces_all() {
       const double start = balance ? omp_get_wtime() : 0.0;
       const std::uint32_t row_begin = chunk_first[c], row_end = chunk_first[c + 1];
       if (!sums_zero) clear_sums(row_begin, row_end);
+      // The ghosts read what the earlier chunks' threads wrote last step (their grains'
+      // positions and velocities, the pairs' histories): asked for all at once first, the
+      // lines come over from the other cores in parallel rather than one miss at a time.
+      for (std::uint32_t g = ghost_offset[c], g_end = ghost_offset[c + 1]; g < g_end; ++g) {
+        const std::uint32_t k = ghost_pairs[g], i = first[k];
+        __builtin_prefetch(state + k);
+        __builtin_prefetch(x + i);
+        __builtin_prefetch(v_pred + i);
+        __builtin_prefetch(w_pred + i);
+      }
       for (std::uint32_t g = ghost_offset[c], g_end = ghost_offset[c + 1]; g < g_end;) {
         if (vector) g = evaluate_ghost_pairs(lanes, law, kernel, ghost_pairs, g, g_end);
         for (const std::uint32_t stop = std::min(g_end, g + group); g < stop; ++g)
