@@ -10,7 +10,7 @@
 // loaded; `file` keeps the file's order (layers from the bottom). phases: 1 times every
 // step's force pass (ForcePassLog, dem_system.hpp) and adds "phases": per thread, the median
 // microseconds of each phase of a step, and how much of the loop went to slow steps. Its
-// peak RSS then includes the log (40 B per step and thread).
+// peak RSS then includes the log (48 B per step and thread).
 // prints one JSON line: particle_steps_per_second over the stepping loop only, loop and
 // setup seconds, peak RSS, final translational and rotational kinetic energy, h_surf.
 #include <algorithm>

@@ -80,7 +80,8 @@ struct DemSettings {
 // the end of its ghosts (the earlier chunks' pairs into its grains), the end of its own
 // pairs, the moment the later chunks had read its grains as ghosts, the end of its grains'
 // finish, and its exit (after the shared grains' kicks); then the caller's thread after the
-// region. Passes beyond `capacity` rows are not timed.
+// region. Passes beyond `capacity` rows are not timed; a timed thread that is not in the
+// team (or has no chunk) keeps zeros.
 struct ForcePassLog {
   static constexpr int kMarks = 6;  // per thread
   int threads = 1;                  // the first `threads` of the team are timed (1-64)
