@@ -6,11 +6,17 @@
 // first-level cache). A slowdown of about 1 means two independent cores; about 2 means the
 // two CPUs take turns on one core's units, so that no code bound by them, ours or LAMMPS's,
 // can run twice as fast on two threads. bench/peer_bench.sh records it with each run.
+// Then how long a cache line takes to go from one CPU to the other and back (a ping-pong
+// of one atomic between threads pinned to CPUs 0 and 1): the price of each line that two
+// threads share, such as the grains at the boundary of their chunks. Where the host puts
+// the two virtual CPUs changes it severalfold.
 //
 //   cpu_pair_probe [seconds per loop, default 0.25]
-// prints one JSON line: fp_slowdown, load_store_slowdown (time on both / time alone).
+// prints one JSON line: fp_slowdown, load_store_slowdown (time on both / time alone),
+// round_trip_ns (the median of 9 batches of 20,000 round trips).
 #include <algorithm>
 #include <array>
+#include <atomic>
 #include <chrono>
 #include <cstdio>
 #include <cstdlib>
@@ -88,6 +94,41 @@ double slowdown(Loop loop, double target_seconds) {
   return (both[0] + both[1]) / (alone0 + alone1);
 }
 
+// One cache line between CPU 0 and CPU 1 and back: CPU 0 writes an odd number, CPU 1
+// answers with the next even one. Nanoseconds per round trip, the median of the batches.
+double round_trip_ns() {
+  struct alignas(64) Line {
+    std::atomic<long> value{0};
+  };
+  constexpr long kTrips = 20000;
+  constexpr int kBatches = 9;
+  Line line;
+  std::thread echo([&] {
+    pin(1);
+    for (long n = 1; n < 2 * kTrips * kBatches; n += 2) {
+      while (line.value.load(std::memory_order_acquire) != n) {
+      }
+      line.value.store(n + 1, std::memory_order_release);
+    }
+  });
+  pin(0);
+  std::vector<double> batches;
+  long n = 1;
+  for (int b = 0; b < kBatches; ++b) {
+    const auto start = Clock::now();
+    for (long t = 0; t < kTrips; ++t, n += 2) {
+      line.value.store(n, std::memory_order_release);
+      while (line.value.load(std::memory_order_acquire) != n + 1) {
+      }
+    }
+    batches.push_back(std::chrono::duration<double, std::nano>(Clock::now() - start).count() /
+                      static_cast<double>(kTrips));
+  }
+  echo.join();
+  std::nth_element(batches.begin(), batches.begin() + kBatches / 2, batches.end());
+  return batches[kBatches / 2];
+}
+
 }  // namespace
 
 int main(int argc, char** argv) {
@@ -102,6 +143,8 @@ int main(int argc, char** argv) {
   }
   const double fp = slowdown(add_loop, seconds);
   const double load_store = slowdown(load_store_loop, seconds);
-  std::printf("{\"fp_slowdown\":%.3f,\"load_store_slowdown\":%.3f}\n", fp, load_store);
+  const double trip = round_trip_ns();
+  std::printf("{\"fp_slowdown\":%.3f,\"load_store_slowdown\":%.3f,\"round_trip_ns\":%.0f}\n", fp,
+              load_store, trip);
   return 0;
 }
