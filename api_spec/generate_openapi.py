@@ -6,6 +6,7 @@ Its JobConfig component is converted from job_config.schema.json (draft-07 -> Op
 type arrays become nullable, numeric exclusiveMinimum becomes minimum + exclusiveMinimum: true),
 so the two never disagree; tests/server/openapi_test.cpp checks that and lints the document.
 """
+import copy
 import json
 import os
 
@@ -413,6 +414,18 @@ job_schema['result_partial'] = {
     'type': 'boolean',
     'description': 'in the status of one ended job (GET /v1/jobs/{id}): true when the run ended before finalizing its '
                    'result, so that GET result.h5 serves the partial file (header Saltus-Result-Partial: true)'}
+
+# ---- Listing views: view=basic leaves out each job's config (AIP-157 partial views).
+doc['paths']['/v1/jobs']['get']['parameters'].append(
+    {'name': 'view', 'in': 'query', 'required': False,
+     'description': "full: each job as GET /v1/jobs/{id} answers it; basic: without its config, "
+                    "which may embed a calibration table of megabytes",
+     'schema': {'type': 'string', 'enum': ['full', 'basic'], 'default': 'full'}})
+listed = copy.deepcopy(doc['components']['schemas']['Job'])
+listed['required'] = [k for k in listed['required'] if k != 'config']
+listed['description'] = 'a job of a list page: the job object, without config under view=basic'
+doc['components']['schemas']['JobInList'] = listed
+doc['components']['schemas']['JobList']['properties']['jobs']['items'] = ref('JobInList')
 
 with open(os.path.join(HERE, 'openapi.json'), 'w') as out:
     json.dump(doc, out, indent=2)

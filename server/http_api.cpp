@@ -55,14 +55,14 @@ void ChangeNotifier::close() {
   cv_.notify_all();
 }
 
-std::optional<std::string> ListCache::find(const std::string& query, std::uint64_t generation) {
+ListCache::Body ListCache::find(const std::string& query, std::uint64_t generation) {
   std::lock_guard lock(mutex_);
   const auto it = entries_.find(query);
-  if (it == entries_.end() || it->second.first != generation) return std::nullopt;
+  if (it == entries_.end() || it->second.first != generation) return nullptr;
   return it->second.second;
 }
 
-void ListCache::store(const std::string& query, std::uint64_t generation, std::string body) {
+void ListCache::store(const std::string& query, std::uint64_t generation, Body body) {
   std::lock_guard lock(mutex_);
   if (entries_.size() >= kMaxEntries && !entries_.count(query)) entries_.clear();
   entries_[query] = {generation, std::move(body)};
@@ -363,6 +363,8 @@ std::vector<solver::FieldError> resolve_calibration_jobs(ApiContext& ctx, json& 
 
 namespace {
 
+json job_json_without_config(const JobRecord& job);  // the job object less its config
+
 // Validates and queues one job. `replayable` is set for answers worth storing under an
 // Idempotency-Key (not the 429, whose retry should be tried afresh).
 Answer submit_job(ApiContext& ctx, const std::string& body, const std::string& owner,
@@ -579,6 +581,18 @@ void handle_get_job(ApiContext& ctx, const httplib::Request& req, httplib::Respo
   res.set_content(job_json_text(*job), "application/json");
 }
 
+// Sends a cached body as it is: the provider writes from the shared buffer, which the
+// response keeps alive until it is sent.
+void send_shared_json(httplib::Response& res, ListCache::Body body) {
+  res.status = 200;
+  const std::size_t size = body->size();
+  res.set_content_provider(
+      size, "application/json",
+      [body = std::move(body)](std::size_t offset, std::size_t length, httplib::DataSink& sink) {
+        return sink.write(body->data() + offset, length);
+      });
+}
+
 void handle_list(ApiContext& ctx, const httplib::Request& req, httplib::Response& res) {
   storage::JobFilter filter;
   if (req.has_param("state")) {
@@ -589,6 +603,18 @@ void handle_list(ApiContext& ctx, const httplib::Request& req, httplib::Response
           "state must be one of queued, running, cancelling, succeeded, failed, cancelled");
       return;
     }
+  }
+  // view=basic leaves out each job's config (which may embed a calibration table of
+  // megabytes); GET /v1/jobs/{id} has it. The default, full, is the contract's job object.
+  bool basic = false;
+  if (req.has_param("view")) {
+    const std::string view = req.get_param_value("view");
+    if (view != "basic" && view != "full") {
+      send_problem(res, 400, "invalid-parameter", "Bad Request",
+                   "view must be basic or full, not '" + view + "'");
+      return;
+    }
+    basic = view == "basic";
   }
   if (req.has_param("scene")) filter.scene = req.get_param_value("scene");
   bool bad = false;
@@ -609,9 +635,7 @@ void handle_list(ApiContext& ctx, const httplib::Request& req, httplib::Response
   }
   const std::uint64_t generation = ctx.changes.generation();  // before reading the store
   if (auto cached = ctx.list_cache.find(query, generation)) {
-    res.status = 200;
-    res.set_content(std::move(*cached), "application/json");
-    return;
+    return send_shared_json(res, std::move(cached));
   }
   auto jobs = ctx.store.list(filter);
   const size_t page = static_cast<size_t>(filter.limit - 1);
@@ -620,15 +644,15 @@ void handle_list(ApiContext& ctx, const httplib::Request& req, httplib::Response
     jobs.resize(page);
     next_cursor = std::to_string(jobs.back().seq);
   }
-  std::string body = "{\"jobs\":[";
+  auto body = std::make_shared<std::string>("{\"jobs\":[");
   for (size_t i = 0; i < jobs.size(); ++i) {
-    if (i > 0) body += ',';
-    body += job_json_text(jobs[i]);
+    if (i > 0) *body += ',';
+    *body += basic ? job_json_without_config(jobs[i]).dump() : job_json_text(jobs[i]);
   }
-  body += "],\"next_cursor\":" + next_cursor.dump() + "}";
-  ctx.list_cache.store(query, generation, body);
-  res.status = 200;
-  res.set_content(body, "application/json");
+  *body += "],\"next_cursor\":" + next_cursor.dump() + "}";
+  ListCache::Body shared = std::move(body);
+  ctx.list_cache.store(query, generation, shared);
+  send_shared_json(res, std::move(shared));
 }
 
 bool may_change(ApiContext& ctx, const httplib::Request& req, httplib::Response& res,

@@ -9,6 +9,7 @@
 #include <condition_variable>
 #include <cstdint>
 #include <map>
+#include <memory>
 #include <mutex>
 #include <optional>
 #include <string>
@@ -43,17 +44,20 @@ class ChangeNotifier {
 };
 
 // Answers of GET /v1/jobs by query string, valid while no job has changed (the
-// ChangeNotifier generation they were built at): a poller of the list costs a copy, not a
-// query and 50 serialisations. Every change to the store notifies, as long polls need too.
+// ChangeNotifier generation they were built at): a poller of the list costs neither a query
+// nor 50 serialisations, and the body is sent from the cache itself, not copied (a page of
+// 50 jobs is ~80 KB, and copying it into every response cost more than sending it). Every
+// change to the store notifies, as long polls need too.
 class ListCache {
  public:
-  std::optional<std::string> find(const std::string& query, std::uint64_t generation);
-  void store(const std::string& query, std::uint64_t generation, std::string body);
+  using Body = std::shared_ptr<const std::string>;
+  Body find(const std::string& query, std::uint64_t generation);
+  void store(const std::string& query, std::uint64_t generation, Body body);
 
  private:
   static constexpr std::size_t kMaxEntries = 64;
   std::mutex mutex_;
-  std::map<std::string, std::pair<std::uint64_t, std::string>> entries_;
+  std::map<std::string, std::pair<std::uint64_t, Body>> entries_;
 };
 
 // Counts of answered requests for /metrics.

@@ -610,5 +610,34 @@ TEST(Listing, ListAnswersCarryEachJobWithItsConfigAndMatchTheDocument) {
   EXPECT_EQ(json::parse(s.client->Get("/v1/jobs?limit=2")->body)["jobs"][0]["id"], ids[2]);
 }
 
+TEST(Listing, BasicViewLeavesOutTheConfigAndKeepsEverythingElse) {
+  TestServer s;
+  const std::string id = s.submit_ok({{"scene", "collision"}, {"name", "lean"}});
+  const json full = json::parse(s.client->Get("/v1/jobs?limit=1")->body);
+  auto res = s.client->Get("/v1/jobs?limit=1&view=basic");
+  ASSERT_TRUE(res);
+  ASSERT_EQ(res->status, 200);
+  const json basic = json::parse(res->body);
+  EXPECT_MATCHES_OPENAPI("JobList", basic);
+  ASSERT_EQ(basic["jobs"].size(), 1u);
+  EXPECT_FALSE(basic["jobs"][0].contains("config"));
+  json without = full["jobs"][0];
+  without.erase("config");
+  EXPECT_EQ(basic["jobs"][0], without);
+  EXPECT_EQ(basic["jobs"][0]["id"], id);
+  EXPECT_EQ(json::parse(s.client->Get("/v1/jobs?limit=1&view=full")->body), full);
+  // Each view is cached apart: the full answer after the basic one still has the config.
+  EXPECT_TRUE(json::parse(s.client->Get("/v1/jobs?limit=1")->body)["jobs"][0].contains("config"));
+}
+
+TEST(Listing, UnknownViewIsRefusedWithTheValuesThatExist) {
+  TestServer s;
+  auto res = s.client->Get("/v1/jobs?view=compact");
+  ASSERT_TRUE(res);
+  EXPECT_EQ(res->status, 400);
+  const json problem = json::parse(res->body);
+  EXPECT_NE(problem.value("detail", "").find("basic or full"), std::string::npos) << res->body;
+}
+
 }  // namespace
 }  // namespace saltus::testing

@@ -73,8 +73,9 @@ class Client:
     def job(self, job_id):
         return Job(self, self._json("GET", f"/v1/jobs/{job_id}"))
 
-    def jobs(self, state=None, scene=None, limit=50):
-        params = {"limit": limit}
+    def jobs(self, state=None, scene=None, limit=50, view="full"):
+        """Newest first. view="basic" leaves out each job's config (Job.refresh() fetches it)."""
+        params = {"limit": limit, "view": view}
         if state:
             params["state"] = state
         if scene:

@@ -37,6 +37,9 @@ def test_submit_wait_summary_and_series(daemon):
     assert len(t) == len(ke) > 10
     assert ke[-1] > ke[1] > 0
     assert any(j.id == job.id for j in c.jobs())
+    lean = [j for j in c.jobs(view="basic") if j.id == job.id]
+    assert len(lean) == 1 and "config" not in lean[0].data
+    assert lean[0].refresh()["config"]["scene"] == "collision"
 
 
 def test_invalid_config_is_an_exception_with_the_pointer(daemon):
