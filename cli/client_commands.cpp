@@ -29,29 +29,6 @@ namespace {
 namespace fs = std::filesystem;
 using nlohmann::json;
 
-// SIGINT or SIGTERM while a client verb waits on the daemon: end with status 3. Only
-// async-signal-safe calls (write, _exit) in the handler.
-extern "C" void on_client_interrupt(int) {
-  static const char text[] = "\nsaltus: interrupted\n";
-  [[maybe_unused]] const auto n = ::write(STDERR_FILENO, text, sizeof text - 1);
-  ::_exit(kExitInterrupted);
-}
-
-void exit_3_when_interrupted() {
-  struct sigaction action {};
-  action.sa_handler = on_client_interrupt;
-  sigemptyset(&action.sa_mask);
-  ::sigaction(SIGINT, &action, nullptr);
-  ::sigaction(SIGTERM, &action, nullptr);
-}
-
-// The exit status for an answer that was not the expected one.
-int exit_status_for(const httplib::Result& res) {
-  if (!res) return kExitUnreachable;
-  if (res->status == 400 || res->status == 413 || res->status == 422) return kExitInvalid;
-  return kExitJobFailed;
-}
-
 // Prints a problem+json answer (or whatever came back) to stderr.
 void report_error(const std::string& what, const httplib::Result& res) {
   if (!res) {

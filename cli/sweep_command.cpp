@@ -1,6 +1,8 @@
 // The client verbs `saltus list | cancel | log` (jobs) and `saltus sweep submit | status |
-// wait | table | cancel` (docs/sweeps.md), over the daemon's REST API. Exit status: 0
-// success, 1 a failed sweep, job or request, 2 an invalid request (400, 422) or arguments.
+// wait | table | cancel` (docs/sweeps.md), over the daemon's REST API. Exit status
+// (ExitCode, docs/cli.md): 0 success, 1 a failed sweep, job or refused request, 2 an invalid
+// request (400, 413, 422) or arguments, 3 interrupted, 4 `sweep wait --timeout` passed, 5 no
+// answer from the daemon.
 #include <cstdio>
 #include <fstream>
 #include <iostream>
@@ -25,8 +27,9 @@ using nlohmann::json;
 // exit status it stands for.
 int fail(const std::string& what, const httplib::Result& res) {
   if (!res) {
-    std::cerr << "saltus: " << what << ": " << httplib::to_string(res.error()) << "\n";
-    return 1;
+    std::cerr << "saltus: " << what << ": " << httplib::to_string(res.error())
+              << " (is the daemon running at this --server?)\n";
+    return exit_status_for(res);
   }
   std::cerr << "saltus: " << what << ": HTTP " << res->status;
   try {
@@ -42,7 +45,7 @@ int fail(const std::string& what, const httplib::Result& res) {
   } catch (const json::exception&) {
     std::cerr << "\n";
   }
-  return res->status == 400 || res->status == 422 ? 2 : 1;
+  return exit_status_for(res);
 }
 
 bool terminal(const std::string& state) {
@@ -68,7 +71,7 @@ void draw_sweep(const json& sweep, ProgressBar& bar) {
 }  // namespace
 
 int list_command(const ClientOptions& o, const ListOptions& list) {
-  std::string path = "/v1/jobs?limit=" + std::to_string(list.limit);
+  std::string path = "/v1/jobs?view=basic&limit=" + std::to_string(list.limit);
   if (!list.state.empty()) path += "&state=" + httplib::detail::encode_query_param(list.state);
   auto res = make_client(o).Get(path.c_str(), auth_headers(o));
   if (!res || res->status != 200) return fail("list", res);
@@ -126,18 +129,28 @@ int sweep_status_command(const ClientOptions& o, const SweepClientOptions& s) {
 }
 
 int sweep_wait_command(const ClientOptions& o, const SweepClientOptions& s) {
+  exit_3_when_interrupted();
   auto client = make_client(o);
   ProgressBar bar(std::cerr, !o.quiet && ::isatty(STDERR_FILENO));
   const auto started = std::chrono::steady_clock::now();
   json sweep;
+  // A daemon that restarts answers again within seconds; one silent for this long is gone.
+  constexpr auto kUnreachableAfter = std::chrono::seconds(30);
+  auto silent_since = std::chrono::steady_clock::time_point::min();
   for (;;) {
     auto res = client.Get(("/v1/sweeps/" + s.sweep_id + "?wait=30").c_str(), auth_headers(o));
     if (!res) {
-      fail("sweep wait", res);
+      const auto now = std::chrono::steady_clock::now();
+      if (silent_since == std::chrono::steady_clock::time_point::min()) silent_since = now;
+      if (now - silent_since >= kUnreachableAfter) {
+        bar.finish();
+        return fail("sweep wait", res);
+      }
       std::this_thread::sleep_for(std::chrono::seconds(1));
     } else if (res->status != 200) {
       return fail("sweep wait", res);
     } else {
+      silent_since = std::chrono::steady_clock::time_point::min();
       sweep = json::parse(res->body);
       if (!o.quiet) draw_sweep(sweep, bar);
       if (terminal(sweep.value("state", ""))) break;
@@ -147,13 +160,13 @@ int sweep_wait_command(const ClientOptions& o, const SweepClientOptions& s) {
       bar.finish();
       std::cerr << "saltus sweep wait: " << s.sweep_id << " still " << sweep.value("state", "?")
                 << " after " << o.timeout_seconds << " s\n";
-      return 1;
+      return kExitTimeout;
     }
   }
   bar.finish();
   const std::string state = sweep.value("state", "");
   std::cout << s.sweep_id << " " << state << std::endl;
-  return state == "succeeded" ? 0 : 1;
+  return state == "succeeded" ? kExitOk : kExitJobFailed;
 }
 
 int sweep_table_command(const ClientOptions& o, const SweepClientOptions& s) {

@@ -95,5 +95,28 @@ TEST(SweepCommands, ABadPointExitsTwoAndPrintsItsPointer) {
   EXPECT_NE(unknown.text.find("404"), std::string::npos) << unknown.text;
 }
 
+TEST(SweepCommands, ExitCodesAreThoseOfTheJobVerbs) {
+  TestServer s;
+  const std::string server = " --server http://127.0.0.1:" + std::to_string(s.port);
+  // A sweep whose child runs for a minute: `sweep wait --timeout` gives up with 4.
+  write_text(s.dir.path() / "slow.json",
+             R"({"base": {"scene": "collision", "name": "slow"}, "axes": {"seed": [1]}})");
+  const Output submitted = saltus("sweep submit " + (s.dir.path() / "slow.json").string() + server);
+  ASSERT_EQ(submitted.status, 0) << submitted.text;
+  const std::string id = first_line(submitted.text);
+  const Output waited = saltus("sweep wait " + id + " --timeout 1 --quiet" + server);
+  EXPECT_EQ(waited.status, 4) << waited.text;
+  EXPECT_EQ(saltus("sweep cancel " + id + server).status, 0);
+  // No daemon at the address: 5, with the hint that names --server.
+  const int port = s.port;
+  s.daemon->stop();
+  const std::string gone = " --server http://127.0.0.1:" + std::to_string(port);
+  const Output status = saltus("sweep status " + id + gone);
+  EXPECT_EQ(status.status, 5) << status.text;
+  EXPECT_NE(status.text.find("is the daemon running"), std::string::npos) << status.text;
+  EXPECT_EQ(saltus("list" + gone).status, 5);
+  EXPECT_EQ(saltus("sweep table " + id + gone).status, 5);
+}
+
 }  // namespace
 }  // namespace saltus::testing
