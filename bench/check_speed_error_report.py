@@ -46,7 +46,7 @@ def main():
     if report["mode"] != "quick" or not rows:
         fail("no rows in quick mode")
     keys = {"shortcut", "key", "setting", "scene", "faithful", "status", "wall_seconds",
-            "speedup", "metrics", "within_10_percent"}
+            "speedup", "metrics", "within_10_percent", "verdict"}
     for row in rows:
         if not keys <= row.keys():
             fail(f"row lacks {keys - row.keys()}")
@@ -54,6 +54,12 @@ def main():
             fail(f"bad status {row['status']}")
         if row["status"] == "skipped" and not row["reason"]:
             fail("a skipped row must say why")
+        if row["verdict"] not in ("reference", "within", "outside", "undetermined"):
+            fail(f"bad verdict {row['verdict']}")
+        if (row["verdict"] == "reference") != row["faithful"]:
+            fail("the faithful rows, and only they, are the reference")
+        if row["within_10_percent"] != (row["verdict"] == "within"):
+            fail("within_10_percent must say verdict == within")
     for shortcut in ("contact_steps", "active_set"):
         for scene in ("splash", "saltation"):
             group = [r for r in rows if r["shortcut"] == shortcut and r["scene"] == scene]
@@ -78,7 +84,8 @@ def main():
     if not (abs(sf["speedup"] - 2000.0) < 1e-9 and
             abs(sf["metrics"][0]["relative_error"] - 0.05) < 1e-9 and
             abs(sf["metrics"][1]["relative_error"] - 0.2) < 1e-9 and
-            sf["within_10_percent"] is False and sf["reason"] == "a synthetic measurement"):
+            sf["within_10_percent"] is False and sf["verdict"] == "outside" and
+            sf["reason"] == "a synthetic measurement"):
         fail(f"the measured row's speed-up and errors: {sf}")
     if "a synthetic measurement" not in (out / "speed_error.md").read_text():
         fail("the Markdown does not name the measured rows' source")
@@ -95,6 +102,12 @@ def main():
                 any(m["relative_error"] is not None for m in r["metrics"])]
     if len(markers) != len(expected):
         fail(f"svg has {len(markers)} markers for {len(expected)} rows")
+    # --from re-derives the same verdicts from the file alone.
+    again = out / "from"
+    subprocess.run([binary, "--from", str(out / "speed_error.json"), "--out", str(again)], check=True)
+    derived = json.loads((again / "speed_error.json").read_text())["rows"]
+    if [r["verdict"] for r in derived] != [r["verdict"] for r in rows]:
+        fail("--from gives other verdicts than the run")
     print(f"ok: {len(rows)} rows, {len(markers)} markers")
 
 

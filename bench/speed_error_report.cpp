@@ -20,6 +20,13 @@
 // --speed-error-rows writes them: the splash-function bed against the DEM bed at saturation
 // (100x20x12 <d>, 0.4 s), which no run of this report's size reaches (a DEM seed there takes
 // about 20 min). Their status is "measured" and their reason names the measurement.
+//
+// The verdict of a row (docs/performance.md, "Speed against error"): "within" when every
+// compared metric's relative error, widened by twice its standard error, stays within 10 %;
+// "outside" when one metric's error lies beyond 10 % by more than twice its standard error;
+// otherwise "undetermined": the error bar is too wide to tell, a metric has no standard
+// error, or no fit converged. `--from FILE` re-derives the verdicts, table and figure of an
+// earlier speed_error.json without running anything.
 #include <algorithm>
 #include <chrono>
 #include <cmath>
@@ -64,6 +71,7 @@ struct Options {
   std::vector<double> splash_box;     // L, W, H in <d>; empty = the contract's 20 x 10 x 12
   std::vector<double> saltation_box;  // L, W, H in <d>
   std::filesystem::path saturated;    // rows measured elsewhere (--saturated); empty = none
+  std::filesystem::path from;         // an earlier speed_error.json to re-derive (--from)
 };
 
 struct Setting {
@@ -237,7 +245,10 @@ struct Row {
   Run run;
   double speedup = NAN;
   std::vector<double> relative_error, relative_noise;
-  bool within_10_percent = false;
+  bool within_10_percent = false;  // verdict == "within"
+  // "reference" (the faithful row), "within", "outside" or "undetermined" (file comment).
+  std::string verdict = "undetermined";
+  std::string why;           // for "undetermined": what leaves it open
   double worst_error = NAN;  // largest |relative error| over the metrics
 };
 
@@ -282,7 +293,9 @@ void write_json(const std::vector<Row>& rows, const Options& o, const std::strin
                            {"wall_seconds", finite_or_null(r.run.wall_seconds)},
                            {"speedup", finite_or_null(r.speedup)},
                            {"metrics", metrics},
-                           {"within_10_percent", r.within_10_percent}});
+                           {"within_10_percent", r.within_10_percent},
+                           {"verdict", r.verdict},
+                           {"verdict_reason", r.why}});
   }
   std::ofstream(o.out / "speed_error.json") << out.dump(2) << "\n";
 }
@@ -293,7 +306,12 @@ void write_markdown(const std::vector<Row>& rows, const Options& o, const std::s
      << " mode, " << o.realizations << " splash realizations, " << o.threads
      << " threads). Relative error against the faithful setting of the same shortcut, same "
         "seed and box; +- is the combined standard error of the two runs where the scene "
-        "gives one.\n\n";
+        "gives one. Within 10 %: yes when every metric's error, widened by twice its "
+        "standard error, stays within 10 %; no when one lies beyond 10 % by more than that; "
+        "otherwise undetermined.\n\n";
+  if (!o.from.empty())
+    md << "Verdicts derived by `speed_error_report --from " << o.from.string()
+       << "` from the runs of that file.\n\n";
   md << "| shortcut | setting | scene | wall s | speed-up | metric 1 | metric 2 | metric 3 | "
         "within 10 % |\n|---|---|---|---|---|---|---|---|---|\n";
   for (const Row& r : rows) {
@@ -315,8 +333,8 @@ void write_markdown(const std::vector<Row>& rows, const Options& o, const std::s
       }
       md << " | ";
     }
-    md << (r.faithful ? "reference" : (r.within_10_percent ? "yes" : "no"))
-       << (r.run.status == "forced" ? " (refused by pre-flight; run with validation bypassed)" : "")
+    md << (r.verdict == "within" ? "yes" : r.verdict == "outside" ? "no" : r.verdict)
+       << (r.why.empty() ? "" : " (" + r.why + ")") << (r.run.status == "forced" ? " (refused by pre-flight; run with validation bypassed)" : "")
        << (r.run.status == "measured" ? " (measured, below)" : "") << " |\n";
   }
   std::set<std::string> sources;
@@ -433,10 +451,13 @@ void compare_with_the_faithful_row(std::vector<Row>& group) {
     const std::size_t n = row.run.metrics.size();
     row.relative_error.assign(n, NAN);
     row.relative_noise.assign(n, NAN);
+    row.verdict = row.faithful ? "reference" : "undetermined";
+    row.why = row.faithful ? "" : "no faithful run to compare with";
     if (!ref_ok || row.run.metrics.size() != ref.run.metrics.size()) continue;
     row.speedup = ref.run.wall_seconds / row.run.wall_seconds;
-    bool within = true;
-    int compared = 0;
+    int compared = 0, within = 0, outside = 0;
+    bool no_error_bar = false;
+    double widest = 0.0;  // largest 2 sigma among the undecided metrics
     row.worst_error = 0.0;
     for (std::size_t m = 0; m < n; ++m) {
       const double a = row.run.metrics[m].value, b = ref.run.metrics[m].value;
@@ -446,14 +467,38 @@ void compare_with_the_faithful_row(std::vector<Row>& group) {
       row.relative_error[m] = err;
       row.relative_noise[m] = b != 0.0 ? std::hypot(sa, sb) / std::abs(b) : NAN;
       // Metrics that are no measurement in either run (a fit that did not converge)
-      // are shown but do not decide; a row with none left is not within.
+      // are shown but do not decide.
       if (!std::isfinite(err)) continue;
       ++compared;
-      within = within && std::abs(err) <= 0.1;
       row.worst_error = std::max(row.worst_error, std::abs(err));
+      const double two_sigma = 2.0 * row.relative_noise[m];
+      if (!std::isfinite(two_sigma)) {
+        no_error_bar = true;
+      } else if (std::abs(err) + two_sigma <= 0.1) {
+        ++within;
+      } else if (std::abs(err) - two_sigma > 0.1) {
+        ++outside;
+      } else {
+        widest = std::max(widest, two_sigma);
+      }
     }
-    row.within_10_percent = within && compared > 0;
     if (compared == 0) row.worst_error = NAN;
+    if (row.faithful) continue;
+    row.why.clear();
+    if (outside > 0) {
+      row.verdict = "outside";
+    } else if (compared > 0 && within == compared) {
+      row.verdict = "within";
+    } else {
+      row.verdict = "undetermined";
+      if (compared == 0)
+        row.why = "no fit converged";
+      else if (no_error_bar)
+        row.why = "a metric without a standard error";
+      else
+        row.why = "2 sigma up to " + number_text(100.0 * widest, "%.0f") + " %";
+    }
+    row.within_10_percent = row.verdict == "within";
   }
 }
 
@@ -482,6 +527,45 @@ std::vector<Row> measured_rows(const std::filesystem::path& file) {
   for (const json& r : doc.at("rows")) group.push_back(row_of(r, false));
   compare_with_the_faithful_row(group);
   return group;
+}
+
+// The rows of an earlier report (--from), in its order, compared anew group by group (a
+// group is a faithful row and the rows after it). Its command, mode and sizes become o's.
+std::vector<Row> rows_of_report(const std::filesystem::path& file, Options& o,
+                                std::string& command) {
+  std::ifstream in(file);
+  if (!in) throw std::invalid_argument("cannot read --from " + file.string());
+  const json doc = json::parse(in);
+  auto number = [](const json& j) { return j.is_number() ? j.get<double>() : NAN; };
+  command = doc.at("command").get<std::string>();
+  o.quick = doc.at("mode").get<std::string>() == "quick";
+  o.realizations = doc.at("realizations").get<int>();
+  o.threads = doc.at("threads").get<int>();
+  std::vector<Row> rows, group;
+  auto close_group = [&] {
+    if (group.empty()) return;
+    compare_with_the_faithful_row(group);
+    for (Row& row : group) rows.push_back(std::move(row));
+    group.clear();
+  };
+  for (const json& r : doc.at("rows")) {
+    Row row;
+    row.shortcut = r.at("shortcut").get<std::string>();
+    row.key = r.at("key").get<std::string>();
+    row.setting = r.at("setting").get<std::string>();
+    row.scene = r.at("scene").get<std::string>();
+    row.faithful = r.at("faithful").get<bool>();
+    row.run.status = r.at("status").get<std::string>();
+    row.run.reason = r.value("reason", "");
+    row.run.wall_seconds = number(r.at("wall_seconds"));
+    for (const json& m : r.at("metrics"))
+      row.run.metrics.push_back({m.at("name").get<std::string>(), number(m.at("value")),
+                                 number(m.at("stderr")), m.at("valid").get<bool>()});
+    if (row.faithful) close_group();
+    group.push_back(std::move(row));
+  }
+  close_group();
+  return rows;
 }
 
 int usage(const char* message) {
@@ -514,7 +598,23 @@ int main(int argc, char** argv) {
   auto* splash_box_option = app.add_option("--splash-box", splash_box, "LxWxH in <d>");
   auto* saltation_box_option = app.add_option("--saltation-box", saltation_box, "LxWxH in <d>");
   app.add_option("--saturated", o.saturated, "rows measured elsewhere (JSON)");
+  app.add_option("--from", o.from, "re-derive the verdicts of this speed_error.json; runs nothing")
+      ->check(CLI::ExistingFile);
   CLI11_PARSE(app, argc, argv);
+  if (!o.from.empty()) {
+    try {
+      std::string original;
+      const std::vector<Row> rows = rows_of_report(o.from, o, original);
+      std::filesystem::create_directories(o.out);
+      write_json(rows, o, original);
+      write_markdown(rows, o, original);
+      write_svg(rows, o);
+    } catch (const std::exception& e) {
+      return usage(e.what());
+    }
+    std::cout << "wrote " << (o.out / "speed_error.json").string() << ", .md, .svg\n";
+    return 0;
+  }
   try {
     // --quick sets the small run; options given beside it win.
     if (o.quick) {
