@@ -311,7 +311,7 @@ void WorkerPool::run_job(storage::JobRecord job) {
     const pid_t done = ::waitpid(pid, &status, WNOHANG);
     if (done == pid) break;
     publish_progress();
-    watchdog.observe();
+    watchdog.observe(clock::now(), read_process_times(pid));
     if (!stalled && watchdog.expired()) {
       // A stopped process acts on no signal but SIGKILL; the checkpoint on disk stays.
       ::kill(-pid, SIGKILL);

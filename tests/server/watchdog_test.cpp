@@ -5,6 +5,10 @@
 
 #include "tests/server/test_support.hpp"
 #include <signal.h>
+#include <sys/wait.h>
+#include <unistd.h>
+
+#include <thread>
 
 #include "storage/atomic_file.hpp"
 
@@ -93,6 +97,69 @@ TEST(Watchdog, SilenceCountsFromTheLastChangeOfTheHeartbeatFile) {
   EXPECT_FALSE(dog.expired(t0 + 3000ms));
   saltus::server::HeartbeatWatchdog off(beat, 0ms, t0);
   EXPECT_FALSE(off.expired(t0 + std::chrono::hours(24)));
+}
+
+TEST(Watchdog, TimeARunWaitsForACoreIsNotSilence) {
+  TempDir dir;
+  const fs::path beat = dir.path() / "progress.json";
+  const auto t0 = std::chrono::steady_clock::now();
+  using saltus::server::ProcessTimes;
+  // Runnable throughout but given 0.1 s of CPU in 60 s (a busy machine, nice 19): not stalled.
+  saltus::server::HeartbeatWatchdog starved(beat, 1000ms, t0);
+  for (int k = 0; k <= 60; ++k)
+    starved.observe(t0 + k * 1000ms, ProcessTimes{'R', 0.1 * k / 60.0});
+  EXPECT_FALSE(starved.expired(t0 + 60s)) << starved.quiet_for(t0 + 60s).count() << " ms";
+  EXPECT_LT(starved.quiet_for(t0 + 60s), 1000ms);
+  // Runnable and running (a core's worth of CPU each second) without a beat: it spins.
+  saltus::server::HeartbeatWatchdog spinning(beat, 1000ms, t0);
+  for (int k = 0; k <= 3; ++k) spinning.observe(t0 + k * 1000ms, ProcessTimes{'R', 1.0 * k});
+  EXPECT_TRUE(spinning.expired(t0 + 3s));
+  // Stopped (SIGSTOP) or blocked: every second counts, whatever its CPU.
+  saltus::server::HeartbeatWatchdog stopped(beat, 1000ms, t0);
+  for (int k = 0; k <= 3; ++k) stopped.observe(t0 + k * 1000ms, ProcessTimes{'T', 0.0});
+  EXPECT_TRUE(stopped.expired(t0 + 3s));
+  // A heartbeat ends the silence and what was waited with it.
+  saltus::storage::write_file_atomically(beat, "{\"step\":1}");
+  EXPECT_TRUE(starved.observe(t0 + 61s, ProcessTimes{'R', 0.1}));
+  EXPECT_FALSE(starved.expired(t0 + 61s + 900ms));
+  EXPECT_TRUE(starved.expired(t0 + 61s + 1100ms));
+}
+
+TEST(Watchdog, ProcessTimesComeFromProc) {
+  // This process runs while it asks, and its CPU time grows with work.
+  const auto before = saltus::server::read_process_times(::getpid());
+  ASSERT_TRUE(before.has_value());
+  EXPECT_EQ(before->state, 'R');
+  // (Work until it has, within 20 s: a busy machine gives this test little of a core.)
+  volatile double x = 0.0;
+  std::optional<saltus::server::ProcessTimes> after;
+  const auto deadline = std::chrono::steady_clock::now() + 20s;
+  do {
+    for (int k = 0; k < 1000000; ++k) x = x + 1.0;
+    after = saltus::server::read_process_times(::getpid());
+    ASSERT_TRUE(after.has_value());
+  } while (after->cpu_seconds < before->cpu_seconds + 0.1 &&
+           std::chrono::steady_clock::now() < deadline);
+  EXPECT_GE(after->cpu_seconds, before->cpu_seconds + 0.1);
+  // A child that sleeps, then is stopped.
+  const pid_t child = ::fork();
+  ASSERT_GE(child, 0);
+  if (child == 0) {
+    ::execlp("sleep", "sleep", "30", static_cast<char*>(nullptr));
+    ::_exit(127);
+  }
+  std::this_thread::sleep_for(200ms);
+  const auto sleeping = saltus::server::read_process_times(child);
+  ASSERT_TRUE(sleeping.has_value());
+  EXPECT_EQ(sleeping->state, 'S');
+  ::kill(child, SIGSTOP);
+  std::this_thread::sleep_for(100ms);
+  const auto stopped = saltus::server::read_process_times(child);
+  ASSERT_TRUE(stopped.has_value());
+  EXPECT_EQ(stopped->state, 'T');
+  ::kill(child, SIGKILL);
+  ::waitpid(child, nullptr, 0);
+  EXPECT_FALSE(saltus::server::read_process_times(child).has_value());
 }
 
 }  // namespace
