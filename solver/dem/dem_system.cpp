@@ -80,19 +80,6 @@ template <class Velocities>
   worst = std::max(worst, overlap / (2.0 * radius));
 }
 
-// Adds a pair's force and torque on the grain that `code` names (NeighborList::incident:
-// pair index * 2, + 1 when the grain is the pair's second).
-[[gnu::always_inline]] inline void add_pair_share(std::uint32_t code, const PairForce& pf, Vec3& f,
-                                                  Vec3& t) {
-  if (code & 1u) {
-    f += pf.force_on_second;
-    t += pf.torque_second;
-  } else {
-    f -= pf.force_on_second;
-    t += pf.torque_first;
-  }
-}
-
 // Effective mass of a pair where a fixed grain (infinite mass) takes the other's mass.
 double pair_effective_mass(double mi, double mj, bool fixed_i, bool fixed_j) {
   if (fixed_i) return mj;
@@ -123,13 +110,8 @@ DemSystem::DemSystem(Particles particles, const DemSettings& settings)
   contact_count_.assign(n, 0);
   wall_state_.assign(n, ContactState{});
   external_force_.assign(n, Vec3{});
-  still_steps_.assign(n, 0);
-  still_force_.assign(n, Vec3{});
-  sleep_force_.assign(n, Vec3{});
-  wake_.assign(n, 0);
-  flight_start_.assign(n, 0);
-  flight_length_.assign(n, 0);
-  flight_force_.assign(n, Vec3{});
+  active_.resize(n);
+  flights_.resize(n);
   set_active_set(settings_.active_set);
 }
 
@@ -203,15 +185,14 @@ void DemSystem::rebuild_neighbors(bool full) {
   max_displacement2_ = 0.0;
   reanchored_.clear();
   rebuild_pending_ = false;
-  lists_dirty_ = true;
-  lists_full_ = true;
+  active_.invalidate();
   partition_.invalidate();
   ++rebuilds_;
 }
 
 void DemSystem::kick_and_drift() {
-  if (settings_.active_set.enabled) {
-    if (lists_dirty_) update_active_lists();
+  if (active_.enabled()) {
+    if (active_.dirty()) update_active_lists();
     kick_and_drift_over<true>();
   } else {
     if (predicted_velocity_.size() != particles_.size()) resize_step_buffers();
@@ -224,8 +205,8 @@ void DemSystem::kick_and_drift() {
 template <bool Active>
 void DemSystem::kick_and_drift_over() {
   auto& p = particles_;
-  const std::ptrdiff_t n = static_cast<std::ptrdiff_t>(Active ? awake_.size() : p.size());
-  const std::uint32_t* awake = awake_.data();
+  const std::ptrdiff_t n = static_cast<std::ptrdiff_t>(Active ? active_.awake().size() : p.size());
+  const std::uint32_t* awake = active_.awake().data();
   double max_d2 = 0.0;
   const int threads = settings_.threads > 0 ? settings_.threads : omp_get_max_threads();
   const KickArgs kick = kick_args();
@@ -276,28 +257,10 @@ KickArgs DemSystem::kick_args() {
           .freeze_rotation = settings_.freeze_rotation};
 }
 
-void DemSystem::kick_grain(const KickArgs& a, std::ptrdiff_t i, bool predict, double& moved2) {
-  const double dt = a.time_step, half = 0.5 * dt;
-  Vec3& v = a.velocity[i];
-  Vec3& w = a.angular_velocity[i];
-  if (!(a.flags[i] & (kFixed | kAsleep | kFlying))) {
-    v += (half * a.inv_mass[i]) * a.force[i];
-    v.z -= half * a.gravity;
-    if (!a.freeze_rotation) w += (half * a.inv_inertia[i]) * a.torque[i];
-    a.position[i] += dt * v;
-    moved2 = std::max(moved2, norm2(a.position[i] - a.reference_position[i]));
-  }
-  if (predict) {
-    // The same expressions as predict_velocities().
-    a.predicted_velocity[i] = full_step_velocity(v, a.force[i], a.inv_mass[i], half, a.gravity);
-    a.predicted_angular_velocity[i] = w + (half * a.inv_inertia[i]) * a.torque[i];
-  }
-}
-
 void DemSystem::run(std::int64_t steps) {
   try {
     for (std::int64_t s = 0; s < steps; ++s) {
-      prekick_next_ = s + 1 < steps && !settings_.active_set.enabled && !multirate_on() &&
+      prekick_next_ = s + 1 < steps && !active_.enabled() && !multirate_on() &&
                       external_ == nullptr;
       step();
     }
@@ -322,11 +285,11 @@ bool DemSystem::try_reanchor() {
   const std::size_t n = p.size();
   if (L.incident_offset.size() != n + 1) return false;
   const double half = 0.5 * settings_.skin;
-  const bool compact = settings_.active_set.enabled;
-  const std::size_t count = compact ? awake_.size() : n;
+  const bool compact = active_.enabled();
+  const std::size_t count = compact ? active_.awake().size() : n;
   reanchor_candidates_.clear();
   for (std::size_t m = 0; m < count; ++m) {
-    const std::uint32_t i = compact ? awake_[m] : static_cast<std::uint32_t>(m);
+    const std::uint32_t i = compact ? active_.awake()[m] : static_cast<std::uint32_t>(m);
     if (p.flags[i] & (kFixed | kAsleep | kFlying)) continue;
     if (norm2(p.position[i] - reference_position_[i]) <= half * half) continue;
     if (L.incident_offset[i + 1] != L.incident_offset[i] || contact_count_[i] > 0) return false;
@@ -382,7 +345,7 @@ void DemSystem::step() {
     kick_and_drift();
   const double half_skin = 0.5 * settings_.skin;
   if (rebuild_pending_ || (max_displacement2_ > half_skin * half_skin && !try_reanchor())) {
-    if (!flyers_.empty()) land_flyers_for_rebuild();
+    if (!flights_.flyers().empty()) land_flyers_for_rebuild();
     rebuild_neighbors(rebuild_pending_);
   }
   compute_forces();
@@ -411,13 +374,13 @@ void DemSystem::refresh_forces() {
   } restore{*this, law_.time_step, settings_.time_step};
   law_.time_step = 0.0;
   settings_.time_step = 0.0;
-  if (!settings_.active_set.enabled) predict_velocities();
+  if (!active_.enabled()) predict_velocities();
   store_all_pair_forces_ = true;
   compute_forces();
 }
 
 void DemSystem::compute_forces() {
-  if (settings_.active_set.enabled)
+  if (active_.enabled())
     compute_forces_active();
   else
     compute_forces_all();
@@ -486,7 +449,7 @@ void DemSystem::compute_forces_all() {
   const bool freeze = settings_.freeze_rotation;
   const double half = 0.5 * settings_.time_step;
   const double g = settings_.gravity;
-  const double wake_force = settings_.active_set.wake_force;
+  const double wake_force = active_.settings().wake_force;
   Vec3* f_out = p.force.data();
   Vec3* t_out = p.torque.data();
   Vec3* v_out = p.velocity.data();
@@ -494,9 +457,9 @@ void DemSystem::compute_forces_all() {
   const double* mass = p.mass.data();
   const double* im = p.inv_mass.data();
   const double* ii = p.inv_inertia.data();
-  const Vec3* sleep_force = sleep_force_.data();
+  const Vec3* sleep_force = active_.sleep_forces().data();
   const Vec3* external = external_force_.data();
-  std::uint8_t* wake = wake_.data();
+  std::uint8_t* wake = active_.wake_flags().data();
   std::uint16_t* contact_count = contact_count_.data();
   ContactState* wall_state = wall_state_.data();
   // run(): each grain, once finished, is kicked and drifted for the next step by the same
@@ -832,16 +795,16 @@ void DemSystem::compute_forces_all() {
 void DemSystem::compute_forces_active() {
   auto& p = particles_;
   auto& L = list_;
-  if (lists_dirty_) update_active_lists();
+  if (active_.dirty()) update_active_lists();
   const std::ptrdiff_t pairs =
-      static_cast<std::ptrdiff_t>(active_pairs_.size());
+      static_cast<std::ptrdiff_t>(active_.pairs().size());
   const std::ptrdiff_t n = static_cast<std::ptrdiff_t>(p.size());
-  const std::ptrdiff_t gathered = static_cast<std::ptrdiff_t>(gather_.size());
-  const std::uint32_t* active_pairs = active_pairs_.data();
-  const std::uint32_t* gather = gather_.data();
-  std::uint8_t* wake = wake_.data();
+  const std::ptrdiff_t gathered = static_cast<std::ptrdiff_t>(active_.gather().size());
+  const std::uint32_t* active_pairs = active_.pairs().data();
+  const std::uint32_t* gather = active_.gather().data();
+  std::uint8_t* wake = active_.wake_flags().data();
   const std::uint8_t* flags = p.flags.data();
-  const double wake_speed = settings_.active_set.wake_speed;
+  const double wake_speed = active_.settings().wake_speed;
   const int threads = settings_.threads > 0 ? settings_.threads : omp_get_max_threads();
   const ContactLaw law = law_;
   Vec3* moments = L.bond_moment.empty() ? nullptr : L.bond_moment.data();
@@ -934,24 +897,24 @@ void DemSystem::compute_forces_active() {
     // Only the gathered grains' entries are read, so only they are zeroed (a pass over
     // every grain was 7 % of a 22k-grain saltation step); the others are zeroed whenever
     // the lists change, so what add() writes outside them cannot pile up.
-    for (const std::uint32_t i : gather_) external_force_[i] = {};
+    for (const std::uint32_t i : active_.gather()) external_force_[i] = {};
     external_->add(p, contact_count_, settings_.time_step, external_force_);
   }
 
   const bool wall = settings_.box.wall_at_bottom;
   const bool has_external = external_ != nullptr;
   const bool freeze = settings_.freeze_rotation;
-  const double wake_force = settings_.active_set.wake_force;
+  const double wake_force = active_.settings().wake_force;
   std::ptrdiff_t first_bad = n;
   Vec3* f_out = p.force.data();
   Vec3* t_out = p.torque.data();
   Vec3* v_out = p.velocity.data();
   Vec3* w_out = p.angular_velocity.data();
   const double* mass = p.mass.data();
-  const Vec3* sleep_force = sleep_force_.data();
-  const std::uint32_t* gather_offset = gather_offset_.data();
-  const std::uint32_t* gather_codes = gather_codes_.data();
-  const FrozenSum* frozen = frozen_.data();
+  const Vec3* sleep_force = active_.sleep_forces().data();
+  const std::uint32_t* gather_offset = active_.gather_offset().data();
+  const std::uint32_t* gather_codes = active_.gather_codes().data();
+  const ActiveSet::FrozenSum* frozen = active_.frozen().data();
 
   auto gather_grain = [&](std::ptrdiff_t m, std::ptrdiff_t& first_bad, double& worst_ratio,
                           bool& woke) SALTUS_INLINE {
@@ -1007,22 +970,58 @@ void DemSystem::compute_forces_active() {
   if (max_overlap_ratio_ > settings_.max_overlap_ratio) throw_overlap_error();
 
   // Wake serially in index order (deterministic), then let the still ones fall asleep.
-  for (std::size_t m = 0; woke && m < gather_.size(); ++m) {
-    const std::uint32_t i = gather_[m];
-    if (!wake_[i]) continue;
-    wake_[i] = 0;
-    if (p.flags[i] & kAsleep) {
-      p.flags[i] = static_cast<std::uint8_t>(p.flags[i] & ~kAsleep);
-      still_steps_[i] = 0;
-      still_force_[i] = {};
-      ++wake_events_;
-      changed_.push_back(i);
-      lists_dirty_ = true;
+  if (woke) active_.wake_flagged(p);
+  if ((step_ + 1) % active_.settings().check_interval == 0)
+    active_.check_sleep(p, contact_count_, settings_.gravity);
+  if (active_.dirty()) update_active_lists();
+}
+
+bool DemSystem::multirate_on() const {
+  return settings_.multirate > 1 && (external_ == nullptr || external_->supports_free_flight());
+}
+
+FlightStep DemSystem::flight_step() const {
+  return {step_,         settings_.time_step,           settings_.gravity, settings_.skin,
+          settings_.box.wall_at_bottom, settings_.multirate, external_};
+}
+
+void DemSystem::advance_flights() {
+  const FlightStep s = flight_step();
+  flights_.land_due(particles_, s);
+  if (rebuild_pending_) return;
+  flights_.launch(particles_, list_, contact_count_, reference_position_,
+                  active_.enabled() ? &active_.awake() : nullptr, s);
+}
+
+void DemSystem::land_all_flyers() {
+  if (!flights_.flyers().empty()) flights_.land_all(particles_, flight_step());
+}
+
+void DemSystem::land_flyers_for_rebuild() {
+  // Everyone else has taken this step's kick and drift: land the flyers at the start of the
+  // step, then give them the same kick and drift.
+  const std::vector<std::uint32_t>& landed = flights_.land_all(particles_, flight_step());
+  auto& p = particles_;
+  const double dt = settings_.time_step, half = 0.5 * dt, g = settings_.gravity;
+  for (const std::uint32_t i : landed) {
+    if (p.flags[i] & (kFixed | kAsleep)) continue;
+    p.velocity[i] += (half * p.inv_mass[i]) * p.force[i];
+    p.velocity[i].z -= half * g;
+    p.position[i] += dt * p.velocity[i];
+  }
+  // With the active set off the dashpots read the full-step velocities predicted in the
+  // kick; the landed grains take theirs here.
+  if (!active_.enabled() && predicted_velocity_.size() == p.size()) {
+    for (const std::uint32_t i : landed) {
+      predicted_velocity_[i] =
+          full_step_velocity(p.velocity[i], p.force[i], p.inv_mass[i], half, g);
+      predicted_angular_velocity_[i] =
+          p.angular_velocity[i] + (half * p.inv_inertia[i]) * p.torque[i];
     }
   }
-  if ((step_ + 1) % settings_.active_set.check_interval == 0) check_sleep();
-  if (lists_dirty_) update_active_lists();
 }
+
+void DemSystem::update_active_lists() { active_.update_lists(particles_, list_, external_force_); }
 
 void DemSystem::throw_overlap_error() const {
   const auto& p = particles_;
@@ -1055,169 +1054,12 @@ void DemSystem::throw_overlap_error() const {
                             " (time step too large or impact too fast for the stiffness)");
 }
 
-bool DemSystem::slow_moving(std::size_t i) const {
-  const auto& p = particles_;
-  const double vs2 = settings_.active_set.sleep_speed * settings_.active_set.sleep_speed;
-  return norm2(p.velocity[i]) <= vs2 &&
-         p.radius[i] * p.radius[i] * norm2(p.angular_velocity[i]) <= vs2;
-}
-
-bool DemSystem::slow(std::size_t i) const { return contact_count_[i] > 0 && slow_moving(i); }
-
-bool DemSystem::balanced(std::size_t i, const Vec3& mean_force) const {
-  const double weight = particles_.mass[i] * settings_.gravity;
-  const double limit2 = std::pow(settings_.active_set.rest_force * weight, 2);
-  const double sideways2 = mean_force.x * mean_force.x + mean_force.y * mean_force.y;
-  if (sideways2 > limit2) return false;  // pushed or pulled sideways
-  const double vertical = mean_force.z - weight;
-  if (sideways2 + vertical * vertical <= limit2) return true;  // at rest on average
-  // A slow bouncer (active_set.hpp): out of contact most of the window, so its mean force
-  // falls short of its weight, but supported from below at the check.
-  return particles_.force[i].z > 0.0;
-}
-
-void DemSystem::put_to_sleep(std::size_t i) {
-  auto& p = particles_;
-  p.flags[i] |= kAsleep;
-  p.velocity[i] = {};
-  p.angular_velocity[i] = {};
-  sleep_force_[i] = p.force[i];
-  still_steps_[i] = 0;
-  still_force_[i] = {};
-  ++sleep_events_;
-  changed_.push_back(static_cast<std::uint32_t>(i));
-  lists_dirty_ = true;
-}
-
-void DemSystem::check_sleep() {
-  const int interval = settings_.active_set.check_interval;
-  const int needed = settings_.active_set.sleep_steps;
-  for (const std::uint32_t i : awake_) {
-    if (!slow_moving(i)) {
-      still_steps_[i] = 0;
-      still_force_[i] = {};
-      continue;
-    }
-    still_steps_[i] += interval;
-    still_force_[i] += particles_.force[i];
-    // A slow grain out of contact keeps its window (a rattling grain, active_set.hpp); it
-    // falls asleep only at a check where it touches something.
-    if (still_steps_[i] < needed || contact_count_[i] == 0) continue;
-    const double checks = static_cast<double>(still_steps_[i] / interval);
-    if (balanced(i, (1.0 / checks) * still_force_[i])) {
-      put_to_sleep(i);
-    } else {  // slow but not at rest (rolling off, or pushed): start a new window
-      still_steps_[i] = 0;
-      still_force_[i] = {};
-    }
-  }
-}
-
-// The lists follow from the moving grains. After a rebuild (or any change the active set
-// did not make itself) they are found by a pass over every grain; after wakes and sleeps
-// only, the moving list is patched with the grains that changed, and the rest is found
-// through the incidence lists of the moving grains: O(moving x neighbours), not O(N).
-void DemSystem::update_active_lists() {
-  const auto& p = particles_;
-  const auto& L = list_;
-  const std::size_t n = p.size();
-  auto moving = [&](std::uint32_t i) { return !(p.flags[i] & (kFixed | kAsleep)); };
-  // What add() wrote outside the gathered grains is never read (compute_forces_active);
-  // clear it here so that it cannot pile up.
-  if (lists_full_) {
-    std::fill(external_force_.begin(), external_force_.end(), Vec3{});
-  } else {
-    for (const std::uint32_t i : gather_) external_force_[i] = {};
-  }
-  if (lists_full_ || awake_.size() > n) {
-    awake_.clear();
-    for (std::uint32_t i = 0; i < n; ++i)
-      if (moving(i)) awake_.push_back(i);
-  } else {
-    std::sort(changed_.begin(), changed_.end());
-    changed_.erase(std::unique(changed_.begin(), changed_.end()), changed_.end());
-    scratch_grains_.clear();
-    std::set_union(awake_.begin(), awake_.end(), changed_.begin(), changed_.end(),
-                   std::back_inserter(scratch_grains_));
-    awake_.clear();
-    for (const std::uint32_t i : scratch_grains_)
-      if (moving(i)) awake_.push_back(i);
-  }
-  changed_.clear();
-  gather_offset_.assign(1, 0);
-  gather_codes_.clear();
-  frozen_.clear();
-  if (L.incident_offset.size() != n + 1) {  // no list yet: the first step rebuilds it
-    active_pairs_.clear();
-    gather_ = awake_;
-    gather_offset_.assign(gather_.size() + 1, 0);
-    frozen_.assign(gather_.size(), FrozenSum{});
-    lists_dirty_ = true;
-    lists_full_ = true;
-    return;
-  }
-  // Pairs with a moving grain, each once (from its lower moving grain), in the order of
-  // the moving grains' incidence lists: nearly ascending, and the results of the pair loop
-  // do not depend on its order. The free grains they reach, ascending.
-  active_pairs_.clear();
-  gather_.clear();
-  if (gather_mark_.size() != n) gather_mark_.assign(n, 0);
-  auto reach = [&](std::uint32_t i) {
-    if (gather_mark_[i]) return;
-    gather_mark_[i] = 1;
-    gather_.push_back(i);
-  };
-  for (const std::uint32_t i : awake_) {
-    reach(i);
-    for (std::uint32_t e = L.incident_offset[i]; e < L.incident_offset[i + 1]; ++e) {
-      const std::uint32_t code = L.incident[e];
-      const std::uint32_t k = code >> 1;
-      const std::uint32_t other = (code & 1u) ? L.first[k] : L.second[k];
-      if (!moving(other) || other > i) active_pairs_.push_back(k);
-      if (!(p.flags[other] & kFixed)) reach(other);
-    }
-  }
-  for (const std::uint32_t i : gather_) gather_mark_[i] = 0;
-  std::sort(gather_.begin(), gather_.end());
-  for (const std::uint32_t i : gather_) {
-    FrozenSum frozen;
-    for (std::uint32_t e = L.incident_offset[i]; e < L.incident_offset[i + 1]; ++e) {
-      const std::uint32_t code = L.incident[e];
-      const std::uint32_t k = code >> 1;
-      if (moving(L.first[k]) || moving(L.second[k])) {
-        gather_codes_.push_back(code);
-        continue;
-      }
-      if (!(L.state[k].flags & kTouching)) continue;
-      const PairForce& pf = L.pair_force[k];
-      ++frozen.contacts;
-      add_pair_share(code, pf, frozen.force, frozen.torque);
-    }
-    frozen_.push_back(frozen);
-    gather_offset_.push_back(static_cast<std::uint32_t>(gather_codes_.size()));
-  }
-  lists_dirty_ = false;
-  lists_full_ = false;
+bool DemSystem::slow(std::size_t i) const {
+  return contact_count_[i] > 0 && active_.slow_moving(particles_, i);
 }
 
 bool DemSystem::active_lists_match_a_full_pass() {
-  if (lists_dirty_) update_active_lists();
-  const auto awake = awake_, gather = gather_, codes = gather_codes_, offsets = gather_offset_;
-  auto pairs = active_pairs_;
-  const auto frozen = frozen_;
-  lists_full_ = true;
-  update_active_lists();
-  auto full_pairs = active_pairs_;
-  std::sort(pairs.begin(), pairs.end());
-  std::sort(full_pairs.begin(), full_pairs.end());
-  const auto same_sum = [](const FrozenSum& a, const FrozenSum& b) {
-    return a.contacts == b.contacts && a.force.x == b.force.x && a.force.y == b.force.y &&
-           a.force.z == b.force.z && a.torque.x == b.torque.x && a.torque.y == b.torque.y &&
-           a.torque.z == b.torque.z;
-  };
-  return awake == awake_ && gather == gather_ && codes == gather_codes_ &&
-         offsets == gather_offset_ && pairs == full_pairs &&
-         std::equal(frozen.begin(), frozen.end(), frozen_.begin(), frozen_.end(), same_sum);
+  return active_.lists_match_a_full_pass(particles_, list_, external_force_);
 }
 
 void DemSystem::set_active_set(const ActiveSetSettings& settings) {
@@ -1250,13 +1092,13 @@ void DemSystem::set_active_set(const ActiveSetSettings& settings) {
   // Off -> on as well: a grain still asleep from a restored state would freeze (sum once)
   // pair forces that the loop over all pairs did not store. Grains go to sleep again by
   // sleep_resting_grains(), from complete pair forces, or after active steps.
+  active_.configure(a);
   if (was_enabled != a.enabled) wake_all();
-  lists_dirty_ = true;
-  lists_full_ = true;
+  active_.invalidate();
 }
 
 std::size_t DemSystem::sleep_resting_grains() {
-  if (!settings_.active_set.enabled) return 0;
+  if (!active_.enabled()) return 0;
   // A grain put to sleep sums its pairs' stored forces once (update_active_lists); the
   // scenes call refresh_forces() just before, which stores them all.
   if (!pair_forces_complete_) refresh_forces();
@@ -1264,21 +1106,15 @@ std::size_t DemSystem::sleep_resting_grains() {
   for (std::size_t i = 0; i < particles_.size(); ++i) {
     if (particles_.flags[i] & (kFixed | kAsleep)) continue;
     if (slow(i)) {
-      put_to_sleep(i);
+      active_.put_to_sleep(particles_, i);
       ++count;
     }
   }
-  if (lists_dirty_) update_active_lists();
+  if (active_.dirty()) update_active_lists();
   return count;
 }
 
-void DemSystem::wake_all() {
-  for (auto& f : particles_.flags) f = static_cast<std::uint8_t>(f & ~kAsleep);
-  std::fill(still_steps_.begin(), still_steps_.end(), 0);
-  std::fill(still_force_.begin(), still_force_.end(), Vec3{});
-  lists_dirty_ = true;
-  lists_full_ = true;
-}
+void DemSystem::wake_all() { active_.wake_all(particles_); }
 
 std::size_t DemSystem::awake_count() const {
   std::size_t n = 0;
@@ -1314,16 +1150,9 @@ std::size_t DemSystem::add_particle(const Vec3& position, double radius, double 
   wall_state_.push_back({});
   external_force_.push_back({});
   reference_position_.push_back(position);
-  still_steps_.push_back(0);
-  still_force_.push_back({});
-  sleep_force_.push_back({});
-  wake_.push_back(0);
-  flight_start_.push_back(0);
-  flight_length_.push_back(0);
-  flight_force_.push_back({});
+  active_.add_grain();
+  flights_.add_grain();
   rebuild_pending_ = true;
-  lists_dirty_ = true;
-  lists_full_ = true;
   return i;
 }
 

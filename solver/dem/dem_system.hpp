@@ -18,8 +18,10 @@
 // the run with SimulationError naming the step, the grain and the cause.
 //
 // DemSystem owns the grains, the neighbour list and the step; what it delegates lives in
-// classes of its own: the cut of the pair list into the threads' chunks and their balance
-// (pair_partition.hpp), the timing of the force passes (force_pass_log.hpp), the contact
+// classes of its own: which grains move and sleep, with the lists the active force pass
+// reads (ActiveSet, active_set.hpp), the grains in free flight (FreeFlights,
+// free_flight.hpp), velocity Verlet for one grain (integrator.hpp), the cut of the pair list into the threads' chunks and
+// their balance (pair_partition.hpp), the timing of the force passes (force_pass_log.hpp), the contact
 // law on one or several contacts at once (contact_law_lanes_impl.hpp) and the vector paths
 // (pair_kernel.hpp). Not thread-safe: one thread calls it; its loops share the work between
 // OpenMP threads inside each call.
@@ -33,14 +35,15 @@
 #include "solver/dem/box.hpp"
 #include "solver/dem/contact_law.hpp"
 #include "solver/dem/contact_parameters.hpp"
+#include "solver/dem/external_forces.hpp"
 #include "solver/dem/force_pass_log.hpp"
+#include "solver/dem/free_flight.hpp"
+#include "solver/dem/integrator.hpp"
 #include "solver/dem/neighbor_list.hpp"
 #include "solver/dem/pair_partition.hpp"
 #include "solver/dem/particles.hpp"
 
 namespace saltus::solver {
-
-struct KickArgs;  // pair_kernel.hpp
 
 struct DemSettings {
   PeriodicBox box;
@@ -81,29 +84,6 @@ struct DemSettings {
   // out of reach); false: every listed pair through the law, the others blended out. The
   // results are the same bit for bit; this exists to test and time that.
   bool pair_screen = true;
-};
-
-// Forces other than contacts and gravity, added once per step after the pair forces.
-class ExternalForces {
- public:
-  virtual ~ExternalForces() = default;
-  // Adds forces (N) into `force` (one entry per grain, zeroed by the caller each step).
-  // contact_count[i] is the number of contacts grain i had at this step.
-  virtual void add(const Particles& particles, const std::vector<std::uint16_t>& contact_count,
-                   double time_step, std::vector<Vec3>& force) = 0;
-
-  // Multirate (free_flight.hpp). Forces that can follow grains in free flight say so, bound
-  // the flight step of grain i by their own time scales (s), and add the force on grains
-  // that flew steps[k] seconds since their last evaluation into force[k]. add() must leave
-  // grains flagged kFlying alone. Forces that do not support it turn multirate off.
-  virtual bool supports_free_flight() const { return false; }
-  virtual double free_flight_limit(const Particles& /*particles*/, std::size_t /*i*/) const {
-    return 0.0;
-  }
-  virtual void add_free_flight(const Particles& /*particles*/,
-                               const std::vector<std::uint32_t>& /*grains*/,
-                               const std::vector<double>& /*steps*/,
-                               std::vector<Vec3>& /*force*/) {}
 };
 
 struct BondCounts {
@@ -196,7 +176,7 @@ class DemSystem {
   // Active set (active_set.hpp). Defaults of `settings` left at 0 are resolved from the
   // grains and the time step; enabling it does not put anyone to sleep by itself.
   void set_active_set(const ActiveSetSettings& settings);
-  const ActiveSetSettings& active_set() const { return settings_.active_set; }
+  const ActiveSetSettings& active_set() const { return active_.settings(); }
   // Puts every free grain that touches something and is slower than sleep_speed to sleep
   // at once, without the sleep window: for a bed that has just been settled to rest (its
   // instantaneous forces swing with its residual vibration). Returns the count.
@@ -206,55 +186,33 @@ class DemSystem {
   // The same, from the active lists (O(1)); all free grains when the active set is off.
   // The grains that move (ascending), when the active set keeps such a list; else null.
   const std::vector<std::uint32_t>* moving_grains() const {
-    return settings_.active_set.enabled && !lists_dirty_ ? &awake_ : nullptr;
+    return active_.enabled() && !active_.dirty() ? &active_.awake() : nullptr;
   }
   std::size_t awake_count_cached() const {
-    return settings_.active_set.enabled ? awake_.size() : free_count_;
+    return active_.enabled() ? active_.awake().size() : free_count_;
   }
   // Whether the active lists, as patched after wakes and sleeps, are the ones a pass over
   // every grain makes (for tests); they are remade that way by the call.
   bool active_lists_match_a_full_pass();
-  std::int64_t wake_events() const { return wake_events_; }
-  std::int64_t sleep_events() const { return sleep_events_; }
+  std::int64_t wake_events() const { return active_.wake_events(); }
+  std::int64_t sleep_events() const { return active_.sleep_events(); }
   // Per-grain sleep bookkeeping, for checkpoints (the asleep flag itself is in flags).
-  std::vector<Vec3>& sleep_forces() { return sleep_force_; }
-  std::vector<std::int32_t>& still_steps() { return still_steps_; }
-  std::vector<Vec3>& still_forces() { return still_force_; }
+  std::vector<Vec3>& sleep_forces() { return active_.sleep_forces(); }
+  std::vector<std::int32_t>& still_steps() { return active_.still_steps(); }
+  std::vector<Vec3>& still_forces() { return active_.still_forces(); }
 
   // Multirate (free_flight.hpp). Brings every grain in free flight to the current time (a
   // scene calls it before it reads positions and velocities for output); grains take off
   // again at the next step. Grains in flight stand where their flight began until then.
   void land_all_flyers();
-  std::size_t flyer_count() const { return flyers_.size(); }
-  std::int64_t flights() const { return flights_; }
-  std::int64_t flight_steps_saved() const { return flight_steps_saved_; }
+  std::size_t flyer_count() const { return flights_.flyers().size(); }
+  std::int64_t flights() const { return flights_.flights(); }
+  std::int64_t flight_steps_saved() const { return flights_.flight_steps_saved(); }
 
  private:
-  // The full-step velocity the dashpots see, v^{n+1/2} + (dt/2) a^n (gravity on free grains
-  // only), and the second half-kick of velocity Verlet; false if the result is not finite.
-  // Shared by both force paths and the free-flight landing, so they stay bit-identical.
-  [[gnu::always_inline]] static Vec3 full_step_velocity(const Vec3& v, const Vec3& f,
-                                                        double inv_mass, double half, double g) {
-    Vec3 u = v + (half * inv_mass) * f;
-    if (inv_mass > 0.0) u.z -= half * g;
-    return u;
-  }
-  [[gnu::always_inline]] static bool second_half_kick(Vec3& v, Vec3& w, const Vec3& f,
-                                                      const Vec3& t, double inv_mass,
-                                                      double inv_inertia, double half, double g,
-                                                      bool freeze) {
-    v += (half * inv_mass) * f;
-    v.z -= half * g;
-    if (!freeze) w += (half * inv_inertia) * t;
-    return std::isfinite(v.x + v.y + v.z + w.x + w.y + w.z);
-  }
   void kick_and_drift();
   template <bool Active>
   void kick_and_drift_over();
-  // The first half kick and drift of grain i (unless it is fixed, asleep or in flight),
-  // raising moved2 to its squared displacement since the last rebuild, then, with `predict`,
-  // its full-step velocities for the dashpots: kick_grains' scalar form.
-  static void kick_grain(const KickArgs& a, std::ptrdiff_t i, bool predict, double& moved2);
   KickArgs kick_args();  // the grain arrays the kick reads and writes
   void compute_forces();
   void compute_forces_all();
@@ -265,17 +223,12 @@ class DemSystem {
   [[noreturn]] void throw_overlap_error() const;
   void wrap_positions();
   int vector_lanes() const;  // the width of the vector paths this run uses (pair_lanes)
-  bool slow(std::size_t i) const;         // touching something, and slow_moving
-  bool slow_moving(std::size_t i) const;  // speed and rim speed below sleep_speed
-  bool balanced(std::size_t i, const Vec3& mean_force) const;
-  void put_to_sleep(std::size_t i);
-  void check_sleep();
+  bool slow(std::size_t i) const;  // touching something, and slow_moving (active_set.hpp)
   void update_active_lists();
-  // free_flight.cpp
+  // Multirate (free_flight.hpp): on when configured and the external forces support it.
   bool multirate_on() const;
+  FlightStep flight_step() const;  // what FreeFlights reads of this step
   void advance_flights();
-  void launch_flyers();
-  void land_flyers(const std::vector<std::uint32_t>& grains);
   void land_flyers_for_rebuild();
   bool try_reanchor();
 
@@ -310,51 +263,16 @@ class DemSystem {
   // grain's frozen sums need (sleep_resting_grains).
   bool store_all_pair_forces_ = false;
   bool pair_forces_complete_ = false;
-  // Active set: grains that move, pairs with at least one of them, and the grains whose
-  // forces are gathered (movers and their sleeping neighbours). Indices in ascending order.
-  std::vector<std::uint32_t> awake_;
-  std::vector<std::uint32_t> active_pairs_;
-  std::vector<std::uint32_t> gather_;
-  // Grains woken or put to sleep since the lists were made; lists_full_: something else
-  // changed (a rebuild, flags set by hand), and the lists are made from every grain.
-  std::vector<std::uint32_t> changed_;
-  std::vector<std::uint8_t> gather_mark_;  // scratch, all 0 between updates
-  bool lists_full_ = true;
-  // For gather_[m]: its incident pairs that are evaluated this step (codes as in
-  // NeighborList::incident, in the same order), [gather_offset_[m], gather_offset_[m + 1]),
-  // and the sum of its frozen ones (pairs of two grains each asleep or fixed), which do not
-  // change while the lists stand. A moving grain has no frozen pair.
-  struct FrozenSum {
-    Vec3 force, torque;
-    std::uint16_t contacts = 0;
-  };
-  std::vector<std::uint32_t> gather_offset_;
-  std::vector<std::uint32_t> gather_codes_;
-  std::vector<FrozenSum> frozen_;
-  std::vector<std::int32_t> still_steps_;
-  std::vector<Vec3> still_force_;  // sum of the net force over the current still window
-  std::vector<Vec3> sleep_force_;
-  std::vector<std::uint8_t> wake_;
-  std::int64_t wake_events_ = 0;
-  std::int64_t sleep_events_ = 0;
+  // The active set's lists and sleep bookkeeping (active_set.hpp); free_count_: the free
+  // grains, counted at each rebuild.
+  ActiveSet active_;
   std::size_t free_count_ = 0;
-  bool lists_dirty_ = true;
-  // Multirate: grains in flight (ascending index), when each took off and for how many
-  // steps, and the force (external only) it took off with.
-  std::vector<std::uint32_t> flyers_;
-  std::vector<std::int64_t> flight_start_;
-  std::vector<std::int32_t> flight_length_;
-  std::vector<Vec3> flight_force_;
-  std::vector<std::uint32_t> landing_;   // scratch, no allocation once grown
-  std::vector<std::uint32_t> scratch_grains_;
-  std::vector<double> landing_time_;
-  std::vector<Vec3> landing_force_;
+  // Multirate: the grains in free flight (free_flight.hpp).
+  FreeFlights flights_;
   // Isolated grains re-anchored since the last rebuild (try_reanchor), and scratch.
   std::vector<std::uint32_t> reanchored_;
   std::vector<std::uint32_t> reanchor_candidates_;
   std::int64_t reanchors_ = 0;
-  std::int64_t flights_ = 0;
-  std::int64_t flight_steps_saved_ = 0;
   // Active set off (compute_forces_all): the full-step velocities the dashpots see, once
   // per grain and step; the pair list cut into chunks of consecutive first grains, one per
   // thread (partition_); the pair-force sums of each chunk's grains, accumulated in pair

@@ -23,3 +23,63 @@
 // bench/speed_error_report measures it; the contact-detection guarantee is tested in
 // tests/solver/free_flight_test.cpp (the same contacts as single-rate in a dense cloud).
 #pragma once
+
+#include <cstddef>
+#include <cstdint>
+#include <vector>
+
+#include "solver/core/vec3.hpp"
+#include "solver/dem/external_forces.hpp"
+#include "solver/dem/neighbor_list.hpp"
+#include "solver/dem/particles.hpp"
+
+namespace saltus::solver {
+
+// What the multirate bookkeeping reads of the system at one step.
+struct FlightStep {
+  std::int64_t step = 0;  // the step count now
+  double time_step = 0.0, gravity = 0.0, skin = 0.0;
+  bool wall = false;  // a bottom wall, which a flyer must clear
+  int max_ratio = 1;  // DemSettings::multirate: the longest flight in contact steps
+  ExternalForces* external = nullptr;
+};
+
+// The grains in free flight: who flies (ascending index), since when, for how many steps
+// and with which force, and the counters of what that saved.
+class FreeFlights {
+ public:
+  void resize(std::size_t n);  // per-grain state for n grains, nobody in flight
+  void add_grain();
+  const std::vector<std::uint32_t>& flyers() const { return flyers_; }
+  std::int64_t flights() const { return flights_; }
+  std::int64_t flight_steps_saved() const { return flight_steps_saved_; }
+
+  // Lands the flyers whose flight is over at s.step.
+  void land_due(Particles& p, const FlightStep& s);
+  // Launches the candidates that may fly (the rules of this file's comment): the awake
+  // list (ascending) when given, else every grain. `reference` holds the positions at the
+  // last rebuild; `list` must be current.
+  void launch(Particles& p, const NeighborList& list, const std::vector<std::uint16_t>& contacts,
+              const std::vector<Vec3>& reference, const std::vector<std::uint32_t>* candidates,
+              const FlightStep& s);
+  // Lands every flyer now; returns the grains that were in flight (ascending), valid until
+  // the next call.
+  const std::vector<std::uint32_t>& land_all(Particles& p, const FlightStep& s);
+
+ private:
+  // One velocity Verlet step of length τ = (now - take-off) for each grain in `grains`.
+  void land(Particles& p, const std::vector<std::uint32_t>& grains, const FlightStep& s);
+
+  std::vector<std::uint32_t> flyers_;
+  std::vector<std::int64_t> flight_start_;
+  std::vector<std::int32_t> flight_length_;
+  std::vector<Vec3> flight_force_;
+  // Scratch, no allocation once grown.
+  std::vector<std::uint32_t> landing_, launched_, moved_;
+  std::vector<double> landing_time_;
+  std::vector<Vec3> landing_force_;
+  std::int64_t flights_ = 0;
+  std::int64_t flight_steps_saved_ = 0;
+};
+
+}  // namespace saltus::solver

@@ -50,6 +50,19 @@ struct NeighborList {
   std::size_t size() const { return first.size(); }
 };
 
+// Adds a pair's force and torque on the grain that `code` names (NeighborList::incident:
+// pair index * 2, + 1 when the grain is the pair's second).
+[[gnu::always_inline]] inline void add_pair_share(std::uint32_t code, const PairForce& pf, Vec3& f,
+                                                  Vec3& t) {
+  if (code & 1u) {
+    f += pf.force_on_second;
+    t += pf.torque_second;
+  } else {
+    f -= pf.force_on_second;
+    t += pf.torque_first;
+  }
+}
+
 // Decides which grain pairs the list holds and their contact parameters.
 struct NeighborListSettings {
   double skin = 0.0;  // m

@@ -11,6 +11,7 @@
 #include "solver/dem/contact_law.hpp"
 #include "solver/dem/contact_parameters.hpp"
 #include "solver/dem/contact_state.hpp"
+#include "solver/dem/integrator.hpp"
 #include "solver/dem/neighbor_list.hpp"
 #include "solver/core/vec3.hpp"
 
@@ -66,23 +67,6 @@ std::uint32_t evaluate_ghost_pairs(int lanes, const ContactLaw& law, const PairK
                                    const std::uint32_t* ghosts, std::uint32_t begin,
                                    std::uint32_t end);
 
-// What DemSystem::kick_and_drift_over<false> reads and writes.
-struct KickArgs {
-  Vec3* position = nullptr;
-  Vec3* velocity = nullptr;
-  Vec3* angular_velocity = nullptr;
-  const Vec3* force = nullptr;
-  const Vec3* torque = nullptr;
-  const double* inv_mass = nullptr;
-  const double* inv_inertia = nullptr;
-  const std::uint8_t* flags = nullptr;
-  const Vec3* reference_position = nullptr;  // at the last rebuild
-  Vec3* predicted_velocity = nullptr;
-  Vec3* predicted_angular_velocity = nullptr;
-  double time_step = 0.0;
-  double gravity = 0.0;
-  bool freeze_rotation = false;
-};
 
 // The first half kick and the drift of grains [begin, end) in groups of `lanes` (8 or 4;
 // 1: none), then their predicted full-step velocities, exactly as the scalar loop; returns the first grain it did not advance. Raises moved2 to the largest squared
