@@ -69,7 +69,7 @@ class RequestCounter {
 
 struct ApiContext {
   storage::JobStore& store;
-  WorkerPool& pool;
+  JobRunner& pool;  // the local worker pool or the Slurm runner (server/job_runner.hpp)
   const DaemonOptions& options;
   const TokenList& tokens;
   ChangeNotifier& changes;

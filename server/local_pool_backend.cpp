@@ -11,7 +11,7 @@ namespace saltus::server {
 namespace fs = std::filesystem;
 using storage::JobState;
 
-LocalPoolBackend::LocalPoolBackend(storage::JobStore& store, WorkerPool& pool,
+LocalPoolBackend::LocalPoolBackend(storage::JobStore& store, JobRunner& pool,
                                    std::filesystem::path jobs_dir, std::function<void()> on_change)
     : store_(store), pool_(pool), jobs_dir_(std::move(jobs_dir)), on_change_(std::move(on_change)) {}
 

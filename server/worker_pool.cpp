@@ -74,6 +74,8 @@ std::string log_tail(const fs::path& log) {
 }
 
 // The last non-empty line of a log, from its final 8 KiB (the child's reason for failing).
+}  // namespace
+
 std::string last_log_line(const fs::path& log) {
   const std::string tail = log_tail(log);
   if (tail.empty()) return {};
@@ -104,6 +106,8 @@ std::optional<storage::JobProgress> read_progress(const fs::path& file) {
     return std::nullopt;  // a torn or foreign file: keep the last good progress
   }
 }
+
+namespace {
 
 // Starts the child in its own process group with stdout and stderr on the log. Everything
 // the child needs is prepared before fork(): between fork and exec a multi-threaded

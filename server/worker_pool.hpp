@@ -22,11 +22,13 @@
 #include <filesystem>
 #include <functional>
 #include <mutex>
+#include <optional>
 #include <set>
 #include <string>
 #include <thread>
 #include <vector>
 
+#include "server/job_runner.hpp"
 #include "storage/disk_space.hpp"
 #include "storage/job_store.hpp"
 
@@ -70,8 +72,13 @@ bool has_partial_result(const JobPaths& paths);
 
 // Appends one line, prefixed with the time, to a job's log (the daemon's own notes).
 void append_job_log(const std::filesystem::path& log, const std::string& line);
+// The last non-empty line of a log that is not the daemon's own note (the run's reason for
+// failing), at most 500 characters; "" when there is none.
+std::string last_log_line(const std::filesystem::path& log);
+// The run's progress file (cli/run_command.cpp); nullopt while it is absent or torn.
+std::optional<storage::JobProgress> read_progress(const std::filesystem::path& file);
 
-class WorkerPool {
+class WorkerPool final : public JobRunner {
  public:
   // on_change is called after every state or progress change a worker commits.
   WorkerPool(storage::JobStore& store, WorkerOptions options, std::function<void()> on_change);
@@ -79,13 +86,14 @@ class WorkerPool {
   WorkerPool(const WorkerPool&) = delete;
   WorkerPool& operator=(const WorkerPool&) = delete;
 
-  void start();
-  void wake();                         // a job was queued
-  void cancel(const std::string& id);  // the store already says cancelling
+  std::string name() const override { return "local"; }
+  void start() override;
+  void wake() override;                         // a job was queued
+  void cancel(const std::string& id) override;  // the store already says cancelling
   // Stops taking jobs; running children get SIGTERM (then SIGKILL after the grace period);
   // jobs that stopped with a checkpoint go back to the queue with resume set. Joins.
-  void shutdown();
-  int busy() const { return busy_.load(); }
+  void shutdown() override;
+  int busy() const override { return busy_.load(); }
 
  private:
   void worker_loop();
