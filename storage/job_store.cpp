@@ -236,6 +236,7 @@ JobStore::JobStore(const std::filesystem::path& database) {
     exec("PRAGMA synchronous = FULL");
     exec("PRAGMA foreign_keys = ON");
     exec(kSchema);
+    migrate_slurm_job_id();
   } catch (...) {
     sqlite3_close(db_);
     db_ = nullptr;
@@ -358,7 +359,8 @@ std::optional<JobRecord> JobStore::claim_next() {
     Statement s(
         db_,
         "UPDATE jobs SET state = 'running', attempt = attempt + 1, version = version + 1, "
-        "started_at = CASE WHEN started_at = '' THEN ? ELSE started_at END, pid = 0 WHERE id = ?");
+        "started_at = CASE WHEN started_at = '' THEN ? ELSE started_at END, pid = 0, "
+        "slurm_job_id = '' WHERE id = ?");
     s.bind(1, now()).bind(2, id);
     s.step();
   }
@@ -462,6 +464,42 @@ RemoveResult JobStore::remove(const std::string& id) {
   s.step();
   tx.commit();
   return RemoveResult::kRemoved;
+}
+
+void JobStore::migrate_slurm_job_id() {
+  // An additive column: stores written before it get it empty (no Slurm job).
+  Statement s(db_, "SELECT COUNT(*) FROM pragma_table_info('jobs') WHERE name = 'slurm_job_id'");
+  if (s.step() && s.integer(0) == 0)
+    exec("ALTER TABLE jobs ADD COLUMN slurm_job_id TEXT NOT NULL DEFAULT ''");
+}
+
+void JobStore::set_slurm_job_id(const std::string& id, const std::string& slurm_job_id,
+                                const std::string& detail) {
+  std::lock_guard lock(mutex_);
+  Transaction tx(db_);
+  Statement s(db_,
+              "UPDATE jobs SET slurm_job_id = ?, version = version + 1 WHERE id = ? AND state IN "
+              "('running', 'cancelling')");
+  s.bind(1, slurm_job_id).bind(2, id);
+  s.step();
+  if (sqlite3_changes(db_) > 0) {
+    auto job = get_locked(id);
+    if (job) add_event(id, job->state, detail);
+  }
+  tx.commit();
+}
+
+std::string JobStore::slurm_job_id(const std::string& id) const {
+  std::lock_guard lock(mutex_);
+  Statement s(db_, "SELECT slurm_job_id FROM jobs WHERE id = ?");
+  s.bind(1, id);
+  return s.step() ? s.text(0) : std::string();
+}
+
+void JobStore::note(const std::string& id, const std::string& detail) {
+  std::lock_guard lock(mutex_);
+  auto job = get_locked(id);
+  if (job) add_event(id, job->state, detail);
 }
 
 std::vector<JobRecord> JobStore::interrupted() const {

@@ -131,8 +131,16 @@ class JobStore {
   // running|cancelling -> queued, to run again (resume = continue from a checkpoint).
   void requeue(const std::string& id, bool resume, const std::string& reason);
   RemoveResult remove(const std::string& id);
-  // Jobs a previous daemon left running or cancelling.
+  // Jobs a previous daemon left running or cancelling (the Slurm backend: the jobs it
+  // supervises).
   std::vector<JobRecord> interrupted() const;
+  // The Slurm backend (server/slurm_runner.hpp): the Slurm job id of the current attempt
+  // ("" = none), recorded with a job event saying `detail`, and read back after a restart.
+  void set_slurm_job_id(const std::string& id, const std::string& slurm_job_id,
+                        const std::string& detail);
+  std::string slurm_job_id(const std::string& id) const;
+  // A job event in the job's current state (e.g. Slurm's state changing), nothing else.
+  void note(const std::string& id, const std::string& detail);
   // Round trip that needs a writable database (for /readyz).
   bool writable();
 
@@ -147,6 +155,7 @@ class JobStore {
 
  private:
   void exec(const char* sql) const;
+  void migrate_slurm_job_id();
   void add_event(const std::string& id, JobState state, const std::string& detail) const;
   std::optional<JobRecord> get_locked(const std::string& id) const;
 
