@@ -45,6 +45,13 @@ struct ServeOptions {
   double cancel_grace_seconds = -1;    // < 0 = the default (10 s)
   double stall_timeout_seconds = 300;  // watchdog on progress heartbeats; 0 = off
   long long min_free_mb = 64;          // below: new jobs get 507, /readyz 503
+  std::string backend = "local";       // local | slurm (server/job_runner.hpp)
+  std::string shared_dir;              // "" = the data folder
+  std::string slurm_partition, slurm_account, slurm_extra_args;
+  int slurm_cpus_per_job = 1;
+  double slurm_time_margin = 2.0;
+  int slurm_min_time_minutes = 10;
+  double slurm_poll_seconds = 1.0;
 };
 int serve_command(const ServeOptions& options);
 

@@ -68,6 +68,33 @@ int main(int argc, char** argv) {
                    "as no_space")
       ->check(CLI::NonNegativeNumber);
 
+  // The backend (docs/deployment.md, "Running on a Slurm cluster").
+  serve_cmd->add_option("--backend", serve.backend, "where jobs run: local (worker pool) or slurm")
+      ->check(CLI::IsMember({"local", "slurm"}));
+  serve_cmd->add_option("--shared-dir", serve.shared_dir,
+                        "job folders and bed cache here, mounted at the same path on every "
+                        "Slurm node (default: the data folder)")
+      ->check(CLI::ExistingDirectory);
+  serve_cmd->add_option("--slurm-partition", serve.slurm_partition, "sbatch --partition");
+  serve_cmd->add_option("--slurm-account", serve.slurm_account, "sbatch --account");
+  serve_cmd
+      ->add_option("--slurm-cpus-per-job", serve.slurm_cpus_per_job,
+                   "sbatch --cpus-per-task, OMP_NUM_THREADS and saltus run --threads")
+      ->check(CLI::Range(1, 1024));
+  serve_cmd
+      ->add_option("--slurm-time-margin", serve.slurm_time_margin,
+                   "time limit per job = this x the job's estimated run time")
+      ->check(CLI::Range(1.0, 100.0));
+  serve_cmd
+      ->add_option("--slurm-min-time", serve.slurm_min_time_minutes,
+                   "shortest time limit per job, minutes")
+      ->check(CLI::Range(1, 525600));
+  serve_cmd->add_option("--slurm-extra-args", serve.slurm_extra_args,
+                        "more sbatch options, split on spaces (e.g. \"--qos=long --mem=4G\")");
+  serve_cmd
+      ->add_option("--slurm-poll", serve.slurm_poll_seconds, "seconds between squeue polls")
+      ->check(CLI::Range(0.1, 600.0));
+
   saltus::cli::MergeOptions merge;
   auto* merge_cmd = app.add_subcommand(
       "merge-calibrations",

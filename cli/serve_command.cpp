@@ -2,6 +2,7 @@
 // jobs checkpoint and continue at the next start). The signals are blocked in every
 // thread and taken by sigwait() here, so no handler runs inside a library call.
 #include <iostream>
+#include <sstream>
 
 #include <nlohmann/json.hpp>
 #include <signal.h>
@@ -75,6 +76,34 @@ int serve_command(const ServeOptions& options) {
       std::chrono::milliseconds(static_cast<long long>(options.stall_timeout_seconds * 1000));
 
   daemon_options.min_free_bytes = static_cast<std::uint64_t>(options.min_free_mb) << 20;
+
+  daemon_options.backend = options.backend;
+  daemon_options.shared_dir = options.shared_dir;
+  daemon_options.slurm.partition = options.slurm_partition;
+  daemon_options.slurm.account = options.slurm_account;
+  daemon_options.slurm.cpus_per_job = options.slurm_cpus_per_job;
+  daemon_options.slurm.time_margin = options.slurm_time_margin;
+  daemon_options.slurm.min_time_minutes = options.slurm_min_time_minutes;
+  daemon_options.slurm.poll_interval =
+      std::chrono::milliseconds(static_cast<long long>(options.slurm_poll_seconds * 1000));
+  {
+    std::istringstream words(options.slurm_extra_args);
+    for (std::string word; words >> word;) {
+      // Options only: the batch script is the daemon's.
+      if (word.rfind("-", 0) != 0) {
+        std::cerr << "saltus serve: --slurm-extra-args takes sbatch options (each starting "
+                     "with -, joined as --opt=value), not \"" << word << "\"\n";
+        return 2;
+      }
+      daemon_options.slurm.extra_args.push_back(word);
+    }
+  }
+  if (options.backend != "slurm" &&
+      (!options.slurm_partition.empty() || !options.slurm_account.empty() ||
+       !options.slurm_extra_args.empty())) {
+    std::cerr << "saltus serve: the --slurm-* options need --backend slurm\n";
+    return 2;
+  }
 
   server::Daemon daemon(daemon_options);
   const int port = daemon.start();

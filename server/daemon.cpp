@@ -106,7 +106,8 @@ struct Daemon::Impl {
   JobMetrics job_metrics;
   ListCache list_cache;
   std::atomic<bool> stopping{false};
-  std::unique_ptr<WorkerPool> pool;
+  std::unique_ptr<JobRunner> pool;  // WorkerPool or SlurmRunner
+  SlurmRunner* slurm = nullptr;       // = pool with --backend slurm
   std::unique_ptr<ApiContext> context;
   std::unique_ptr<storage::SweepStore> sweep_store;
   std::unique_ptr<LocalPoolBackend> backend;
@@ -177,17 +178,36 @@ Daemon::Daemon(DaemonOptions options) : impl_(std::make_unique<Impl>()) {
   d.space_reserve = std::make_unique<storage::SpaceReserve>(d.options.data_dir / "space-reserve",
                                                             d.options.space_reserve_bytes);
   if (!d.options.token_file.empty()) d.tokens = TokenList::from_file(d.options.token_file);
-  WorkerOptions w;
-  w.workers = d.options.workers;
-  w.command = worker_command(d.options);
-  w.jobs_dir = d.jobs_dir;
-  w.bed_cache_dir = d.options.data_dir / "bed-cache";  // repeated jobs reuse their beds
-  w.cancel_grace = d.options.cancel_grace;
-  w.on_job_end = [&d](const storage::JobRecord& job) { d.job_metrics.job_finished(job); };
-  w.stall_timeout = d.options.stall_timeout;
-  w.min_free_bytes = d.options.min_free_bytes;
-  w.space_reserve = d.space_reserve.get();
-  d.pool = std::make_unique<WorkerPool>(*d.store, w, [&d] { d.changes.notify(); });
+  const fs::path shared = d.options.shared_dir.empty() ? d.options.data_dir : d.options.shared_dir;
+  if (d.options.backend == "slurm") {
+    d.jobs_dir = shared / "jobs";
+    fs::create_directories(d.jobs_dir);
+    auto slurm = std::make_unique<SlurmRunner>(
+        *d.store, d.options.slurm, worker_command(d.options), d.jobs_dir, shared / "bed-cache",
+        d.options.cancel_grace, [&d] { d.changes.notify(); },
+        [&d](const storage::JobRecord& job) { d.job_metrics.job_finished(job); });
+    d.slurm = slurm.get();
+    d.pool = std::move(slurm);
+  } else if (d.options.backend == "local") {
+    if (!d.options.shared_dir.empty()) {
+      d.jobs_dir = shared / "jobs";
+      fs::create_directories(d.jobs_dir);
+    }
+    WorkerOptions w;
+    w.workers = d.options.workers;
+    w.command = worker_command(d.options);
+    w.jobs_dir = d.jobs_dir;
+    w.bed_cache_dir = shared / "bed-cache";  // repeated jobs reuse their beds
+    w.cancel_grace = d.options.cancel_grace;
+    w.on_job_end = [&d](const storage::JobRecord& job) { d.job_metrics.job_finished(job); };
+    w.stall_timeout = d.options.stall_timeout;
+    w.min_free_bytes = d.options.min_free_bytes;
+    w.space_reserve = d.space_reserve.get();
+    d.pool = std::make_unique<WorkerPool>(*d.store, w, [&d] { d.changes.notify(); });
+  } else {
+    throw std::invalid_argument("backend must be local or slurm, not \"" + d.options.backend +
+                                "\"");
+  }
   ConnectionLimits connections = d.options.connections;
   connections.max_body_bytes = d.options.limits.max_body_bytes;
   d.http = std::make_unique<GuardedServer>(connections);
@@ -195,8 +215,11 @@ Daemon::Daemon(DaemonOptions options) : impl_(std::make_unique<Impl>()) {
   d.context = std::make_unique<ApiContext>(
       ApiContext{*d.store, *d.pool, d.options, d.tokens, d.changes, d.requests, d.jobs_dir,
                  d.stopping, *d.long_polls, *d.http, d.job_metrics, d.list_cache});
-  d.recover();
-  // Sweeps (docs/sweeps.md) run their children on the local pool backend.
+  if (d.slurm)
+    d.slurm->recover();
+  else
+    d.recover();
+  // Sweeps (docs/sweeps.md) run their children through the same runner as single jobs.
   d.sweep_store = std::make_unique<storage::SweepStore>(d.options.data_dir / "sweeps.sqlite");
   d.backend = std::make_unique<LocalPoolBackend>(*d.store, *d.pool, d.jobs_dir,
                                                  [&d] { d.changes.notify(); });
@@ -248,8 +271,10 @@ int Daemon::start() {
   while (!d.http->is_running() && !d.listen_ended)
     std::this_thread::sleep_for(std::chrono::milliseconds(1));
   d.started = true;
-  spdlog::info("listening on http://{}:{} ({} worker(s), data {}, auth {})", o.host, d.port,
-               o.workers, o.data_dir.string(), d.tokens.enabled() ? "on" : "off");
+  spdlog::info("listening on http://{}:{} ({}, data {}, auth {})", o.host, d.port,
+               d.slurm ? std::string("Slurm backend, jobs in ") + d.jobs_dir.string()
+                       : std::to_string(o.workers) + " worker(s)",
+               o.data_dir.string(), d.tokens.enabled() ? "on" : "off");
   return d.port;
 }
 

@@ -7,7 +7,8 @@
 // result (worker_pool.hpp, has_final_result) becomes succeeded without running again; any
 // other running job is queued again (resumed with --resume when its folder holds a
 // checkpoint) until it has had max_attempts attempts, then failed with the reason
-// `daemon_restart`; a cancelling one becomes cancelled. stop(): stops accepting requests,
+// `daemon_restart`; a cancelling one becomes cancelled. With the Slurm backend the jobs keep
+// running in Slurm and are found again instead (server/slurm_runner.hpp, recover()). stop(): stops accepting requests,
 // lets running jobs checkpoint, and returns once every worker has ended; the next start
 // continues them.
 #pragma once
@@ -20,6 +21,7 @@
 #include <vector>
 
 #include "server/connection_guard.hpp"
+#include "server/slurm_runner.hpp"
 
 namespace saltus::server {
 
@@ -62,6 +64,14 @@ struct DaemonOptions {
   // Kept allocated in the data folder and freed when the disk fills, so that the store can
   // still record a job's `no_space` failure; 0 = none.
   std::uint64_t space_reserve_bytes = 4ull << 20;
+  // Where queued jobs run (server/job_runner.hpp): "local" (the worker pool) or "slurm"
+  // (server/slurm_runner.hpp; `workers` and the watchdog do not apply).
+  std::string backend = "local";
+  SlurmOptions slurm;
+  // The job folders and the bed cache: shared_dir/jobs and shared_dir/bed-cache, a folder
+  // every Slurm node mounts at the same path; empty = the data folder. The job store stays
+  // in the data folder.
+  std::filesystem::path shared_dir;
 };
 
 class Daemon {
