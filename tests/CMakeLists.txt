@@ -7,6 +7,9 @@
 #               only with SALTUS_VALIDATION=1 (.ci/run sets it)
 #   container   builds the image and runs it (tests/container, minutes); scripts/test.sh
 #               excludes it, .ci/run runs it as its own step
+#   slurm       the Slurm backend against scripts/slurm_local.sh's cluster (tests/slurm, ~3
+#               min, skipped without a cluster); scripts/test.sh excludes it, .ci/run starts
+#               the cluster and runs it as its own step
 include(GoogleTest)
 find_program(SYSTEM_PYTHON NAMES python3 PATHS /usr/bin NO_DEFAULT_PATH)
 
@@ -57,6 +60,9 @@ endif()
 saltus_test_suite(saltus_storage_tests storage saltus_storage default)
 saltus_test_suite(saltus_server_tests server saltus_server default)
 saltus_test_suite(saltus_cli_tests cli saltus_server default)
+# The Slurm backend against the cluster of scripts/slurm_local.sh (skipped without one): label
+# `slurm`, run by .ci/run after starting the cluster; one at a time, the node has 2 CPUs.
+saltus_test_suite(saltus_slurm_tests slurm saltus_server slurm RUN_SERIAL TRUE TIMEOUT 300)
 # The progress bar belongs to the `saltus` executable, not to a library: compiled in here too.
 if(TARGET saltus_cli_tests)
   target_sources(saltus_cli_tests PRIVATE ${PROJECT_SOURCE_DIR}/cli/progress_bar.cpp)
