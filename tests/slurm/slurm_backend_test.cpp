@@ -1,0 +1,344 @@
+// The Slurm backend (server/slurm_runner.hpp; docs/deployment.md, "Running on a Slurm
+// cluster") against the real single-node cluster of scripts/slurm_local.sh: the same sweep
+// through the local pool and through Slurm, a daemon killed with SIGKILL while its Slurm
+// jobs run, cancel, and a job over its Slurm time limit. CTest label `slurm`; CI starts the
+// cluster first (.ci/run). Without a cluster every test is skipped, saying so.
+#include "tests/server/test_support.hpp"
+
+#include <fcntl.h>
+#include <signal.h>
+#include <sys/wait.h>
+
+#include <cstdlib>
+#include <set>
+
+namespace saltus::testing {
+namespace {
+
+// True when Slurm answers: SLURM_CONF, or the test cluster's configuration
+// (${SALTUS_SLURM_DIR:-/tmp/saltus-slurm}/slurm.conf), and `squeue` succeeding.
+bool slurm_up() {
+  if (!std::getenv("SLURM_CONF")) {
+    const char* dir = std::getenv("SALTUS_SLURM_DIR");
+    const fs::path conf = fs::path(dir && *dir ? dir : "/tmp/saltus-slurm") / "slurm.conf";
+    if (!fs::exists(conf)) return false;
+    ::setenv("SLURM_CONF", conf.c_str(), 1);
+  }
+  return std::system("squeue -h >/dev/null 2>&1") == 0;
+}
+
+#define SKIP_WITHOUT_SLURM()                                                              \
+  if (!slurm_up())                                                                        \
+  GTEST_SKIP() << "no Slurm cluster answers (start one: scripts/slurm_local.sh start, as " \
+                  "root; CI does)"
+
+// A stand-in for `saltus run` with the child-process contract of cli/run_command.cpp; the
+// job's name picks the behaviour:
+//   (default)  progress, result and summary at once, exit 0
+//   medium     progress for 4 s, then finishes
+//   endless    progress until SIGTERM, which writes a checkpoint and exits 3; with --resume
+//              it finishes at once
+inline const char* kSlurmFakeRun = R"sh(#!/bin/sh
+cfg="$1"; out="$3"; prog="$5"; resume=no
+for a in "$@"; do [ "$a" = "--resume" ] && resume=yes; done
+name=$(sed -n 's/.*"name": *"\([a-z]*\)".*/\1/p' "$cfg" | head -n 1)
+progress() { printf '{"fraction":%s,"simulated_time":0.001,"step":%s,"wall_seconds":1,"eta_seconds":5}' "$1" "$2" > "$prog.tmp" && mv "$prog.tmp" "$prog"; }
+finish() {
+  progress 1.0 100
+  head -c 1000 /dev/urandom > "$out/result.h5.partial" && mv "$out/result.h5.partial" "$out/result.h5"
+  echo '{"scene":"collision","restitution":0.9}' > "$out/summary.json"
+  echo "fake run done (resume=$resume, OMP_NUM_THREADS=$OMP_NUM_THREADS)" >&2
+  exit 0
+}
+echo "fake run: name=$name resume=$resume in $SLURM_JOB_ID" >&2
+[ "$resume" = yes ] && finish
+case "$name" in
+  medium) i=0; while [ $i -lt 40 ]; do i=$((i+1)); progress "0.0$i" $i; sleep 0.1; done; finish ;;
+  endless)
+    trap 'echo checkpoint > "$out/checkpoint.h5"; echo "stopped by SIGTERM after a checkpoint" >&2; exit 3' TERM
+    i=0; while :; do i=$((i+1)); progress 0.01 $i; sleep 0.1 & wait $!; done ;;
+  *) finish ;;
+esac
+)sh";
+
+fs::path install_slurm_fake_run(const fs::path& dir) {
+  const fs::path script = dir / "slurm_fake_run.sh";
+  write_text(script, kSlurmFakeRun);
+  fs::permissions(script, fs::perms::owner_all | fs::perms::group_read | fs::perms::others_read);
+  return script;
+}
+
+void slurm_backend(server::DaemonOptions& o) {
+  o.backend = "slurm";
+  o.slurm.min_time_minutes = 1;
+  o.slurm.poll_interval = std::chrono::milliseconds(300);
+}
+
+json wait_sweep(TestServer& s, const std::string& id, std::chrono::seconds timeout) {
+  const auto deadline = std::chrono::steady_clock::now() + timeout;
+  json sw;
+  for (;;) {
+    auto res = s.client->Get(("/v1/sweeps/" + id + "?wait=2").c_str());
+    if (res && res->status == 200) sw = json::parse(res->body);
+    const std::string state = sw.value("state", "");
+    if (state == "succeeded" || state == "failed" || state == "cancelled" ||
+        std::chrono::steady_clock::now() > deadline)
+      return sw;
+  }
+}
+
+// Each child's summary, in point order, without what differs from run to run (its job id
+// and the wall clock).
+std::vector<json> sweep_summaries(TestServer& s, const json& sweep) {
+  std::vector<json> out;
+  for (const json& c : sweep["children"]) {
+    auto res = s.client->Get(("/v1/jobs/" + c["id"].get<std::string>() + "/summary").c_str());
+    EXPECT_TRUE(res && res->status == 200) << (res ? res->body : "no answer");
+    if (!res || res->status != 200) continue;
+    json summary = json::parse(res->body);
+    for (const char* key : {"job_id", "wall_seconds", "particle_steps_per_second"})
+      summary.erase(key);
+    out.push_back(summary);
+  }
+  return out;
+}
+
+int count_lines_with(const fs::path& file, const std::string& needle) {
+  std::istringstream lines(read_text(file));
+  int n = 0;
+  for (std::string line; std::getline(lines, line);) n += line.find(needle) != std::string::npos;
+  return n;
+}
+
+TEST(SlurmBackend, TheSameSweepThroughLocalAndSlurmGivesBitIdenticalSummaries) {
+  SKIP_WITHOUT_SLURM();
+  const nlohmann::ordered_json body = {
+      {"base", {{"scene", "collision"}}},
+      {"axes", {{"material.restitution", {0.5, 0.9}}, {"collision.speed", {0.5, 1.0}}}}};
+  std::vector<json> local, slurm;
+  {
+    TestServer s([](server::DaemonOptions& o) { o.worker_command = {SALTUS_BINARY, "run"}; });
+    auto res = s.client->Post("/v1/sweeps", body.dump(), "application/json");
+    ASSERT_TRUE(res && res->status == 202) << (res ? res->body : "no answer");
+    const json done = wait_sweep(s, json::parse(res->body)["id"], std::chrono::seconds(60));
+    ASSERT_EQ(done.value("state", ""), "succeeded") << done.dump();
+    EXPECT_EQ(done.value("backend", ""), "local");
+    local = sweep_summaries(s, done);
+  }
+  {
+    TestServer s([](server::DaemonOptions& o) {
+      o.worker_command = {SALTUS_BINARY, "run"};
+      slurm_backend(o);
+    });
+    auto res = s.client->Post("/v1/sweeps", body.dump(), "application/json");
+    ASSERT_TRUE(res && res->status == 202) << (res ? res->body : "no answer");
+    const json done = wait_sweep(s, json::parse(res->body)["id"], std::chrono::seconds(120));
+    ASSERT_EQ(done.value("state", ""), "succeeded") << done.dump();
+    EXPECT_EQ(done.value("backend", ""), "slurm");
+    slurm = sweep_summaries(s, done);
+    // Each child ran as one Slurm job, its log appended to the job's own log.
+    for (const json& c : done["children"]) {
+      const fs::path log = s.job_dir(c["id"]) / "job.log";
+      EXPECT_EQ(count_lines_with(log, "sbatch, time limit 1 min"), 1) << read_text(log);
+      EXPECT_EQ(count_lines_with(log, "ended COMPLETED, run exit status 0"), 1) << read_text(log);
+    }
+  }
+  ASSERT_EQ(local.size(), 4u);
+  ASSERT_EQ(slurm.size(), 4u);
+  for (std::size_t i = 0; i < local.size(); ++i)
+    EXPECT_EQ(local[i], slurm[i]) << "point " << i;  // every double compared exactly
+}
+
+// `saltus serve --backend slurm` as a real process, for SIGKILL.
+class SlurmServe {
+ public:
+  SlurmServe(const fs::path& data, const fs::path& fake_run, const fs::path& log) {
+    pid_ = ::fork();
+    if (pid_ == 0) {
+      const int fd = ::open(log.c_str(), O_WRONLY | O_CREAT | O_APPEND, 0644);
+      ::dup2(fd, 1);
+      ::dup2(fd, 2);
+      ::setenv("SALTUS_WORKER_COMMAND", ("/bin/sh " + fake_run.string()).c_str(), 1);
+      ::execl(SALTUS_BINARY, SALTUS_BINARY, "serve", "--port", "0", "--data", data.c_str(),
+              "--backend", "slurm", "--slurm-min-time", "1", "--slurm-poll", "0.3",
+              static_cast<char*>(nullptr));
+      ::_exit(127);
+    }
+    const std::string marker = "listening on http://127.0.0.1:";
+    const bool up = eventually(
+        [&] {
+          const std::string text = read_text(log);
+          const auto at = text.rfind(marker);
+          if (at == std::string::npos || text.find('\n', at) == std::string::npos) return false;
+          port_ = std::stoi(text.substr(at + marker.size()));
+          return true;
+        },
+        std::chrono::seconds(20));
+    EXPECT_TRUE(up) << read_text(log);
+    client_ = std::make_unique<httplib::Client>("127.0.0.1", port_);
+    client_->set_read_timeout(10);
+  }
+  ~SlurmServe() {
+    if (pid_ > 0) {
+      ::kill(pid_, SIGKILL);
+      ::waitpid(pid_, nullptr, 0);
+    }
+  }
+  int stop(int sig) {
+    ::kill(pid_, sig);
+    int status = 0;
+    const bool ended = eventually([&] { return ::waitpid(pid_, &status, WNOHANG) == pid_; },
+                                  std::chrono::seconds(20));
+    EXPECT_TRUE(ended);
+    if (!ended) return -1000;
+    pid_ = 0;
+    return WIFEXITED(status) ? WEXITSTATUS(status) : -WTERMSIG(status);
+  }
+  json get(const std::string& path) {
+    auto res = client_->Get(path.c_str());
+    return res && res->status == 200 ? json::parse(res->body) : json::object();
+  }
+  std::string submit(const json& config) {
+    auto res = client_->Post("/v1/jobs", config.dump(), "application/json");
+    EXPECT_TRUE(res && res->status == 202) << (res ? res->body : "no answer");
+    return res && res->status == 202 ? json::parse(res->body).value("id", "") : "";
+  }
+
+ private:
+  pid_t pid_ = -1;
+  int port_ = 0;
+  std::unique_ptr<httplib::Client> client_;
+};
+
+TEST(SlurmBackend, DaemonKilledWithSigkillFindsItsRunningAndPendingSlurmJobsAgain) {
+  SKIP_WITHOUT_SLURM();
+  TempDir dir;
+  const fs::path data = dir.path() / "data";
+  const fs::path fake = install_slurm_fake_run(dir.path());
+  std::vector<std::string> ids;
+  {
+    SlurmServe first(data, fake, dir.path() / "serve1.log");
+    // Two CPUs on the test node: two run, the third waits in Slurm's queue.
+    for (int i = 0; i < 3; ++i)
+      ids.push_back(first.submit({{"scene", "collision"}, {"name", "medium"}}));
+    ASSERT_TRUE(eventually(
+        [&] {
+          int running = 0;
+          for (const auto& id : ids) running += first.get("/v1/jobs/" + id).value("step", 0) > 0;
+          return running >= 2;
+        },
+        std::chrono::seconds(30)))
+        << read_text(dir.path() / "serve1.log");
+    EXPECT_EQ(first.stop(SIGKILL), -SIGKILL);
+  }
+  SlurmServe second(data, fake, dir.path() / "serve2.log");
+  for (const auto& id : ids) {
+    json j;
+    eventually(
+        [&] {
+          j = second.get("/v1/jobs/" + id);
+          return j.value("state", "") == "succeeded" || j.value("state", "") == "failed";
+        },
+        std::chrono::seconds(60));
+    EXPECT_EQ(j.value("state", ""), "succeeded") << j.dump() << read_text(data / "jobs" / id / "job.log");
+    // Found again, not submitted again: one attempt, one sbatch, one run.
+    EXPECT_EQ(j.value("attempt", 0), 1);
+    const fs::path log = data / "jobs" / id / "job.log";
+    EXPECT_EQ(count_lines_with(log, "sbatch, time limit"), 1) << read_text(log);
+    EXPECT_EQ(count_lines_with(log, "fake run: name=medium"), 1) << read_text(log);
+  }
+  EXPECT_EQ(second.get("/v1/jobs")["jobs"].size(), 3u);
+  EXPECT_EQ(second.stop(SIGTERM), 0);
+}
+
+TEST(SlurmBackend, AJobSlurmHasForgottenIsSettledFromItsFolder) {
+  SKIP_WITHOUT_SLURM();
+  TempDir dir;
+  const fs::path data = dir.path() / "data";
+  const fs::path fake = install_slurm_fake_run(dir.path());
+  std::string id;
+  {
+    SlurmServe first(data, fake, dir.path() / "serve1.log");
+    id = first.submit({{"scene", "collision"}, {"name", "medium"}});
+    ASSERT_TRUE(eventually([&] { return first.get("/v1/jobs/" + id).value("step", 0) > 0; },
+                           std::chrono::seconds(30)));
+    EXPECT_EQ(first.stop(SIGKILL), -SIGKILL);
+  }
+  // The run ends while no daemon watches, and slurmctld drops the record after MinJobAge
+  // (scripts/slurm_local.sh: 10 s; purged on its next sweep).
+  ASSERT_TRUE(eventually([&] { return fs::exists(data / "jobs" / id / "exit_status"); },
+                         std::chrono::seconds(30)));
+  ASSERT_TRUE(eventually(
+      [&] {
+        return std::system(("squeue -h -t all -o %j | grep -q saltus-" + id).c_str()) != 0;
+      },
+      std::chrono::seconds(150)))
+      << "Slurm still knows the job";
+  SlurmServe second(data, fake, dir.path() / "serve2.log");
+  json j;
+  eventually(
+      [&] {
+        j = second.get("/v1/jobs/" + id);
+        return j.value("state", "") == "succeeded" || j.value("state", "") == "failed";
+      },
+      std::chrono::seconds(20));
+  EXPECT_EQ(j.value("state", ""), "succeeded") << j.dump();
+  EXPECT_EQ(j.value("attempt", 0), 1);
+  EXPECT_EQ(count_lines_with(data / "jobs" / id / "job.log", "is no longer known to Slurm"), 1)
+      << read_text(data / "jobs" / id / "job.log");
+  EXPECT_EQ(second.stop(SIGTERM), 0);
+}
+
+TEST(SlurmBackend, CancelSendsSigtermThroughScancelAndKeepsTheCheckpoint) {
+  SKIP_WITHOUT_SLURM();
+  TempDir scripts;
+  const fs::path fake = install_slurm_fake_run(scripts.path());
+  TestServer s([&](server::DaemonOptions& o) {
+    slurm_backend(o);
+    o.worker_command = {"/bin/sh", fake.string()};
+  });
+  const std::string running = s.submit_ok({{"scene", "collision"}, {"name", "endless"}});
+  const std::string also = s.submit_ok({{"scene", "collision"}, {"name", "endless"}});
+  const std::string pending = s.submit_ok({{"scene", "collision"}, {"name", "endless"}});
+  ASSERT_TRUE(eventually([&] { return s.job(running).value("step", 0) > 0; },
+                         std::chrono::seconds(30)));
+  // The third waits for a CPU in Slurm's queue: cancelled outright.
+  auto res = s.client->Post(("/v1/jobs/" + pending + "/cancel").c_str(), "", "application/json");
+  ASSERT_TRUE(res);
+  EXPECT_EQ(s.wait_for_state(pending, "cancelled", std::chrono::seconds(30)).value("state", ""),
+            "cancelled");
+  res = s.client->Post(("/v1/jobs/" + running + "/cancel").c_str(), "", "application/json");
+  ASSERT_TRUE(res);
+  EXPECT_LT(res->status, 300) << res->body;
+  const json j = s.wait_for_state(running, "cancelled", std::chrono::seconds(30));
+  EXPECT_EQ(j.value("state", ""), "cancelled") << j.dump();
+  const fs::path log = s.job_dir(running) / "job.log";
+  EXPECT_EQ(count_lines_with(log, "cancel: scancel --signal=TERM --full"), 1) << read_text(log);
+  EXPECT_EQ(count_lines_with(log, "stopped by SIGTERM after a checkpoint"), 1) << read_text(log);
+  EXPECT_TRUE(fs::exists(s.job_dir(running) / "checkpoint.h5"));
+  s.client->Post(("/v1/jobs/" + also + "/cancel").c_str(), "", "application/json");
+  EXPECT_EQ(s.wait_for_state(also, "cancelled", std::chrono::seconds(30)).value("state", ""),
+            "cancelled");
+}
+
+TEST(SlurmBackend, AJobOverItsSlurmTimeLimitFailsWithSlurmsReasonAndKeepsItsCheckpoint) {
+  SKIP_WITHOUT_SLURM();
+  TempDir scripts;
+  const fs::path fake = install_slurm_fake_run(scripts.path());
+  TestServer s([&](server::DaemonOptions& o) {
+    slurm_backend(o);
+    o.worker_command = {"/bin/sh", fake.string()};
+  });
+  // A collision job is estimated at far under a minute: its time limit is the 1 min floor.
+  const std::string id = s.submit_ok({{"scene", "collision"}, {"name", "endless"}});
+  const json j = s.wait_for_state(id, "failed", std::chrono::seconds(150));
+  ASSERT_EQ(j.value("state", ""), "failed") << j.dump();
+  EXPECT_EQ(j["error"].value("code", ""), "slurm_timeout") << j.dump();
+  const std::string message = j["error"].value("message", "");
+  EXPECT_NE(message.find("TIMEOUT"), std::string::npos) << message;
+  EXPECT_NE(message.find("checkpoint is kept"), std::string::npos) << message;
+  EXPECT_TRUE(fs::exists(s.job_dir(id) / "checkpoint.h5"));
+}
+
+}  // namespace
+}  // namespace saltus::testing
