@@ -425,10 +425,11 @@ void SlurmRunner::poll_once() {
         it == by_id.end() ? std::nullopt : std::optional<SlurmJobInfo>(it->second);
     if (info && last_state_[job.id] != info->state) {
       last_state_[job.id] = info->state;
-      store_.note(job.id, "Slurm job " + slurm_id + ": " + info->state +
-                              (info->reason.empty() || info->reason == "None"
-                                   ? ""
-                                   : " (" + info->reason + ")"));
+      const std::string change =
+          "Slurm job " + slurm_id + ": " + info->state +
+          (info->reason.empty() || info->reason == "None" ? "" : " (" + info->reason + ")");
+      store_.note(job.id, change);
+      append_job_log(paths.log, change);
       if (on_change_) on_change_();
     }
     if (!info || is_terminal_slurm_state(info->state)) {
