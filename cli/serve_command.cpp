@@ -110,8 +110,10 @@ int serve_command(const ServeOptions& options) {
   std::cout << "saltus serve: listening on http://" << options.host << ":" << port << std::endl;
   int received = 0;
   sigwait(&signals, &received);
-  spdlog::info("signal {}: stopping (running jobs checkpoint and resume at the next start)",
-               received);
+  spdlog::info("signal {}: stopping ({})", received,
+               options.backend == "slurm"
+                   ? "Slurm jobs run on; the next start finds them again"
+                   : "running jobs checkpoint and resume at the next start");
   daemon.stop();
   return 0;
 }

@@ -261,6 +261,8 @@ void SlurmRunner::recover() {
     if (auto it = by_name.find(batch_job_name(job.id)); it != by_name.end()) {
       store_.set_slurm_job_id(job.id, it->second->id,
                               "daemon_restart: found Slurm job " + it->second->id + " by name");
+      append_job_log(paths.log, "daemon_restart: found Slurm job " + it->second->id +
+                                    " by its name " + batch_job_name(job.id));
       spdlog::info("job {}: found Slurm job {} by its name", job.id, it->second->id);
       continue;
     }

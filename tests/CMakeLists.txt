@@ -7,7 +7,7 @@
 #               only with SALTUS_VALIDATION=1 (.ci/run sets it)
 #   container   builds the image and runs it (tests/container, minutes); scripts/test.sh
 #               excludes it, .ci/run runs it as its own step
-#   slurm       the Slurm backend against scripts/slurm_local.sh's cluster (tests/slurm, ~3
+#   slurm       the Slurm backend against scripts/slurm_local.sh's cluster (tests/slurm, ~2
 #               min, skipped without a cluster); scripts/test.sh excludes it, .ci/run starts
 #               the cluster and runs it as its own step
 include(GoogleTest)

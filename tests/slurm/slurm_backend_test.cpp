@@ -1,7 +1,8 @@
 // The Slurm backend (server/slurm_runner.hpp; docs/deployment.md, "Running on a Slurm
 // cluster") against the real single-node cluster of scripts/slurm_local.sh: the same sweep
 // through the local pool and through Slurm, a daemon killed with SIGKILL while its Slurm
-// jobs run, cancel, and a job over its Slurm time limit. CTest label `slurm`; CI starts the
+// jobs run, one that died between sbatch and recording the id, a job Slurm has forgotten,
+// cancel, and a job over its Slurm time limit. CTest label `slurm`; CI starts the
 // cluster first (.ci/run). Without a cluster every test is skipped, saying so.
 #include "tests/server/test_support.hpp"
 
@@ -246,9 +247,66 @@ TEST(SlurmBackend, DaemonKilledWithSigkillFindsItsRunningAndPendingSlurmJobsAgai
     const fs::path log = data / "jobs" / id / "job.log";
     EXPECT_EQ(count_lines_with(log, "sbatch, time limit"), 1) << read_text(log);
     EXPECT_EQ(count_lines_with(log, "fake run: name=medium"), 1) << read_text(log);
+    // --slurm-cpus-per-job (default 1) reaches the run as OMP_NUM_THREADS.
+    EXPECT_EQ(count_lines_with(log, "OMP_NUM_THREADS=1)"), 1) << read_text(log);
   }
   EXPECT_EQ(second.get("/v1/jobs")["jobs"].size(), 3u);
   EXPECT_EQ(second.stop(SIGTERM), 0);
+}
+
+TEST(SlurmBackend, AJobSubmittedJustBeforeTheDaemonDiedIsFoundByItsNameNotSubmittedTwice) {
+  SKIP_WITHOUT_SLURM();
+  TempDir dir;
+  const fs::path data = dir.path() / "data";
+  const fs::path fake = install_slurm_fake_run(dir.path());
+  const std::string id = "j_00000000000000ab";
+  const fs::path folder = data / "jobs" / id;
+  fs::create_directories(folder);
+  write_text(folder / "config.json", R"({"scene": "collision", "name": "medium"})");
+  {
+    // The store as a daemon leaves it that died after sbatch and before recording the id:
+    // the job running, its attempt counted, no Slurm job id.
+    storage::JobStore store(data / "jobs.sqlite");
+    storage::JobRecord job;
+    job.id = id;
+    job.name = std::string("medium");
+    job.scene = std::string("collision");
+    job.created_at = storage::JobStore::now();
+    job.config_json = std::string(R"({"scene":"collision","name":"medium"})");
+    store.create(job);
+    ASSERT_TRUE(store.claim_next());
+  }
+  const std::string script = "/bin/sh " + fake.string() + " " + (folder / "config.json").string() +
+                             " --out " + folder.string() + " --progress " +
+                             (folder / "progress.json").string() + "; echo $? > " +
+                             (folder / "exit_status").string();
+  ASSERT_EQ(std::system(("sbatch --parsable --job-name=saltus-" + id + " --output=" +
+                         (folder / "job.log").string() + " --open-mode=append --time=1 --wrap '" + script +
+                         "' > /dev/null")
+                            .c_str()),
+            0);
+  server::DaemonOptions o;
+  o.port = 0;
+  o.data_dir = data;
+  o.worker_command = {"/bin/sh", fake.string()};
+  slurm_backend(o);
+  server::Daemon daemon(o);
+  httplib::Client client("127.0.0.1", daemon.start());
+  json j;
+  eventually(
+      [&] {
+        auto res = client.Get(("/v1/jobs/" + id).c_str());
+        if (res && res->status == 200) j = json::parse(res->body);
+        return j.value("state", "") == "succeeded" || j.value("state", "") == "failed";
+      },
+      std::chrono::seconds(60));
+  EXPECT_EQ(j.value("state", ""), "succeeded") << j.dump() << read_text(folder / "job.log");
+  EXPECT_EQ(j.value("attempt", 0), 1);
+  const fs::path log = folder / "job.log";
+  EXPECT_EQ(count_lines_with(log, "by its name saltus-" + id), 1) << read_text(log);
+  EXPECT_EQ(count_lines_with(log, "sbatch, time limit"), 0) << read_text(log);
+  EXPECT_EQ(count_lines_with(log, "fake run: name=medium"), 1) << read_text(log);
+  daemon.stop();
 }
 
 TEST(SlurmBackend, AJobSlurmHasForgottenIsSettledFromItsFolder) {
