@@ -264,7 +264,7 @@ doc['components']['schemas'].update({
               'progress': {'type': 'number', 'minimum': 0, 'maximum': 1, 'description': 'mean of the children\'s progress'},
               'eta_seconds': {'type': 'number', 'nullable': True, 'description': 'time since the first child started, scaled by the progress left; null before any progress'},
               'created_at': {'type': 'string', 'format': 'date-time'},
-              'backend': {'type': 'string', 'description': 'what runs the children: local (the worker pool)'},
+              'backend': {'type': 'string', 'enum': ['local', 'slurm'], 'description': 'what runs the children: local (the worker pool) or slurm (saltus serve --backend slurm)'},
               'axes': {'type': 'object', 'additionalProperties': {'type': 'array', 'items': {}}},
               'zip': {'type': 'boolean'}, 'seeds': {'type': 'integer', 'minimum': 1},
               'points': {'type': 'array', 'items': {'type': 'object', 'description': 'axis -> value'}},
