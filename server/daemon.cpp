@@ -182,8 +182,10 @@ Daemon::Daemon(DaemonOptions options) : impl_(std::make_unique<Impl>()) {
   if (d.options.backend == "slurm") {
     d.jobs_dir = shared / "jobs";
     fs::create_directories(d.jobs_dir);
+    SlurmOptions slurm_options = d.options.slurm;
+    slurm_options.max_attempts = d.options.max_attempts;
     auto slurm = std::make_unique<SlurmRunner>(
-        *d.store, d.options.slurm, worker_command(d.options), d.jobs_dir, shared / "bed-cache",
+        *d.store, slurm_options, worker_command(d.options), d.jobs_dir, shared / "bed-cache",
         d.options.cancel_grace, [&d] { d.changes.notify(); },
         [&d](const storage::JobRecord& job) { d.job_metrics.job_finished(job); });
     d.slurm = slurm.get();

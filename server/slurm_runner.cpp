@@ -275,6 +275,12 @@ void SlurmRunner::recover() {
              "the daemon stopped while the job was cancelling; partial results are kept");
       continue;
     }
+    if (job.attempt >= options_.max_attempts) {
+      finish(job, JobState::kFailed, "daemon_restart",
+             "not in Slurm after the daemon restart, " + std::to_string(job.attempt) +
+                 " attempt(s) and none left");
+      continue;
+    }
     // Never submitted (or long forgotten with no end in its folder): submit it again.
     const bool resume = has_checkpoint(paths.dir);
     store_.requeue(job.id, resume || job.resume,
@@ -320,7 +326,12 @@ void SlurmRunner::loop() {
     }
     try {
       while (auto job = store_.claim_next()) {
-        submit(*job);
+        try {
+          submit(*job);
+        } catch (const std::exception& e) {
+          // Found again by its name on the next poll if sbatch had taken it.
+          spdlog::error("job {}: submitting to Slurm: {}", job->id, e.what());
+        }
         std::lock_guard lock(mutex_);
         if (stopping_) return;
       }
@@ -413,13 +424,32 @@ void SlurmRunner::poll_once() {
   }
   const auto listed = squeue();
   if (!listed) return;  // Slurm did not answer: nothing is concluded this round
-  std::map<std::string, SlurmJobInfo> by_id;
-  for (const auto& info : *listed) by_id[info.id] = info;
+  std::map<std::string, SlurmJobInfo> by_id, by_name;
+  for (const auto& info : *listed) {
+    by_id[info.id] = info;
+    by_name[info.name] = info;
+  }
   int running = 0;
   for (const auto& job : jobs) {
-    const std::string slurm_id = store_.slurm_job_id(job.id);
-    if (slurm_id.empty()) continue;  // being submitted
+    std::string slurm_id = store_.slurm_job_id(job.id);
     const JobPaths paths = job_paths(jobs_dir_, job.id);
+    if (slurm_id.empty()) {
+      // Submission failed after the claim (sbatch may or may not have taken the job): Slurm
+      // knows it by its name, or it is queued again.
+      if (auto it = by_name.find(batch_job_name(job.id)); it != by_name.end()) {
+        slurm_id = it->second.id;
+        store_.set_slurm_job_id(job.id, slurm_id, "found Slurm job " + slurm_id + " by name");
+        append_job_log(paths.log, "found Slurm job " + slurm_id + " by its name");
+      } else if (job.attempt >= options_.max_attempts) {
+        finish(job, JobState::kFailed, "worker_error",
+               "not submitted to Slurm after " + std::to_string(job.attempt) + " attempt(s)");
+        continue;
+      } else {
+        store_.requeue(job.id, job.resume || has_checkpoint(paths.dir),
+                       "not in Slurm after its submission failed: queued again");
+        continue;
+      }
+    }
     if (auto p = read_progress(paths.progress))
       if (store_.update_progress(job.id, *p) && on_change_) on_change_();
     const auto it = by_id.find(slurm_id);

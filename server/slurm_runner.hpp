@@ -62,6 +62,9 @@ struct SlurmOptions {
   int min_time_minutes = 10;
   std::vector<std::string> extra_args;  // passed to sbatch before the script
   std::chrono::milliseconds poll_interval{1000};
+  // A job not in Slurm after a restart or a failed submission is queued again until it has
+  // had this many attempts (the daemon's max_attempts), then failed.
+  int max_attempts = 3;
 };
 
 // A conservative DEM rate for the time limit: the default DEM saltation's ~9e12
