@@ -71,9 +71,10 @@ int main(int argc, char** argv) {
   // The backend (docs/deployment.md, "Running on a Slurm cluster").
   serve_cmd->add_option("--backend", serve.backend, "where jobs run: local (worker pool) or slurm")
       ->check(CLI::IsMember({"local", "slurm"}));
-  serve_cmd->add_option("--shared-dir", serve.shared_dir,
-                        "job folders and bed cache here, mounted at the same path on every "
-                        "Slurm node (default: the data folder)")
+  serve_cmd
+      ->add_option("--shared-dir", serve.shared_dir,
+                   "job folders and bed cache here, mounted at the same path on every "
+                   "Slurm node (default: the data folder)")
       ->check(CLI::ExistingDirectory);
   serve_cmd->add_option("--slurm-partition", serve.slurm_partition, "sbatch --partition");
   serve_cmd->add_option("--slurm-account", serve.slurm_account, "sbatch --account");
@@ -91,8 +92,7 @@ int main(int argc, char** argv) {
       ->check(CLI::Range(1, 525600));
   serve_cmd->add_option("--slurm-extra-args", serve.slurm_extra_args,
                         "more sbatch options, split on spaces (e.g. \"--qos=long --mem=4G\")");
-  serve_cmd
-      ->add_option("--slurm-poll", serve.slurm_poll_seconds, "seconds between squeue polls")
+  serve_cmd->add_option("--slurm-poll", serve.slurm_poll_seconds, "seconds between squeue polls")
       ->check(CLI::Range(0.1, 600.0));
 
   saltus::cli::MergeOptions merge;

@@ -92,7 +92,8 @@ int serve_command(const ServeOptions& options) {
       // Options only: the batch script is the daemon's.
       if (word.rfind("-", 0) != 0) {
         std::cerr << "saltus serve: --slurm-extra-args takes sbatch options (each starting "
-                     "with -, joined as --opt=value), not \"" << word << "\"\n";
+                     "with -, joined as --opt=value), not \""
+                  << word << "\"\n";
         return 2;
       }
       daemon_options.slurm.extra_args.push_back(word);
@@ -111,9 +112,8 @@ int serve_command(const ServeOptions& options) {
   int received = 0;
   sigwait(&signals, &received);
   spdlog::info("signal {}: stopping ({})", received,
-               options.backend == "slurm"
-                   ? "Slurm jobs run on; the next start finds them again"
-                   : "running jobs checkpoint and resume at the next start");
+               options.backend == "slurm" ? "Slurm jobs run on; the next start finds them again"
+                                          : "running jobs checkpoint and resume at the next start");
   daemon.stop();
   return 0;
 }

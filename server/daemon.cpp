@@ -107,7 +107,7 @@ struct Daemon::Impl {
   ListCache list_cache;
   std::atomic<bool> stopping{false};
   std::unique_ptr<JobRunner> pool;  // WorkerPool or SlurmRunner
-  SlurmRunner* slurm = nullptr;       // = pool with --backend slurm
+  SlurmRunner* slurm = nullptr;     // = pool with --backend slurm
   std::unique_ptr<ApiContext> context;
   std::unique_ptr<storage::SweepStore> sweep_store;
   std::unique_ptr<LocalPoolBackend> backend;

@@ -8,9 +8,9 @@
 // other running job is queued again (resumed with --resume when its folder holds a
 // checkpoint) until it has had max_attempts attempts, then failed with the reason
 // `daemon_restart`; a cancelling one becomes cancelled. With the Slurm backend the jobs keep
-// running in Slurm and are found again instead (server/slurm_runner.hpp, recover()). stop(): stops accepting requests,
-// lets running jobs checkpoint, and returns once every worker has ended; the next start
-// continues them.
+// running in Slurm and are found again instead (server/slurm_runner.hpp, recover()). stop(): stops
+// accepting requests, lets running jobs checkpoint, and returns once every worker has ended; the
+// next start continues them.
 #pragma once
 
 #include <chrono>

@@ -172,14 +172,14 @@ int slurm_time_limit_minutes(double particle_steps, const SlurmOptions& options)
   const double seconds = options.time_margin * std::max(0.0, particle_steps) /
                          (kParticleStepsPerCpuSecond * std::max(1, options.cpus_per_job));
   const double minutes = std::ceil(seconds / 60.0);
-  return static_cast<int>(std::clamp(minutes, static_cast<double>(options.min_time_minutes),
-                                     365.0 * 24 * 60));
+  return static_cast<int>(
+      std::clamp(minutes, static_cast<double>(options.min_time_minutes), 365.0 * 24 * 60));
 }
 
 bool is_terminal_slurm_state(const std::string& state) {
-  static const std::set<std::string> terminal = {
-      "COMPLETED", "FAILED",    "CANCELLED", "TIMEOUT", "NODE_FAIL",
-      "OUT_OF_MEMORY", "PREEMPTED", "BOOT_FAIL", "DEADLINE"};
+  static const std::set<std::string> terminal = {"COMPLETED", "FAILED",    "CANCELLED",
+                                                 "TIMEOUT",   "NODE_FAIL", "OUT_OF_MEMORY",
+                                                 "PREEMPTED", "BOOT_FAIL", "DEADLINE"};
   return terminal.count(state) > 0;
 }
 
@@ -355,8 +355,7 @@ void SlurmRunner::submit(const storage::JobRecord& job) {
   run.insert(run.end(), {paths.config.string(), "--out", paths.dir.string(), "--progress",
                          paths.progress.string(), "--quiet", "--threads", threads});
   if (job.resume) run.push_back("--resume");
-  if (!bed_cache_dir_.empty())
-    run.insert(run.end(), {"--bed-cache", bed_cache_dir_.string()});
+  if (!bed_cache_dir_.empty()) run.insert(run.end(), {"--bed-cache", bed_cache_dir_.string()});
   std::string line;
   for (const auto& a : run) {
     if (!line.empty()) line.push_back(' ');
@@ -367,17 +366,20 @@ void SlurmRunner::submit(const storage::JobRecord& job) {
   // SIGTERM (scancel --signal=TERM --full, or Slurm's time limit) reaches the run, which
   // checkpoints and exits 3; the shell traps it only to outlive the run and record its exit
   // status (POSIX: the trap runs after the foreground command completes).
-  storage::write_file_atomically(
-      script, "#!/bin/sh\n"
-              "# saltus serve --backend slurm: job " + job.id + ", attempt " +
-                  std::to_string(job.attempt) + " (docs/deployment.md)\n"
-              "trap ':' TERM\n"
-              "export OMP_NUM_THREADS=" + threads + "\n" +
-              line + "\n"
-              "code=$?\n"
-              "printf '%s\\n' \"$code\" > " + exit_file + ".tmp && mv " + exit_file + ".tmp " +
-              exit_file + "\n"
-              "exit $code\n");
+  storage::write_file_atomically(script,
+                                 "#!/bin/sh\n"
+                                 "# saltus serve --backend slurm: job " +
+                                     job.id + ", attempt " + std::to_string(job.attempt) +
+                                     " (docs/deployment.md)\n"
+                                     "trap ':' TERM\n"
+                                     "export OMP_NUM_THREADS=" +
+                                     threads + "\n" + line +
+                                     "\n"
+                                     "code=$?\n"
+                                     "printf '%s\\n' \"$code\" > " +
+                                     exit_file + ".tmp && mv " + exit_file + ".tmp " + exit_file +
+                                     "\n"
+                                     "exit $code\n");
   fs::permissions(script, fs::perms::owner_all | fs::perms::group_read | fs::perms::others_read,
                   ec);
 
@@ -409,9 +411,9 @@ void SlurmRunner::submit(const storage::JobRecord& job) {
            "sbatch refused the job: " + (why.empty() ? "exit " + std::to_string(r.status) : why));
     return;
   }
-  store_.set_slurm_job_id(job.id, slurm_id,
-                          "submitted to Slurm as job " + slurm_id + ", time limit " +
-                              std::to_string(minutes) + " min");
+  store_.set_slurm_job_id(
+      job.id, slurm_id,
+      "submitted to Slurm as job " + slurm_id + ", time limit " + std::to_string(minutes) + " min");
   spdlog::info("job {}: attempt {} submitted as Slurm job {}", job.id, job.attempt, slurm_id);
   if (on_change_) on_change_();
 }
@@ -474,9 +476,9 @@ void SlurmRunner::poll_once() {
       if (c == cancels_.end()) {
         // A pending job has no run to checkpoint: cancelled outright.
         const bool pending = info->state == "PENDING";
-        const CommandResult r =
-            pending ? run_command({"scancel", slurm_id})
-                    : run_command({"scancel", "--signal=TERM", "--full", slurm_id});
+        const CommandResult r = pending
+                                    ? run_command({"scancel", slurm_id})
+                                    : run_command({"scancel", "--signal=TERM", "--full", slurm_id});
         append_job_log(paths.log, pending ? "cancel: scancel " + slurm_id
                                           : "cancel: scancel --signal=TERM --full " + slurm_id);
         if (r.status != 0)
@@ -505,8 +507,8 @@ void SlurmRunner::settle(const storage::JobRecord& job, const std::string& slurm
   cancels_.erase(job.id);
   last_state_.erase(job.id);
   // Slurm's own failures; the run (if it got SIGTERM) left its checkpoint.
-  static const std::set<std::string> slurm_failures = {
-      "TIMEOUT", "NODE_FAIL", "OUT_OF_MEMORY", "PREEMPTED", "BOOT_FAIL", "DEADLINE"};
+  static const std::set<std::string> slurm_failures = {"TIMEOUT",   "NODE_FAIL", "OUT_OF_MEMORY",
+                                                       "PREEMPTED", "BOOT_FAIL", "DEADLINE"};
   const bool cancelled = job.state == JobState::kCancelling;
   if (has_final_result(paths)) {
     finish(job, JobState::kSucceeded, "", "");

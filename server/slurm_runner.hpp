@@ -76,10 +76,10 @@ int slurm_time_limit_minutes(double particle_steps, const SlurmOptions& options)
 
 // A Slurm job as `squeue --json` shows it.
 struct SlurmJobInfo {
-  std::string id;     // "123", or "123_4" for an array task
-  std::string name;   // --job-name
-  std::string state;  // job_state, e.g. RUNNING, COMPLETING, TIMEOUT
-  std::string reason; // state_reason, e.g. None, Resources, TimeLimit
+  std::string id;      // "123", or "123_4" for an array task
+  std::string name;    // --job-name
+  std::string state;   // job_state, e.g. RUNNING, COMPLETING, TIMEOUT
+  std::string reason;  // state_reason, e.g. None, Resources, TimeLimit
   int exit_code = 0;
 };
 // The jobs of a `squeue --json` document; throws std::runtime_error on a foreign one.

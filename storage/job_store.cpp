@@ -356,11 +356,10 @@ std::optional<JobRecord> JobStore::claim_next() {
     id = s.text(0);
   }
   {
-    Statement s(
-        db_,
-        "UPDATE jobs SET state = 'running', attempt = attempt + 1, version = version + 1, "
-        "started_at = CASE WHEN started_at = '' THEN ? ELSE started_at END, pid = 0, "
-        "slurm_job_id = '' WHERE id = ?");
+    Statement s(db_,
+                "UPDATE jobs SET state = 'running', attempt = attempt + 1, version = version + 1, "
+                "started_at = CASE WHEN started_at = '' THEN ? ELSE started_at END, pid = 0, "
+                "slurm_job_id = '' WHERE id = ?");
     s.bind(1, now()).bind(2, id);
     s.step();
   }

@@ -5,9 +5,9 @@
 #include "server/slurm_runner.hpp"
 
 #include <cstdlib>
-#include <sys/wait.h>
 
 #include <gtest/gtest.h>
+#include <sys/wait.h>
 
 namespace saltus::server {
 namespace {
@@ -63,8 +63,8 @@ TEST(SlurmTimeLimit, IsTheMarginTimesTheEstimatedRunTimeAndAtLeastTheFloor) {
 }
 
 int serve_exit_status(const std::string& arguments) {
-  const int raw = std::system((std::string(SALTUS_BINARY) + " serve --port 0 " + arguments +
-                               " > /dev/null 2>&1").c_str());
+  const int raw = std::system(
+      (std::string(SALTUS_BINARY) + " serve --port 0 " + arguments + " > /dev/null 2>&1").c_str());
   return WIFEXITED(raw) ? WEXITSTATUS(raw) : -1;
 }
 

@@ -4,14 +4,13 @@
 // jobs run, one that died between sbatch and recording the id, a job Slurm has forgotten,
 // cancel, and a job over its Slurm time limit. CTest label `slurm`; CI starts the
 // cluster first (.ci/run). Without a cluster every test is skipped, saying so.
-#include "tests/server/test_support.hpp"
+#include <cstdlib>
+#include <set>
 
+#include "tests/server/test_support.hpp"
 #include <fcntl.h>
 #include <signal.h>
 #include <sys/wait.h>
-
-#include <cstdlib>
-#include <set>
 
 namespace saltus::testing {
 namespace {
@@ -28,8 +27,8 @@ bool slurm_up() {
   return std::system("squeue -h >/dev/null 2>&1") == 0;
 }
 
-#define SKIP_WITHOUT_SLURM()                                                              \
-  if (!slurm_up())                                                                        \
+#define SKIP_WITHOUT_SLURM()                                                               \
+  if (!slurm_up())                                                                         \
   GTEST_SKIP() << "no Slurm cluster answers (start one: scripts/slurm_local.sh start, as " \
                   "root; CI does)"
 
@@ -241,7 +240,8 @@ TEST(SlurmBackend, DaemonKilledWithSigkillFindsItsRunningAndPendingSlurmJobsAgai
           return j.value("state", "") == "succeeded" || j.value("state", "") == "failed";
         },
         std::chrono::seconds(60));
-    EXPECT_EQ(j.value("state", ""), "succeeded") << j.dump() << read_text(data / "jobs" / id / "job.log");
+    EXPECT_EQ(j.value("state", ""), "succeeded")
+        << j.dump() << read_text(data / "jobs" / id / "job.log");
     // Found again, not submitted again: one attempt, one sbatch, one run.
     EXPECT_EQ(j.value("attempt", 0), 1);
     const fs::path log = data / "jobs" / id / "job.log";
@@ -280,9 +280,9 @@ TEST(SlurmBackend, AJobSubmittedJustBeforeTheDaemonDiedIsFoundByItsNameNotSubmit
                              " --out " + folder.string() + " --progress " +
                              (folder / "progress.json").string() + "; echo $? > " +
                              (folder / "exit_status").string();
-  ASSERT_EQ(std::system(("sbatch --parsable --job-name=saltus-" + id + " --output=" +
-                         (folder / "job.log").string() + " --open-mode=append --time=1 --wrap '" + script +
-                         "' > /dev/null")
+  ASSERT_EQ(std::system(("sbatch --parsable --job-name=saltus-" + id +
+                         " --output=" + (folder / "job.log").string() +
+                         " --open-mode=append --time=1 --wrap '" + script + "' > /dev/null")
                             .c_str()),
             0);
   server::DaemonOptions o;
@@ -327,9 +327,7 @@ TEST(SlurmBackend, AJobSlurmHasForgottenIsSettledFromItsFolder) {
   ASSERT_TRUE(eventually([&] { return fs::exists(data / "jobs" / id / "exit_status"); },
                          std::chrono::seconds(30)));
   ASSERT_TRUE(eventually(
-      [&] {
-        return std::system(("squeue -h -t all -o %j | grep -q saltus-" + id).c_str()) != 0;
-      },
+      [&] { return std::system(("squeue -h -t all -o %j | grep -q saltus-" + id).c_str()) != 0; },
       std::chrono::seconds(150)))
       << "Slurm still knows the job";
   SlurmServe second(data, fake, dir.path() / "serve2.log");
@@ -358,8 +356,8 @@ TEST(SlurmBackend, CancelSendsSigtermThroughScancelAndKeepsTheCheckpoint) {
   const std::string running = s.submit_ok({{"scene", "collision"}, {"name", "endless"}});
   const std::string also = s.submit_ok({{"scene", "collision"}, {"name", "endless"}});
   const std::string pending = s.submit_ok({{"scene", "collision"}, {"name", "endless"}});
-  ASSERT_TRUE(eventually([&] { return s.job(running).value("step", 0) > 0; },
-                         std::chrono::seconds(30)));
+  ASSERT_TRUE(
+      eventually([&] { return s.job(running).value("step", 0) > 0; }, std::chrono::seconds(30)));
   // The third waits for a CPU in Slurm's queue: cancelled outright.
   auto res = s.client->Post(("/v1/jobs/" + pending + "/cancel").c_str(), "", "application/json");
   ASSERT_TRUE(res);

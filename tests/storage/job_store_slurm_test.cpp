@@ -1,13 +1,13 @@
 // JobStore's Slurm job id (storage/job_store.hpp; server/slurm_runner.hpp): an additive
 // column that a store written before it gets on open, recorded per attempt.
-#include "storage/job_store.hpp"
-
 #include <filesystem>
 #include <random>
 
 #include <gtest/gtest.h>
 #include <sqlite3.h>
 #include <unistd.h>
+
+#include "storage/job_store.hpp"
 
 namespace saltus::storage {
 namespace {
