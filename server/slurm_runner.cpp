@@ -21,6 +21,7 @@
 namespace saltus::server {
 
 namespace fs = std::filesystem;
+using nlohmann::json;
 using storage::JobState;
 
 namespace {
@@ -186,6 +187,16 @@ bool is_terminal_slurm_state(const std::string& state) {
 std::vector<SlurmJobInfo> parse_squeue_json(const nlohmann::json& document) {
   if (!document.is_object() || !document.contains("jobs") || !document["jobs"].is_array())
     throw std::runtime_error("squeue --json: no \"jobs\" array in its answer");
+  // An unreachable slurmctld still exits 0, with an error and no jobs: that is no answer,
+  // not an empty queue (every job would look forgotten).
+  if (document.contains("errors") && document["errors"].is_array() && !document["errors"].empty()) {
+    const json& e = document["errors"][0];
+    std::string what = e.is_object() ? e.value("description", "") : "";
+    if (e.is_object() && e.contains("error") && e["error"].is_string())
+      what += (what.empty() ? "" : ": ") + e["error"].get<std::string>();
+    throw std::runtime_error("squeue --json reported an error: " +
+                             (what.empty() ? e.dump() : what));
+  }
   std::vector<SlurmJobInfo> jobs;
   for (const auto& j : document["jobs"]) {
     if (!j.is_object() || !j.contains("job_id") || !j["job_id"].is_number_integer()) continue;

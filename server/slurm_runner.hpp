@@ -82,7 +82,8 @@ struct SlurmJobInfo {
   std::string reason;  // state_reason, e.g. None, Resources, TimeLimit
   int exit_code = 0;
 };
-// The jobs of a `squeue --json` document; throws std::runtime_error on a foreign one.
+// The jobs of a `squeue --json` document; throws std::runtime_error on a foreign one or
+// one whose "errors" is not empty (22.05 answers so, exit status 0, when slurmctld is down).
 std::vector<SlurmJobInfo> parse_squeue_json(const nlohmann::json& document);
 // COMPLETED, FAILED, CANCELLED, TIMEOUT, NODE_FAIL, OUT_OF_MEMORY, PREEMPTED, BOOT_FAIL,
 // DEADLINE; every other state and flag (PENDING, RUNNING, COMPLETING, CONFIGURING, ...) is not.

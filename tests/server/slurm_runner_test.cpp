@@ -48,6 +48,19 @@ TEST(SlurmState, AForeignSqueueAnswerIsRefused) {
   EXPECT_THROW(parse_squeue_json(json::array()), std::runtime_error);
 }
 
+TEST(SlurmState, AnUnreachableControllerIsNoAnswerNotAnEmptyQueue) {
+  // squeue --json of 22.05.8 with slurmctld down: exit status 0, this document.
+  const json doc = json::parse(R"({"meta": {}, "jobs": [],
+    "errors": [{"description": "Failed while looking for jobs", "error_number": -1,
+                "error": "Unspecified error", "source": "slurm_load_jobs"}]})");
+  try {
+    parse_squeue_json(doc);
+    FAIL() << "an error answer was read as an empty queue";
+  } catch (const std::runtime_error& e) {
+    EXPECT_NE(std::string(e.what()).find("Failed while looking for jobs"), std::string::npos);
+  }
+}
+
 TEST(SlurmTimeLimit, IsTheMarginTimesTheEstimatedRunTimeAndAtLeastTheFloor) {
   SlurmOptions o;
   o.time_margin = 2.0;

@@ -24,7 +24,8 @@ bool slurm_up() {
     if (!fs::exists(conf)) return false;
     ::setenv("SLURM_CONF", conf.c_str(), 1);
   }
-  return std::system("squeue -h >/dev/null 2>&1") == 0;
+  // A configured but stopped controller keeps squeue retrying for ~10 s.
+  return std::system("timeout 5 squeue -h >/dev/null 2>&1") == 0;
 }
 
 #define SKIP_WITHOUT_SLURM()                                                               \
