@@ -19,7 +19,7 @@ constexpr std::int64_t kParallelGrainThreshold = 4096;
 
 WindProfileParams profile_params(const AirSettings& config, const AirModelOptions& options) {
   WindProfileParams p;
-  p.shear_velocity = config.wind.shear_velocity;
+  p.shear_velocity = shear_velocity_at(config.wind, 0.0);
   p.air_density = config.wind.air_density;
   p.roughness_length = config.diameter_mean / 30.0;  // z0 = <d>/30 [§5]
   p.closure = config.wind.closure;
@@ -33,16 +33,17 @@ WindProfileParams profile_params(const AirSettings& config, const AirModelOption
 AirModel::AirModel(const AirSettings& config, double box_length, double box_width, std::uint64_t seed,
                    AirModelOptions options)
     : air_{config.wind.air_density, config.wind.air_viscosity},
-      shear_velocity_(config.wind.shear_velocity),
+      wind_(config.wind),
+      shear_velocity_(shear_velocity_at(config.wind, 0.0)),
       wind_interval_(config.wind_interval),
       area_(box_length * box_width),
       options_(options),
       profile_(profile_params(config, options)),
       bed_surface_(config.diameter_mean, box_length * box_width),
-      turbulence_(config.wind.shear_velocity, config.diameter_mean / 30.0, seed),
-      turbulence_on_(config.wind.turbulence && config.wind.shear_velocity > 0.0),
+      turbulence_(shear_velocity_, config.diameter_mean / 30.0, seed),
+      turbulence_on_(config.wind.turbulence && shear_velocity_ > 0.0),
       bed_height_(options.initial_bed_height),
-      surface_shear_velocity_(config.wind.shear_velocity) {
+      surface_shear_velocity_(shear_velocity_) {
   assert(area_ > 0.0 && wind_interval_ > 0.0);
   impulse_bins_.assign(static_cast<std::size_t>(profile_.node_count()) + 1, 0.0);
 }
@@ -58,9 +59,19 @@ void AirModel::resize_for(const Particles& particles) {
   for (std::size_t i = 0; i < n; ++i) drag_grain_[i] = drag_grain(2.0 * particles.radius[i], air_);
 }
 
+void AirModel::set_shear_velocity(double shear_velocity) {
+  if (shear_velocity == shear_velocity_) return;
+  shear_velocity_ = shear_velocity;
+  profile_.set_shear_velocity(shear_velocity);
+  // σ_w = 1.3 u* [§6]; still air (u* = 0) has no turbulence, and T_L ∝ 1/σ_w would diverge.
+  turbulence_on_ = wind_.turbulence && shear_velocity > 0.0;
+  if (turbulence_on_) turbulence_.set_shear_velocity(shear_velocity);
+}
+
 void AirModel::initialize(double time, const Particles& particles,
                           const std::vector<std::uint8_t>& airborne) {
   resize_for(particles);
+  if (!wind_.schedule.empty()) set_shear_velocity(shear_velocity_at(wind_, time));
   if (options_.measure_bed_height) {
     const BedSurfaceMeasurement m = bed_surface_.measure(particles, airborne);
     if (m.found) bed_height_ = m.height;
@@ -93,6 +104,8 @@ bool AirModel::maybe_update_wind(double time, const Particles& particles,
 
 void AirModel::update_wind(double time, const Particles& particles,
                            const std::vector<std::uint8_t>& airborne) {
+  // u* of the window that starts now (wind.schedule), for eq. (4), u_τ,0 and σ_w.
+  if (!wind_.schedule.empty()) set_shear_velocity(shear_velocity_at(wind_, time));
   const int nodes = profile_.node_count();
   // τ_p at the nodes from the window: node j sees every grain above it [§5].
   if (window_duration_ > 0.0) {
@@ -313,6 +326,7 @@ void AirModel::save(SolverState& state) const {
       {"top_height", profile_.top_height()},
       {"grain_impulse", grain_impulse_},
       {"air_impulse_closed", air_impulse_closed_},
+      {"shear_velocity", shear_velocity_},
   };
   state.reals["air/vertical_velocity"] = vertical_velocity_;
   state.reals["air/impulse_bins"] = impulse_bins_;
@@ -331,6 +345,9 @@ void AirModel::load(const SolverState& state) {
   step_counter_ = std::stoull(h.at("step_counter").get<std::string>());
   grain_impulse_ = h.at("grain_impulse").get<double>();
   air_impulse_closed_ = h.at("air_impulse_closed").get<double>();
+  // u* of the saved window (a scheduled wind); checkpoints without it had a constant u*.
+  if (const auto it = h.find("shear_velocity"); it != h.end())
+    set_shear_velocity(it->get<double>());
   WindProfileParams params = profile_.params();
   params.top_height = h.at("top_height").get<double>();
   profile_ = WindProfile(params);

@@ -26,6 +26,11 @@
 // profile at the next update; the drag used in a window is that of the previous profile (a lag
 // of Δt_w, §1).
 //
+// u*(t) (wind.schedule, wind_profile.hpp): at initialize() and at every wind update the
+// model takes u* of that time for the window that follows: the profile's eq. (4), u_τ,0 and
+// σ_w = 1.3 u*. Eq. (4) is quasi-steady, so the profile follows u* at the next update
+// (within Δt_w); τ_p still relaxes over T_r. Without a schedule nothing changes.
+//
 // Cost: add_forces is one OpenMP-parallel pass over the grains (per airborne grain: three
 // profile lookups, one drag law, one OU step) and a serial fixed-order pass that sums the
 // per-grain drag into the τ_p bins, so results are identical for any thread count. No
@@ -126,6 +131,8 @@ class AirModel {
                               const std::vector<double>& steps, std::vector<Vec3>& force);
 
   bool initialized() const { return initialized_; }
+  // u* of the current window (m/s): wind.shear_velocity, or the schedule's at the last update.
+  double shear_velocity() const { return shear_velocity_; }
   double bed_height() const { return bed_height_; }  // h (m, absolute z)
   // u_τ,0 = sqrt(max(0, u*² − τ_p(h)/ρ_f)) [§5].
   double surface_shear_velocity() const { return surface_shear_velocity_; }
@@ -158,8 +165,11 @@ class AirModel {
                    std::uint64_t counter, bool advance);
   void update_wind(double time, const Particles& particles,
                    const std::vector<std::uint8_t>& airborne);
+  // u*, the profile's and σ_w's, for a scheduled wind.
+  void set_shear_velocity(double shear_velocity);
 
   AirProperties air_;
+  WindConfig wind_;
   double shear_velocity_;
   double wind_interval_;
   double area_;

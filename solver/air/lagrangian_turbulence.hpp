@@ -50,6 +50,10 @@ class LagrangianTurbulence {
       : sigma_(kVerticalTurbulenceRatio * shear_velocity), z0_(roughness_length), seed_(seed) {}
 
   double sigma() const { return sigma_; }  // σ_w (m/s)
+  // σ_w = 1.3 u* for a new u* (wind.schedule); the grains' u_z relax to it through the OU step.
+  void set_shear_velocity(double shear_velocity) {
+    sigma_ = kVerticalTurbulenceRatio * shear_velocity;
+  }
   double roughness_length() const { return z0_; }
 
   // T_L at height ζ above the bed for a grain of radius R (s); floored at max(z0, R) [§6].

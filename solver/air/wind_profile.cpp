@@ -3,6 +3,7 @@
 #include <algorithm>
 #include <cassert>
 #include <cmath>
+#include <limits>
 
 namespace saltus::solver {
 
@@ -27,6 +28,38 @@ void WindProfile::build_grid(double top_height) {
   height_.front() = z0_;
   height_.back() = top_height;
   log_top_ = std::log(top_height);
+}
+
+double shear_velocity_at(const WindConfig& wind, double time) {
+  const std::vector<WindKnot>& k = wind.schedule;
+  if (k.empty()) return wind.shear_velocity;
+  if (!(time > k.front().time)) return k.front().shear_velocity;
+  if (time >= k.back().time) return k.back().shear_velocity;
+  const auto next = std::upper_bound(k.begin(), k.end(), time,
+                                     [](double t, const WindKnot& knot) { return t < knot.time; });
+  const WindKnot& b = *next;
+  const WindKnot& a = *(next - 1);
+  const double f = (time - a.time) / (b.time - a.time);
+  return a.shear_velocity + f * (b.shear_velocity - a.shear_velocity);
+}
+
+double peak_shear_velocity(const WindConfig& wind) {
+  if (wind.schedule.empty()) return wind.shear_velocity;
+  double peak = 0.0;
+  for (const WindKnot& k : wind.schedule) peak = std::max(peak, k.shear_velocity);
+  return peak;
+}
+
+double constant_shear_until(const WindConfig& wind) {
+  const std::vector<WindKnot>& k = wind.schedule;
+  for (std::size_t j = 0; j + 1 < k.size(); ++j)
+    if (k[j + 1].shear_velocity != k[j].shear_velocity) return k[j].time;
+  return std::numeric_limits<double>::infinity();
+}
+
+void WindProfile::set_shear_velocity(double shear_velocity) {
+  params_.shear_velocity = shear_velocity;
+  log_slope_ = shear_velocity / kVonKarman;
 }
 
 void WindProfile::reset_to_log_law() {

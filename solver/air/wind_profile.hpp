@@ -30,14 +30,33 @@ inline constexpr double kVonKarman = 0.4;  // κ [PAPER]
 // The closure of the fluid stress in the law of the wall (below).
 enum class WindClosure { kLinear, kMixingLength };
 
+// One knot of a wind schedule: u* at time t.
+struct WindKnot {
+  double time = 0.0;              // t (s of simulated time, >= 0)
+  double shear_velocity = 0.25;   // u* (m/s)
+};
+
 // The wind of a job (the config's "wind" object, docs/api.md).
 struct WindConfig {
-  double shear_velocity = 0.25;  // u* (m/s)
+  double shear_velocity = 0.25;  // u* (m/s) when there is no schedule
   double air_density = 1.2;      // kg/m^3
   double air_viscosity = 1.8e-5; // Pa s
   bool turbulence = true;
   WindClosure closure = WindClosure::kLinear;
+  // wind.schedule (docs/model.md §5, "The wind schedule"): u*(t) piecewise-linear through
+  // the knots (times strictly increasing), constant before the first and after the last;
+  // empty = shear_velocity at all times, and shear_velocity is not used otherwise.
+  std::vector<WindKnot> schedule;
 };
+
+// u*(t) of the wind (m/s): the schedule's, or shear_velocity without one.
+double shear_velocity_at(const WindConfig& wind, double time);
+// The largest u* the run meets (m/s): what time steps and estimates must allow for.
+double peak_shear_velocity(const WindConfig& wind);
+// The end of the run's first constant-u* part (s): the time of the first knot after which
+// u* changes; +infinity without a schedule or when it never changes. Eq. (6) is fitted over
+// [0, this] only (saltation_summary.hpp).
+double constant_shear_until(const WindConfig& wind);
 
 struct WindProfileParams {
   double shear_velocity = 0.25;             // u* (m/s), outer shear velocity
@@ -60,6 +79,11 @@ class WindProfile {
   // U_x at height ζ above the bed, and the grid cell holding it.
   Lookup lookup(double height_above_bed) const;
   double velocity_at(double height_above_bed) const { return lookup(height_above_bed).velocity; }
+
+  // Sets u* for the next solve() and for the clear-air continuation above the top; the
+  // profile itself changes at the next solve() (eq. 4 has no time derivative: the profile
+  // follows u*(t) at each update).
+  void set_shear_velocity(double shear_velocity);
 
   // Integrates eq. (4) for τ_p given at the nodes (Pa; size node_count()).
   void solve(const std::vector<double>& particle_stress_at_nodes);

@@ -218,6 +218,12 @@ JobConfig read_document(const json& document, FieldErrors& errors) {
     w.choice("closure", c.wind.closure,
              {std::pair{"linear", WindClosure::kLinear},
               std::pair{"mixing_length", WindClosure::kMixingLength}});
+    if (const json* k = w.find("schedule"); k && !k->is_null()) {
+      c.wind.schedule.clear();
+      for (const json& knot : *k)
+        c.wind.schedule.push_back(
+            {knot.at("time").get<double>(), knot.at("shear_velocity").get<double>()});
+    }
   }
   if (const json* v = r.find("numerics")) {
     ObjectReader n(*v, "/numerics", errors);
@@ -331,6 +337,25 @@ void validate(const JobConfig& c) {
       }
     }
   }
+  // wind.schedule: u*(t) is piecewise-linear between knots of strictly increasing time
+  // (docs/model.md, "The wind schedule"); only the saltation scene has a wind that drives it.
+  if (!c.wind.schedule.empty()) {
+    if (c.scene != Scene::kSaltation)
+      errors.add("/wind/schedule", std::string("is only used by scene saltation, not ") +
+                                       scene_name(c.scene) + "; remove it or set it to null");
+    for (std::size_t k = 1; k < c.wind.schedule.size(); ++k) {
+      if (!(c.wind.schedule[k].time > c.wind.schedule[k - 1].time))
+        errors.add("/wind/schedule/" + std::to_string(k) + "/time",
+                   "must be greater than the previous knot's time " +
+                       ObjectReader::fmt(c.wind.schedule[k - 1].time) +
+                       " s: knot times strictly increase");
+    }
+    if (c.wind.schedule.front().time > c.numerics.duration)
+      errors.add("/wind/schedule/0/time",
+                 "is after the end of the run (numerics.duration " +
+                     ObjectReader::fmt(c.numerics.duration) +
+                     " s): the schedule would never change u*; shorten it or lengthen the run");
+  }
   // The clamped dashpot reaches any e in (0, 1] (overdamped below e = 0.135,
   // contact_parameters.hpp), but its time step follows the dashpot's relaxation time
   // m_eff / c, which shrinks as 1 / zeta: below e = 0.01 (zeta > 5) a run would take more
@@ -427,6 +452,14 @@ json to_json(const JobConfig& c) {
                {"air_viscosity", c.wind.air_viscosity},
                {"turbulence", c.wind.turbulence},
                {"closure", closure_name(c.wind.closure)}};
+  if (c.wind.schedule.empty()) {
+    j["wind"]["schedule"] = nullptr;
+  } else {
+    json knots = json::array();
+    for (const WindKnot& k : c.wind.schedule)
+      knots.push_back({{"time", k.time}, {"shear_velocity", k.shear_velocity}});
+    j["wind"]["schedule"] = knots;
+  }
   j["bed_model"] = bed_model_name(c.bed_model);
   j["calibration"] = {{"speeds", c.calibration.speeds},
                       {"angles_deg", c.calibration.angles_deg},

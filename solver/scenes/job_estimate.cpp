@@ -79,8 +79,8 @@ JobEstimate estimate_saltation(const JobConfig& c) {
     return estimate(bed_grains(c), steps_over(c.numerics.duration, job_time_step(c)), 1.0);
   // A splash-function bed simulates airborne grains only, at its own step: about 6e5 per m^2
   // of bed at u* = 0.25 m/s (measured: 673 over the default 700 x 40 <d> box after 2 s),
-  // scaled with u*^2 like the transport rate.
-  const double u = c.wind.shear_velocity / 0.25;
+  // scaled with u*^2 like the transport rate (the schedule's largest u*: an upper bound).
+  const double u = peak_shear_velocity(c.wind) / 0.25;
   const auto grains = std::max<std::int64_t>(
       1, static_cast<std::int64_t>(std::ceil(6e5 * u * u * c.bed.length * c.bed.width)));
   return estimate(grains, steps_over(c.numerics.duration, splash_function_time_step(c)),

@@ -58,6 +58,7 @@ void save_series(const SaltationSeries& series, SolverState& state) {
   };
   for_each_column(series, save);
   for_each_later_column(series, save);
+  save("shear_velocity", series.shear_velocity);
   // The profile rows, band by band (mass, then momentum, of each row).
   std::vector<double>& profile = state.reals["series/profile"];
   profile.clear();
@@ -67,7 +68,7 @@ void save_series(const SaltationSeries& series, SolverState& state) {
   }
 }
 
-void load_series(const SolverState& state, SaltationSeries& series) {
+void load_series(const SolverState& state, const WindConfig& wind, SaltationSeries& series) {
   const auto time = state.reals.find("series/time");
   for_each_column(series, [&](const char* name, std::vector<double>& column) {
     const auto it = state.reals.find(std::string("series/") + name);
@@ -82,6 +83,14 @@ void load_series(const SolverState& state, SaltationSeries& series) {
     const auto it = state.reals.find(std::string("series/") + name);
     column = it != state.reals.end() && it->second.size() == from.size() ? it->second : from;
   });
+  // u*(t): a checkpoint written before the column had the config's u* at every row.
+  const auto shear = state.reals.find("series/shear_velocity");
+  if (shear != state.reals.end() && shear->second.size() == series.time.size()) {
+    series.shear_velocity = shear->second;
+  } else {
+    series.shear_velocity.clear();
+    for (double t : series.time) series.shear_velocity.push_back(shear_velocity_at(wind, t));
+  }
   // A checkpoint without the profile (written before it existed) resumes without it.
   series.profile.clear();
   const auto profile = state.reals.find("series/profile");
@@ -237,7 +246,7 @@ nlohmann::json run_saltation_scene(const JobConfig& c, RunContext& context) {
         throw std::invalid_argument("the checkpoint is not of a saltation run");
       resume_dem(dem, *state);
       air.load(*state);
-      load_series(*state, series);
+      load_series(*state, c.wind, series);
       first_step = state->header.at("step").get<std::int64_t>() + 1;
       spdlog::info("saltation: resuming at step {} (t = {} s)", first_step - 1, dem.time());
       const BondCounts now = dem.bonds();
@@ -363,6 +372,7 @@ nlohmann::json run_saltation_scene(const JobConfig& c, RunContext& context) {
     series.cloud_velocity.push_back(mass_saltating > 0 ? momentum_saltating / mass_saltating : 0.0);
     series.airborne_velocity.push_back(mass_air > 0 ? momentum_air / mass_air : 0.0);
     series.airborne_mass.push_back(mass_air / area);
+    series.shear_velocity.push_back(air.shear_velocity());
     if (context.sink) {
       const BondCounts b = bonds_broken();
       const MomentumBudget m = air.momentum();
@@ -376,6 +386,7 @@ nlohmann::json run_saltation_scene(const JobConfig& c, RunContext& context) {
                     {"mass_flux", series.flux.back()},
                     {"mass_flux_airborne", series.flux_air.back()},
                     {"surface_shear_velocity", series.shear.back()},
+                    {"shear_velocity", series.shear_velocity.back()},
                     {"bed_height", series.height.back()},
                     {"cloud_velocity", series.cloud_velocity.back()},
                     {"airborne_velocity", series.airborne_velocity.back()},

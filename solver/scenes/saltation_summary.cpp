@@ -2,6 +2,9 @@
 
 #include <algorithm>
 #include <cmath>
+#include <cstddef>
+#include <limits>
+#include <type_traits>
 
 #include "solver/fits/saturation_fit.hpp"
 #include "solver/fits/thresholds.hpp"
@@ -30,7 +33,9 @@ void AirborneProfile::add(double bottom_d, double mass_kg, double velocity_x) {
   momentum[band] += mass_kg * velocity_x;
 }
 
-SaltationFitSummary saltation_fit_summary(const SaltationSeries& series, const JobConfig& c) {
+namespace {
+
+SaltationFitSummary fit_summary(const SaltationSeries& series, const JobConfig& c) {
   const double d = c.material.diameter_mean;
   const SaturationFit fit = fit_saturation(series.time, series.flux, series.cloud_velocity);
   const ImpactThreshold it =
@@ -114,6 +119,148 @@ SaltationFitSummary saltation_fit_summary(const SaltationSeries& series, const J
                              {"mass_flux", flux},
                              {"velocity", velocity}};
   }
+  return out;
+}
+
+// The first `count` rows of a series.
+SaltationSeries head_of(const SaltationSeries& series, std::size_t count) {
+  SaltationSeries out;
+  const auto cut = [count](const auto& column) {
+    using Column = std::decay_t<decltype(column)>;
+    return column.size() > count ? Column(column.begin(), column.begin() + static_cast<std::ptrdiff_t>(count))
+                                 : column;
+  };
+  out.time = cut(series.time);
+  out.flux = cut(series.flux);
+  out.flux_air = cut(series.flux_air);
+  out.shear = cut(series.shear);
+  out.height = cut(series.height);
+  out.cloud_velocity = cut(series.cloud_velocity);
+  out.airborne_velocity = cut(series.airborne_velocity);
+  out.airborne_mass = cut(series.airborne_mass);
+  out.shear_velocity = cut(series.shear_velocity);
+  out.profile = cut(series.profile);
+  out.area = series.area;
+  return out;
+}
+
+// The summary's wind_schedule key (saltation_summary.hpp): the knots, the fit window and the
+// lowest sustained u* of a schedule that lowers u* after it.
+nlohmann::json schedule_summary(const SaltationSeries& series, const JobConfig& c,
+                                const SaltationFitSummary& head, double fit_end) {
+  const WindConfig& wind = c.wind;
+  nlohmann::json knots = nlohmann::json::array();
+  for (const WindKnot& k : wind.schedule)
+    knots.push_back({{"time", k.time}, {"shear_velocity", k.shear_velocity}});
+  nlohmann::json out = {{"knots", knots},
+                        {"constant_until", finite_or_null(constant_shear_until(wind))},
+                        {"fit_window_end", finite_or_null(fit_end)}};
+  const auto u_at = [&](std::size_t k) {
+    return k < series.shear_velocity.size() ? series.shear_velocity[k]
+                                            : shear_velocity_at(wind, series.time[k]);
+  };
+  // Where u* first falls: the first knot after which it decreases.
+  double ramp_start = std::numeric_limits<double>::infinity();
+  double ramp_rate = 0.0;
+  for (std::size_t j = 0; j + 1 < wind.schedule.size(); ++j) {
+    const WindKnot& a = wind.schedule[j];
+    const WindKnot& b = wind.schedule[j + 1];
+    if (b.shear_velocity < a.shear_velocity) {
+      ramp_start = a.time;
+      ramp_rate = (a.shear_velocity - b.shear_velocity) / (b.time - a.time);
+      break;
+    }
+  }
+  nlohmann::json sustained = {{"flux_fraction", kSustainedFluxFraction}};
+  const bool lowers = std::isfinite(ramp_start) && !series.time.empty() &&
+                      series.time.back() > ramp_start;
+  const nlohmann::json& keys = head.keys;
+  const bool fitted = keys.contains("saturated_mass_flux") && keys["saturated_mass_flux"].is_number() &&
+                      keys["saturation_length"].is_number() && head.cloud_velocity > 0.0;
+  if (!lowers) {
+    sustained["reason"] = "the schedule does not lower u* within the run";
+  } else if (!fitted) {
+    sustained["reason"] =
+        "no converged eq. (6) fit over the constant part before the ramp: no Q_s to compare the "
+        "flux with (lengthen the constant part until the run saturates)";
+  } else {
+    const double q_s = keys["saturated_mass_flux"].get<double>();
+    const double l_s = keys["saturation_length"].get<double>();
+    const double t_s = l_s / head.cloud_velocity;
+    const double interval = c.numerics.output_interval;
+    const double averaging = std::max(t_s, 10.0 * interval);
+    // Trailing means of Q over [t − T, t] at every row (prefix sums).
+    const std::size_t n = series.time.size();
+    std::vector<double> prefix(n + 1, 0.0);
+    for (std::size_t k = 0; k < n; ++k) prefix[k + 1] = prefix[k] + series.flux[k];
+    std::vector<double> trailing(n, 0.0);
+    std::size_t lo = 0;
+    for (std::size_t k = 0; k < n; ++k) {
+      while (series.time[k] - series.time[lo] > averaging) ++lo;
+      trailing[k] = (prefix[k + 1] - prefix[lo]) / static_cast<double>(k + 1 - lo);
+    }
+    const auto lowest_for = [&](double fraction) {
+      nlohmann::json r = {{"flux_fraction", fraction}};
+      std::size_t last = n;
+      bool ceased = false;
+      for (std::size_t k = 0; k < n; ++k) {
+        if (series.time[k] < ramp_start) continue;
+        if (trailing[k] >= fraction * q_s)
+          last = k;
+        else
+          ceased = true;
+      }
+      // Ceased: the trailing flux fell below f Q_s after the last sustained row and stayed.
+      ceased = ceased && last + 1 < n;
+      if (last == n) {
+        r["lowest_shear_velocity"] = nullptr;
+        r["time"] = nullptr;
+        r["ceased"] = true;
+        r["reason"] = "the flux was below the fraction from the start of the ramp";
+        return r;
+      }
+      r["lowest_shear_velocity"] = u_at(last);
+      r["time"] = series.time[last];
+      r["ceased"] = ceased;
+      if (!ceased)
+        r["reason"] =
+            "transport outlived the run: the lowest u* reached is an upper bound of the value";
+      return r;
+    };
+    sustained = lowest_for(kSustainedFluxFraction);
+    nlohmann::json others = nlohmann::json::array();
+    for (double f : kSustainedFluxFractions) others.push_back(lowest_for(f));
+    sustained["by_fraction"] = others;
+    sustained["reference_flux"] = q_s;
+    sustained["saturation_time"] = t_s;
+    sustained["averaging_time"] = averaging;
+    sustained["ramp_start"] = ramp_start;
+    sustained["ramp_rate"] = ramp_rate;
+    sustained["lag_bound"] = ramp_rate * t_s;
+    GrainInAir grain{c.material.diameter_mean, c.material.density, c.wind.air_density, c.gravity};
+    const FluidThresholds fluid = fluid_thresholds(grain, c.material.cohesion);
+    if (sustained["lowest_shear_velocity"].is_number()) {
+      const double u = sustained["lowest_shear_velocity"].get<double>();
+      sustained["fluid_threshold_ratio"] = {{"shao_lu", u / fluid.shao_lu},
+                                            {"clifton", u / fluid.clifton}};
+    }
+  }
+  out["lowest_sustained"] = sustained;
+  return out;
+}
+
+}  // namespace
+
+SaltationFitSummary saltation_fit_summary(const SaltationSeries& series, const JobConfig& c) {
+  if (c.wind.schedule.empty()) return fit_summary(series, c);
+  // Eq. (6) and u_tau,it over the first constant-u* part only.
+  const double until = constant_shear_until(c.wind);
+  const std::size_t count = static_cast<std::size_t>(
+      std::upper_bound(series.time.begin(), series.time.end(), until) - series.time.begin());
+  const bool whole = count >= series.time.size();
+  SaltationFitSummary out = whole ? fit_summary(series, c) : fit_summary(head_of(series, count), c);
+  const double fit_end = count > 0 ? series.time[count - 1] : 0.0;
+  out.keys["wind_schedule"] = schedule_summary(series, c, out, fit_end);
   return out;
 }
 

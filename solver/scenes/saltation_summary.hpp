@@ -16,6 +16,18 @@
 //    above h (AirborneProfile::kEdges, in <d>). Both bed models count a grain airborne by
 //    their own rule (no contact and bottom above h; the splash function: every grain it
 //    launched), so the profile shows, for instance, the low hops below h + <d>.
+//  * with a wind.schedule, everything above comes from the run's first constant-u* part
+//    only (constant_shear_until, wind_profile.hpp): eq. (6) describes the approach to
+//    saturation at one u*. The key wind_schedule adds the knots, that window, and, when the
+//    schedule later lowers u*, the lowest u* that sustained transport (docs/model.md,
+//    "The wind schedule"):
+//      sustained at t  ⇔  the mean Q over the trailing averaging window [t − T, t] is at
+//                         least f Q_s,  T = max(L_s / V_p, 10 output intervals),
+//      lowest sustained u* = u*(t_last), t_last the last sustained time after u* first
+//      falls; f = kSustainedFluxFraction, and the same for the fractions of
+//      kSustainedFluxFractions to show how much the choice matters. The flux lags u* by
+//      about the saturation time T_s = L_s / V_p, so a ramp of rate r puts the value up to
+//      r T_s (lag_bound) below the steady one.
 // Pure function; no I/O.
 #pragma once
 
@@ -54,9 +66,17 @@ struct SaltationSeries {
   // broader V_p, which also counts the low hops below h + <d> (docs/model.md §7).
   std::vector<double> airborne_velocity;
   std::vector<double> airborne_mass;   // kg/m²
+  // u* of the row's wind window (m/s): wind.shear_velocity, or wind.schedule's u*(t). May
+  // be empty (a series of a checkpoint from before it): then u* is the config's at each time.
+  std::vector<double> shear_velocity;
   std::vector<AirborneProfile> profile;  // may be empty: no airborne_profile key
   double area = 0.0;                     // L_x L_y (m²), for the profile
 };
+
+// The fraction f of Q_s below which transport counts as no longer sustained, and the
+// fractions the summary also reports for its sensitivity.
+inline constexpr double kSustainedFluxFraction = 0.05;
+inline constexpr std::array<double, 3> kSustainedFluxFractions = {0.01, 0.05, 0.2};
 
 struct SaltationFitSummary {
   nlohmann::json keys;          // the summary keys listed in the header

@@ -156,6 +156,7 @@ class SplashFunctionRun {
                                                            : 0.0);
       series.airborne_velocity.push_back(mass > 0.0 ? momentum / mass : 0.0);
       series.airborne_mass.push_back(mass / area_);
+      series.shear_velocity.push_back(air_.shear_velocity());
       wall_at_output.push_back(
           std::chrono::duration<double>(std::chrono::steady_clock::now() - loop_start).count());
       if (context_.sink) {
@@ -170,6 +171,7 @@ class SplashFunctionRun {
                       {"mass_flux", series.flux.back()},
                       {"mass_flux_airborne", series.flux_air.back()},
                       {"surface_shear_velocity", series.shear.back()},
+                      {"shear_velocity", series.shear_velocity.back()},
                       {"bed_height", surface_},
                       {"cloud_velocity", series.cloud_velocity.back()},
                       {"airborne_velocity", series.airborne_velocity.back()},
@@ -574,11 +576,13 @@ double splash_function_time_step(const JobConfig& c) {
                            .min_diameter();
   // The largest slip a grain meets: at rest in the wind 0.1 m above the bed (§5).
   const double z0 = c.material.diameter_mean / 30.0;
-  const double slip = c.wind.shear_velocity / kVonKarman * std::log(0.1 / z0) + 1.0;
+  // The largest u* of the run (wind.schedule) bounds the slip and σ_w.
+  const double shear = peak_shear_velocity(c.wind);
+  const double slip = shear / kVonKarman * std::log(0.1 / z0) + 1.0;
   const double response =
       drag_response_time(drag_grain(d_min, air), sphere_mass(d_min, c.material.density), slip);
   bound = std::min(bound, response / 20.0);
-  const double sigma = kVerticalTurbulenceRatio * c.wind.shear_velocity;
+  const double sigma = kVerticalTurbulenceRatio * shear;
   if (c.wind.turbulence && sigma > 0.0)
     bound = std::min(bound, kLagrangianTimeFactor * c.material.diameter_mean / sigma / 4.0);
   return window / std::ceil(window / bound);
