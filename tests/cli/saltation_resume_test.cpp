@@ -55,16 +55,43 @@ const char* const kConfig =
                      "checkpoint_interval": 1.0e-3, "threads": 2},
         "output": {"snapshots": false}})";
 
-TEST(SaltationResume, KilledWithSigkillResumesToTheSameSummary) {
-  const fs::path whole = scratch("whole");
-  std::string log;
-  ASSERT_EQ(run_saltus(kConfig, whole, false, &log), 0) << log;
+// The same run under a wind schedule that ramps u* down from 0.25 to 0.1 m/s between 1 and
+// 3 ms (docs/model.md, "The wind schedule"): u*(t) is a function of the resumed time.
+std::string scheduled_config() {
+  std::string config = kConfig;
+  const std::string at = R"("output":)";
+  config.insert(config.find(at),
+                R"("wind": {"schedule": [{"time": 1.0e-3, "shear_velocity": 0.25},
+                                        {"time": 3.0e-3, "shear_velocity": 0.1}]},
+        )");
+  return config;
+}
 
-  const fs::path out = scratch("killed");
+void killed_run_resumes_to_the_same_summary(const std::string& job, const std::string& name);
+
+TEST(SaltationResume, KilledWithSigkillResumesToTheSameSummary) {
+  killed_run_resumes_to_the_same_summary(kConfig, "killed");
+}
+
+TEST(SaltationResume, KilledOnAWindRampResumesToTheSameSummaryAndUStar) {
+  killed_run_resumes_to_the_same_summary(scheduled_config(), "killed_ramp");
+  saltus::storage::Hdf5ResultReader result(scratch("killed_ramp") / "result.h5");
+  const auto u = result.observable("shear_velocity");
+  ASSERT_FALSE(u.value.empty());
+  EXPECT_EQ(u.value.front(), 0.25);
+  EXPECT_NEAR(u.value.back(), 0.1, 1e-12);
+}
+
+void killed_run_resumes_to_the_same_summary(const std::string& job, const std::string& name) {
+  const fs::path whole = scratch("whole_" + name);
+  std::string log;
+  ASSERT_EQ(run_saltus(job, whole, false, &log), 0) << log;
+
+  const fs::path out = scratch(name);
   fs::remove_all(out);
   fs::create_directories(out);
   const fs::path config_path = out.string() + ".json";
-  std::ofstream(config_path) << kConfig;
+  std::ofstream(config_path) << job;
   const pid_t child = fork();
   ASSERT_GE(child, 0);
   if (child == 0) {
@@ -100,7 +127,7 @@ TEST(SaltationResume, KilledWithSigkillResumesToTheSameSummary) {
     EXPECT_EQ(state->integers.count("dem/pair_flags"), 1u);
   }
 
-  ASSERT_EQ(run_saltus(kConfig, out, true, &log), 0) << log;
+  ASSERT_EQ(run_saltus(job, out, true, &log), 0) << log;
   // It continued from the checkpoint rather than starting over.
   EXPECT_NE(log.find("resuming at step " + std::to_string(checkpoint_step)), std::string::npos)
       << log;
@@ -116,7 +143,8 @@ TEST(SaltationResume, KilledWithSigkillResumesToTheSameSummary) {
   // The observable rows: those kept from the .partial up to the checkpoint and those written
   // after it together equal the uninterrupted run's.
   saltus::storage::Hdf5ResultReader ra(whole / "result.h5"), rb(out / "result.h5");
-  for (const char* name : {"mass_flux", "surface_shear_velocity", "bonds_broken_tension"}) {
+  for (const char* name :
+       {"mass_flux", "surface_shear_velocity", "shear_velocity", "bonds_broken_tension"}) {
     const auto va = ra.observable(name), vb = rb.observable(name);
     EXPECT_EQ(va.step, vb.step) << name;
     EXPECT_EQ(va.value, vb.value) << name;
