@@ -189,15 +189,17 @@ nlohmann::json schedule_summary(const SaltationSeries& series, const JobConfig& 
     const double t_s = l_s / head.cloud_velocity;
     const double interval = c.numerics.output_interval;
     const double averaging = std::max(t_s, 10.0 * interval);
-    // Trailing means of Q over [t − T, t] at every row (prefix sums).
+    // Centred means of Q over [t − T/2, t + T/2] at every row (prefix sums): a trailing
+    // mean would add a lag of its own to the flux's.
     const std::size_t n = series.time.size();
     std::vector<double> prefix(n + 1, 0.0);
     for (std::size_t k = 0; k < n; ++k) prefix[k + 1] = prefix[k] + series.flux[k];
-    std::vector<double> trailing(n, 0.0);
-    std::size_t lo = 0;
+    std::vector<double> centred(n, 0.0);
+    std::size_t lo = 0, hi = 0;
     for (std::size_t k = 0; k < n; ++k) {
-      while (series.time[k] - series.time[lo] > averaging) ++lo;
-      trailing[k] = (prefix[k + 1] - prefix[lo]) / static_cast<double>(k + 1 - lo);
+      while (series.time[k] - series.time[lo] > 0.5 * averaging) ++lo;
+      while (hi < n && series.time[hi] - series.time[k] <= 0.5 * averaging) ++hi;
+      centred[k] = (prefix[hi] - prefix[lo]) / static_cast<double>(hi - lo);
     }
     const auto lowest_for = [&](double fraction) {
       nlohmann::json r = {{"flux_fraction", fraction}};
@@ -205,12 +207,12 @@ nlohmann::json schedule_summary(const SaltationSeries& series, const JobConfig& 
       bool ceased = false;
       for (std::size_t k = 0; k < n; ++k) {
         if (series.time[k] < ramp_start) continue;
-        if (trailing[k] >= fraction * q_s)
+        if (centred[k] >= fraction * q_s)
           last = k;
         else
           ceased = true;
       }
-      // Ceased: the trailing flux fell below f Q_s after the last sustained row and stayed.
+      // Ceased: the centred mean fell below f Q_s after the last sustained row and stayed.
       ceased = ceased && last + 1 < n;
       if (last == n) {
         r["lowest_shear_velocity"] = nullptr;

@@ -21,7 +21,7 @@
 //    saturation at one u*. The key wind_schedule adds the knots, that window, and, when the
 //    schedule later lowers u*, the lowest u* that sustained transport (docs/model.md,
 //    "The wind schedule"):
-//      sustained at t  ⇔  the mean Q over the trailing averaging window [t − T, t] is at
+//      sustained at t  ⇔  the mean Q over the centred window [t − T/2, t + T/2] is at
 //                         least f Q_s,  T = max(L_s / V_p, 10 output intervals),
 //      lowest sustained u* = u*(t_last), t_last the last sustained time after u* first
 //      falls; f = kSustainedFluxFraction, and the same for the fractions of

@@ -261,7 +261,7 @@ TEST(WindSchedule, AConstantScheduleRunsExactlyTheUnscheduledRun) {
 // A synthetic run: Q saturates to Q_s = 0.01 kg/m/s with L_s = 0.05 m at V_p = 1 m/s
 // (T_s = 50 ms) under a constant u* until 1 s, then u* falls linearly to 0 at 3 s and Q
 // stops dead at 2 s (u* = 0.125 m/s). The fit sees only t ≤ 1 s; the lowest sustained u*
-// is the u* of the last row whose trailing-mean flux is at least 5 % of Q_s.
+// is the u* of the last row whose centred-mean flux is at least 5 % of Q_s.
 TEST(WindSchedule, TheFitUsesTheConstantPartAndARampReportsTheLowestSustainedUStar) {
   JobConfig c = default_job_config(Scene::kSaltation);
   c.wind.schedule = {{1.0, 0.25}, {3.0, 0.0}};
@@ -296,10 +296,10 @@ TEST(WindSchedule, TheFitUsesTheConstantPartAndARampReportsTheLowestSustainedUSt
   EXPECT_NEAR(w.at("fit_window_end").get<double>(), 1.0, 1e-9);
   const json& low = w.at("lowest_sustained");
   EXPECT_TRUE(low.at("ceased").get<bool>());
-  // The trailing mean over T_s = 50 ms keeps 5 % of Q_s for a few ms past the stop.
+  // The centred mean over T_s = 50 ms keeps 5 % of Q_s (a fifth of the last flux, 0.25 Q_s)
+  // until 10 ms of flux are left in its window: 15 ms past the stop.
   const double t_last = low.at("time").get<double>();
-  EXPECT_GT(t_last, stop);
-  EXPECT_LT(t_last, stop + 0.05);
+  EXPECT_NEAR(t_last, stop + 0.015, 1.5e-3);
   EXPECT_NEAR(low.at("lowest_shear_velocity").get<double>(), shear_velocity_at(c.wind, t_last), 1e-12);
   EXPECT_NEAR(low.at("saturation_time").get<double>(), l_s / v_p, 1e-2 * l_s / v_p);
   EXPECT_NEAR(low.at("ramp_rate").get<double>(), 0.125, 1e-12);
