@@ -9,9 +9,11 @@ Runs through the public job API of a daemon that is already running:
 
     saltus serve --port 0 --workers 1 --data /tmp/saltus-hysteresis &
     python3 bench/hysteresis.py --server http://127.0.0.1:PORT \\
-        --out bench/results/hysteresis.json [--seeds 3] [--cohesions 0 1e-6 1e-5]
+        --out SET.json [--seeds 3] [--cohesions 0 1e-6 1e-5] [--hold 4 --ramp 20]
+    python3 bench/hysteresis.py --merge SET1.json SET2.json ... --out bench/results/hysteresis.json
 
-A loose bed (cohesion 0) uses the Kok & Renno (2009) splash function; a cohesive bed a
+A loose bed (cohesion 0) uses the Kok & Renno (2009) splash function (--calibrate-loose: a
+reduced DEM calibration as the cohesive beds); a cohesive bed a
 reduced DEM calibration (splash_calibration job, --calibration-* below; its table is passed
 by job id, splash_function.calibration_jobs), one table per cohesion, shared by its seeds.
 Only the standard library is used.
@@ -89,7 +91,58 @@ def mean_and_error(values):
     return {"mean": m, "standard_error": math.sqrt(var / len(values)), "n": len(values)}
 
 
+def merge(paths, out_path):
+    """One file from several runs of this script: every set, and per bed and ramp rate the
+    lowest sustained u*; per bed with two or more rates, its straight-line extrapolation to a
+    ramp of rate 0 (the flux lags u* by about T_s, so the value moves linearly with the rate)."""
+    sets = [json.load(open(p)) for p in paths]
+    rows = []
+    for s in sets:
+        rate = (0.25 - s["schedule"]["u_end"]) / s["schedule"]["ramp"]
+        for bed in s["beds"]:
+            rows.append({"cohesion": bed["cohesion"], "splash_function": bed["splash_function"],
+                         "ramp_rate": rate,
+                         "lowest_sustained_shear_velocity": bed["lowest_sustained_shear_velocity"],
+                         "lowest_sustained_by_fraction": bed["lowest_sustained_by_fraction"],
+                         "impact_threshold": bed["impact_threshold"],
+                         "fragmentation_number": bed["fragmentation_number"],
+                         "fluid_threshold": bed["fluid_threshold"],
+                         "ratio_to_fluid_threshold": bed.get("ratio_to_fluid_threshold"),
+                         "ratio_to_impact_threshold": bed.get("ratio_to_impact_threshold"),
+                         "saturated_mass_flux": mean_and_error([r["saturated_mass_flux"] for r in bed["runs"]]),
+                         "saturation_length_scaled": mean_and_error([r["saturation_length_scaled"] for r in bed["runs"]]),
+                         "fit_r_squared": mean_and_error([r["fit_r_squared"] for r in bed["runs"]]),
+                         "wall_seconds_per_run": mean_and_error([r["wall_seconds"] for r in bed["runs"]])})
+    extrapolated = []
+    for key in sorted({(r["cohesion"], r["splash_function"]) for r in rows}):
+        mine = [r for r in rows if (r["cohesion"], r["splash_function"]) == key
+                and r["lowest_sustained_shear_velocity"]["mean"] is not None]
+        if len({r["ramp_rate"] for r in mine}) < 2:
+            continue
+        xs = [r["ramp_rate"] for r in mine]
+        ys = [r["lowest_sustained_shear_velocity"]["mean"] for r in mine]
+        mx, my = sum(xs) / len(xs), sum(ys) / len(ys)
+        slope = sum((x - mx) * (y - my) for x, y in zip(xs, ys)) / sum((x - mx) ** 2 for x in xs)
+        steady = my - slope * mx
+        fluid = mine[0]["fluid_threshold"]
+        extrapolated.append({"cohesion": key[0], "splash_function": key[1], "rates": xs,
+                             "lowest": ys, "slope_seconds": slope, "steady_lowest": steady,
+                             "steady_ratio_to_fluid_threshold": {k: steady / v for k, v in fluid.items()}})
+    out = {"what": sets[0]["what"], "commands": [s["command"] for s in sets], "rows": rows,
+           "rate_extrapolation": extrapolated, "sets": sets}
+    with open(out_path, "w") as f:
+        json.dump(out, f, indent=1)
+        f.write("\n")
+    return 0
+
+
 def main():
+    if len(sys.argv) > 1 and sys.argv[1] == "--merge":
+        p = argparse.ArgumentParser(description="merge runs of bench/hysteresis.py")
+        p.add_argument("--merge", nargs="+", required=True)
+        p.add_argument("--out", required=True)
+        a = p.parse_args()
+        return merge(a.merge, a.out)
     p = argparse.ArgumentParser(description=__doc__.splitlines()[0])
     p.add_argument("--server", required=True)
     p.add_argument("--token")
@@ -107,6 +160,8 @@ def main():
     p.add_argument("--calibration-realizations", type=int, default=8)
     p.add_argument("--calibration-beds", type=int, default=4)
     p.add_argument("--calibration-wear", type=int, default=10)
+    p.add_argument("--calibrate-loose", action="store_true",
+                   help="a reduced DEM calibration for cohesion 0 too, instead of Kok & Renno")
     p.add_argument("--calibration-job", action="append", default=[], metavar="COHESION=ID",
                    help="use this daemon's succeeded splash_calibration job for a cohesion")
     args = p.parse_args()
@@ -116,7 +171,8 @@ def main():
     beds = []
     for cohesion in args.cohesions:
         cal_id, cal_summary, cal_wall = None, None, 0.0
-        if cohesion > 0.0:
+        calibrated = cohesion > 0.0 or args.calibrate_loose
+        if calibrated:
             t0 = time.time()
             cal_id = known.get(cohesion) or submit(args, calibration_config(args, cohesion, 1))
             cal_summary = wait(args, cal_id)
@@ -149,7 +205,7 @@ def main():
             by_fraction[str(f["flux_fraction"])] = mean_and_error(
                 [r["lowest_sustained"]["by_fraction"][k].get("lowest_shear_velocity") for r in runs])
         bed = {"cohesion": cohesion,
-               "splash_function": "kok_renno_2009" if cohesion == 0.0 else "reduced DEM calibration",
+               "splash_function": "reduced DEM calibration" if calibrated else "kok_renno_2009",
                "calibration_job": cal_id,
                "calibration_wall_seconds": cal_wall,
                "calibration_impacts": (len(cal_summary["calibration"]["impacts"]) if cal_summary else 0),
