@@ -179,12 +179,13 @@ def main():
             cal_wall = cal_summary.get("wall_seconds", time.time() - t0)
         runs = []
         for seed in range(1, args.seeds + 1):
-            t0 = time.time()
-            s = wait(args, submit(args, saltation_config(args, cohesion, seed, cal_id)))
+            job_id = submit(args, saltation_config(args, cohesion, seed, cal_id))
+            s = wait(args, job_id)
             low = s["wind_schedule"]["lowest_sustained"]
             runs.append({
                 "seed": seed,
-                "wall_seconds": time.time() - t0,
+                "job_id": job_id,
+                "wall_seconds": s["wall_seconds"],
                 "saturated_mass_flux": s.get("saturated_mass_flux"),
                 "saturation_length": s.get("saturation_length"),
                 "saturation_length_scaled": s.get("saturation_length_scaled"),
