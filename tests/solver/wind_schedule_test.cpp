@@ -152,9 +152,10 @@ TEST(WindSchedule, AStepOfUStarMovesTheClearAirProfileToTheNewLogLaw) {
   expect_log_law(0.4, t);
 }
 
-// With grains in the air, across a step from 0.25 to 0.35 m/s: at every update u_tau,0 is
-// sqrt(u*² − τ_p(h)/ρ_f) of the new u* [§5]; above the grains the profile's slope is u*/κ
-// (τ_p = 0 there, eq. 4); the air loses exactly the x-momentum the grains gain.
+// With grains in the air, across a step from 0.25 to 0.35 m/s: at every update the profile
+// is eq. (4) of the new u* node by node, u_tau,0 is sqrt(u*² − τ_p(h)/ρ_f) of the new u* [§5],
+// above the grains the slope is u*/κ (τ_p = 0 there); the air loses exactly the x-momentum
+// the grains gain.
 TEST(WindSchedule, AtAStepWithGrainsUTau0AndTheMomentumBudgetCloseOnTheNewUStar) {
   const double box = 5e-3;
   const JobConfig c = stepped_wind(0.25, 0.35, false);
@@ -168,7 +169,7 @@ TEST(WindSchedule, AtAStepWithGrainsUTau0AndTheMomentumBudgetCloseOnTheNewUStar)
   for (std::size_t i = 0; i < p.size(); ++i) before += p.mass[i] * p.velocity[i].x;
   const double dt = 2e-5, rho = settings.wind.air_density;
   double time = 0.0;
-  int checked_after = 0;
+  int checked_after = 0, nodes_checked = 0;
   air.maybe_update_wind(time, p, airborne);
   for (int step = 0; step < 100; ++step) {  // 2 ms: the step at 1 ms, an open window at the end
     for (auto& f : p.force) f = {};
@@ -182,6 +183,18 @@ TEST(WindSchedule, AtAStepWithGrainsUTau0AndTheMomentumBudgetCloseOnTheNewUStar)
     ASSERT_GT(tau_h, 0.0);
     EXPECT_NEAR(air.surface_shear_velocity(), std::sqrt(std::max(0.0, u * u - tau_h / rho)), 1e-12);
     const WindProfile& profile = air.profile();
+    // Eq. (4) of the new u*, node by node: dU/d ln ζ = (u*/κ)(1 − τ_p/(ρ_f u*²)), trapezoidal
+    // in ln ζ, wherever the air has not stopped (U > 0 at both ends).
+    const auto slope = [&](double tau) { return u / kVonKarman * (1.0 - tau / (rho * u * u)); };
+    for (int j = 1; j < profile.node_count(); ++j) {
+      const auto k = static_cast<std::size_t>(j);
+      if (!(profile.velocity()[k] > 0.0 && profile.velocity()[k - 1] > 0.0)) continue;
+      const double expected = 0.5 *
+                              (slope(profile.particle_stress()[k - 1]) + slope(profile.particle_stress()[k])) *
+                              profile.log_spacing();
+      ASSERT_NEAR(profile.velocity()[k] - profile.velocity()[k - 1], expected, 1e-12) << j;
+      ++nodes_checked;
+    }
     const int top = profile.node_count() - 1;
     EXPECT_EQ(profile.particle_stress()[static_cast<std::size_t>(top)], 0.0);
     EXPECT_NEAR(profile.gradient_at_node(top) * profile.heights().back(), u / kVonKarman, 1e-12);
@@ -192,6 +205,7 @@ TEST(WindSchedule, AtAStepWithGrainsUTau0AndTheMomentumBudgetCloseOnTheNewUStar)
     }
   }
   EXPECT_GE(checked_after, 9);
+  EXPECT_GT(nodes_checked, 19 * 150);  // nearly every node of every update
   double after = 0.0;
   for (std::size_t i = 0; i < p.size(); ++i) after += p.mass[i] * p.velocity[i].x;
   const double gained = (after - before) / (box * box);
