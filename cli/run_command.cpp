@@ -107,6 +107,10 @@ class ResultSink : public solver::OutputSink {
     ensure_begun();
     writer_.splash(g, r);
   }
+  void bond_breaks(const std::vector<solver::BondBreakRow>& b) override {
+    ensure_begun();
+    writer_.bond_breaks(b);
+  }
   void flush() override {
     if (begun_) writer_.flush();
   }

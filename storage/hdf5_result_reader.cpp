@@ -296,4 +296,27 @@ std::vector<solver::ReboundRow> Hdf5ResultReader::rebounds() const {
   return out;
 }
 
+std::vector<solver::BondBreakRow> Hdf5ResultReader::bond_breaks() const {
+  Hdf5QuietErrors quiet;
+  const std::string b = "/observables/bond_breaks/";
+  if (!handles_->exists(b + "realization")) return {};
+  // realization is written last per append, so its length bounds the complete rows.
+  const auto realization = handles_->all<std::int32_t>(b + "realization", H5T_NATIVE_INT32);
+  const hsize_t n = realization.size();
+  const auto grains = handles_->rows<std::int32_t>(b + "grains", H5T_NATIVE_INT32, 0, n);
+  const auto position = handles_->rows<double>(b + "position", H5T_NATIVE_DOUBLE, 0, n);
+  const auto time = handles_->rows<double>(b + "time", H5T_NATIVE_DOUBLE, 0, n);
+  const auto mode = handles_->rows<std::uint8_t>(b + "mode", H5T_NATIVE_UINT8, 0, n);
+  std::vector<solver::BondBreakRow> out(realization.size());
+  for (std::size_t i = 0; i < out.size(); ++i) {
+    out[i] = {realization[i],
+              static_cast<std::uint32_t>(grains[2 * i]),
+              static_cast<std::uint32_t>(grains[2 * i + 1]),
+              {position[3 * i], position[3 * i + 1], position[3 * i + 2]},
+              time[i],
+              mode[i]};
+  }
+  return out;
+}
+
 }  // namespace saltus::storage

@@ -77,6 +77,8 @@ class Hdf5ResultReader {
 
   std::vector<solver::SplashGrainRow> splash_grains() const;  // empty for other scenes
   std::vector<solver::ReboundRow> rebounds() const;
+  // /observables/bond_breaks (docs/results.md "Broken bonds"); empty where absent.
+  std::vector<solver::BondBreakRow> bond_breaks() const;
 
  private:
   struct Handles;

@@ -159,6 +159,7 @@ struct Hdf5ResultWriter::State {
   bool frame_structure = false;
   bool bonds_structure = false;
   bool splash_structure = false;
+  bool bond_break_structure = false;
   std::map<std::string, std::int64_t> last_step;  // per element, for monotonic steps
   std::vector<double> frame_times;
 
@@ -363,6 +364,46 @@ struct Hdf5ResultWriter::State {
     splash_structure = true;
   }
 
+  // /observables/bond_breaks (docs/results.md, "Broken bonds"): one row per broken bond.
+  // Not an H5MD element (no step/value): readers of /observables skip it.
+  static constexpr const char* kBondBreaks = "/observables/bond_breaks/";
+  void create_bond_break_structure() {
+    const std::string b = kBondBreaks;
+    create_group(file.get(), b.substr(0, b.size() - 1));
+    create_series(b + "grains", H5T_STD_I32LE, H5T_NATIVE_INT32, {2}, kSeriesChunkRows, nullptr,
+                  nullptr);
+    create_series(b + "position", H5T_IEEE_F64LE, H5T_NATIVE_DOUBLE, {3}, kSeriesChunkRows,
+                  nullptr, "m");
+    create_series(b + "time", H5T_IEEE_F64LE, H5T_NATIVE_DOUBLE, {}, kSeriesChunkRows, nullptr, "s");
+    create_series(b + "mode", H5T_STD_U8LE, H5T_NATIVE_UINT8, {}, kSeriesChunkRows, nullptr, nullptr);
+    create_series(b + "realization", H5T_STD_I32LE, H5T_NATIVE_INT32, {}, kSeriesChunkRows,
+                  nullptr, nullptr);
+    Hid mode(H5Dopen2(file.get(), (b + "mode").c_str(), H5P_DEFAULT), "open bond_breaks/mode");
+    write_utf8_string_attribute(mode.get(), "description", "1 tension, 2 shear");
+    bond_break_structure = true;
+  }
+
+  // Resume: keeps the rows of the realizations the checkpoint had completed (rows are
+  // appended realization by realization, realization last).
+  void adopt_bond_breaks(int realizations) {
+    const std::string b = kBondBreaks;
+    const std::vector<std::pair<std::string, hid_t>> columns = {{"grains", H5T_NATIVE_INT32},
+                                                                {"position", H5T_NATIVE_DOUBLE},
+                                                                {"time", H5T_NATIVE_DOUBLE},
+                                                                {"mode", H5T_NATIVE_UINT8}};
+    adopt(b + "realization", H5T_NATIVE_INT32);
+    const auto realization = read_all<std::int32_t>(b + "realization");
+    hsize_t keep = 0;
+    while (keep < realization.size() && realization[keep] < realizations) ++keep;
+    for (const auto& [column, type] : columns) {
+      adopt(b + column, type);
+      keep = std::min(keep, at(b + column).rows);
+    }
+    for (const auto& [column, type] : columns) extend_to(at(b + column), keep);
+    extend_to(at(b + "realization"), keep);
+    bond_break_structure = true;
+  }
+
   void create_observable(const std::string& name) {
     const std::string g = "/observables/" + name;
     create_group(file.get(), g);
@@ -519,6 +560,8 @@ struct Hdf5ResultWriter::State {
       }
       splash_structure = true;
     }
+    if (link_exists(file.get(), std::string(kBondBreaks) + "realization"))
+      adopt_bond_breaks(options.resume_splash_realizations);
   }
 };
 
@@ -645,7 +688,10 @@ void Hdf5ResultWriter::begin(const solver::RunDescription& run) {
   const bool snapshots =
       output == run.config.end() || !output->is_object() || output->value("snapshots", true);
   if (snapshots) state->create_frame_structure();
-  if (run.config.value("scene", std::string()) == "splash") state->create_splash_structure();
+  if (run.config.value("scene", std::string()) == "splash") {
+    state->create_splash_structure();
+    state->create_bond_break_structure();
+  }
   state_ = std::move(state);
 }
 
@@ -771,6 +817,32 @@ void Hdf5ResultWriter::splash(const std::vector<solver::SplashGrainRow>& grains,
   s.append(s.at("/splash/rebound/liftoff_height"), r_liftoff.data(), r_rows);
   s.append(s.at("/splash/rebound/streamwise_velocity"), r_streamwise.data(), r_rows);
   s.append(s.at("/splash/rebound/realization"), r_realization.data(), r_rows);
+}
+
+void Hdf5ResultWriter::bond_breaks(const std::vector<solver::BondBreakRow>& breaks) {
+  if (!state_ || state_->finished)
+    throw std::logic_error("Hdf5ResultWriter::bond_breaks outside begin..finish");
+  State& s = *state_;
+  Hdf5QuietErrors quiet;
+  if (!s.bond_break_structure) s.change_structure([&] { s.create_bond_break_structure(); });
+  const hsize_t rows = breaks.size();
+  std::vector<std::int32_t> grains, realization;
+  std::vector<double> position, time;
+  std::vector<std::uint8_t> mode;
+  for (const auto& b : breaks) {
+    grains.push_back(static_cast<std::int32_t>(b.first));
+    grains.push_back(static_cast<std::int32_t>(b.second));
+    position.insert(position.end(), {b.position.x, b.position.y, b.position.z});
+    time.push_back(b.time);
+    mode.push_back(b.mode);
+    realization.push_back(b.realization);
+  }
+  const std::string t = State::kBondBreaks;
+  s.append(s.at(t + "grains"), grains.data(), rows);
+  s.append(s.at(t + "position"), position.data(), rows);
+  s.append(s.at(t + "time"), time.data(), rows);
+  s.append(s.at(t + "mode"), mode.data(), rows);
+  s.append(s.at(t + "realization"), realization.data(), rows);  // last: readers size by it
 }
 
 void Hdf5ResultWriter::flush() {

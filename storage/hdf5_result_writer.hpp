@@ -25,6 +25,9 @@
 //   /splash                    realization i4, diameter, speed, angle_deg, time f8 [rows]
 //   /splash/rebound            realization i4, rebounded u1, speed, angle_deg,
 //                              vertical_restitution f8 [realizations]
+//   /observables/bond_breaks   one row per broken bond: grains i4 [rows][2], position
+//                              f8 [rows][3], time f8, mode u1 (1 tension, 2 shear),
+//                              realization i4 (splash; docs/results.md "Broken bonds")
 //   /summary                   attribute json (UTF-8), written by finish()
 // All series are chunked, extendible, shuffle + deflate; per-grain chunks are one frame.
 //
@@ -95,6 +98,7 @@ class Hdf5ResultWriter final : public solver::OutputSink {
   void observables(const solver::ObservableRow& row) override;
   void splash(const std::vector<solver::SplashGrainRow>& grains,
               const std::vector<solver::ReboundRow>& rebounds) override;
+  void bond_breaks(const std::vector<solver::BondBreakRow>& breaks) override;
   void flush() override;
   void finish(const nlohmann::json& summary) override;
 

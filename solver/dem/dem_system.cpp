@@ -184,6 +184,13 @@ void DemSystem::rebuild_neighbors(bool full) {
   }
   const std::size_t lost = builder_.rebuild(particles_, settings_.box, s, list_);
   broken_tension_ += static_cast<std::int64_t>(lost);
+  if (record_breaks_) {
+    for (const auto& [i, j] : builder_.lost_bonds()) {
+      const Vec3& xi = particles_.position[i];
+      note_break(i, j, xi + 0.5 * settings_.box.separation(xi, particles_.position[j]),
+                 BondBreak::kTension);
+    }
+  }
   // A fixed grain acts as an infinitely heavy partner: m_eff is the free grain's mass.
   for (std::size_t k = 0; k < list_.size(); ++k) {
     const std::uint32_t i = list_.first[k], j = list_.second[k];
@@ -387,6 +394,36 @@ void DemSystem::step() {
   }
   compute_forces();
   ++step_;
+  if (breaks_stamped_ < breaks_.size()) stamp_breaks();
+}
+
+void DemSystem::note_break(std::uint32_t i, std::uint32_t j, const Vec3& midpoint,
+                           BondBreak mode) {
+  BondBreakRecord r;
+  r.first = std::min(i, j);
+  r.second = std::max(i, j);
+  r.position = midpoint;
+  r.mode = mode;
+  breaks_.push_back(r);
+}
+
+// The records of the step just taken get its time and a fixed order: the threads of the
+// force pass append them in whatever order they finish.
+void DemSystem::stamp_breaks() {
+  const auto from = breaks_.begin() + static_cast<std::ptrdiff_t>(breaks_stamped_);
+  std::sort(from, breaks_.end(), [](const BondBreakRecord& a, const BondBreakRecord& b) {
+    return a.first != b.first ? a.first < b.first : a.second < b.second;
+  });
+  for (auto it = from; it != breaks_.end(); ++it) it->time = time();
+  breaks_stamped_ = breaks_.size();
+}
+
+std::vector<BondBreakRecord> DemSystem::take_bond_breaks() {
+  if (breaks_stamped_ < breaks_.size()) stamp_breaks();
+  std::vector<BondBreakRecord> taken;
+  taken.swap(breaks_);
+  breaks_stamped_ = 0;
+  return taken;
 }
 
 void DemSystem::record_force_passes(ForcePassLog* log) {
@@ -657,6 +694,10 @@ void DemSystem::compute_forces_all() {
         if (broken != BondBreak::kNone) {
           broken_tension += broken == BondBreak::kTension;
           broken_shear += broken == BondBreak::kShear;
+          if (record_breaks_) {
+#pragma omp critical(saltus_bond_break_log)
+            note_break(i, j, x[i] + 0.5 * d, broken);
+          }
         }
         // Only a grain put to sleep reads it, after refresh_forces.
         if (store_all) pair_force[k] = pf;
@@ -904,6 +945,10 @@ void DemSystem::compute_forces_active() {
     if (broken != BondBreak::kNone) {
       broken_tension += broken == BondBreak::kTension;
       broken_shear += broken == BondBreak::kShear;
+      if (record_breaks_) {
+#pragma omp critical(saltus_bond_break_log)
+        note_break(i, j, x[i] + 0.5 * d, broken);
+      }
       // A bond break wakes both grains.
       std::atomic_ref<std::uint8_t>(wake[i]).store(1, std::memory_order_relaxed);
       std::atomic_ref<std::uint8_t>(wake[j]).store(1, std::memory_order_relaxed);

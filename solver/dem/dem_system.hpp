@@ -106,6 +106,18 @@ class ExternalForces {
                                std::vector<Vec3>& /*force*/) {}
 };
 
+// One broken bond (docs/results.md, "Broken bonds"): the two grains (first < second), the
+// midpoint of their centres (minimum image; x, y may stand up to one radius outside the
+// periodic box), the time at the end of the step that broke it (DemSystem::time()) and how.
+// A bonded pair dropped by a neighbour rebuild (farther apart than the list reaches) is a
+// tensile break, as it is counted.
+struct BondBreakRecord {
+  std::uint32_t first = 0, second = 0;
+  Vec3 position;
+  double time = 0.0;
+  BondBreak mode = BondBreak::kNone;
+};
+
 struct BondCounts {
   std::int64_t intact = 0;
   std::int64_t broken_tension = 0;  // cumulative
@@ -165,6 +177,13 @@ class DemSystem {
   // the impactor and pairs of two fixed grains are never bonded. Returns the bond count.
   std::int64_t install_bonds(double gap_tolerance = 0.0);
   BondCounts bonds() const;
+  // Broken bonds are kept, one record each, from the call with `on` until
+  // take_bond_breaks(); off (the default) keeps none. Recording reads the state and never
+  // changes it: the trajectory is the same bit for bit. Records of one step are ordered by
+  // (first, second), whatever the thread count.
+  void record_bond_breaks(bool on) { record_breaks_ = on; }
+  // The records kept since the last call, in the order they broke; clears them.
+  std::vector<BondBreakRecord> take_bond_breaks();
   // Contacts of grain i at the last step (grain-grain and grain-wall).
   const std::vector<std::uint16_t>& contact_count() const { return contact_count_; }
   std::int64_t touching_pairs() const;
@@ -297,6 +316,11 @@ class DemSystem {
   std::int64_t rebuilds_ = 0;
   std::int64_t broken_tension_ = 0;
   std::int64_t broken_shear_ = 0;
+  bool record_breaks_ = false;
+  std::vector<BondBreakRecord> breaks_;
+  std::size_t breaks_stamped_ = 0;  // records before this one carry their time
+  void note_break(std::uint32_t i, std::uint32_t j, const Vec3& midpoint, BondBreak mode);
+  void stamp_breaks();
   double max_displacement2_ = 0.0;
   double max_overlap_ratio_ = 0.0;
   bool rebuild_pending_ = true;

@@ -152,6 +152,7 @@ std::size_t CellListBuilder::rebuild(const Particles& p, const PeriodicBox& box,
     list.bond_moment.clear();
   const bool old_moments = previous_.bond_moment.size() == previous_.second.size();
   std::size_t bonds_lost = 0;
+  lost_bonds_.clear();
   // Grains are only ever appended, so the old list covers the first old_n grains.
   const std::size_t old_n = previous_.offset.empty() ? 0 : std::min(n, previous_.offset.size() - 1);
   for (std::size_t i = 0; i < n; ++i) {
@@ -164,7 +165,10 @@ std::size_t CellListBuilder::rebuild(const Particles& p, const PeriodicBox& box,
       const Vec3 image = box.separation(p.position[i], p.position[j]);
       list.shift[k] = image - direct;
       while (old_k < old_end && previous_.second[old_k] < j) {
-        if (previous_.state[old_k].flags & kBonded) ++bonds_lost;
+        if (previous_.state[old_k].flags & kBonded) {
+          ++bonds_lost;
+          lost_bonds_.push_back({static_cast<std::uint32_t>(i), previous_.second[old_k]});
+        }
         ++old_k;
       }
       if (old_k < old_end && previous_.second[old_k] == j) {
@@ -186,7 +190,10 @@ std::size_t CellListBuilder::rebuild(const Particles& p, const PeriodicBox& box,
           settings.pair_damping(settings.context, list.stiffness[k], p.mass[i], p.mass[j]);
     }
     for (; old_k < old_end; ++old_k) {
-      if (previous_.state[old_k].flags & kBonded) ++bonds_lost;
+      if (previous_.state[old_k].flags & kBonded) {
+        ++bonds_lost;
+        lost_bonds_.push_back({static_cast<std::uint32_t>(i), previous_.second[old_k]});
+      }
     }
   }
 

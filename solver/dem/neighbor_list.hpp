@@ -75,6 +75,10 @@ class CellListBuilder {
   // list reaches); the caller counts them as tensile breaks.
   std::size_t rebuild(const Particles& particles, const PeriodicBox& box,
                       const NeighborListSettings& settings, NeighborList& list);
+  // The bonded pairs (first, second) the last rebuild lost.
+  const std::vector<std::pair<std::uint32_t, std::uint32_t>>& lost_bonds() const {
+    return lost_bonds_;
+  }
 
   // Whether grain i, at its current position, is farther than `clearance` (gap, m) from
   // every other grain: those in the cell grid of the last rebuild, which have moved at most
@@ -85,6 +89,7 @@ class CellListBuilder {
                     double clearance, double slack, const std::vector<std::uint32_t>& others) const;
 
  private:
+  std::vector<std::pair<std::uint32_t, std::uint32_t>> lost_bonds_;
   std::vector<std::uint32_t> cell_start_;
   std::vector<std::uint32_t> cell_grains_;
   std::vector<std::uint32_t> grain_cell_;

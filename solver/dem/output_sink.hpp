@@ -63,6 +63,17 @@ struct ReboundRow {  // one per realization
   double streamwise_velocity = 0.0;
 };
 
+// One broken bond (docs/results.md, "Broken bonds"): the two grains (ids, first < second),
+// the midpoint of their centres (m), the time (s; the splash scene's clock of
+// SplashGrainRow::time) and mode 1 tension, 2 shear (BondBreak), in the realization it broke.
+struct BondBreakRow {
+  int realization = 0;
+  std::uint32_t first = 0, second = 0;
+  Vec3 position;
+  double time = 0.0;
+  std::uint8_t mode = 0;
+};
+
 class OutputSink {
  public:
   virtual ~OutputSink() = default;
@@ -72,6 +83,9 @@ class OutputSink {
                      const std::vector<std::int32_t>& bonds_intact) = 0;
   virtual void observables(const ObservableRow& row) = 0;
   virtual void splash(const std::vector<SplashGrainRow>& grains, const std::vector<ReboundRow>& rebounds) = 0;
+  // The bonds broken in one realization, before its splash() call; sinks that keep no
+  // bond record ignore them.
+  virtual void bond_breaks(const std::vector<BondBreakRow>& /*breaks*/) {}
   // Flush what was written so far so that a crash keeps it.
   virtual void flush() = 0;
   virtual void finish(const nlohmann::json& summary) = 0;

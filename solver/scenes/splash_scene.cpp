@@ -101,6 +101,8 @@ class SplashRun {
       DemSystem system = settled;  // the settled bed, again
       results.push_back(impact(system, r, rng));
       if (context_.sink) {
+        context_.sink->bond_breaks(results.back().breaks);
+        results.back().breaks.clear();  // the sink has them; the summary needs the counts
         context_.sink->splash(results.back().splashed, {results.back().rebound});
         context_.sink->flush();
       }
@@ -167,6 +169,8 @@ class SplashRun {
               r.rebound.vertical_restitution, r.rebound.contact_height}},
             {"tension", r.bonds_broken_tension},
             {"shear", r.bonds_broken_shear},
+            {"near", r.bonds_broken_near},
+            {"broke_bond", r.splashed_broke_bond},
             {"duration", r.duration},
             {"steps", r.steps}};
   }
@@ -182,6 +186,9 @@ class SplashRun {
                  b[3].get<double>(), b.size() > 4 ? b[4].get<double>() : 0.0};
     r.bonds_broken_tension = j.at("tension").get<std::int64_t>();
     r.bonds_broken_shear = j.at("shear").get<std::int64_t>();
+    r.bonds_broken_near = j.value("near", std::int64_t{0});
+    r.splashed_broke_bond = j.value("broke_bond", std::vector<std::uint8_t>{});
+    r.splashed_broke_bond.resize(r.splashed.size(), 0);
     r.duration = j.at("duration").get<double>();
     r.steps = j.at("steps").get<std::int64_t>();
     return r;
@@ -201,6 +208,8 @@ class SplashRun {
     p.angular_velocity[impactor_] = {0.0, c_.impactor.spin_ratio * speed * std::cos(theta) / ri, 0.0};
     system.invalidate_neighbors();
     system.refresh_forces();
+    system.take_bond_breaks();  // none before the impact starts
+    system.record_bond_breaks(true);
     const BondCounts bonds_before = system.bonds();
     const std::int64_t rebuilds_before = system.neighbor_rebuilds(),
                        reanchors_before = system.neighbor_reanchors(),
@@ -209,8 +218,12 @@ class SplashRun {
     SplashImpactResult result;
     result.realization = realization;
     std::vector<GrainTrack> track(p.size());
+    // Per splashed grain (the order of result.splashed): its id and when it rose to the line.
+    std::vector<std::uint32_t> splashed_ids;
+    std::vector<double> splashed_at;
     bool impactor_touched = false, impactor_resolved = false;
     double contact_height = 0.0;
+    Vec3 impact_point = target;
     Vec3 impactor_liftoff;
     const double dt = system.time_step();
     const auto max_steps = static_cast<std::int64_t>(std::ceil(c_.numerics.duration / dt));
@@ -263,6 +276,8 @@ class SplashRun {
           result.splashed.push_back({realization, 2 * p.radius[i], norm(v),
                                      std::atan2(v.z, std::hypot(v.x, v.y)) / kDegree,
                                      g.liftoff_time, g.liftoff_height, v.x});
+          splashed_ids.push_back(static_cast<std::uint32_t>(i));
+          splashed_at.push_back(t);
         }
       }
       // The impactor: first contact, then the rebound or rest.
@@ -270,6 +285,7 @@ class SplashRun {
       if (contacts[impactor_] > 0 && !impactor_touched) {
         impactor_touched = true;
         contact_height = p.position[impactor_].z - ri - surface_;
+        impact_point = p.position[impactor_];
       }
       if (impactor_touched && !impactor_resolved) {
         if (!it.in_contact && p.position[impactor_].z - ri >= threshold_) {
@@ -311,6 +327,8 @@ class SplashRun {
     const BondCounts after = system.bonds();
     result.bonds_broken_tension = after.broken_tension - bonds_before.broken_tension;
     result.bonds_broken_shear = after.broken_shear - bonds_before.broken_shear;
+    record_breaks(system.take_bond_breaks(), impact_point, splashed_ids, splashed_at, result);
+    system.record_bond_breaks(false);
     total_steps_ += s;
     wake_events_ += system.wake_events();
     rebuilds_ += system.neighbor_rebuilds() - rebuilds_before;
@@ -318,6 +336,25 @@ class SplashRun {
     flights_ += system.flights() - flights_before;
     flight_steps_saved_ += system.flight_steps_saved() - saved_before;
     return result;
+  }
+
+  // The impact's broken bonds as rows, the count near the impact point, and which ejecta
+  // lost a bond before they rose to the line.
+  void record_breaks(const std::vector<BondBreakRecord>& breaks, const Vec3& impact_point,
+                     const std::vector<std::uint32_t>& splashed_ids,
+                     const std::vector<double>& splashed_at, SplashImpactResult& result) const {
+    const double radius = kBondBreakRadius * c_.material.diameter_mean;
+    const PeriodicBox box{c_.bed.length, c_.bed.width};
+    result.splashed_broke_bond.assign(splashed_ids.size(), 0);
+    for (const auto& b : breaks) {
+      result.breaks.push_back({result.realization, b.first, b.second, b.position, b.time,
+                               static_cast<std::uint8_t>(b.mode)});
+      const Vec3 off = box.separation(impact_point, b.position);
+      if (off.x * off.x + off.y * off.y <= radius * radius) ++result.bonds_broken_near;
+      for (std::size_t k = 0; k < splashed_ids.size(); ++k)
+        if ((b.first == splashed_ids[k] || b.second == splashed_ids[k]) && b.time <= splashed_at[k])
+          result.splashed_broke_bond[k] = 1;
+    }
   }
 
   // Nothing more can be splashed: no grain that is not yet splashed has the kinetic energy
@@ -407,6 +444,7 @@ class SplashRun {
                          {"shear", n > 0 ? static_cast<double>(shear) / n : 0.0},
                          {"per", "impact"}};
     s["ejecta_kinetic_energy"] = stat(ejecta_energy);
+    s["bond_break_correlation"] = bond_break_correlation(results, ejecta_energy, stat);
     s["realizations"] = results.size();
     s["bed"] = {{"porosity", bed_.porosity},
                 {"height", bed_.height},
@@ -427,6 +465,48 @@ class SplashRun {
     s["splash_criterion"] = splash_criterion_text(criterion_);
     add_bed_cache_summary(s, bed_);
     return s;
+  }
+
+  // P7's mechanism (docs/validation-splash.md): per impact, Spearman's rho of the bonds
+  // broken near the impact point against N_s and against the ejecta's kinetic energy (its
+  // two-sided p from z = rho sqrt(n - 1)); per ejectum, the speeds V_s/V_i of those that
+  // lost a bond in the impact against those that did not.
+  template <class Stat>
+  nlohmann::json bond_break_correlation(const std::vector<SplashImpactResult>& results,
+                                        const std::vector<double>& ejecta_energy,
+                                        const Stat& stat) const {
+    std::vector<double> near, counts;
+    std::vector<double> with_bond, without_bond;
+    for (const auto& r : results) {
+      near.push_back(static_cast<double>(r.bonds_broken_near));
+      counts.push_back(static_cast<double>(r.splashed.size()));
+      for (std::size_t k = 0; k < r.splashed.size(); ++k) {
+        const bool lost = k < r.splashed_broke_bond.size() && r.splashed_broke_bond[k];
+        (lost ? with_bond : without_bond).push_back(r.splashed[k].speed / c_.impactor.speed);
+      }
+    }
+    auto spearman = [&](const std::vector<double>& y) {
+      const auto rho = spearman_rank_correlation(near, y);
+      if (!rho) return nlohmann::json{{"rho", nullptr}, {"p", nullptr}, {"n", near.size()}};
+      const double z = *rho * std::sqrt(static_cast<double>(near.size()) - 1.0);
+      return nlohmann::json{
+          {"rho", *rho}, {"p", std::erfc(std::abs(z) / std::sqrt(2.0))}, {"n", near.size()}};
+    };
+    auto ejecta = [&](const std::vector<double>& speeds) {
+      const auto slow = std::count_if(speeds.begin(), speeds.end(), [](double v) { return v < 0.2; });
+      return nlohmann::json{
+          {"count", speeds.size()},
+          {"speed_ratio", stat(speeds)},
+          {"fraction_below_0_2", speeds.empty() ? nlohmann::json(nullptr)
+                                                : nlohmann::json(static_cast<double>(slow) /
+                                                                 static_cast<double>(speeds.size()))}};
+    };
+    return {{"radius", kBondBreakRadius * c_.material.diameter_mean},
+            {"near_impact", stat(near)},
+            {"spearman_near_vs_splashed_count", spearman(counts)},
+            {"spearman_near_vs_ejecta_energy", spearman(ejecta_energy)},
+            {"ejecta_that_lost_a_bond", ejecta(with_bond)},
+            {"ejecta_that_lost_no_bond", ejecta(without_bond)}};
   }
 
   const JobConfig& c_;

@@ -36,6 +36,12 @@ struct SplashImpactResult {
   ReboundRow rebound;
   std::int64_t bonds_broken_tension = 0;
   std::int64_t bonds_broken_shear = 0;
+  // P7's mechanism (docs/validation-splash.md): the bonds broken within kBondBreakRadius
+  // of the impact point, and per splashed grain (the order of `splashed`) whether it lost a
+  // bond in this impact before it rose to the splash height.
+  std::int64_t bonds_broken_near = 0;
+  std::vector<std::uint8_t> splashed_broke_bond;
+  std::vector<BondBreakRow> breaks;  // every break of the impact, in the order they broke
   double duration = 0.0;  // s simulated
   std::int64_t steps = 0;
 };
@@ -43,6 +49,10 @@ struct SplashImpactResult {
 // How high a grain must rise to count as splashed or rebounded, in <d> above h: 1 is the
 // paper's criterion and the splash job's (docs/api.md); a splash_calibration job records its
 // table at calibration.liftoff_height, so that its low hops are in the table too.
+// "Near the impact": a horizontal distance (periodic) from the impactor's centre at its
+// first contact of at most this many <d>.
+inline constexpr double kBondBreakRadius = 5.0;
+
 struct SplashCriterion {
   double height = 1.0;  // in <d>, > 0
 };
