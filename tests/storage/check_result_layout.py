@@ -112,7 +112,8 @@ def main():
               and "1 fixed" in text(g["flags"].attrs["description"]), "flags description")
 
         obs = f["observables"]
-        names = sorted(n for n in obs if isinstance(obs[n], h5py.Group))
+        # bond_breaks is a table of rows, not an H5MD element (docs/results.md)
+        names = sorted(n for n in obs if isinstance(obs[n], h5py.Group) and n != "bond_breaks")
         check(names == sorted(e["observables"]), f"observables {names}")
         for name in ("kinetic_energy", "airborne_count", "bonds_broken_tension", "bonds_broken_shear"):
             check(name in obs, f"contract observable {name} missing")
@@ -128,6 +129,15 @@ def main():
             check(name in s and list(s[name][:]) == values, f"splash/{name}")
         for name, values in e["splash"]["rebound"].items():
             check(name in s["rebound"] and list(s["rebound"][name][:]) == values, f"splash/rebound/{name}")
+
+        if "bond_breaks" in e:
+            b = obs["bond_breaks"]
+            for name, values in e["bond_breaks"].items():
+                check(name in b and b[name][:].tolist() == values, f"observables/bond_breaks/{name}")
+            check(b["grains"].dtype == np.int32 and b["mode"].dtype == np.uint8
+                  and b["position"].shape[1:] == (3,), "bond_breaks types")
+            check(text(b["position"].attrs["unit"]) == "m" and text(b["time"].attrs["unit"]) == "s",
+                  "bond_breaks units")
 
         check(json.loads(f["summary"].attrs["json"]) == e["summary"], "summary json")
 

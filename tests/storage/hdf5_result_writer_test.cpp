@@ -49,15 +49,30 @@ std::vector<solver::SplashGrainRow> splash_rows(int realization, int count) {
   return rows;
 }
 
+// Broken bonds of a realization: `count` rows, modes alternating tension and shear.
+std::vector<solver::BondBreakRow> break_rows(int realization, int count) {
+  std::vector<solver::BondBreakRow> rows;
+  for (int k = 0; k < count; ++k) {
+    rows.push_back({realization, static_cast<std::uint32_t>(k), static_cast<std::uint32_t>(k + 7),
+                    {1.0e-4 * k, 2.0e-4, 3.0e-4 + realization * 1.0e-5}, 1.0e-4 * (k + 1),
+                    static_cast<std::uint8_t>(1 + k % 2)});
+  }
+  return rows;
+}
+
 // The whole synthetic run: frames and observables flushed one by one, two splash
-// realizations, then finish().
+// realizations with their broken bonds, then finish().
 void write_synthetic_run(const std::filesystem::path& folder) {
   Hdf5ResultWriter writer(folder);
   writer.begin(synthetic_run());
   for (std::size_t f = 0; f < kFrames; ++f) {
     write_frame(writer, f);
-    if (f == 5) writer.splash(splash_rows(0, 5), {{0, true, 1.5, 25.0, 0.6, 6.0e-5, 7.0e-5, 1.2}});
+    if (f == 5) {
+      writer.bond_breaks(break_rows(0, 4));
+      writer.splash(splash_rows(0, 5), {{0, true, 1.5, 25.0, 0.6, 6.0e-5, 7.0e-5, 1.2}});
+    }
   }
+  writer.bond_breaks(break_rows(1, 2));
   writer.splash(splash_rows(1, 3), {{1, false, 0.0, 0.0, 0.0, 2.0e-5, 0.0, 0.0}});
   EXPECT_EQ(writer.frames_written(), kFrames);
   writer.finish(synthetic_summary());
@@ -132,6 +147,17 @@ nlohmann::json expected_document() {
                        {"liftoff_height", {7.0e-5, 0.0}},
                        {"streamwise_velocity", {1.2, 0.0}}};
   e["splash"] = splash;
+  nlohmann::json breaks;
+  for (const auto& r : {break_rows(0, 4), break_rows(1, 2)}) {
+    for (const auto& b : r) {
+      breaks["grains"].push_back({b.first, b.second});
+      breaks["position"].push_back({b.position.x, b.position.y, b.position.z});
+      breaks["time"].push_back(b.time);
+      breaks["mode"].push_back(b.mode);
+      breaks["realization"].push_back(b.realization);
+    }
+  }
+  e["bond_breaks"] = breaks;
   e["summary"] = synthetic_summary();
   return e;
 }
@@ -275,9 +301,12 @@ TEST(Hdf5ResultWriter, ResumesAKilledRunFromItsCheckpointStep) {
       for (std::size_t f = 0; f < 400; ++f) {
         write_frame(writer, f);
         if (f == kCheckpointFrame) {
+          writer.bond_breaks(break_rows(0, 4));
           writer.splash(splash_rows(0, 5), {{0, true, 1.5, 25.0, 0.6, 6.0e-5, 7.0e-5, 1.2}});
           writer.flush();
         }
+        // After the checkpoint: realization 1's breaks, which the resume must drop.
+        if (f == kCheckpointFrame + 1) writer.bond_breaks(break_rows(1, 2));
         const auto flushed = static_cast<std::uint32_t>(f + 1);
         if (::write(pipe_fds[1], &flushed, sizeof flushed) != sizeof flushed) ::_exit(4);
         ::usleep(2000);
@@ -306,6 +335,7 @@ TEST(Hdf5ResultWriter, ResumesAKilledRunFromItsCheckpointStep) {
     writer.begin(synthetic_run());
     EXPECT_EQ(writer.frames_written(), kCheckpointFrame + 1);
     for (std::size_t f = kCheckpointFrame + 1; f < kFrames; ++f) write_frame(writer, f);
+    writer.bond_breaks(break_rows(1, 2));
     writer.splash(splash_rows(1, 3), {{1, false, 0.0, 0.0, 0.0, 2.0e-5, 0.0, 0.0}});
     writer.finish(synthetic_summary());
   }
