@@ -13,7 +13,8 @@
   bench/results/figs23_table.json   the two tables' rows in one sweep-table document
   bench/results/figs23_table.csv    one line a point: the axes, then mean, stderr of each key
   bench/results/figs23_claims.json  P1-P7 (docs/validation.md claims table), measured
-  docs/figures/figs23_fig2.svg, figs23_fig3.svg, figs23_ejecta_energy.svg
+  docs/figures/figs23_fig2.svg, figs23_fig3.svg (a panel a cohesion), figs23_fig3_overlay.svg,
+  figs23_ejecta_energy.svg
 
 Run with the system python (python3-matplotlib, python3-numpy: scripts/packages.txt):
 
@@ -192,6 +193,37 @@ def claims(table):
     return out
 
 
+def fig3_panels(table):
+    """Fig. 3 as the paper lays it out: one panel a cohesion, the reference impact, the
+    share of the ejecta per V_s/V_i bin, the 0.2 V_i line of P6."""
+    ref = next(iter(series(table).values()))
+    ref = sorted(ref, key=lambda r: -(figures._eta(r) or math.inf))
+    fig, axes = plt.subplots(2, 3, figsize=(11, 6), sharex=True, squeeze=False)
+    for ax, r in zip([a for line in axes for a in line], ref):
+        h = r.get("series", {}).get("splash_speed_histogram")
+        eta = figures._eta(r)
+        title = f"F_φ = {r['axes'][COHESION]:g} N, " + (f"η_f = {eta:.3g}" if eta else "η_f = ∞")
+        stats = histogram_stats(r) or {}
+        if h and stats.get("ejecta"):
+            total = stats["ejecta"]
+            ax.stairs([c / total for c in h["counts"]], h["edges"], fill=True, alpha=0.6)
+            title += f"\n{total:g} ejecta, {100 * stats['fraction_below_0_2']:.0f} % below 0.2 V_i"
+        else:
+            figures._note_empty(ax, "no ejecta")
+        ax.axvline(0.2, ls=":", color="k", lw=0.8)
+        ax.axvline(0.3, ls="--", color="grey", lw=0.8)
+        ax.set_title(title, fontsize=8)
+        ax.set_xlim(0, 0.6)
+    for ax in axes[1]:
+        ax.set_xlabel("V_s / V_i")
+    for line in axes:
+        line[0].set_ylabel("share of ejecta")
+    fig.suptitle("Ejection speeds on the reference impact (Comola et al. 2019, Fig. 3; "
+                 "dotted 0.2 V_i, dashed the paper's cohesive peak 0.3 V_i)", fontsize=9)
+    fig.tight_layout()
+    return fig
+
+
 def energy_figure(table):
     fig, ax = plt.subplots(figsize=(6, 4))
     for impact, rows in series(table).items():
@@ -226,7 +258,8 @@ def main():
     with open(os.path.join(a.results, "figs23_claims.json"), "w") as f:
         json.dump(claims(table), f, indent=1)
     os.makedirs(a.figures, exist_ok=True)
-    for name, fig in (("figs23_fig2", figures.fig2(table)), ("figs23_fig3", figures.fig3(table)),
+    for name, fig in (("figs23_fig2", figures.fig2(table)), ("figs23_fig3", fig3_panels(table)),
+                      ("figs23_fig3_overlay", figures.fig3(table)),
                       ("figs23_ejecta_energy", energy_figure(table))):
         path = os.path.join(a.figures, name + ".svg")
         fig.savefig(path, bbox_inches="tight")
