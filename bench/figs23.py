@@ -239,6 +239,37 @@ def energy_figure(table):
     return fig
 
 
+def markdown(c):
+    """The claims as the Markdown tables of docs/validation-splash.md."""
+    def f(v, d=3):
+        return "–" if v is None else f"{v:.{d}g}"
+
+    lines = ["| impact (V_i m/s, θ_i °, d_i µm) | F_φ (N) | N_s/Fr_i | V_s/V_i | e | "
+             "ejecta energy / loose | P1 ρ | P3 ρ | P5 ρ |", "|---|---|---|---|---|---|---|---|---|"]
+    for e in c["per_impact"]:
+        i = e["impact"]
+        name = f"{i['impactor.speed']:g}, {i['impactor.angle_deg']:g}, {i['impactor.diameter'] * 1e6:g}"
+        for k, coh in enumerate(e["cohesions"]):
+            def cell(claim):
+                vals, errs = e[claim]["values"], e[claim]["stderr"]
+                return f"{f(vals[k])} ± {f(errs[k], 2)}" if k < len(vals) else "–"
+            rho = [f(e[x]["spearman_rho"], 2) if k == 0 else "" for x in ("P1", "P3", "P5")]
+            lines.append(f"| {name if k == 0 else ''} | {coh:g} | {cell('P1')} | {cell('P3')} | "
+                         f"{cell('P5')} | {f(e['P4']['relative_to_loose'][k], 2)} | " + " | ".join(rho) + " |")
+    lines += ["", "| F_φ (N) | η_f | ejecta | mode (V_s/V_i) | share below 0.2 V_i |", "|---|---|---|---|---|"]
+    for r in c["P6"]:
+        mode = r.get("mode_bin")
+        share = r.get("fraction_below_0_2")
+        mode_text = "–" if not mode else f"{mode[0]:.3g}–{mode[1]:.3g}"
+        share_text = "–" if share is None else f"{100 * share:.0f} %"
+        lines.append(f"| {r['cohesion']:g} | {f(r['eta_f'])} | {r.get('ejecta', 0):g} | "
+                     f"{mode_text} | {share_text} |")
+    lines += ["", "| varied | relative spread of N_s/Fr_i (mean over cohesions) | cohesions |", "|---|---|---|"]
+    for axis, v in c["P2"].items():
+        lines.append(f"| {axis} | {f(v['relative_spread_mean'], 2)} | {v['cohesions']} |")
+    return "\n".join(lines)
+
+
 def main():
     p = argparse.ArgumentParser(description=__doc__.split("\n")[0])
     p.add_argument("--url")
@@ -246,6 +277,7 @@ def main():
     p.add_argument("--table", help="re-read a merged table instead of fetching")
     p.add_argument("--results", default=os.path.join(HERE, "results"))
     p.add_argument("--figures", default=os.path.join(ROOT, "docs", "figures"))
+    p.add_argument("--markdown", action="store_true", help="print the claims tables and stop")
     a = p.parse_args()
     if a.table:
         with open(a.table) as f:
@@ -257,6 +289,9 @@ def main():
         write_csv(table, os.path.join(a.results, "figs23_table.csv"))
     with open(os.path.join(a.results, "figs23_claims.json"), "w") as f:
         json.dump(claims(table), f, indent=1)
+    if a.markdown:
+        print(markdown(claims(table)))
+        return 0
     os.makedirs(a.figures, exist_ok=True)
     for name, fig in (("figs23_fig2", figures.fig2(table)), ("figs23_fig3", fig3_panels(table)),
                       ("figs23_fig3_overlay", figures.fig3(table)),
