@@ -13,7 +13,7 @@
   bench/results/figs23_table.json   the two tables' rows in one sweep-table document
   bench/results/figs23_table.csv    one line a point: the axes, then mean, stderr of each key
   bench/results/figs23_claims.json  P1-P7 (docs/validation.md claims table), measured
-  docs/figures/figs23_fig2.svg, figs23_fig3.svg (a panel a cohesion), figs23_fig3_overlay.svg,
+  bench/results/figs23_fig2.svg, figs23_fig3.svg (a panel a cohesion), figs23_fig3_overlay.svg,
   figs23_ejecta_energy.svg
 
 Run with the system python (python3-matplotlib, python3-numpy: scripts/packages.txt):
@@ -276,7 +276,7 @@ def main():
     p.add_argument("--sweeps", nargs="+")
     p.add_argument("--table", help="re-read a merged table instead of fetching")
     p.add_argument("--results", default=os.path.join(HERE, "results"))
-    p.add_argument("--figures", default=os.path.join(ROOT, "docs", "figures"))
+    p.add_argument("--figures", default=os.path.join(HERE, "results"))
     p.add_argument("--markdown", action="store_true", help="print the claims tables and stop")
     a = p.parse_args()
     if a.table:
