@@ -239,12 +239,32 @@ def energy_figure(table):
     return fig
 
 
+TABLE = None  # the table markdown() reads the reference rows from
+
+
 def markdown(c):
     """The claims as the Markdown tables of docs/validation-splash.md."""
     def f(v, d=3):
         return "–" if v is None else f"{v:.{d}g}"
 
-    lines = ["| impact (V_i m/s, θ_i °, d_i µm) | F_φ (N) | N_s/Fr_i | V_s/V_i | e | "
+    ref_rows = next(iter(series(TABLE).values()))
+    lines = []
+    for r in ref_rows:
+        def pm(key, scale=1.0, d=3):
+            m, e = value(r, key)
+            return "–" if m is None else f"{f(m * scale, d)} ± {f(None if e is None else e * scale, 2)}"
+        h = histogram_stats(r) or {}
+        mode = h.get("mode_bin")
+        eta = figures._eta(r)
+        share = "–" if "fraction_below_0_2" not in h else f"{100 * h['fraction_below_0_2']:.0f} %"
+        lines.append(
+            f"| {r['axes'][COHESION]:g} | {'∞' if eta is None else f(eta)} | "
+            f"{pm('splashed_per_froude.mean')} | {pm('splash_speed_ratio.mean')} | "
+            f"{pm('rebound_restitution.mean')} | {pm('ejecta_kinetic_energy.mean', 1e9)} | "
+            f"{h.get('ejecta', 0):g} | {'–' if not mode else f'{mode[0]:.3g}–{mode[1]:.3g}'} | "
+            f"{share} | "
+            f"{f(value(r, 'bonds_broken.tension')[0])} + {f(value(r, 'bonds_broken.shear')[0])} |")
+    lines += ["", "| impact (V_i m/s, θ_i °, d_i µm) | F_φ (N) | N_s/Fr_i | V_s/V_i | e | "
              "ejecta energy / loose | P1 ρ | P3 ρ | P5 ρ |", "|---|---|---|---|---|---|---|---|---|"]
     for e in c["per_impact"]:
         i = e["impact"]
@@ -290,6 +310,8 @@ def main():
     with open(os.path.join(a.results, "figs23_claims.json"), "w") as f:
         json.dump(claims(table), f, indent=1)
     if a.markdown:
+        global TABLE
+        TABLE = table
         print(markdown(claims(table)))
         return 0
     os.makedirs(a.figures, exist_ok=True)
