@@ -87,6 +87,12 @@ def write_csv(table, path):
 
 
 def value(row, key):
+    """(mean, stderr) of a key; None for the mean of a statistic with no samples (a point
+    without ejecta has no V_s)."""
+    if key.endswith(".mean"):
+        count = row["values"].get(key[: -len(".mean")] + ".count")
+        if count is not None and count["mean"] == 0:
+            return None, None
     return figures._value(row, key)
 
 
@@ -179,17 +185,20 @@ def claims(table):
         out["P6"].append(dict(cohesion=r["axes"][COHESION], eta_f=figures._eta(r),
                               **(histogram_stats(r) or {})))
     # P2: the relative spread of the N_s/Fr_i curves when one impact parameter varies.
+    # (max - min) / mean of the three points, of N_s/Fr_i and of N_s itself.
     for k, axis in enumerate(IMPACT):
-        spreads = []
-        for c in sorted({r["axes"][COHESION] for r in table["rows"]}):
-            ys = [value(r, "splashed_per_froude.mean")[0] for r in table["rows"]
-                  if r["axes"][COHESION] == c and all(impact_of(r)[m] == ref[m]
-                                                       for m in range(3) if m != k)]
-            ys = [y for y in ys if y is not None]
-            if len(ys) == 3 and sum(ys) > 0:
-                spreads.append((max(ys) - min(ys)) / (sum(ys) / 3))
-        out["P2"][axis] = {"relative_spread_mean": sum(spreads) / len(spreads) if spreads else None,
-                           "cohesions": len(spreads)}
+        entry = {}
+        for key in ("splashed_per_froude.mean", "splashed_count.mean"):
+            spreads = {}
+            for c in sorted({r["axes"][COHESION] for r in table["rows"]}):
+                ys = [value(r, key)[0] for r in table["rows"]
+                      if r["axes"][COHESION] == c and all(impact_of(r)[m] == ref[m]
+                                                           for m in range(3) if m != k)]
+                ys = [y for y in ys if y is not None]
+                if len(ys) == 3 and sum(ys) > 0:
+                    spreads[f"{c:g}"] = (max(ys) - min(ys)) / (sum(ys) / 3)
+            entry[key] = spreads
+        out["P2"][axis] = entry
     return out
 
 
@@ -284,9 +293,13 @@ def markdown(c):
         share_text = "–" if share is None else f"{100 * share:.0f} %"
         lines.append(f"| {r['cohesion']:g} | {f(r['eta_f'])} | {r.get('ejecta', 0):g} | "
                      f"{mode_text} | {share_text} |")
-    lines += ["", "| varied | relative spread of N_s/Fr_i (mean over cohesions) | cohesions |", "|---|---|---|"]
+    cohesions = sorted({k for v in c["P2"].values() for s in v.values() for k in s}, key=float)
+    lines += ["", "| varied | of | " + " | ".join(f"F_φ = {k} N" for k in cohesions) + " |",
+              "|---|---|" + "---|" * len(cohesions)]
     for axis, v in c["P2"].items():
-        lines.append(f"| {axis} | {f(v['relative_spread_mean'], 2)} | {v['cohesions']} |")
+        for key, label in (("splashed_per_froude.mean", "N_s/Fr_i"), ("splashed_count.mean", "N_s")):
+            cells = [f(v[key].get(k), 2) for k in cohesions]
+            lines.append(f"| {axis} | {label} | " + " | ".join(cells) + " |")
     return "\n".join(lines)
 
 
