@@ -165,9 +165,11 @@ def claims(table):
                  "eta_f": [None if math.isinf(e) else e for e in eta]}
         for claim, key in (("P1", "splashed_per_froude.mean"), ("P3", "splash_speed_ratio.mean"),
                            ("P5", "rebound_restitution.mean")):
-            pairs = [(e, value(r, key)[0]) for e, r in zip(eta, rows) if value(r, key)[0] is not None]
-            entry[claim] = {"key": key, "values": [p[1] for p in pairs],
-                            "stderr": [value(r, key)[1] for r in rows if value(r, key)[0] is not None],
+            # One entry a bed (None where it has no value, e.g. no ejecta); rho over the others.
+            values = [value(r, key) for r in rows]
+            pairs = [(e, v[0]) for e, v in zip(eta, values) if v[0] is not None]
+            entry[claim] = {"key": key, "values": [v[0] for v in values],
+                            "stderr": [v[1] for v in values],
                             "spearman_rho": spearman([p[0] for p in pairs], [p[1] for p in pairs]),
                             "n": len(pairs)}
         energy = [value(r, "ejecta_kinetic_energy.mean") for r in rows]
@@ -281,7 +283,7 @@ def markdown(c):
         for k, coh in enumerate(e["cohesions"]):
             def cell(claim):
                 vals, errs = e[claim]["values"], e[claim]["stderr"]
-                return f"{f(vals[k])} ± {f(errs[k], 2)}" if k < len(vals) else "–"
+                return "–" if vals[k] is None else f"{f(vals[k])} ± {f(errs[k], 2)}"
             rho = [f(e[x]["spearman_rho"], 2) if k == 0 else "" for x in ("P1", "P3", "P5")]
             lines.append(f"| {name if k == 0 else ''} | {coh:g} | {cell('P1')} | {cell('P3')} | "
                          f"{cell('P5')} | {f(e['P4']['relative_to_loose'][k], 2)} | " + " | ".join(rho) + " |")
