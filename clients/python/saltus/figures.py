@@ -48,6 +48,10 @@ def _value(row, key):
     cell = row["values"].get(key)
     if cell is None or cell["mean"] is None:
         return None, None
+    if key.endswith(".mean"):  # a statistic with no samples (no ejecta: no V_s) has no mean
+        count = row["values"].get(key[: -len(".mean")] + ".count")
+        if count is not None and count["mean"] == 0:
+            return None, None
     err = cell["stderr"]
     if err is None and key.endswith(".mean"):
         own = row["values"].get(key[: -len(".mean")] + ".stderr")
