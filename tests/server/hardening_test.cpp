@@ -620,12 +620,22 @@ TEST(Listing, BasicViewLeavesOutTheConfigAndKeepsEverythingElse) {
   const json basic = json::parse(res->body);
   EXPECT_MATCHES_OPENAPI("JobList", basic);
   ASSERT_EQ(basic["jobs"].size(), 1u);
-  EXPECT_FALSE(basic["jobs"][0].contains("config"));
+  const json& lean = basic["jobs"][0];
+  EXPECT_FALSE(lean.contains("config"));
+  // Every other field is there; those a worker may change meanwhile (the job runs) aside,
+  // each has the full view's value.
   json without = full["jobs"][0];
   without.erase("config");
-  EXPECT_EQ(basic["jobs"][0], without);
-  EXPECT_EQ(basic["jobs"][0]["id"], id);
-  EXPECT_EQ(json::parse(s.client->Get("/v1/jobs?limit=1&view=full")->body), full);
+  for (const auto& [key, value] : without.items()) {
+    ASSERT_TRUE(lean.contains(key)) << key;
+    if (key == "id" || key == "name" || key == "scene" || key == "created_at" || key == "links") {
+      EXPECT_EQ(lean[key], value) << key;
+    }
+  }
+  EXPECT_EQ(lean.size(), without.size());
+  EXPECT_EQ(lean["id"], id);
+  const json again = json::parse(s.client->Get("/v1/jobs?limit=1&view=full")->body);
+  EXPECT_EQ(again["jobs"][0]["config"], full["jobs"][0]["config"]);
   // Each view is cached apart: the full answer after the basic one still has the config.
   EXPECT_TRUE(json::parse(s.client->Get("/v1/jobs?limit=1")->body)["jobs"][0].contains("config"));
 }
