@@ -23,3 +23,7 @@ endif()
 find_package(Threads REQUIRED)
 add_executable(cpu_pair_probe cpu_pair_probe.cpp)
 target_link_libraries(cpu_pair_probe PRIVATE Threads::Threads CLI11::CLI11 saltus_warnings)
+
+# Where the loose-bed rebound loses its horizontal speed (docs/validation-splash.md).
+add_executable(rebound_probe rebound_probe.cpp)
+target_link_libraries(rebound_probe PRIVATE saltus_solver CLI11::CLI11 saltus_warnings)

@@ -47,14 +47,14 @@ def mean_se(values):
 
 
 def run_point(saltus, bed, std, theta, realizations, speed, threads, spin_ratio, friction,
-              youngs):
+              youngs, surface):
     material = {"diameter_mean": DIAMETER, "diameter_std": std, "cohesion": 0.0}
     if friction is not None:
         material["friction"] = friction
     if youngs is not None:
         material["youngs_modulus"] = youngs
     config = {"scene": "splash", "seed": 7, "realizations": realizations,
-              "material": material,
+              "material": material, "bed": {"surface": surface},
               "impactor": {"speed": speed, "angle_deg": theta, "diameter": DIAMETER,
                            "spin_ratio": spin_ratio},
               "numerics": {"threads": threads}, "output": {"snapshots": False}}
@@ -81,6 +81,7 @@ def run_point(saltus, bed, std, theta, realizations, speed, threads, spin_ratio,
     angle = [float(a) for ok, s, a, z in rows if ok]
     point = {"bed": bed, "diameter_std": std, "theta_deg": theta, "speed": speed,
              "spin_ratio": spin_ratio, "friction": friction, "youngs_modulus": youngs,
+             "surface": surface,
              "realizations": realizations, "rebounds": len(e), "wall_seconds": round(wall, 1),
              "bed_porosity": summary.get("bed", {}).get("porosity"),
              "splashed_count": summary["splashed_count"],
@@ -106,6 +107,8 @@ def main():
                     help="material.friction (a candidate; default the contract's 0.5)")
     ap.add_argument("--youngs-modulus", type=float, default=None,
                     help="material.youngs_modulus (a candidate; default the contract's 1e7 Pa)")
+    ap.add_argument("--surface", default="deposited", choices=("deposited", "levelled"),
+                    help="bed.surface (a candidate: the surface a ruler levels)")
     ap.add_argument("--out", default="bench/results/rebound_vs_beladjine.json")
     args = ap.parse_args()
     speed = round(SPEED_IN_SQRT_GD * math.sqrt(GRAVITY * DIAMETER), 3)
@@ -116,19 +119,20 @@ def main():
         with open(args.out) as f:
             doc = json.load(f)
     done = {(p["bed"], p["theta_deg"], p["realizations"], p.get("spin_ratio", 0.0),
-             p.get("friction"), p.get("youngs_modulus")) for p in doc["points"]}
+             p.get("friction"), p.get("youngs_modulus"), p.get("surface", "deposited"))
+            for p in doc["points"]}
     for bed in args.beds:
         for theta in args.angles:
             if (bed, theta, args.realizations, args.spin_ratio, args.friction,
-                    args.youngs_modulus) in done:
+                    args.youngs_modulus, args.surface) in done:
                 continue
             point = run_point(args.saltus, bed, BEDS[bed], theta, args.realizations, speed,
                               args.threads, args.spin_ratio, args.friction,
-                              args.youngs_modulus)
+                              args.youngs_modulus, args.surface)
             doc["points"].append(point)
-            keys = ("bed", "theta_deg", "spin_ratio", "friction", "youngs_modulus", "rebounds",
-                    "e", "e_z",
-                    "rebound_angle_deg", "fit_e", "fit_e_z", "wall_seconds")
+            keys = ("bed", "theta_deg", "spin_ratio", "friction", "youngs_modulus", "surface",
+                    "rebounds", "e", "e_z", "rebound_angle_deg", "fit_e", "fit_e_z",
+                    "wall_seconds")
             print(json.dumps({k: point[k] for k in keys}), flush=True)
             with open(args.out, "w") as f:
                 json.dump(doc, f, indent=1)

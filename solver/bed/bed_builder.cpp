@@ -380,10 +380,14 @@ Particles deposit_grains(const BedRecipe& r, double sticking_fraction) {
   // nothing is removed (a grain removed from the top could leave a neighbour that leaned
   // on it without support). A sticky deposit has tall spikes: it grows until every column
   // reaches above the target, and the grains above it are removed (bonds hold leaners).
+  // A levelled deposit also grows until every column reaches above the target; then a ruler
+  // at the target takes every grain whose top is above it. A rolling grain rests on grains
+  // below its centre, so what the ruler leaves is supported (of unequal sizes, nearly
+  // always: the settling that follows seats the rest).
   const bool sticky = sticking_fraction > 0.0;
   auto growing = [&] {
-    return sticky ? deposit.lowest_column_top() < r.height + sizes.max_diameter()
-                  : deposit.mean_column_top() < r.height;
+    return sticky || r.level_surface ? deposit.lowest_column_top() < r.height + sizes.max_diameter()
+                                     : deposit.mean_column_top() < r.height;
   };
   while (growing() && deposit.grains.size() < max_grains) {
     const double radius = 0.5 * sizes.sample(rng);
@@ -399,7 +403,10 @@ Particles deposit_grains(const BedRecipe& r, double sticking_fraction) {
   const std::size_t n = g.size();
   std::vector<std::uint8_t> keep(n, 0);
   std::vector<std::uint32_t> queue;
-  auto above = [&](std::size_t i) { return sticky && g.position[i].z > r.height; };
+  auto above = [&](std::size_t i) {
+    if (r.level_surface) return g.position[i].z + g.radius[i] > r.height;
+    return sticky && g.position[i].z > r.height;
+  };
   for (std::size_t i = 0; i < n; ++i) {
     if (above(i)) continue;
     if (g.is_fixed(i) || g.position[i].z <= g.radius[i] * (1.0 + 1e-9)) {

@@ -30,6 +30,7 @@ struct BedRecipe {
   double density = 910.0;
   bool fixed_bottom_layer = true;   // else a flat wall at z = 0
   bool allow_sticking = true;       // false: every grain rolls to a stable rest
+  bool level_surface = false;       // a ruler at `height` takes every grain whose top is above
   std::uint64_t seed = 1;
 };
 

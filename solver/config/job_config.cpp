@@ -33,6 +33,9 @@ const char* target_name(CollisionTarget t) {
 const char* bottom_name(BedBottom b) {
   return b == BedBottom::kFixedLayer ? "fixed_layer" : "wall";
 }
+const char* surface_name(BedTop s) {
+  return s == BedTop::kDeposited ? "deposited" : "levelled";
+}
 
 // Reads the fields of one JSON object into typed values. It runs after the schema has
 // passed (types and ranges are the schema's), so it only converts; a key that the schema
@@ -193,6 +196,9 @@ JobConfig read_document(const json& document, FieldErrors& errors) {
     b.number("porosity", c.bed.porosity);
     b.choice("bottom", c.bed.bottom,
              {std::pair{"fixed_layer", BedBottom::kFixedLayer}, std::pair{"wall", BedBottom::kWall}});
+    b.choice("surface", c.bed.surface,
+             {std::pair{"deposited", BedTop::kDeposited},
+              std::pair{"levelled", BedTop::kLevelled}});
   }
   if (const json* v = r.find("impactor")) {
     ObjectReader i(*v, "/impactor", errors);
@@ -438,7 +444,8 @@ json to_json(const JobConfig& c) {
               {"width", c.bed.width},
               {"height", c.bed.height},
               {"porosity", c.bed.porosity},
-              {"bottom", bottom_name(c.bed.bottom)}};
+              {"bottom", bottom_name(c.bed.bottom)},
+              {"surface", surface_name(c.bed.surface)}};
   j["impactor"] = {{"speed", c.impactor.speed},
                    {"angle_deg", c.impactor.angle_deg},
                    {"diameter", c.impactor.diameter},

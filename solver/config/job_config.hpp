@@ -43,6 +43,9 @@ struct MaterialConfig {
 };
 
 enum class BedBottom { kFixedLayer, kWall };
+// The top of the deposited bed (docs/model.md §10): the deposit's own, or levelled by a
+// ruler at bed.height.
+enum class BedTop { kDeposited, kLevelled };
 
 struct BedConfig {
   double length = 4.0e-3;  // m, x (periodic)
@@ -50,6 +53,7 @@ struct BedConfig {
   double height = 2.4e-3;  // m, target bed depth
   double porosity = 0.6;   // target porosity
   BedBottom bottom = BedBottom::kFixedLayer;
+  BedTop surface = BedTop::kDeposited;
 };
 
 struct ImpactorConfig {

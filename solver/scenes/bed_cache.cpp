@@ -32,6 +32,9 @@ BedCacheKey bed_cache_key(const JobConfig& config) {
     numerics.erase(scene_only);
   // Bond moments act only once the settled bed may rotate (it settles with rotation frozen).
   fields["material"].erase("bond_radius_ratio");
+  // A deposited surface is the recipe of every entry stored before bed.surface existed:
+  // their keys stay valid.
+  if (config.bed.surface == BedTop::kDeposited) fields["bed"].erase("surface");
   numerics["time_step"] = job_time_step(config);  // as the bed is settled with it
   fields["recipe"] = kBedRecipeVersion;
   fields["format"] = kFormat;

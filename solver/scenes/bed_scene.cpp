@@ -63,6 +63,7 @@ SettledBed deposit_and_settle(const JobConfig& c, int threads,
   recipe.density = c.material.density;
   recipe.fixed_bottom_layer = c.bed.bottom == BedBottom::kFixedLayer;
   recipe.allow_sticking = cohesive;
+  recipe.level_surface = c.bed.surface == BedTop::kLevelled;
   recipe.seed = c.seed;
   DepositedBed deposit = deposit_bed(recipe);
 

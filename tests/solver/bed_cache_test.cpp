@@ -141,6 +141,7 @@ TEST(BedCacheKey, ChangesWithEveryFieldThatMakesTheBed) {
       {"bed.height", [](JobConfig& c) { c.bed.height *= 1.5; }},
       {"bed.porosity", [](JobConfig& c) { c.bed.porosity = 0.55; }},
       {"bed.bottom", [](JobConfig& c) { c.bed.bottom = BedBottom::kWall; }},
+      {"bed.surface", [](JobConfig& c) { c.bed.surface = BedTop::kLevelled; }},
       {"gravity", [](JobConfig& c) { c.gravity = 9.80; }},
       {"seed", [](JobConfig& c) { c.seed = 2; }},
       {"numerics.contact_steps", [](JobConfig& c) { c.numerics.contact_steps = 30; }},

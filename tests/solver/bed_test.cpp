@@ -42,6 +42,46 @@ TEST(Bed, CohesionlessBedIsARandomLoosePacking) {
   EXPECT_GT(bed.coordination_number, 4.0);
 }
 
+// The column tops of a deposit on a <d> grid: their mean and standard deviation (m).
+std::pair<double, double> column_tops(const Particles& p, const PeriodicBox& box, double d) {
+  const int nx = static_cast<int>(box.length / d), ny = static_cast<int>(box.width / d);
+  std::vector<double> top(static_cast<std::size_t>(nx * ny), 0.0);
+  for (std::size_t i = 0; i < p.size(); ++i) {
+    const int cx = std::min(nx - 1, static_cast<int>(p.position[i].x / d));
+    const int cy = std::min(ny - 1, static_cast<int>(p.position[i].y / d));
+    double& t = top[static_cast<std::size_t>(cx * ny + cy)];
+    t = std::max(t, p.position[i].z + p.radius[i]);
+  }
+  double mean = 0.0, var = 0.0;
+  for (double t : top) mean += t;
+  mean /= static_cast<double>(top.size());
+  for (double t : top) var += (t - mean) * (t - mean);
+  return {mean, std::sqrt(var / static_cast<double>(top.size()))};
+}
+
+// docs/model.md §10: a ruler at bed.height leaves no grain top above it and a flatter
+// surface than the rolling deposit's free top.
+TEST(Bed, LevelledSurfaceHasNoGrainAboveTheRulerAndIsFlatter) {
+  const double d = 2e-4;
+  BedRecipe r;
+  r.box = {20 * d, 10 * d, false};
+  r.height = 12 * d;
+  r.std_diameter = 0.0;
+  const Particles free_top = deposit_grains(r, 0.0);
+  r.level_surface = true;
+  const Particles levelled = deposit_grains(r, 0.0);
+  double highest = 0.0;
+  for (std::size_t i = 0; i < levelled.size(); ++i)
+    highest = std::max(highest, levelled.position[i].z + levelled.radius[i]);
+  EXPECT_LE(highest, r.height * (1 + 1e-12));
+  const auto [free_mean, free_rough] = column_tops(free_top, r.box, d);
+  const auto [level_mean, level_rough] = column_tops(levelled, r.box, d);
+  EXPECT_LT(level_rough, 0.75 * free_rough) << free_rough / d << " " << level_rough / d;
+  // Column tops sit between the ruler and one grain below it.
+  EXPECT_LT(level_mean, r.height);
+  EXPECT_GT(level_mean, r.height - d);
+}
+
 TEST(Bed, IsReproducibleFromTheSeed) {
   JobConfig c = bed_config(1e-6, 12, 10, 6);
   BedRecipe r;

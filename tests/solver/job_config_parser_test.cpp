@@ -143,6 +143,19 @@ TEST(JobConfigParser, EveryProblemComesBackAtOnceWithItsPointer) {
   EXPECT_EQ(problem_at(parsed, "/bed/bottom")->message, "must be one of fixed_layer, wall");
 }
 
+TEST(JobConfigParser, BedSurfaceIsDepositedOrLevelled) {
+  const auto levelled = parse_job_config({{"scene", "splash"}, {"bed", {{"surface", "levelled"}}}});
+  ASSERT_TRUE(levelled.config);
+  EXPECT_EQ(levelled.config->bed.surface, BedTop::kLevelled);
+  EXPECT_EQ(to_json(*levelled.config)["bed"]["surface"], "levelled");
+  const auto plain = parse_job_config({{"scene", "splash"}});
+  ASSERT_TRUE(plain.config);
+  EXPECT_EQ(plain.config->bed.surface, BedTop::kDeposited);
+  const auto wrong = parse_job_config({{"scene", "splash"}, {"bed", {{"surface", "flat"}}}});
+  ASSERT_NE(problem_at(wrong, "/bed/surface"), nullptr);
+  EXPECT_EQ(problem_at(wrong, "/bed/surface")->message, "must be one of deposited, levelled");
+}
+
 TEST(JobConfigParser, SceneIsRequiredAndNamesTheScenes) {
   const auto parsed = parse_job_config({{"name", "no scene"}});
   const FieldError* p = problem_at(parsed, "/scene");
