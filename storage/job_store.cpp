@@ -4,8 +4,6 @@
 #include <cstdio>
 #include <ctime>
 
-#include <sqlite3.h>
-
 namespace saltus::storage {
 
 const char* job_state_name(JobState state) {
@@ -93,83 +91,8 @@ std::int64_t now_ms() {
       .count();
 }
 
-// One prepared statement; binds by position (1-based), throws StoreError on failure.
-class Statement {
- public:
-  Statement(sqlite3* db, const char* sql) : db_(db) {
-    if (sqlite3_prepare_v2(db, sql, -1, &stmt_, nullptr) != SQLITE_OK)
-      throw StoreError(std::string("job store: prepare: ") + sqlite3_errmsg(db));
-  }
-  ~Statement() { sqlite3_finalize(stmt_); }
-  Statement(const Statement&) = delete;
-  Statement& operator=(const Statement&) = delete;
-
-  Statement& bind(int i, const std::string& v) {
-    sqlite3_bind_text(stmt_, i, v.data(), static_cast<int>(v.size()), SQLITE_TRANSIENT);
-    return *this;
-  }
-  Statement& bind(int i, const char* v) { return bind(i, std::string(v)); }
-  Statement& bind(int i, std::int64_t v) {
-    sqlite3_bind_int64(stmt_, i, v);
-    return *this;
-  }
-  Statement& bind(int i, int v) { return bind(i, static_cast<std::int64_t>(v)); }
-  Statement& bind(int i, double v) {
-    sqlite3_bind_double(stmt_, i, v);
-    return *this;
-  }
-  Statement& bind(int i, std::optional<double> v) {
-    if (v)
-      sqlite3_bind_double(stmt_, i, *v);
-    else
-      sqlite3_bind_null(stmt_, i);
-    return *this;
-  }
-  // True while a row is available.
-  bool step() {
-    const int rc = sqlite3_step(stmt_);
-    if (rc == SQLITE_ROW) return true;
-    if (rc == SQLITE_DONE) return false;
-    throw StoreError(std::string("job store: ") + sqlite3_errmsg(db_));
-  }
-  std::string text(int c) const {
-    const auto* p = sqlite3_column_text(stmt_, c);
-    return p ? std::string(reinterpret_cast<const char*>(p), sqlite3_column_bytes(stmt_, c))
-             : std::string();
-  }
-  std::int64_t integer(int c) const { return sqlite3_column_int64(stmt_, c); }
-  double real(int c) const { return sqlite3_column_double(stmt_, c); }
-  bool is_null(int c) const { return sqlite3_column_type(stmt_, c) == SQLITE_NULL; }
-
- private:
-  sqlite3* db_;
-  sqlite3_stmt* stmt_ = nullptr;
-};
-
-// BEGIN IMMEDIATE ... COMMIT, rolled back unless commit() was reached.
-class Transaction {
- public:
-  explicit Transaction(sqlite3* db) : db_(db) { run("BEGIN IMMEDIATE"); }
-  ~Transaction() {
-    if (!done_) sqlite3_exec(db_, "ROLLBACK", nullptr, nullptr, nullptr);
-  }
-  void commit() {
-    run("COMMIT");
-    done_ = true;
-  }
-
- private:
-  void run(const char* sql) {
-    char* err = nullptr;
-    if (sqlite3_exec(db_, sql, nullptr, nullptr, &err) != SQLITE_OK) {
-      std::string message = err ? err : "unknown";
-      sqlite3_free(err);
-      throw StoreError(std::string("job store: ") + sql + ": " + message);
-    }
-  }
-  sqlite3* db_;
-  bool done_ = false;
-};
+using sqlite::Statement;
+using sqlite::Transaction;
 
 constexpr const char* kJobColumns =
     "id, seq, name, scene, state, progress, simulated_time, step, eta_seconds, created_at, "
@@ -220,42 +143,12 @@ std::string JobStore::now() {
   return buf;
 }
 
-JobStore::JobStore(const std::filesystem::path& database) {
-  if (sqlite3_open_v2(database.c_str(), &db_,
-                      SQLITE_OPEN_READWRITE | SQLITE_OPEN_CREATE | SQLITE_OPEN_FULLMUTEX,
-                      nullptr) != SQLITE_OK) {
-    std::string message = db_ ? sqlite3_errmsg(db_) : "out of memory";
-    sqlite3_close(db_);
-    db_ = nullptr;
-    throw StoreError("job store: cannot open " + database.string() + ": " + message);
-  }
-  sqlite3_busy_timeout(db_, 5000);
-  try {
-    // WAL: readers never block the writer; FULL: a commit is fsynced before it returns.
-    exec("PRAGMA journal_mode = WAL");
-    exec("PRAGMA synchronous = FULL");
-    exec("PRAGMA foreign_keys = ON");
-    exec(kSchema);
-    migrate_slurm_job_id();
-  } catch (...) {
-    sqlite3_close(db_);
-    db_ = nullptr;
-    throw;
-  }
+JobStore::JobStore(const std::filesystem::path& database) : db_(database, "job store") {
+  db_.exec(kSchema);
+  migrate_slurm_job_id();
 }
 
-JobStore::~JobStore() {
-  sqlite3_close(db_);
-}
-
-void JobStore::exec(const char* sql) const {
-  char* err = nullptr;
-  if (sqlite3_exec(db_, sql, nullptr, nullptr, &err) != SQLITE_OK) {
-    std::string message = err ? err : "unknown";
-    sqlite3_free(err);
-    throw StoreError("job store: " + message);
-  }
-}
+JobStore::~JobStore() = default;
 
 void JobStore::add_event(const std::string& id, JobState state, const std::string& detail) const {
   Statement s(db_, "INSERT INTO job_events(job_id, at, state, detail) VALUES (?, ?, ?, ?)");
@@ -388,7 +281,7 @@ bool JobStore::update_progress(const std::string& id, const JobProgress& p) {
   s.bind(1, p.fraction).bind(2, p.simulated_time).bind(3, p.step).bind(4, p.eta_seconds);
   s.bind(5, p.wall_seconds).bind(6, id);
   s.step();
-  return sqlite3_changes(db_) > 0;
+  return db_.changes() > 0;
 }
 
 JobRecord JobStore::finish(const std::string& id, JobState state, const std::string& code,
@@ -469,7 +362,7 @@ void JobStore::migrate_slurm_job_id() {
   // An additive column: stores written before it get it empty (no Slurm job).
   Statement s(db_, "SELECT COUNT(*) FROM pragma_table_info('jobs') WHERE name = 'slurm_job_id'");
   if (s.step() && s.integer(0) == 0)
-    exec("ALTER TABLE jobs ADD COLUMN slurm_job_id TEXT NOT NULL DEFAULT ''");
+    db_.exec("ALTER TABLE jobs ADD COLUMN slurm_job_id TEXT NOT NULL DEFAULT ''");
 }
 
 void JobStore::set_slurm_job_id(const std::string& id, const std::string& slurm_job_id,
@@ -481,7 +374,7 @@ void JobStore::set_slurm_job_id(const std::string& id, const std::string& slurm_
               "('running', 'cancelling')");
   s.bind(1, slurm_job_id).bind(2, id);
   s.step();
-  if (sqlite3_changes(db_) > 0) {
+  if (db_.changes() > 0) {
     auto job = get_locked(id);
     if (job) add_event(id, job->state, detail);
   }

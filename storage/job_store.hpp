@@ -17,12 +17,11 @@
 #include <memory>
 #include <mutex>
 #include <optional>
-#include <stdexcept>
 #include <string>
 #include <string_view>
 #include <vector>
 
-struct sqlite3;
+#include "storage/sqlite_db.hpp"
 
 namespace saltus::storage {
 
@@ -33,11 +32,6 @@ bool is_terminal(JobState state);
 inline constexpr JobState kAllJobStates[] = {JobState::kQueued,     JobState::kRunning,
                                              JobState::kCancelling, JobState::kSucceeded,
                                              JobState::kFailed,     JobState::kCancelled};
-
-class StoreError : public std::runtime_error {
- public:
-  using std::runtime_error::runtime_error;
-};
 
 struct JobRecord {
   std::string id;
@@ -154,12 +148,11 @@ class JobStore {
   void abandon_idempotent(const std::string& scope_key);
 
  private:
-  void exec(const char* sql) const;
   void migrate_slurm_job_id();
   void add_event(const std::string& id, JobState state, const std::string& detail) const;
   std::optional<JobRecord> get_locked(const std::string& id) const;
 
-  sqlite3* db_ = nullptr;
+  sqlite::Connection db_;
   mutable std::mutex mutex_;
 };
 

@@ -1,7 +1,5 @@
 #include "storage/sweep_store.hpp"
 
-#include <sqlite3.h>
-
 namespace saltus::storage {
 
 namespace {
@@ -33,66 +31,8 @@ CREATE TABLE IF NOT EXISTS sweep_children (
 PRAGMA user_version = 1;
 )sql";
 
-class Statement {
- public:
-  Statement(sqlite3* db, const char* sql) : db_(db) {
-    if (sqlite3_prepare_v2(db, sql, -1, &stmt_, nullptr) != SQLITE_OK)
-      throw StoreError(std::string("sweep store: prepare: ") + sqlite3_errmsg(db));
-  }
-  ~Statement() { sqlite3_finalize(stmt_); }
-  Statement(const Statement&) = delete;
-  Statement& operator=(const Statement&) = delete;
-
-  Statement& bind(int i, const std::string& v) {
-    sqlite3_bind_text(stmt_, i, v.data(), static_cast<int>(v.size()), SQLITE_TRANSIENT);
-    return *this;
-  }
-  Statement& bind(int i, std::int64_t v) {
-    sqlite3_bind_int64(stmt_, i, v);
-    return *this;
-  }
-  bool step() {
-    const int rc = sqlite3_step(stmt_);
-    if (rc == SQLITE_ROW) return true;
-    if (rc == SQLITE_DONE) return false;
-    throw StoreError(std::string("sweep store: ") + sqlite3_errmsg(db_));
-  }
-  std::string text(int c) const {
-    const auto* p = sqlite3_column_text(stmt_, c);
-    return p ? std::string(reinterpret_cast<const char*>(p), sqlite3_column_bytes(stmt_, c))
-             : std::string();
-  }
-  std::int64_t integer(int c) const { return sqlite3_column_int64(stmt_, c); }
-  int changes() const { return sqlite3_changes(db_); }
-
- private:
-  sqlite3* db_;
-  sqlite3_stmt* stmt_ = nullptr;
-};
-
-class Transaction {
- public:
-  explicit Transaction(sqlite3* db) : db_(db) { run("BEGIN IMMEDIATE"); }
-  ~Transaction() {
-    if (!done_) sqlite3_exec(db_, "ROLLBACK", nullptr, nullptr, nullptr);
-  }
-  void commit() {
-    run("COMMIT");
-    done_ = true;
-  }
-
- private:
-  void run(const char* sql) {
-    char* err = nullptr;
-    if (sqlite3_exec(db_, sql, nullptr, nullptr, &err) != SQLITE_OK) {
-      std::string message = err ? err : "unknown";
-      sqlite3_free(err);
-      throw StoreError(std::string("sweep store: ") + sql + ": " + message);
-    }
-  }
-  sqlite3* db_;
-  bool done_ = false;
-};
+using sqlite::Statement;
+using sqlite::Transaction;
 
 constexpr const char* kSweepColumns =
     "id, seq, name, scene, created_at, request_json, points_json, owner, idempotency_scope, "
@@ -115,7 +55,7 @@ SweepRecord read_sweep(const Statement& s) {
   return r;
 }
 
-void read_children(sqlite3* db, SweepRecord& sweep) {
+void read_children(const sqlite::Connection& db, SweepRecord& sweep) {
   Statement s(db,
               "SELECT point, replicate, job_id, config_json FROM sweep_children WHERE sweep_id = ? "
               "ORDER BY point, replicate");
@@ -127,40 +67,11 @@ void read_children(sqlite3* db, SweepRecord& sweep) {
 
 }  // namespace
 
-SweepStore::SweepStore(const std::filesystem::path& database) {
-  if (sqlite3_open_v2(database.c_str(), &db_,
-                      SQLITE_OPEN_READWRITE | SQLITE_OPEN_CREATE | SQLITE_OPEN_FULLMUTEX,
-                      nullptr) != SQLITE_OK) {
-    std::string message = db_ ? sqlite3_errmsg(db_) : "out of memory";
-    sqlite3_close(db_);
-    db_ = nullptr;
-    throw StoreError("sweep store: cannot open " + database.string() + ": " + message);
-  }
-  sqlite3_busy_timeout(db_, 5000);
-  try {
-    exec("PRAGMA journal_mode = WAL");
-    exec("PRAGMA synchronous = FULL");
-    exec("PRAGMA foreign_keys = ON");
-    exec(kSchema);
-  } catch (...) {
-    sqlite3_close(db_);
-    db_ = nullptr;
-    throw;
-  }
+SweepStore::SweepStore(const std::filesystem::path& database) : db_(database, "sweep store") {
+  db_.exec(kSchema);
 }
 
-SweepStore::~SweepStore() {
-  sqlite3_close(db_);
-}
-
-void SweepStore::exec(const char* sql) const {
-  char* err = nullptr;
-  if (sqlite3_exec(db_, sql, nullptr, nullptr, &err) != SQLITE_OK) {
-    std::string message = err ? err : "unknown";
-    sqlite3_free(err);
-    throw StoreError("sweep store: " + message);
-  }
-}
+SweepStore::~SweepStore() = default;
 
 void SweepStore::create(const SweepRecord& sweep) {
   std::lock_guard lock(mutex_);

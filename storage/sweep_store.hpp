@@ -11,7 +11,7 @@
 // it is derived from its children's (server/sweep_service.hpp); only a cancel request is.
 //
 // Thread-safety: one connection behind a mutex; every method may be called from any thread.
-// Failures of SQLite itself throw StoreError (storage/job_store.hpp).
+// Failures of SQLite itself throw StoreError (storage/sqlite_db.hpp).
 #pragma once
 
 #include <cstdint>
@@ -21,9 +21,7 @@
 #include <string>
 #include <vector>
 
-#include "storage/job_store.hpp"
-
-struct sqlite3;
+#include "storage/sqlite_db.hpp"
 
 namespace saltus::storage {
 
@@ -73,10 +71,9 @@ class SweepStore {
   bool remove(const std::string& id);
 
  private:
-  void exec(const char* sql) const;
   std::optional<SweepRecord> get_locked(const std::string& id) const;
 
-  sqlite3* db_ = nullptr;
+  sqlite::Connection db_;
   mutable std::mutex mutex_;
 };
 
