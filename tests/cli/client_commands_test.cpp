@@ -1,55 +1,36 @@
 // `saltus submit | status | wait | fetch` against a real daemon (in-process, port 0, with
 // the stand-in run of tests/server/test_support.hpp).
-#include <cstdio>
-
+#include "tests/cli/saltus_command.hpp"
 #include "tests/server/test_support.hpp"
 #include <arpa/inet.h>
 #include <netinet/in.h>
 #include <sys/socket.h>
-#include <sys/wait.h>
 
 #include "server/http_api.hpp"
 
 namespace saltus::testing {
 namespace {
 
-struct Output {
-  int status = -1;
-  std::string text;
-};
-
-Output run_saltus(const std::string& args) {
-  const std::string command = std::string(SALTUS_BINARY) + " " + args + " 2>&1";
-  Output out;
-  FILE* pipe = ::popen(command.c_str(), "r");
-  if (!pipe) return out;
-  char buffer[4096];
-  size_t n = 0;
-  while ((n = std::fread(buffer, 1, sizeof buffer, pipe)) > 0) out.text.append(buffer, n);
-  const int status = ::pclose(pipe);
-  out.status = WIFEXITED(status) ? WEXITSTATUS(status) : -1;
-  return out;
-}
-
 TEST(ClientCommands, SubmitWaitStatusAndFetch) {
   TestServer s;
   const std::string server = " --server http://127.0.0.1:" + std::to_string(s.port);
   write_text(s.dir.path() / "job.json", R"({"scene": "collision", "name": "fast"})");
-  const Output submitted = run_saltus("submit " + (s.dir.path() / "job.json").string() + server);
+  const CommandOutput submitted =
+      run_saltus("submit " + (s.dir.path() / "job.json").string() + server);
   ASSERT_EQ(submitted.status, 0) << submitted.text;
   const std::string id = submitted.text.substr(0, submitted.text.find('\n'));
   ASSERT_TRUE(server::valid_job_id(id)) << submitted.text;
 
-  const Output waited = run_saltus("wait " + id + server);
+  const CommandOutput waited = run_saltus("wait " + id + server);
   EXPECT_EQ(waited.status, 0) << waited.text;
   EXPECT_NE(waited.text.find(id + " succeeded"), std::string::npos) << waited.text;
 
-  const Output status = run_saltus("status " + id + server);
+  const CommandOutput status = run_saltus("status " + id + server);
   EXPECT_EQ(status.status, 0);
   EXPECT_EQ(json::parse(status.text)["state"], "succeeded");
 
   const fs::path out = s.dir.path() / "fetched";
-  const Output fetched = run_saltus("fetch " + id + " --out " + out.string() + server);
+  const CommandOutput fetched = run_saltus("fetch " + id + " --out " + out.string() + server);
   ASSERT_EQ(fetched.status, 0) << fetched.text;
   EXPECT_EQ(read_text(out / (id + ".h5")), read_text(s.job_dir(id) / "result.h5"));
   EXPECT_EQ(json::parse(read_text(out / (id + ".summary.json")))["job_id"], id);
@@ -66,8 +47,8 @@ TEST(ClientCommands, FetchResumesAPartialDownload) {
   write_text(out / (id + ".h5.part"), file.substr(0, 1000));
   write_text(out / (id + ".h5.part.etag"),
              s.client->Get(("/v1/jobs/" + id + "/result.h5").c_str())->get_header_value("ETag"));
-  const Output fetched = run_saltus("fetch " + id + " --out " + out.string() +
-                                    " --server http://127.0.0.1:" + std::to_string(s.port));
+  const CommandOutput fetched = run_saltus("fetch " + id + " --out " + out.string() +
+                                           " --server http://127.0.0.1:" + std::to_string(s.port));
   ASSERT_EQ(fetched.status, 0) << fetched.text;
   EXPECT_EQ(read_text(out / (id + ".h5")), file);
 }
@@ -76,18 +57,19 @@ TEST(ClientCommands, InvalidConfigAndFailedJobSetTheExitStatus) {
   TestServer s;
   const std::string server = " --server http://127.0.0.1:" + std::to_string(s.port);
   write_text(s.dir.path() / "bad.json", R"({"scene": "collision", "material": {"cohesion": -1}})");
-  const Output refused = run_saltus("submit " + (s.dir.path() / "bad.json").string() + server);
+  const CommandOutput refused =
+      run_saltus("submit " + (s.dir.path() / "bad.json").string() + server);
   EXPECT_EQ(refused.status, 2) << refused.text;
   EXPECT_NE(refused.text.find("/material/cohesion: must be >= 0"), std::string::npos)
       << refused.text;
 
   write_text(s.dir.path() / "fail.json", R"({"scene": "collision", "name": "fail"})");
-  const Output failed =
+  const CommandOutput failed =
       run_saltus("submit --wait " + (s.dir.path() / "fail.json").string() + server);
   EXPECT_EQ(failed.status, 1) << failed.text;
   EXPECT_NE(failed.text.find("simulation_failed"), std::string::npos) << failed.text;
 
-  const Output unknown = run_saltus("status j_0123456789abcdef" + server);
+  const CommandOutput unknown = run_saltus("status j_0123456789abcdef" + server);
   EXPECT_EQ(unknown.status, 1);
   EXPECT_NE(unknown.text.find("404"), std::string::npos);
 }
@@ -96,7 +78,7 @@ TEST(ClientCommands, WaitShowsTheEtaAndATimeoutIsExitFour) {
   TestServer s;
   const std::string id = s.submit_ok({{"scene", "collision"}, {"name", "slow"}});
   s.wait_for_state(id, "running");
-  const Output waited =
+  const CommandOutput waited =
       run_saltus("wait " + id + " --timeout 2 --server http://127.0.0.1:" + std::to_string(s.port));
   EXPECT_EQ(waited.status, 4) << waited.text;
   EXPECT_NE(waited.text.find("running"), std::string::npos) << waited.text;
@@ -118,7 +100,7 @@ TEST(ClientCommands, NoDaemonIsExitFiveAndAUsageErrorExitTwo) {
     port = ntohs(address.sin_port);
     ::close(fd);
   }
-  const Output unreachable =
+  const CommandOutput unreachable =
       run_saltus("status j_0123456789abcdef --server http://127.0.0.1:" + std::to_string(port));
   EXPECT_EQ(unreachable.status, 5) << unreachable.text;
   EXPECT_NE(unreachable.text.find("is the daemon running"), std::string::npos) << unreachable.text;
@@ -128,18 +110,18 @@ TEST(ClientCommands, NoDaemonIsExitFiveAndAUsageErrorExitTwo) {
 }
 
 TEST(ClientCommands, HelpShowsEveryDefaultAndTheExitCodes) {
-  const Output help = run_saltus("--help");
+  const CommandOutput help = run_saltus("--help");
   EXPECT_EQ(help.status, 0);
   EXPECT_NE(help.text.find("Exit status: 0 ok, 1 job failed"), std::string::npos) << help.text;
   EXPECT_NE(help.text.find("5 server unreachable"), std::string::npos) << help.text;
-  const Output serve = run_saltus("serve --help");
+  const CommandOutput serve = run_saltus("serve --help");
   EXPECT_EQ(serve.status, 0);
   // CLI11 2.1 shows a default as TYPE[:CHECK]=VALUE.
   for (const char* shown :
        {"INT=8080", "TEXT=127.0.0.1", "TEXT=./saltus-data", "=300", "=64", "TEXT=text",
         "--max-particles INT=2000000", "--max-queued INT=1000", "--cancel-grace FLOAT=10"})
     EXPECT_NE(serve.text.find(shown), std::string::npos) << shown << "\n" << serve.text;
-  const Output client = run_saltus("wait --help");
+  const CommandOutput client = run_saltus("wait --help");
   EXPECT_NE(client.text.find("=http://127.0.0.1:8080"), std::string::npos) << client.text;
 }
 
@@ -150,8 +132,8 @@ TEST(ClientCommands, FetchDownloadsTheSidecarUnderANameThatMatchesItsH5) {
   ASSERT_EQ(s.wait_for_state(id, "succeeded", std::chrono::seconds(120)).value("state", ""),
             "succeeded");
   const fs::path out = s.dir.path() / "fetched";
-  const Output fetched = run_saltus("fetch " + id + " --out " + out.string() +
-                                    " --server http://127.0.0.1:" + std::to_string(s.port));
+  const CommandOutput fetched = run_saltus("fetch " + id + " --out " + out.string() +
+                                           " --server http://127.0.0.1:" + std::to_string(s.port));
   ASSERT_EQ(fetched.status, 0) << fetched.text;
   EXPECT_NE(fetched.text.find((out / (id + ".xmf")).string()), std::string::npos) << fetched.text;
   const std::string xmf = read_text(out / (id + ".xmf"));
