@@ -2,88 +2,13 @@
 // killed with SIGKILL or stopped with SIGTERM while a job runs, then started again on the same data
 // folder. The stand-in run of test_support.hpp checkpoints on SIGTERM (which the kernel sends it
 // when its daemon dies) and finishes at once with --resume.
-#include "tests/server/test_support.hpp"
-#include <fcntl.h>
+#include "tests/server/serve_process.hpp"
 #include <signal.h>
-#include <sys/wait.h>
 
 #include "storage/job_store.hpp"
 
 namespace saltus::testing {
 namespace {
-
-// `saltus serve --port 0` in its own process; the port is read from its first line.
-class ServeProcess {
- public:
-  ServeProcess(const fs::path& data, const fs::path& fake_run, const fs::path& log) {
-    pid_ = ::fork();
-    if (pid_ == 0) {
-      const int fd = ::open(log.c_str(), O_WRONLY | O_CREAT | O_APPEND, 0644);
-      ::dup2(fd, 1);
-      ::dup2(fd, 2);
-      if (fake_run.empty()) ::unsetenv("SALTUS_WORKER_COMMAND");  // the real `saltus run`
-      else ::setenv("SALTUS_WORKER_COMMAND", ("/bin/sh " + fake_run.string()).c_str(), 1);
-      ::execl(SALTUS_BINARY, SALTUS_BINARY, "serve", "--port", "0", "--data", data.c_str(),
-              "--workers", "2", "--cancel-grace", "3", static_cast<char*>(nullptr));
-      ::_exit(127);
-    }
-    const bool up = eventually(
-        [&] {
-          const std::string text = read_text(log);
-          const auto at = text.rfind("listening on http://127.0.0.1:");
-          if (at == std::string::npos || text.find('\n', at) == std::string::npos) return false;
-          port_ = std::stoi(text.substr(at + std::string("listening on http://127.0.0.1:").size()));
-          return true;
-        },
-        std::chrono::seconds(20));
-    EXPECT_TRUE(up) << read_text(log);
-    client_ = std::make_unique<httplib::Client>("127.0.0.1", port_);
-    client_->set_read_timeout(10);
-  }
-  ~ServeProcess() {
-    if (pid_ > 0) {
-      ::kill(pid_, SIGKILL);
-      ::waitpid(pid_, nullptr, 0);
-    }
-  }
-  // Signals the daemon and waits for it; returns its exit status (or -signal).
-  int stop(int sig, std::chrono::seconds timeout = std::chrono::seconds(20)) {
-    ::kill(pid_, sig);
-    int status = 0;
-    const bool ended =
-        eventually([&] { return ::waitpid(pid_, &status, WNOHANG) == pid_; }, timeout);
-    EXPECT_TRUE(ended);
-    if (!ended) return -1000;
-    pid_ = 0;
-    return WIFEXITED(status) ? WEXITSTATUS(status) : -WTERMSIG(status);
-  }
-  httplib::Client& client() { return *client_; }
-  json job(const std::string& id) {
-    auto res = client_->Get(("/v1/jobs/" + id).c_str());
-    return res && res->status == 200 ? json::parse(res->body) : json::object();
-  }
-  json wait_for(const std::string& id, const std::function<bool(const json&)>& done,
-                std::chrono::seconds timeout) {
-    json j;
-    eventually(
-        [&] {
-          j = job(id);
-          return done(j);
-        },
-        timeout);
-    return j;
-  }
-  std::string submit(const json& config) {
-    auto res = client_->Post("/v1/jobs", config.dump(), "application/json");
-    EXPECT_TRUE(res && res->status == 202);
-    return res ? json::parse(res->body).value("id", "") : "";
-  }
-
- private:
-  pid_t pid_ = -1;
-  int port_ = 0;
-  std::unique_ptr<httplib::Client> client_;
-};
 
 auto state_is(const char* s) {
   return [s](const json& j) { return j.value("state", "") == s; };

@@ -3,71 +3,13 @@
 // the SIGTERM its daemon's death sends, finishes at once with --resume), killed while the
 // first children run and the others wait in the queue, then started again on the same data
 // folder.
-#include "tests/server/test_support.hpp"
-
-#include <fcntl.h>
-#include <signal.h>
-#include <sys/wait.h>
-
 #include <set>
+
+#include "tests/server/serve_process.hpp"
+#include <signal.h>
 
 namespace saltus::testing {
 namespace {
-
-class Serve {
- public:
-  Serve(const fs::path& data, const fs::path& fake_run, const fs::path& log) {
-    pid_ = ::fork();
-    if (pid_ == 0) {
-      const int fd = ::open(log.c_str(), O_WRONLY | O_CREAT | O_APPEND, 0644);
-      ::dup2(fd, 1);
-      ::dup2(fd, 2);
-      ::setenv("SALTUS_WORKER_COMMAND", ("/bin/sh " + fake_run.string()).c_str(), 1);
-      ::execl(SALTUS_BINARY, SALTUS_BINARY, "serve", "--port", "0", "--data", data.c_str(),
-              "--workers", "2", "--cancel-grace", "3", static_cast<char*>(nullptr));
-      ::_exit(127);
-    }
-    const std::string marker = "listening on http://127.0.0.1:";
-    const bool up = eventually(
-        [&] {
-          const std::string text = read_text(log);
-          const auto at = text.rfind(marker);
-          if (at == std::string::npos || text.find('\n', at) == std::string::npos) return false;
-          port_ = std::stoi(text.substr(at + marker.size()));
-          return true;
-        },
-        std::chrono::seconds(20));
-    EXPECT_TRUE(up) << read_text(log);
-    client_ = std::make_unique<httplib::Client>("127.0.0.1", port_);
-    client_->set_read_timeout(10);
-  }
-  ~Serve() {
-    if (pid_ > 0) {
-      ::kill(pid_, SIGKILL);
-      ::waitpid(pid_, nullptr, 0);
-    }
-  }
-  int stop(int sig) {
-    ::kill(pid_, sig);
-    int status = 0;
-    const bool ended = eventually([&] { return ::waitpid(pid_, &status, WNOHANG) == pid_; },
-                                  std::chrono::seconds(20));
-    EXPECT_TRUE(ended);
-    if (!ended) return -1000;
-    pid_ = 0;
-    return WIFEXITED(status) ? WEXITSTATUS(status) : -WTERMSIG(status);
-  }
-  json get(const std::string& path) {
-    auto res = client_->Get(path.c_str());
-    return res && res->status == 200 ? json::parse(res->body) : json::object();
-  }
-  httplib::Client& client() { return *client_; }
-
- private:
-  pid_t pid_ = -1;
-  int port_ = 0;
-  std::unique_ptr<httplib::Client> client_;
-};
 
 TEST(SweepRestart, KillDashNineMidSweepThenTheSweepCompletesWithNoChildLostOrDuplicated) {
   TempDir dir;
@@ -77,7 +19,7 @@ TEST(SweepRestart, KillDashNineMidSweepThenTheSweepCompletesWithNoChildLostOrDup
   std::set<std::string> children;
   std::vector<std::string> running;
   {
-    Serve first(data, fake, dir.path() / "serve1.log");
+    ServeProcess first(data, fake, dir.path() / "serve1.log");
     // The first two points are slow (the workers take them first), the other two quick and
     // still queued when the daemon dies.
     const nlohmann::ordered_json body = {
@@ -108,7 +50,7 @@ TEST(SweepRestart, KillDashNineMidSweepThenTheSweepCompletesWithNoChildLostOrDup
   for (const std::string& c : running)
     ASSERT_TRUE(eventually([&] { return fs::exists(data / "jobs" / c / "checkpoint.h5"); },
                            std::chrono::seconds(10)));
-  Serve second(data, fake, dir.path() / "serve2.log");
+  ServeProcess second(data, fake, dir.path() / "serve2.log");
   json done;
   eventually(
       [&] {
