@@ -24,6 +24,7 @@ set(SALTUS_SLOW_TESTS
   BedWear.AWornBedEjectsFewerGrains
   RunCommand.MergeCalibrationsPoolsTwoJobsIntoATableASaltationRunUses
   SplashFunctionSaltation.UncertaintyRunsReportTheSpreadOverBootstrapTables
+  SaltationResume.*
 )
 
 # Extra arguments after the label are test properties of every discovered test (e.g. TIMEOUT).
