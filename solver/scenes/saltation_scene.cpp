@@ -448,8 +448,7 @@ nlohmann::json run_saltation_scene(const JobConfig& c, RunContext& context) {
   nlohmann::json s = common_summary(total, dt, n, loop_seconds, eta);
   s.update(fitted.keys);
   s["bed_model"] = "dem";
-  const double window = impact_window_start(series, fitted);
-  s["impact_statistics"] = impacts.summary(window, area);
+  s["impact_statistics"] = impact_statistics_summary(impacts, series, fitted, area);
   if (splash_table) {
     const double eta_per_speed = fragmentation_number(bed.mean_grain_mass, bed.mean_bond_stiffness,
                                                       1.0, c.material.cohesion);

@@ -93,9 +93,9 @@ SaltationFitSummary fit_summary(const SaltationSeries& series, const JobConfig& 
         {"x0", airborne.offset},
         {"converged", airborne.converged}};
   }
-  // The samples of impact_window_start's window: from its first time on.
+  // The samples of impact_window's window: from its first time on.
   const std::size_t first = static_cast<std::size_t>(
-      std::lower_bound(series.time.begin(), series.time.end(), impact_window_start(series, out)) -
+      std::lower_bound(series.time.begin(), series.time.end(), impact_window(series, out).from) -
       series.time.begin());
   if (series.profile.size() == series.time.size() && series.area > 0.0 &&
       series.profile.size() > first) {
@@ -262,15 +262,30 @@ SaltationFitSummary saltation_fit_summary(const SaltationSeries& series, const J
   const bool whole = count >= series.time.size();
   SaltationFitSummary out = whole ? fit_summary(series, c) : fit_summary(head_of(series, count), c);
   const double fit_end = count > 0 ? series.time[count - 1] : 0.0;
+  if (!whole) out.fitted_until = fit_end;
   out.keys["wind_schedule"] = schedule_summary(series, c, out, fit_end);
   return out;
 }
 
-double impact_window_start(const SaltationSeries& series, const SaltationFitSummary& fitted) {
-  if (series.time.empty()) return 0.0;
+ImpactWindow impact_window(const SaltationSeries& series, const SaltationFitSummary& fitted) {
+  ImpactWindow window;
+  window.to = fitted.fitted_until;
+  if (series.time.empty()) return window;
   if (fitted.saturated && fitted.saturated_from < series.time.size())
-    return series.time[fitted.saturated_from];
-  return 0.5 * series.time.back();
+    window.from = series.time[fitted.saturated_from];
+  else
+    window.from =
+        0.5 * (std::isfinite(fitted.fitted_until) ? fitted.fitted_until : series.time.back());
+  return window;
+}
+
+nlohmann::json impact_statistics_summary(const ImpactStatistics& impacts,
+                                         const SaltationSeries& series,
+                                         const SaltationFitSummary& fitted, double area) {
+  const ImpactWindow window = impact_window(series, fitted);
+  nlohmann::json out = impacts.summary(window.from, area, window.to);
+  if (std::isfinite(window.to)) out["window"]["fit_window_end"] = window.to;
+  return out;
 }
 
 }  // namespace saltus::solver

@@ -16,11 +16,11 @@
 //    above h (AirborneProfile::kEdges, in <d>). Both bed models count a grain airborne by
 //    their own rule (no contact and bottom above h; the splash function: every grain it
 //    launched), so the profile shows, for instance, the low hops below h + <d>.
-//  * with a wind.schedule, everything above comes from the run's first constant-u* part
-//    only (constant_shear_until, wind_profile.hpp): eq. (6) describes the approach to
-//    saturation at one u*. The key wind_schedule adds the knots, that window, and, when the
-//    schedule later lowers u*, the lowest u* that sustained transport (docs/model.md,
-//    "The wind schedule"):
+//  * with a wind.schedule, everything above, and the impact statistics, come from the run's
+//    first constant-u* part only (constant_shear_until, wind_profile.hpp): eq. (6) describes
+//    the approach to saturation at one u*. The key wind_schedule adds the knots, that
+//    window, and, when the schedule later lowers u*, the lowest u* that sustained transport
+//    (docs/model.md, "The wind schedule"):
 //      sustained at t  ⇔  the mean Q over the centred window [t − T/2, t + T/2] is at
 //                         least f Q_s,  T = max(L_s / V_p, 10 output intervals),
 //      lowest sustained u* = u*(t_last), t_last the last sustained time after u* first
@@ -38,6 +38,7 @@
 #include <nlohmann/json.hpp>
 
 #include "solver/config/job_config.hpp"
+#include "solver/splash/impact_statistics.hpp"
 
 namespace saltus::solver {
 
@@ -83,12 +84,28 @@ struct SaltationFitSummary {
   double cloud_velocity = 0.0;  // the summary's cloud_velocity (m/s)
   bool saturated = false;       // the impact-threshold (saturated) window is valid
   std::size_t saturated_from = 0;  // index of its first sample
+  // The last output time of the rows the fits used (s): with a wind.schedule that changes
+  // u* within the run, the end of its first constant-u* part; +inf when they used the
+  // whole run.
+  double fitted_until = std::numeric_limits<double>::infinity();
 };
 
 SaltationFitSummary saltation_fit_summary(const SaltationSeries& series, const JobConfig& config);
 
-// Where the summary's per-impact statistics start (s): the saturated window's first sample,
-// or half the run's time when the window is not valid.
-double impact_window_start(const SaltationSeries& series, const SaltationFitSummary& fitted);
+// The output rows that the summary's per-impact statistics count, those with
+// from < time <= to (s): from the saturated window's first sample, or half the fitted part's
+// time when the window is not valid, to the fitted part's end (fitted_until), so that under
+// a wind.schedule they describe the same constant u* as the fits.
+struct ImpactWindow {
+  double from = 0.0;
+  double to = std::numeric_limits<double>::infinity();
+};
+ImpactWindow impact_window(const SaltationSeries& series, const SaltationFitSummary& fitted);
+
+// The summary's impact_statistics key over impact_window (impact_statistics.hpp); when the
+// fits end before the run, its window also gives their end as fit_window_end.
+nlohmann::json impact_statistics_summary(const ImpactStatistics& impacts,
+                                         const SaltationSeries& series,
+                                         const SaltationFitSummary& fitted, double area);
 
 }  // namespace saltus::solver

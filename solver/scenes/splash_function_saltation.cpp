@@ -482,7 +482,7 @@ class SplashFunctionRun {
     s["particle_steps_per_second"] = loop_seconds > 0.0 ? grain_steps / loop_seconds : 0.0;
     s.update(fitted.keys);
     s["bed_model"] = "splash_function";
-    s["impact_statistics"] = impacts_.summary(impact_window_start(series, fitted), area_);
+    s["impact_statistics"] = impact_statistics_summary(impacts_, series, fitted, area_);
     const bool calibrated = c_.splash_function.calibration != nullptr;
     std::set<int> beds;
     if (calibrated)

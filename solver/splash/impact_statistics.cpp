@@ -90,7 +90,7 @@ nlohmann::json bin_json(const ImpactStatistics::Bin& b) {
 
 }  // namespace
 
-nlohmann::json ImpactStatistics::summary(double from, double area) const {
+nlohmann::json ImpactStatistics::summary(double from, double area, double to) const {
   std::array<Bin, kBins> bins{};
   std::int64_t ejections = 0, collisions = 0;
   double ejection_speed = 0.0, ejection_angle = 0.0, ejection_streamwise = 0.0;
@@ -98,7 +98,7 @@ nlohmann::json ImpactStatistics::summary(double from, double area) const {
   bool any = false;
   for (std::size_t r = 0; r < rows_.size(); ++r) {
     const Row& row = rows_[r];
-    if (!(row.time > from)) continue;
+    if (!(row.time > from) || row.time > to) continue;
     if (!any) start = std::max(from, r > 0 ? rows_[r - 1].time : 0.0);
     any = true;
     end = row.time;

@@ -21,7 +21,8 @@
 // < 1) that never rises is not counted.
 //
 // Tallies are kept per output row (ImpactStatistics::close_row) so that the summary can
-// count the saturated window only, binned by impact speed.
+// count the saturated window only (under a wind.schedule, up to the end of the fits' constant
+// u*: saltation_summary.hpp), binned by impact speed.
 #pragma once
 
 #include <array>
@@ -84,10 +85,11 @@ class ImpactStatistics {
 
   const std::vector<Row>& rows() const { return rows_; }
 
-  // The `impact_statistics` summary key over the closed rows with time > from (s): counts,
-  // rates per area (m²) and second, rebound fraction, means, and the speed bins. Means of
-  // empty sets are null.
-  nlohmann::json summary(double from, double area) const;
+  // The `impact_statistics` summary key over the closed rows with from < time <= to (s):
+  // counts, rates per area (m²) and second, rebound fraction, means, and the speed bins.
+  // Means of empty sets are null.
+  nlohmann::json summary(double from, double area,
+                         double to = std::numeric_limits<double>::infinity()) const;
 
   // Checkpoint form, under `prefix` (every row and the open one, exactly).
   void save(SolverState& state, const std::string& prefix) const;

@@ -272,6 +272,34 @@ TEST(WindSchedule, AConstantScheduleRunsExactlyTheUnscheduledRun) {
   EXPECT_TRUE(b["wind_schedule"]["constant_until"].is_null());
 }
 
+// Impact statistics describe the same constant u* as the fits: a run whose schedule raises
+// u* after its constant part counts the impacts of that part only, the very ones of the
+// unscheduled run that ends there (the two are the same run up to then).
+TEST(WindSchedule, ImpactStatisticsCountTheConstantPartOnlyAsTheFitsDo) {
+  JobConfig c = default_job_config(Scene::kSaltation);
+  c.bed_model = BedModel::kSplashFunction;
+  c.numerics.duration = 0.5;
+  c.numerics.threads = 1;
+  JobConfig scheduled = c;
+  scheduled.numerics.duration = 1.0;
+  scheduled.wind.schedule = {{0.5, c.wind.shear_velocity}, {1.0, 0.5 * c.wind.shear_velocity}};
+  validate(c);
+  validate(scheduled);
+  RunContext context;
+  context.threads = 1;
+  const json constant = run_scene(c, context);
+  const json ramped = run_scene(scheduled, context);
+  const double fit_end = ramped.at("wind_schedule").at("fit_window_end").get<double>();
+  EXPECT_NEAR(fit_end, 0.5, 1e-9);
+  json counted = ramped.at("impact_statistics");
+  ASSERT_GT(constant.at("impact_statistics").at("impacts").get<std::int64_t>(), 0);
+  EXPECT_EQ(counted.at("window").at("fit_window_end").get<double>(), fit_end);
+  EXPECT_LE(counted.at("window").at("to").get<double>(), fit_end);
+  counted["window"].erase("fit_window_end");
+  EXPECT_EQ(counted, constant.at("impact_statistics"));
+  EXPECT_FALSE(constant.at("impact_statistics").at("window").contains("fit_window_end"));
+}
+
 // A synthetic run: Q saturates to Q_s = 0.01 kg/m/s with L_s = 0.05 m at V_p = 1 m/s
 // (T_s = 50 ms) under a constant u* until 1 s, then u* falls linearly to 0 at 3 s and Q
 // stops dead at 2 s (u* = 0.125 m/s). The fit sees only t ≤ 1 s; the lowest sustained u*
