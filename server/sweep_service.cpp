@@ -477,9 +477,10 @@ json SweepService::table(const SweepRecord& sweep) const {
   std::vector<json> histogram(points.size());
   for (const auto& c : sweep.children) {
     if (c.point < 0 || static_cast<std::size_t>(c.point) >= points.size()) continue;
+    PointResults& point = results[static_cast<std::size_t>(c.point)];
+    if (point.config.is_null()) point.config = json::parse(c.config_json, nullptr, false);
     auto summary = backend_.summary(c.job_id);
     if (!summary) continue;
-    PointResults& point = results[static_cast<std::size_t>(c.point)];
     point.summaries.push_back(*summary);
     // Splash: the V_s/V_i histogram summed over replicates (Fig. 3).
     if (const auto h = summary->find("splash_speed_histogram");

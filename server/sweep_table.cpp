@@ -90,7 +90,33 @@ std::string csv_number(const json& v) {
   return quoted;
 }
 
+// Config keys (dotted, as axes name them) that make another one moot when set (not null).
+struct AxisOverride {
+  const char* axis;
+  const char* by;
+};
+constexpr AxisOverride kAxisOverrides[] = {{"wind.shear_velocity", "wind.schedule"}};
+
+json::json_pointer config_pointer(const std::string& dotted) {
+  std::string pointer = "/" + dotted;
+  std::replace(pointer.begin(), pointer.end(), '.', '/');
+  return json::json_pointer(pointer);
+}
+
 }  // namespace
+
+json shown_axes(const PointResults& point, json& overridden) {
+  json shown = point.axes;
+  if (!point.config.is_object()) return shown;
+  for (const AxisOverride& o : kAxisOverrides) {
+    if (!shown.contains(o.axis)) continue;
+    const json::json_pointer by = config_pointer(o.by);
+    if (!point.config.contains(by) || point.config.at(by).is_null()) continue;
+    overridden[o.axis] = {{"value", shown[o.axis]}, {"by", o.by}};
+    shown[o.axis] = point.config.at(by);
+  }
+  return shown;
+}
 
 std::vector<std::pair<std::string, double>> numeric_leaves(const json& summary) {
   std::vector<std::pair<std::string, double>> out;
@@ -125,8 +151,11 @@ json aggregate_table(const std::vector<std::string>& axis_names,
   bool complete = true;
   json rows = json::array();
   std::vector<std::map<std::string, double>> means(points.size());
+  std::vector<json> axes(points.size());
   for (std::size_t p = 0; p < points.size(); ++p) {
     const PointResults& point = points[p];
+    json overridden = json::object();
+    axes[p] = shown_axes(point, overridden);
     const int succeeded = static_cast<int>(point.summaries.size());
     complete = complete && succeeded >= point.expected;
     json cells = json::object();
@@ -143,11 +172,12 @@ json aggregate_table(const std::vector<std::string>& axis_names,
                     {"count", m.count}};
     }
     rows.push_back({{"point", p},
-                    {"axes", point.axes},
+                    {"axes", axes[p]},
                     {"succeeded", succeeded},
                     {"expected", point.expected},
                     {"values", cells},
                     {"series", point.series}});
+    if (!overridden.empty()) rows.back()["overridden"] = overridden;
   }
 
   json trends = json::array();
@@ -155,7 +185,7 @@ json aggregate_table(const std::vector<std::string>& axis_names,
     // Groups of points sharing the other axes' values, in first-seen order.
     std::vector<std::pair<json, std::vector<std::size_t>>> groups;
     for (std::size_t p = 0; p < points.size(); ++p) {
-      const json& ax = points[p].axes;
+      const json& ax = axes[p];
       if (!ax.contains(axis) || !ax[axis].is_number()) continue;
       json fixed = ax;
       fixed.erase(axis);
@@ -171,7 +201,7 @@ json aggregate_table(const std::vector<std::string>& axis_names,
         for (std::size_t p : members) {
           const auto it = means[p].find(key);
           if (it == means[p].end()) continue;
-          x.push_back(points[p].axes[axis].get<double>());
+          x.push_back(axes[p][axis].get<double>());
           y.push_back(it->second);
         }
         if (x.size() < 3) continue;

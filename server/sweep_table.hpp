@@ -11,6 +11,8 @@
 //   permutations for n <= 6, else the normal approximation z = ρ sqrt(n - 1)), and a
 //   least-squares fit of log y against log x over the points with x, y > 0 (exponent,
 //   prefactor, R²; claim P12 asks for R² > 0.9).
+// - An axis value that the point's config overrides (shown_axes) shows what overrides it,
+//   and the row lists it under `overridden`; such a value is not numeric, so no trend uses it.
 // - `complete` is false while some child has not succeeded; rows then aggregate the
 //   replicates that have.
 #pragma once
@@ -27,7 +29,14 @@ struct PointResults {
   std::vector<nlohmann::json> summaries;           // of the succeeded replicates
   int expected = 0;                                // replicates asked for
   nlohmann::json series = nlohmann::json::object();  // per-point series for figures
+  nlohmann::json config;  // a child's validated config (null: unknown), for shown_axes
 };
+
+// A point's axes as its row shows them. An axis whose config key another key of the point's
+// config overrides shows that key's value instead, and `overridden` (an object, filled in)
+// gets {"value": the axis value asked for, "by": the overriding key}: wind.shear_velocity
+// under a wind.schedule, which the run follows instead (docs/model.md, "The wind schedule").
+nlohmann::json shown_axes(const PointResults& point, nlohmann::json& overridden);
 
 // Numeric leaves of a summary document, flattened to "a.b" keys (arrays, strings,
 // booleans, nulls and job_id skipped).

@@ -265,6 +265,57 @@ TEST(Sweep, CsvAndJsonTablesAgree) {
   EXPECT_EQ(table["rows"][0]["values"]["restitution"]["count"], 2);
 }
 
+// A point whose wind.schedule overrides its wind.shear_velocity (docs/model.md, "The wind
+// schedule") shows the schedule in that axis's cell, JSON and CSV, and says which value it
+// overrode; a point without a schedule shows its u*.
+TEST(Sweep, AWindScheduleShowsInTheTableInPlaceOfTheShearVelocityItOverrides) {
+  TestServer s;
+  const json schedule = {{{"time", 0.5}, {"shear_velocity", 0.35}}};
+  auto res = post_sweep(
+      s, {{"base", {{"scene", "saltation"}, {"bed_model", "splash_function"}}},
+          {"axes", {{"wind.shear_velocity", {0.3, 0.4}}, {"wind.schedule", {nullptr, schedule}}}},
+          {"zip", true}});
+  ASSERT_TRUE(res);
+  ASSERT_EQ(res->status, 202) << res->body;
+  const std::string id = json::parse(res->body)["id"];
+  ASSERT_EQ(wait_sweep(s, id, std::chrono::seconds(30)).value("state", ""), "succeeded");
+  auto got = s.client->Get(("/v1/sweeps/" + id + "/table").c_str());
+  ASSERT_TRUE(got);
+  const json table = json::parse(got->body);
+  EXPECT_MATCHES_OPENAPI("SweepTable", table);
+  const json& rows = table["rows"];
+  ASSERT_EQ(rows.size(), 2u);
+  EXPECT_EQ(rows[0]["axes"]["wind.shear_velocity"], 0.3);
+  EXPECT_FALSE(rows[0].contains("overridden")) << rows[0].dump();
+  EXPECT_EQ(rows[1]["axes"]["wind.shear_velocity"], schedule);
+  EXPECT_EQ(rows[1]["overridden"],
+            json({{"wind.shear_velocity", {{"value", 0.4}, {"by", "wind.schedule"}}}}));
+  auto csv = s.client->Get(("/v1/sweeps/" + id + "/table").c_str(), {{"Accept", "text/csv"}});
+  ASSERT_TRUE(csv);
+  EXPECT_NE(csv->body.find("\r\n1,\"[{\"\"shear_velocity\"\":0.35,\"\"time\"\":0.5}]\","),
+            std::string::npos)
+      << csv->body;
+}
+
+// A trend over wind.shear_velocity leaves out the points whose schedule overrides it.
+TEST(SweepTable, NoTrendUsesAShearVelocityThatAScheduleOverrides) {
+  std::vector<PointResults> points;
+  for (double u : {0.3, 0.4, 0.5}) {
+    PointResults p;
+    p.axes = {{"wind.shear_velocity", u}};
+    p.expected = 1;
+    p.summaries.push_back({{"y", u * u}});
+    p.config = {{"wind", {{"shear_velocity", u}, {"schedule", nullptr}}}};
+    points.push_back(p);
+  }
+  EXPECT_EQ(aggregate_table({"wind.shear_velocity"}, points)["trends"].size(), 1u);
+  points[2].config["wind"]["schedule"] = {{{"time", 0.0}, {"shear_velocity", 0.2}}};
+  const json t = aggregate_table({"wind.shear_velocity"}, points);
+  EXPECT_TRUE(t["trends"].empty()) << t["trends"].dump();
+  EXPECT_EQ(t["rows"][2]["axes"]["wind.shear_velocity"], points[2].config["wind"]["schedule"]);
+  EXPECT_EQ(t["rows"][2]["overridden"]["wind.shear_velocity"]["value"], 0.5);
+}
+
 TEST(Sweep, IdempotencyKeyReplaysTheSweepAndRefusesAnotherBody) {
   TestServer s;
   const json body = {{"base", {{"scene", "collision"}}}, {"axes", {{"collision.speed", {0.5, 1.0}}}}};
