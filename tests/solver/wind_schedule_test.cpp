@@ -250,20 +250,29 @@ TEST(WindSchedule, ACheckpointOnARampResumesBitForBit) {
   EXPECT_EQ(original.profile().velocity(), resumed.profile().velocity());
 }
 
-// A schedule that never changes u* is the constant wind: the same run, row for row.
-TEST(WindSchedule, AConstantScheduleRunsExactlyTheUnscheduledRun) {
+// A saltation run of `duration` s over the splash-function bed (the fast one), on one thread.
+JobConfig quick_saltation(double duration) {
   JobConfig c = default_job_config(Scene::kSaltation);
   c.bed_model = BedModel::kSplashFunction;
-  c.numerics.duration = 0.3;
+  c.numerics.duration = duration;
   c.numerics.threads = 1;
-  JobConfig scheduled = c;
-  scheduled.wind.schedule = {{0.1, c.wind.shear_velocity}};
+  return c;
+}
+
+json run_on_one_thread(const JobConfig& c) {
   validate(c);
-  validate(scheduled);
   RunContext context;
   context.threads = 1;
-  const json a = run_scene(c, context);
-  const json b = run_scene(scheduled, context);
+  return run_scene(c, context);
+}
+
+// A schedule that never changes u* is the constant wind: the same run, row for row.
+TEST(WindSchedule, AConstantScheduleRunsExactlyTheUnscheduledRun) {
+  const JobConfig c = quick_saltation(0.3);
+  JobConfig scheduled = c;
+  scheduled.wind.schedule = {{0.1, c.wind.shear_velocity}};
+  const json a = run_on_one_thread(c);
+  const json b = run_on_one_thread(scheduled);
   EXPECT_EQ(a.at("grain_budget"), b.at("grain_budget"));
   EXPECT_EQ(a.at("momentum_budget"), b.at("momentum_budget"));
   EXPECT_EQ(a.at("fit"), b.at("fit"));
@@ -272,23 +281,16 @@ TEST(WindSchedule, AConstantScheduleRunsExactlyTheUnscheduledRun) {
   EXPECT_TRUE(b["wind_schedule"]["constant_until"].is_null());
 }
 
-// Impact statistics describe the same constant u* as the fits: a run whose schedule raises
+// Impact statistics describe the same constant u* as the fits: a run whose schedule lowers
 // u* after its constant part counts the impacts of that part only, the very ones of the
-// unscheduled run that ends there (the two are the same run up to then).
+// unscheduled run that ends there (lowering u* keeps the time step, so the two are the same
+// run up to then).
 TEST(WindSchedule, ImpactStatisticsCountTheConstantPartOnlyAsTheFitsDo) {
-  JobConfig c = default_job_config(Scene::kSaltation);
-  c.bed_model = BedModel::kSplashFunction;
-  c.numerics.duration = 0.5;
-  c.numerics.threads = 1;
-  JobConfig scheduled = c;
-  scheduled.numerics.duration = 1.0;
+  const JobConfig c = quick_saltation(0.5);
+  JobConfig scheduled = quick_saltation(1.0);
   scheduled.wind.schedule = {{0.5, c.wind.shear_velocity}, {1.0, 0.5 * c.wind.shear_velocity}};
-  validate(c);
-  validate(scheduled);
-  RunContext context;
-  context.threads = 1;
-  const json constant = run_scene(c, context);
-  const json ramped = run_scene(scheduled, context);
+  const json constant = run_on_one_thread(c);
+  const json ramped = run_on_one_thread(scheduled);
   const double fit_end = ramped.at("wind_schedule").at("fit_window_end").get<double>();
   EXPECT_NEAR(fit_end, 0.5, 1e-9);
   json counted = ramped.at("impact_statistics");
