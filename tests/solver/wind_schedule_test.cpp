@@ -250,26 +250,56 @@ TEST(WindSchedule, ACheckpointOnARampResumesBitForBit) {
   EXPECT_EQ(original.profile().velocity(), resumed.profile().velocity());
 }
 
-// A schedule that never changes u* is the constant wind: the same run, row for row.
-TEST(WindSchedule, AConstantScheduleRunsExactlyTheUnscheduledRun) {
+// A saltation run of `duration` s over the splash-function bed (the fast one), on one thread.
+JobConfig quick_saltation(double duration) {
   JobConfig c = default_job_config(Scene::kSaltation);
   c.bed_model = BedModel::kSplashFunction;
-  c.numerics.duration = 0.3;
+  c.numerics.duration = duration;
   c.numerics.threads = 1;
-  JobConfig scheduled = c;
-  scheduled.wind.schedule = {{0.1, c.wind.shear_velocity}};
+  return c;
+}
+
+json run_on_one_thread(const JobConfig& c) {
   validate(c);
-  validate(scheduled);
   RunContext context;
   context.threads = 1;
-  const json a = run_scene(c, context);
-  const json b = run_scene(scheduled, context);
+  return run_scene(c, context);
+}
+
+// A schedule that never changes u* is the constant wind: the same run, row for row.
+TEST(WindSchedule, AConstantScheduleRunsExactlyTheUnscheduledRun) {
+  const JobConfig c = quick_saltation(0.3);
+  JobConfig scheduled = c;
+  scheduled.wind.schedule = {{0.1, c.wind.shear_velocity}};
+  const json a = run_on_one_thread(c);
+  const json b = run_on_one_thread(scheduled);
   EXPECT_EQ(a.at("grain_budget"), b.at("grain_budget"));
   EXPECT_EQ(a.at("momentum_budget"), b.at("momentum_budget"));
   EXPECT_EQ(a.at("fit"), b.at("fit"));
   EXPECT_FALSE(a.contains("wind_schedule"));
   ASSERT_TRUE(b.contains("wind_schedule"));
   EXPECT_TRUE(b["wind_schedule"]["constant_until"].is_null());
+}
+
+// Impact statistics describe the same constant u* as the fits: a run whose schedule lowers
+// u* after its constant part counts the impacts of that part only, the very ones of the
+// unscheduled run that ends there (lowering u* keeps the time step, so the two are the same
+// run up to then).
+TEST(WindSchedule, ImpactStatisticsCountTheConstantPartOnlyAsTheFitsDo) {
+  const JobConfig c = quick_saltation(0.5);
+  JobConfig scheduled = quick_saltation(1.0);
+  scheduled.wind.schedule = {{0.5, c.wind.shear_velocity}, {1.0, 0.5 * c.wind.shear_velocity}};
+  const json constant = run_on_one_thread(c);
+  const json ramped = run_on_one_thread(scheduled);
+  const double fit_end = ramped.at("wind_schedule").at("fit_window_end").get<double>();
+  EXPECT_NEAR(fit_end, 0.5, 1e-9);
+  json counted = ramped.at("impact_statistics");
+  ASSERT_GT(constant.at("impact_statistics").at("impacts").get<std::int64_t>(), 0);
+  EXPECT_EQ(counted.at("window").at("fit_window_end").get<double>(), fit_end);
+  EXPECT_LE(counted.at("window").at("to").get<double>(), fit_end);
+  counted["window"].erase("fit_window_end");
+  EXPECT_EQ(counted, constant.at("impact_statistics"));
+  EXPECT_FALSE(constant.at("impact_statistics").at("window").contains("fit_window_end"));
 }
 
 // A synthetic run: Q saturates to Q_s = 0.01 kg/m/s with L_s = 0.05 m at V_p = 1 m/s
