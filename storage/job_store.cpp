@@ -174,7 +174,7 @@ class Transaction {
 constexpr const char* kJobColumns =
     "id, seq, name, scene, state, progress, simulated_time, step, eta_seconds, created_at, "
     "started_at, finished_at, error_code, error_message, config_json, particles, particle_steps, "
-    "wall_seconds, version, attempt, resume, pid, owner";
+    "wall_seconds, version, attempt, resume, pid, owner, slurm_submitted";
 
 JobRecord read_job(const Statement& s) {
   JobRecord j;
@@ -201,6 +201,7 @@ JobRecord read_job(const Statement& s) {
   j.resume = s.integer(20) != 0;
   j.pid = s.integer(21);
   j.owner = s.text(22);
+  j.submitted = s.integer(23) != 0;
   return j;
 }
 
@@ -236,7 +237,7 @@ JobStore::JobStore(const std::filesystem::path& database) {
     exec("PRAGMA synchronous = FULL");
     exec("PRAGMA foreign_keys = ON");
     exec(kSchema);
-    migrate_slurm_job_id();
+    migrate_slurm_columns();
   } catch (...) {
     sqlite3_close(db_);
     db_ = nullptr;
@@ -351,7 +352,9 @@ std::optional<JobRecord> JobStore::claim_next() {
   Transaction tx(db_);
   std::string id;
   {
-    Statement s(db_, "SELECT id FROM jobs WHERE state = 'queued' ORDER BY seq LIMIT 1");
+    Statement s(db_,
+                "SELECT id FROM jobs WHERE state = 'queued' AND slurm_submitted = 0 ORDER BY seq "
+                "LIMIT 1");
     if (!s.step()) return std::nullopt;
     id = s.text(0);
   }
@@ -359,7 +362,7 @@ std::optional<JobRecord> JobStore::claim_next() {
     Statement s(db_,
                 "UPDATE jobs SET state = 'running', attempt = attempt + 1, version = version + 1, "
                 "started_at = CASE WHEN started_at = '' THEN ? ELSE started_at END, pid = 0, "
-                "slurm_job_id = '' WHERE id = ?");
+                "slurm_job_id = '', slurm_submitted = 0 WHERE id = ?");
     s.bind(1, now()).bind(2, id);
     s.step();
   }
@@ -367,6 +370,53 @@ std::optional<JobRecord> JobStore::claim_next() {
   auto job = get_locked(id);
   tx.commit();
   return job;
+}
+
+std::optional<JobRecord> JobStore::claim_for_submission() {
+  std::lock_guard lock(mutex_);
+  Transaction tx(db_);
+  std::string id;
+  {
+    Statement s(db_,
+                "SELECT id FROM jobs WHERE state = 'queued' AND slurm_submitted = 0 ORDER BY seq "
+                "LIMIT 1");
+    if (!s.step()) return std::nullopt;
+    id = s.text(0);
+  }
+  {
+    Statement s(
+        db_,
+        "UPDATE jobs SET slurm_submitted = 1, attempt = attempt + 1, version = version + 1, "
+        "pid = 0, slurm_job_id = '' WHERE id = ?");
+    s.bind(1, id);
+    s.step();
+  }
+  auto job = get_locked(id);
+  add_event(id, JobState::kQueued, "attempt " + std::to_string(job->attempt) + ": to Slurm");
+  tx.commit();
+  return job;
+}
+
+bool JobStore::mark_started(const std::string& id, const std::string& detail) {
+  std::lock_guard lock(mutex_);
+  Transaction tx(db_);
+  // A job cancelled while Slurm held it and started before scancel took effect gets its
+  // started_at too, and stays cancelling.
+  Statement s(db_,
+              "UPDATE jobs SET state = CASE WHEN state = 'queued' THEN 'running' ELSE state END, "
+              "version = version + 1, "
+              "started_at = CASE WHEN started_at = '' THEN ? ELSE started_at END "
+              "WHERE id = ? AND slurm_submitted = 1 AND (state = 'queued' OR "
+              "(state = 'cancelling' AND started_at = ''))");
+  s.bind(1, now()).bind(2, id);
+  s.step();
+  const bool moved = sqlite3_changes(db_) > 0;
+  if (moved) {
+    const auto job = get_locked(id);
+    add_event(id, job ? job->state : JobState::kRunning, detail);
+  }
+  tx.commit();
+  return moved;
 }
 
 void JobStore::set_pid(const std::string& id, std::int64_t pid) {
@@ -417,7 +467,13 @@ std::optional<JobRecord> JobStore::request_cancel(const std::string& id) {
   Transaction tx(db_);
   auto job = get_locked(id);
   if (!job) return std::nullopt;
-  if (job->state == JobState::kQueued) {
+  if (job->state == JobState::kQueued && job->submitted) {
+    // Waiting in Slurm's queue: the runner takes it out of Slurm (scancel), then ends it.
+    Statement s(db_, "UPDATE jobs SET state = 'cancelling', version = version + 1 WHERE id = ?");
+    s.bind(1, id);
+    s.step();
+    add_event(id, JobState::kCancelling, "cancel requested while queued in Slurm");
+  } else if (job->state == JobState::kQueued) {
     Statement s(
         db_,
         "UPDATE jobs SET state = 'cancelled', finished_at = ?, error_code = 'cancelled', "
@@ -444,7 +500,7 @@ void JobStore::requeue(const std::string& id, bool resume, const std::string& re
   Transaction tx(db_);
   Statement s(db_,
               "UPDATE jobs SET state = 'queued', resume = ?, pid = 0, eta_seconds = NULL, version "
-              "= version + 1 "
+              "= version + 1, slurm_submitted = 0 "
               "WHERE id = ?");
   s.bind(1, resume ? 1 : 0).bind(2, id);
   s.step();
@@ -465,11 +521,17 @@ RemoveResult JobStore::remove(const std::string& id) {
   return RemoveResult::kRemoved;
 }
 
-void JobStore::migrate_slurm_job_id() {
-  // An additive column: stores written before it get it empty (no Slurm job).
-  Statement s(db_, "SELECT COUNT(*) FROM pragma_table_info('jobs') WHERE name = 'slurm_job_id'");
-  if (s.step() && s.integer(0) == 0)
-    exec("ALTER TABLE jobs ADD COLUMN slurm_job_id TEXT NOT NULL DEFAULT ''");
+void JobStore::migrate_slurm_columns() {
+  // Additive columns: stores written before them get them empty (no Slurm job; no queued
+  // job handed to Slurm, since the daemons that wrote them moved a job to running first).
+  const auto add_column = [this](const char* name, const char* definition) {
+    Statement s(db_, "SELECT COUNT(*) FROM pragma_table_info('jobs') WHERE name = ?");
+    s.bind(1, name);
+    if (s.step() && s.integer(0) == 0)
+      exec(("ALTER TABLE jobs ADD COLUMN " + std::string(name) + " " + definition).c_str());
+  };
+  add_column("slurm_job_id", "TEXT NOT NULL DEFAULT ''");
+  add_column("slurm_submitted", "INTEGER NOT NULL DEFAULT 0");
 }
 
 void JobStore::set_slurm_job_id(const std::string& id, const std::string& slurm_job_id,
@@ -477,8 +539,8 @@ void JobStore::set_slurm_job_id(const std::string& id, const std::string& slurm_
   std::lock_guard lock(mutex_);
   Transaction tx(db_);
   Statement s(db_,
-              "UPDATE jobs SET slurm_job_id = ?, version = version + 1 WHERE id = ? AND state IN "
-              "('running', 'cancelling')");
+              "UPDATE jobs SET slurm_job_id = ?, version = version + 1 WHERE id = ? AND (state IN "
+              "('running', 'cancelling') OR (state = 'queued' AND slurm_submitted = 1))");
   s.bind(1, slurm_job_id).bind(2, id);
   s.step();
   if (sqlite3_changes(db_) > 0) {
@@ -505,6 +567,17 @@ std::vector<JobRecord> JobStore::interrupted() const {
   std::lock_guard lock(mutex_);
   Statement s(db_, (std::string("SELECT ") + kJobColumns +
                     " FROM jobs WHERE state IN ('running', 'cancelling') ORDER BY seq")
+                       .c_str());
+  std::vector<JobRecord> jobs;
+  while (s.step()) jobs.push_back(read_job(s));
+  return jobs;
+}
+
+std::vector<JobRecord> JobStore::supervised() const {
+  std::lock_guard lock(mutex_);
+  Statement s(db_, (std::string("SELECT ") + kJobColumns +
+                    " FROM jobs WHERE state IN ('running', 'cancelling') OR (state = 'queued' "
+                    "AND slurm_submitted = 1) ORDER BY seq")
                        .c_str());
   std::vector<JobRecord> jobs;
   while (s.step()) jobs.push_back(read_job(s));

@@ -4,8 +4,11 @@
 // change only after that (docs/design.md, "The daemon").
 //
 // States (docs/api.md): queued -> running -> succeeded | failed | cancelled, with
-// cancelling while a running job stops. Every transition is one transaction that also
-// appends a row to job_events and bumps the job's version (the weak ETag of its status).
+// cancelling while a running job stops. The Slurm backend hands a job to Slurm while it is
+// still queued (claim_for_submission) and moves it to running when Slurm runs it
+// (mark_started), so that a job Slurm holds PENDING shows queued. Every transition is one
+// transaction that also appends a row to job_events and bumps the job's version (the weak
+// ETag of its status).
 //
 // Thread-safety: one connection behind a mutex; every method may be called from any
 // thread. Failures of SQLite itself throw StoreError.
@@ -63,6 +66,9 @@ struct JobRecord {
   bool resume = false;          // the next attempt continues from a checkpoint
   std::int64_t pid = 0;         // child process of the current attempt, 0 = none
   std::string owner;            // who submitted (a token fingerprint), "" = anonymous
+  // The current attempt was handed to Slurm (claim_for_submission); a queued job so marked
+  // waits in Slurm's queue and no runner claims it again.
+  bool submitted = false;
 };
 
 struct JobEvent {
@@ -118,24 +124,38 @@ class JobStore {
   // The running jobs' summed estimated particle-steps per wall second (for /metrics).
   double running_particle_steps_per_second() const;
 
-  // queued -> running for the oldest queued job; attempt+1, started_at set once.
+  // queued -> running for the oldest queued job not handed to Slurm; attempt+1, started_at
+  // set once (the local pool).
   std::optional<JobRecord> claim_next();
+  // The Slurm backend: the oldest queued job not yet handed to Slurm, marked submitted with
+  // attempt+1 and no Slurm job id; it stays queued, started_at unset, and neither claim
+  // returns it again until requeue().
+  std::optional<JobRecord> claim_for_submission();
+  // queued (submitted) -> running when Slurm runs the job; started_at set once (also for a
+  // job cancelled while queued in Slurm, which stays cancelling). True when it changed.
+  bool mark_started(const std::string& id, const std::string& detail);
   void set_pid(const std::string& id, std::int64_t pid);
   // Stores progress if it changed; returns true when the version was bumped.
   bool update_progress(const std::string& id, const JobProgress& progress);
   // running|cancelling -> a terminal state. code/message empty for success.
   JobRecord finish(const std::string& id, JobState state, const std::string& code,
                    const std::string& message);
-  // queued -> cancelled at once; running -> cancelling; otherwise unchanged.
+  // queued -> cancelled at once; running, or queued and submitted to Slurm -> cancelling
+  // (the runner ends it); otherwise unchanged.
   std::optional<JobRecord> request_cancel(const std::string& id);
-  // running|cancelling -> queued, to run again (resume = continue from a checkpoint).
+  // running|cancelling, or queued and submitted -> queued, to run again (resume = continue
+  // from a checkpoint); the next claim makes a new attempt.
   void requeue(const std::string& id, bool resume, const std::string& reason);
   RemoveResult remove(const std::string& id);
   // Jobs a previous daemon left running or cancelling (the Slurm backend: the jobs it
   // supervises).
   std::vector<JobRecord> interrupted() const;
+  // The jobs the Slurm backend supervises: those handed to Slurm still queued, and the
+  // running or cancelling ones, oldest first.
+  std::vector<JobRecord> supervised() const;
   // The Slurm backend (server/slurm_runner.hpp): the Slurm job id of the current attempt
-  // ("" = none), recorded with a job event saying `detail`, and read back after a restart.
+  // ("" = none), recorded with a job event saying `detail`, and read back after a restart;
+  // recorded only for a job submitted (queued), running or cancelling.
   void set_slurm_job_id(const std::string& id, const std::string& slurm_job_id,
                         const std::string& detail);
   std::string slurm_job_id(const std::string& id) const;
@@ -155,7 +175,7 @@ class JobStore {
 
  private:
   void exec(const char* sql) const;
-  void migrate_slurm_job_id();
+  void migrate_slurm_columns();
   void add_event(const std::string& id, JobState state, const std::string& detail) const;
   std::optional<JobRecord> get_locked(const std::string& id) const;
 

@@ -1,5 +1,6 @@
-// JobStore's Slurm job id (storage/job_store.hpp; server/slurm_runner.hpp): an additive
-// column that a store written before it gets on open, recorded per attempt.
+// JobStore's Slurm columns (storage/job_store.hpp; server/slurm_runner.hpp): the Slurm job id,
+// recorded per attempt, and the mark of a job handed to Slurm that stays queued until Slurm
+// runs it; additive columns that a store written before them gets on open.
 #include <filesystem>
 #include <random>
 
@@ -53,6 +54,8 @@ CREATE TABLE jobs (
   pid INTEGER NOT NULL DEFAULT 0, owner TEXT NOT NULL DEFAULT '');
 INSERT INTO jobs(id, name, scene, state, created_at, config_json)
   VALUES ('j_00000000000000aa', 'old', 'collision', 'running', '2026-01-01T00:00:00.000Z', '{}');
+INSERT INTO jobs(id, name, scene, state, created_at, config_json)
+  VALUES ('j_00000000000000ac', 'old', 'collision', 'queued', '2026-01-01T00:00:01.000Z', '{}');
 )sql";
 
 TEST(JobStoreSlurm, AStoreWrittenBeforeTheSlurmColumnGetsItOnOpenAndKeepsItsJobs) {
@@ -71,11 +74,18 @@ TEST(JobStoreSlurm, AStoreWrittenBeforeTheSlurmColumnGetsItOnOpenAndKeepsItsJobs
   const auto events = store.events("j_00000000000000aa");
   ASSERT_FALSE(events.empty());
   EXPECT_EQ(events.back().detail, "submitted to Slurm as job 41");
-  JobStore again(db);  // a second open finds the column and adds nothing
+  JobStore again(db);  // a second open finds the columns and adds nothing
   EXPECT_EQ(again.slurm_job_id("j_00000000000000aa"), "41");
+  // The old running job is supervised; the old queued one was never handed to Slurm.
+  const auto supervised = again.supervised();
+  ASSERT_EQ(supervised.size(), 1u);
+  EXPECT_EQ(supervised[0].id, "j_00000000000000aa");
+  const auto claimed = again.claim_for_submission();
+  ASSERT_TRUE(claimed);
+  EXPECT_EQ(claimed->id, "j_00000000000000ac");
 }
 
-TEST(JobStoreSlurm, EachAttemptStartsWithoutASlurmJobIdAndOnlyRunningJobsGetOne) {
+TEST(JobStoreSlurm, EachAttemptStartsWithoutASlurmJobIdAndAJobNotHandedToSlurmGetsNone) {
   Folder dir;
   JobStore store(dir.path / "jobs.sqlite");
   store.create(queued_job("j_00000000000000bb"));
@@ -89,6 +99,95 @@ TEST(JobStoreSlurm, EachAttemptStartsWithoutASlurmJobIdAndOnlyRunningJobsGetOne)
   ASSERT_TRUE(second);
   EXPECT_EQ(second->attempt, 2);
   EXPECT_EQ(store.slurm_job_id("j_00000000000000bb"), "");  // the new attempt has none yet
+}
+
+TEST(JobStoreSlurm, AJobHandedToSlurmStaysQueuedWithoutStartedAtUntilMarkedStarted) {
+  Folder dir;
+  JobStore store(dir.path / "jobs.sqlite");
+  store.create(queued_job("j_00000000000000c1"));
+  const auto claimed = store.claim_for_submission();
+  ASSERT_TRUE(claimed);
+  EXPECT_EQ(claimed->state, JobState::kQueued);
+  EXPECT_TRUE(claimed->submitted);
+  EXPECT_EQ(claimed->attempt, 1);
+  EXPECT_EQ(claimed->started_at, "");
+  store.set_slurm_job_id("j_00000000000000c1", "12", "submitted to Slurm as job 12");
+  EXPECT_EQ(store.slurm_job_id("j_00000000000000c1"), "12");
+  auto job = store.get("j_00000000000000c1");
+  EXPECT_EQ(job->state, JobState::kQueued);
+  EXPECT_EQ(job->started_at, "");
+  EXPECT_FALSE(job->eta_seconds);
+  // No progress is stored while Slurm holds it.
+  EXPECT_FALSE(store.update_progress("j_00000000000000c1", {0.5, 0.1, 10, 1.0, 3.0}));
+
+  const std::string before_start = JobStore::now();
+  EXPECT_TRUE(store.mark_started("j_00000000000000c1", "Slurm job 12 started: RUNNING"));
+  job = store.get("j_00000000000000c1");
+  EXPECT_EQ(job->state, JobState::kRunning);
+  EXPECT_GE(job->started_at, before_start);  // RFC 3339 UTC, same width: ordered as text
+  EXPECT_EQ(job->attempt, 1);
+  EXPECT_EQ(store.events("j_00000000000000c1").back().detail, "Slurm job 12 started: RUNNING");
+  const std::string started_at = job->started_at;
+  EXPECT_FALSE(store.mark_started("j_00000000000000c1", "again"));  // once
+  EXPECT_EQ(store.get("j_00000000000000c1")->started_at, started_at);
+}
+
+TEST(JobStoreSlurm, AJobHandedToSlurmIsClaimedByNeitherClaimAgain) {
+  Folder dir;
+  JobStore store(dir.path / "jobs.sqlite");
+  store.create(queued_job("j_00000000000000c2"));
+  store.create(queued_job("j_00000000000000c3"));
+  EXPECT_EQ(store.claim_for_submission()->id, "j_00000000000000c2");
+  EXPECT_EQ(store.claim_for_submission()->id, "j_00000000000000c3");
+  EXPECT_FALSE(store.claim_for_submission());
+  EXPECT_FALSE(store.claim_next());
+  // Both count and list as queued, and the Slurm runner supervises both.
+  EXPECT_EQ(store.count_by_state().at(JobState::kQueued), 2);
+  EXPECT_EQ(store.count_by_state().at(JobState::kRunning), 0);
+  JobFilter queued;
+  queued.state = JobState::kQueued;
+  EXPECT_EQ(store.list(queued).size(), 2u);
+  EXPECT_EQ(store.supervised().size(), 2u);
+  EXPECT_TRUE(store.interrupted().empty());
+  // Queued again (not in Slurm after a restart): claimed once more, as a new attempt.
+  store.set_slurm_job_id("j_00000000000000c2", "20", "submitted");
+  store.requeue("j_00000000000000c2", false, "daemon_restart: not in Slurm, queued again");
+  const auto again = store.claim_for_submission();
+  ASSERT_TRUE(again);
+  EXPECT_EQ(again->id, "j_00000000000000c2");
+  EXPECT_EQ(again->attempt, 2);
+  EXPECT_EQ(store.slurm_job_id("j_00000000000000c2"), "");
+}
+
+TEST(JobStoreSlurm, TheLocalClaimStillMovesAJobToRunningAtOnce) {
+  Folder dir;
+  JobStore store(dir.path / "jobs.sqlite");
+  store.create(queued_job("j_00000000000000c4"));
+  const std::string before = JobStore::now();
+  const auto claimed = store.claim_next();
+  ASSERT_TRUE(claimed);
+  EXPECT_EQ(claimed->state, JobState::kRunning);
+  EXPECT_FALSE(claimed->submitted);
+  EXPECT_EQ(claimed->attempt, 1);
+  EXPECT_GE(claimed->started_at, before);
+  EXPECT_EQ(store.events("j_00000000000000c4").back().detail, "worker started");
+  EXPECT_FALSE(store.claim_for_submission());
+  EXPECT_FALSE(store.mark_started("j_00000000000000c4", "not a Slurm job"));
+}
+
+TEST(JobStoreSlurm, CancelOfAJobInSlurmsQueueWaitsForTheRunnerAndOfAnotherEndsAtOnce) {
+  Folder dir;
+  JobStore store(dir.path / "jobs.sqlite");
+  store.create(queued_job("j_00000000000000c5"));
+  store.create(queued_job("j_00000000000000c6"));
+  ASSERT_TRUE(store.claim_for_submission());  // c5 is in Slurm's queue, c6 is not
+  EXPECT_EQ(store.request_cancel("j_00000000000000c5")->state, JobState::kCancelling);
+  EXPECT_EQ(store.request_cancel("j_00000000000000c6")->state, JobState::kCancelled);
+  // The runner still supervises c5 until Slurm has dropped it.
+  const auto supervised = store.supervised();
+  ASSERT_EQ(supervised.size(), 1u);
+  EXPECT_EQ(supervised[0].id, "j_00000000000000c5");
+  EXPECT_EQ(supervised[0].started_at, "");
 }
 
 }  // namespace
