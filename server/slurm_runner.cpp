@@ -184,6 +184,12 @@ bool is_terminal_slurm_state(const std::string& state) {
   return terminal.count(state) > 0;
 }
 
+bool slurm_state_has_started(const std::string& state) {
+  static const std::set<std::string> started = {
+      "RUNNING", "CONFIGURING", "COMPLETING", "SUSPENDED", "SIGNALING", "STAGE_OUT", "RESIZING"};
+  return started.count(state) > 0;
+}
+
 std::vector<SlurmJobInfo> parse_squeue_json(const nlohmann::json& document) {
   if (!document.is_object() || !document.contains("jobs") || !document["jobs"].is_array())
     throw std::runtime_error("squeue --json: no \"jobs\" array in its answer");
@@ -260,10 +266,11 @@ void SlurmRunner::recover() {
         "--backend slurm: squeue --json does not answer (is SLURM_CONF set and slurmctld up?)");
   std::map<std::string, const SlurmJobInfo*> by_name;
   for (const auto& info : *listed) by_name[info.name] = &info;
-  for (const auto& job : store_.interrupted()) {
+  for (const auto& job : store_.supervised()) {
     const std::string recorded = store_.slurm_job_id(job.id);
     if (!recorded.empty()) {
-      spdlog::info("job {}: supervising Slurm job {} again", job.id, recorded);
+      spdlog::info("job {}: supervising Slurm job {} again ({})", job.id, recorded,
+                   storage::job_state_name(job.state));
       continue;  // the poll loop finds it in squeue, or settles it from its files
     }
     const JobPaths paths = job_paths(jobs_dir_, job.id);
@@ -278,6 +285,7 @@ void SlurmRunner::recover() {
       continue;
     }
     if (has_final_result(paths)) {
+      store_.mark_started(job.id, "daemon_restart: the run ended while no daemon watched");
       finish(job, JobState::kSucceeded, "", "");
       continue;
     }
@@ -336,7 +344,7 @@ void SlurmRunner::loop() {
       seen = wakeups_;
     }
     try {
-      while (auto job = store_.claim_next()) {
+      while (auto job = store_.claim_for_submission()) {
         try {
           submit(*job);
         } catch (const std::exception& e) {
@@ -430,7 +438,7 @@ void SlurmRunner::submit(const storage::JobRecord& job) {
 }
 
 void SlurmRunner::poll_once() {
-  const auto jobs = store_.interrupted();
+  const auto jobs = store_.supervised();
   if (jobs.empty()) {
     busy_ = 0;
     return;
@@ -443,7 +451,7 @@ void SlurmRunner::poll_once() {
     by_name[info.name] = info;
   }
   int running = 0;
-  for (const auto& job : jobs) {
+  for (auto job : jobs) {
     std::string slurm_id = store_.slurm_job_id(job.id);
     const JobPaths paths = job_paths(jobs_dir_, job.id);
     if (slurm_id.empty()) {
@@ -453,6 +461,9 @@ void SlurmRunner::poll_once() {
         slurm_id = it->second.id;
         store_.set_slurm_job_id(job.id, slurm_id, "found Slurm job " + slurm_id + " by name");
         append_job_log(paths.log, "found Slurm job " + slurm_id + " by its name");
+      } else if (job.state == JobState::kCancelling) {
+        finish(job, JobState::kCancelled, "cancelled", "cancelled before Slurm ran it");
+        continue;
       } else if (job.attempt >= options_.max_attempts) {
         finish(job, JobState::kFailed, "worker_error",
                "not submitted to Slurm after " + std::to_string(job.attempt) + " attempt(s)");
@@ -463,8 +474,6 @@ void SlurmRunner::poll_once() {
         continue;
       }
     }
-    if (auto p = read_progress(paths.progress))
-      if (store_.update_progress(job.id, *p) && on_change_) on_change_();
     const auto it = by_id.find(slurm_id);
     const std::optional<SlurmJobInfo> info =
         it == by_id.end() ? std::nullopt : std::optional<SlurmJobInfo>(it->second);
@@ -477,11 +486,29 @@ void SlurmRunner::poll_once() {
       append_job_log(paths.log, change);
       if (on_change_) on_change_();
     }
-    if (!info || is_terminal_slurm_state(info->state)) {
+    const bool ended = !info || is_terminal_slurm_state(info->state);
+    // queued -> running when Slurm has given the job its node, or when a job that ended
+    // between two polls left the traces of a run.
+    const bool not_started = job.state == JobState::kQueued ||
+                             (job.state == JobState::kCancelling && job.started_at.empty());
+    if (not_started && (ended ? read_exit_status(paths) || fs::exists(paths.progress)
+                              : slurm_state_has_started(info->state))) {
+      const std::string detail = "Slurm job " + slurm_id + " started" +
+                                 (ended ? " and ended between two polls" : ": " + info->state);
+      if (store_.mark_started(job.id, detail)) {
+        spdlog::info("job {}: {}", job.id, detail);
+        if (auto fresh = store_.get(job.id)) job = *fresh;
+        if (on_change_) on_change_();
+      }
+    }
+    // Progress is stored for a running or cancelling job only: none while Slurm holds it.
+    if (auto p = read_progress(paths.progress))
+      if (store_.update_progress(job.id, *p) && on_change_) on_change_();
+    if (ended) {
       settle(job, slurm_id, info);
       continue;
     }
-    if (info->state == "RUNNING" || info->state == "COMPLETING") ++running;
+    if (slurm_state_has_started(info->state)) ++running;
     if (job.state == JobState::kCancelling) {
       auto c = cancels_.find(job.id);
       if (c == cancels_.end()) {
@@ -523,6 +550,8 @@ void SlurmRunner::settle(const storage::JobRecord& job, const std::string& slurm
   const bool cancelled = job.state == JobState::kCancelling;
   if (has_final_result(paths)) {
     finish(job, JobState::kSucceeded, "", "");
+  } else if (cancelled && job.started_at.empty()) {
+    finish(job, JobState::kCancelled, "cancelled", "cancelled before Slurm ran it (" + seen + ")");
   } else if (cancelled) {
     finish(job, JobState::kCancelled, "cancelled",
            "cancelled while running (" + seen + "); partial results are kept");

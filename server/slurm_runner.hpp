@@ -6,14 +6,17 @@
 // job folders live in the shared folder (--shared-dir), which every node mounts at the same
 // path; the store stays on the daemon's own disk.
 //
-// One thread submits and polls. Every poll reads `squeue --json` once (Slurm 22.05's JSON;
-// it lists the jobs slurmctld still holds, finished ones included until MinJobAge) and, for
-// each job the store has running or cancelling:
+// One thread submits and polls. A job handed to Slurm stays queued in the store
+// (JobStore::claim_for_submission) until Slurm runs it. Every poll reads `squeue --json` once
+// (Slurm 22.05's JSON; it lists the jobs slurmctld still holds, finished ones included until
+// MinJobAge) and, for each job the store has submitted (queued), running or cancelling:
 //   - copies its progress file into the store, as the local pool does;
-//   - maps Slurm's state (service notes, "Slurm job states"): PENDING, RUNNING, SUSPENDED
-//     and every flag state (COMPLETING, CONFIGURING, ...) are not terminal; COMPLETED,
-//     FAILED, CANCELLED, TIMEOUT, NODE_FAIL, OUT_OF_MEMORY, PREEMPTED, BOOT_FAIL and
-//     DEADLINE are;
+//   - maps Slurm's state (service notes, "Slurm job states"; docs/deployment.md): PENDING
+//     (held, waiting for resources or priority) keeps the job queued; RUNNING, CONFIGURING
+//     (allocated, nodes booting) and the later states of a started job (COMPLETING,
+//     SUSPENDED, ...) make it running, started_at set the first time the daemon sees it so
+//     (JobStore::mark_started); none of these is terminal; COMPLETED, FAILED, CANCELLED,
+//     TIMEOUT, NODE_FAIL, OUT_OF_MEMORY, PREEMPTED, BOOT_FAIL and DEADLINE are;
 //   - records a terminal state itself (without accounting, Slurm forgets a job after
 //     MinJobAge): a finalized result is `succeeded`; a cancel the store asked for is
 //     `cancelled`; a Slurm failure (time limit, node failure, out of memory, ...) is
@@ -21,14 +24,15 @@
 //     the checkpoint kept; otherwise the run's exit status decides as for a local child.
 //   - A job Slurm no longer knows ended: its folder's files (result, exit_status) decide.
 // Cancel: `scancel --signal=TERM --full` (the run checkpoints and exits 3), then `scancel`
-// after the grace period; a job still pending is just cancelled.
+// after the grace period; a job still pending in Slurm (queued in the store, which makes it
+// cancelling) is just `scancel`led, and ends cancelled once Slurm has dropped it.
 //
 // Restart: the Slurm job id is recorded in the store (JobStore::set_slurm_job_id) right
 // after sbatch answers; each batch job is named saltus-<job id>. recover() finds again the
-// jobs a previous daemon left running: by their recorded id, or by name when the daemon
-// died between sbatch and recording the id, so none is submitted twice. A running job that
-// Slurm does not know and whose folder shows no end is queued again (resumed from its
-// checkpoint when there is one).
+// jobs a previous daemon left in Slurm, pending (queued) or running: by their recorded id,
+// or by name when the daemon died between sbatch and recording the id, so none is
+// submitted twice. A job that Slurm does not know and whose folder shows no end is queued
+// again (resumed from its checkpoint when there is one).
 //
 // Thread-safety: as JobRunner.
 #pragma once
@@ -88,6 +92,10 @@ std::vector<SlurmJobInfo> parse_squeue_json(const nlohmann::json& document);
 // COMPLETED, FAILED, CANCELLED, TIMEOUT, NODE_FAIL, OUT_OF_MEMORY, PREEMPTED, BOOT_FAIL,
 // DEADLINE; every other state and flag (PENDING, RUNNING, COMPLETING, CONFIGURING, ...) is not.
 bool is_terminal_slurm_state(const std::string& state);
+// Whether a job in this non-terminal state has been given its nodes: RUNNING, CONFIGURING,
+// COMPLETING, SUSPENDED, SIGNALING, STAGE_OUT, RESIZING. PENDING and the requeue states
+// (REQUEUED, REQUEUE_HOLD, REQUEUE_FED, ...) have not.
+bool slurm_state_has_started(const std::string& state);
 
 class SlurmRunner final : public JobRunner {
  public:

@@ -1,7 +1,7 @@
 // The Slurm backend's pure parts (server/slurm_runner.hpp), without a cluster: Slurm 22.05's
-// `squeue --json`, which states are terminal, the time limit from the job estimate, and
-// `saltus serve`'s refusal of Slurm options it cannot use. The backend against a real
-// cluster: tests/slurm (label `slurm`).
+// `squeue --json`, which states are terminal or have started, the time limit from the job estimate,
+// and `saltus serve`'s refusal of Slurm options it cannot use. The backend against a real cluster:
+// tests/slurm (label `slurm`).
 #include "server/slurm_runner.hpp"
 
 #include <cstdlib>
@@ -21,6 +21,13 @@ TEST(SlurmState, CompletingConfiguringAndPendingAreNotTerminal) {
   for (const char* state : {"COMPLETED", "FAILED", "CANCELLED", "TIMEOUT", "NODE_FAIL",
                             "OUT_OF_MEMORY", "PREEMPTED", "BOOT_FAIL", "DEADLINE"})
     EXPECT_TRUE(is_terminal_slurm_state(state)) << state;
+}
+
+TEST(SlurmState, PendingAndRequeuedKeepAJobQueuedRunningAndConfiguringStartIt) {
+  for (const char* state : {"PENDING", "REQUEUED", "REQUEUE_HOLD", "REQUEUE_FED", "COMPLETED"})
+    EXPECT_FALSE(slurm_state_has_started(state)) << state;
+  for (const char* state : {"RUNNING", "CONFIGURING", "COMPLETING", "SUSPENDED", "SIGNALING"})
+    EXPECT_TRUE(slurm_state_has_started(state)) << state;
 }
 
 TEST(SlurmState, SqueueJsonOfSlurm2205GivesIdNameStateReasonAndExitCode) {
