@@ -2,7 +2,8 @@
 // cluster") against the real single-node cluster of scripts/slurm_local.sh: the same sweep
 // through the local pool and through Slurm, a daemon killed with SIGKILL while its Slurm
 // jobs run, one that died between sbatch and recording the id, a job Slurm has forgotten,
-// cancel, and a job over its Slurm time limit. CTest label `slurm`; CI starts the
+// cancel, a job over its Slurm time limit, and a job Slurm holds PENDING (queued until Slurm
+// runs it). CTest label `slurm`; CI starts the
 // cluster first (.ci/run). Without a cluster every test is skipped, saying so.
 #include <cstdlib>
 #include <set>
@@ -104,6 +105,33 @@ std::vector<json> sweep_summaries(TestServer& s, const json& sweep) {
   return out;
 }
 
+// The output of a shell command.
+std::string output_of(const std::string& command) {
+  std::string out;
+  FILE* pipe = ::popen(command.c_str(), "r");
+  if (!pipe) return out;
+  char buf[4096];
+  for (std::size_t n; (n = std::fread(buf, 1, sizeof buf, pipe)) > 0;) out.append(buf, n);
+  ::pclose(pipe);
+  return out;
+}
+
+// The first line of text, without its line end.
+std::string trimmed_line(const std::string& text) {
+  std::string line = text.substr(0, text.find('\n'));
+  while (!line.empty() && std::isspace(static_cast<unsigned char>(line.back()))) line.pop_back();
+  return line;
+}
+
+// The ids of the Slurm jobs named saltus-<job id> that squeue lists (pending or running).
+std::vector<std::string> slurm_jobs_named(const std::string& job_id) {
+  std::istringstream lines(output_of("squeue -h -n saltus-" + job_id + " -o %i"));
+  std::vector<std::string> ids;
+  for (std::string line; std::getline(lines, line);)
+    if (!line.empty()) ids.push_back(line);
+  return ids;
+}
+
 int count_lines_with(const fs::path& file, const std::string& needle) {
   std::istringstream lines(read_text(file));
   int n = 0;
@@ -153,16 +181,23 @@ TEST(SlurmBackend, TheSameSweepThroughLocalAndSlurmGivesBitIdenticalSummaries) {
 // `saltus serve --backend slurm` as a real process, for SIGKILL.
 class SlurmServe {
  public:
-  SlurmServe(const fs::path& data, const fs::path& fake_run, const fs::path& log) {
+  // extra: more `saltus serve` arguments, e.g. {"--slurm-extra-args", "--hold"}.
+  SlurmServe(const fs::path& data, const fs::path& fake_run, const fs::path& log,
+             const std::vector<std::string>& extra = {}) {
+    std::vector<std::string> args = {SALTUS_BINARY,      "serve", "--port",       "0",
+                                     "--data",           data,    "--backend",    "slurm",
+                                     "--slurm-min-time", "1",     "--slurm-poll", "0.3"};
+    args.insert(args.end(), extra.begin(), extra.end());
+    std::vector<char*> argv;
+    for (auto& a : args) argv.push_back(a.data());
+    argv.push_back(nullptr);
     pid_ = ::fork();
     if (pid_ == 0) {
       const int fd = ::open(log.c_str(), O_WRONLY | O_CREAT | O_APPEND, 0644);
       ::dup2(fd, 1);
       ::dup2(fd, 2);
       ::setenv("SALTUS_WORKER_COMMAND", ("/bin/sh " + fake_run.string()).c_str(), 1);
-      ::execl(SALTUS_BINARY, SALTUS_BINARY, "serve", "--port", "0", "--data", data.c_str(),
-              "--backend", "slurm", "--slurm-min-time", "1", "--slurm-poll", "0.3",
-              static_cast<char*>(nullptr));
+      ::execv(SALTUS_BINARY, argv.data());
       ::_exit(127);
     }
     const std::string marker = "listening on http://127.0.0.1:";
@@ -198,6 +233,12 @@ class SlurmServe {
   json get(const std::string& path) {
     auto res = client_->Get(path.c_str());
     return res && res->status == 200 ? json::parse(res->body) : json::object();
+  }
+  // The status of a POST; its answer in *answer.
+  int post(const std::string& path, const json& body = json::object(), json* answer = nullptr) {
+    auto res = client_->Post(path.c_str(), body.dump(), "application/json");
+    if (res && answer) *answer = json::parse(res->body, nullptr, false);
+    return res ? res->status : 0;
   }
   std::string submit(const json& config) {
     auto res = client_->Post("/v1/jobs", config.dump(), "application/json");
@@ -266,7 +307,7 @@ TEST(SlurmBackend, AJobSubmittedJustBeforeTheDaemonDiedIsFoundByItsNameNotSubmit
   write_text(folder / "config.json", R"({"scene": "collision", "name": "medium"})");
   {
     // The store as a daemon leaves it that died after sbatch and before recording the id:
-    // the job running, its attempt counted, no Slurm job id.
+    // the job handed to Slurm and still queued, its attempt counted, no Slurm job id.
     storage::JobStore store(data / "jobs.sqlite");
     storage::JobRecord job;
     job.id = id;
@@ -275,17 +316,18 @@ TEST(SlurmBackend, AJobSubmittedJustBeforeTheDaemonDiedIsFoundByItsNameNotSubmit
     job.created_at = storage::JobStore::now();
     job.config_json = std::string(R"({"scene":"collision","name":"medium"})");
     store.create(job);
-    ASSERT_TRUE(store.claim_next());
+    ASSERT_TRUE(store.claim_for_submission());
   }
   const std::string script = "/bin/sh " + fake.string() + " " + (folder / "config.json").string() +
                              " --out " + folder.string() + " --progress " +
                              (folder / "progress.json").string() + "; echo $? > " +
                              (folder / "exit_status").string();
-  ASSERT_EQ(std::system(("sbatch --parsable --job-name=saltus-" + id +
-                         " --output=" + (folder / "job.log").string() +
-                         " --open-mode=append --time=1 --wrap '" + script + "' > /dev/null")
-                            .c_str()),
-            0);
+  // Held, so that the daemon finds it PENDING.
+  const std::string slurm_id =
+      trimmed_line(output_of("sbatch --parsable --hold --job-name=saltus-" + id +
+                             " --output=" + (folder / "job.log").string() +
+                             " --open-mode=append --time=1 --wrap '" + script + "'"));
+  ASSERT_FALSE(slurm_id.empty());
   server::DaemonOptions o;
   o.port = 0;
   o.data_dir = data;
@@ -294,6 +336,16 @@ TEST(SlurmBackend, AJobSubmittedJustBeforeTheDaemonDiedIsFoundByItsNameNotSubmit
   server::Daemon daemon(o);
   httplib::Client client("127.0.0.1", daemon.start());
   json j;
+  ASSERT_TRUE(eventually(
+      [&] { return count_lines_with(folder / "job.log", "Slurm job " + slurm_id + ": PENDING"); },
+      std::chrono::seconds(20)))
+      << read_text(folder / "job.log");
+  if (auto res = client.Get(("/v1/jobs/" + id).c_str()); res && res->status == 200)
+    j = json::parse(res->body);
+  EXPECT_EQ(j.value("state", ""), "queued") << j.dump();
+  EXPECT_TRUE(j["started_at"].is_null()) << j.dump();
+  EXPECT_EQ(slurm_jobs_named(id).size(), 1u);
+  ASSERT_EQ(std::system(("scontrol release " + slurm_id).c_str()), 0);
   eventually(
       [&] {
         auto res = client.Get(("/v1/jobs/" + id).c_str());
@@ -308,6 +360,129 @@ TEST(SlurmBackend, AJobSubmittedJustBeforeTheDaemonDiedIsFoundByItsNameNotSubmit
   EXPECT_EQ(count_lines_with(log, "sbatch, time limit"), 0) << read_text(log);
   EXPECT_EQ(count_lines_with(log, "fake run: name=medium"), 1) << read_text(log);
   daemon.stop();
+}
+
+TEST(SlurmBackend, AJobSlurmHoldsPendingIsQueuedUntilSlurmRunsItEvenAcrossASigkill) {
+  SKIP_WITHOUT_SLURM();
+  TempDir dir;
+  const fs::path data = dir.path() / "data";
+  const fs::path fake = install_slurm_fake_run(dir.path());
+  const auto job_log = [&](const std::string& id) { return data / "jobs" / id / "job.log"; };
+  std::string held, slurm_id;
+  {
+    // Every job submitted with `sbatch --hold`: Slurm keeps it PENDING (JobHeldUser).
+    SlurmServe first(data, fake, dir.path() / "serve1.log", {"--slurm-extra-args", "--hold"});
+    held = first.submit({{"scene", "collision"}, {"name", "medium"}});
+    const std::string dropped = first.submit({{"scene", "collision"}, {"name", "medium"}});
+    for (const auto& id : {held, dropped})
+      ASSERT_TRUE(
+          eventually([&] { return count_lines_with(job_log(id), ": PENDING (JobHeldUser)") == 1; },
+                     std::chrono::seconds(20)))
+          << read_text(job_log(id)) << read_text(dir.path() / "serve1.log");
+    const auto ids = slurm_jobs_named(held);
+    ASSERT_EQ(ids.size(), 1u);
+    slurm_id = ids[0];
+    EXPECT_EQ(count_lines_with(job_log(held), "Slurm job " + slurm_id + ": PENDING"), 1);
+    json j = first.get("/v1/jobs/" + held);
+    EXPECT_EQ(j.value("state", ""), "queued") << j.dump();
+    EXPECT_TRUE(j["started_at"].is_null()) << j.dump();
+    EXPECT_TRUE(j["eta_seconds"].is_null()) << j.dump();
+    EXPECT_EQ(j.value("progress", -1.0), 0.0) << j.dump();
+    EXPECT_EQ(first.get("/v1/jobs?state=queued")["jobs"].size(), 2u);
+    EXPECT_EQ(first.get("/v1/jobs?state=running")["jobs"].size(), 0u);
+
+    // A sweep whose children Slurm holds counts them queued, and its cancel takes them out.
+    json sweep;
+    ASSERT_EQ(first.post(
+                  "/v1/sweeps",
+                  {{"base", {{"scene", "collision"}}}, {"axes", {{"collision.speed", {0.5, 1.0}}}}},
+                  &sweep),
+              202)
+        << sweep.dump();
+    const std::string sweep_path = "/v1/sweeps/" + sweep.value("id", "");
+    ASSERT_TRUE(eventually(
+        [&] {
+          sweep = first.get(sweep_path);
+          int pending = 0;
+          for (const json& c : sweep.value("children", json::array()))
+            pending += count_lines_with(job_log(c.value("id", "")), ": PENDING (JobHeldUser)");
+          return pending == 2;
+        },
+        std::chrono::seconds(20)))
+        << sweep.dump();
+    sweep = first.get(sweep_path);
+    EXPECT_EQ(sweep.value("state", ""), "queued") << sweep.dump();
+    EXPECT_EQ(sweep["counts"].value("queued", -1), 2) << sweep.dump();
+    EXPECT_EQ(sweep["counts"].value("running", -1), 0) << sweep.dump();
+    EXPECT_TRUE(sweep["eta_seconds"].is_null()) << sweep.dump();
+    EXPECT_EQ(first.post(sweep_path + "/cancel"), 202);
+    ASSERT_TRUE(eventually([&] { return first.get(sweep_path).value("state", "") == "cancelled"; },
+                           std::chrono::seconds(20)))
+        << first.get(sweep_path).dump();
+    for (const json& c : first.get(sweep_path)["children"])
+      EXPECT_TRUE(slurm_jobs_named(c.value("id", "")).empty()) << c.dump();
+
+    // Cancel while PENDING: scancel, no grace; Slurm no longer lists it.
+    EXPECT_EQ(first.post("/v1/jobs/" + dropped + "/cancel"), 202);
+    ASSERT_TRUE(eventually(
+        [&] { return first.get("/v1/jobs/" + dropped).value("state", "") == "cancelled"; },
+        std::chrono::seconds(20)))
+        << read_text(job_log(dropped));
+    j = first.get("/v1/jobs/" + dropped);
+    EXPECT_EQ(j["error"].value("code", ""), "cancelled") << j.dump();
+    EXPECT_TRUE(j["started_at"].is_null()) << j.dump();
+    EXPECT_TRUE(slurm_jobs_named(dropped).empty());
+    EXPECT_EQ(count_lines_with(job_log(dropped), "cancel: scancel "), 1)
+        << read_text(job_log(dropped));
+    EXPECT_EQ(first.stop(SIGKILL), -SIGKILL);
+  }
+  {
+    // What the killed daemon left: queued, handed to Slurm under the id squeue shows.
+    storage::JobStore store(data / "jobs.sqlite");
+    const auto job = store.get(held);
+    ASSERT_TRUE(job);
+    EXPECT_EQ(job->state, storage::JobState::kQueued);
+    EXPECT_TRUE(job->submitted);
+    EXPECT_EQ(job->started_at, "");
+    EXPECT_EQ(store.slurm_job_id(held), slurm_id);
+  }
+  // The next daemon (without --hold) finds the Slurm job again by its id and submits nothing.
+  SlurmServe second(data, fake, dir.path() / "serve2.log");
+  ASSERT_TRUE(eventually(
+      [&] { return count_lines_with(job_log(held), "Slurm job " + slurm_id + ": PENDING") == 2; },
+      std::chrono::seconds(20)))
+      << read_text(job_log(held)) << read_text(dir.path() / "serve2.log");
+  EXPECT_EQ(second.get("/v1/jobs/" + held).value("state", ""), "queued");
+  EXPECT_EQ(slurm_jobs_named(held), std::vector<std::string>{slurm_id});
+  EXPECT_EQ(count_lines_with(job_log(held), "sbatch, time limit"), 1) << read_text(job_log(held));
+
+  // Released, it runs (started_at the moment the daemon saw it running), then succeeds.
+  const std::string released_at = storage::JobStore::now();
+  ASSERT_EQ(std::system(("scontrol release " + slurm_id).c_str()), 0);
+  json running;
+  ASSERT_TRUE(eventually(
+      [&] {
+        running = second.get("/v1/jobs/" + held);
+        return running.value("state", "") == "running";
+      },
+      std::chrono::seconds(20)))
+      << running.dump() << read_text(job_log(held));
+  ASSERT_TRUE(running["started_at"].is_string()) << running.dump();
+  EXPECT_GE(running["started_at"].get<std::string>(), released_at);
+  EXPECT_GT(running["started_at"].get<std::string>(), running.value("created_at", ""));
+  json done;
+  eventually(
+      [&] {
+        done = second.get("/v1/jobs/" + held);
+        return done.value("state", "") == "succeeded" || done.value("state", "") == "failed";
+      },
+      std::chrono::seconds(30));
+  EXPECT_EQ(done.value("state", ""), "succeeded") << done.dump() << read_text(job_log(held));
+  EXPECT_EQ(done.value("started_at", ""), running["started_at"].get<std::string>());
+  EXPECT_EQ(done.value("attempt", 0), 1);
+  EXPECT_EQ(count_lines_with(job_log(held), "sbatch, time limit"), 1);
+  EXPECT_EQ(count_lines_with(job_log(held), "fake run: name=medium"), 1);
+  EXPECT_EQ(second.stop(SIGTERM), 0);
 }
 
 TEST(SlurmBackend, AJobSlurmHasForgottenIsSettledFromItsFolder) {
