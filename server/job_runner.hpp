@@ -3,7 +3,8 @@
 // for every runner; only the execution differs:
 //   WorkerPool (server/worker_pool.hpp)    `--backend local`: child processes on this machine
 //   SlurmRunner (server/slurm_runner.hpp)  `--backend slurm`: one sbatch per job, polled
-// A runner takes a queued job from the store (JobStore::claim_next), runs
+// A runner takes a queued job from the store (JobStore::claim_next; the Slurm runner
+// JobStore::claim_for_submission, the job queued until Slurm runs it), runs
 // `saltus run CONFIG --out DIR --progress FILE [--resume]` for it somewhere, copies its
 // progress file into the store and records how it ended (JobStore::finish).
 //
