@@ -512,8 +512,9 @@ void SlurmRunner::poll_once() {
     if (job.state == JobState::kCancelling) {
       auto c = cancels_.find(job.id);
       if (c == cancels_.end()) {
-        // A pending job has no run to checkpoint: cancelled outright.
-        const bool pending = info->state == "PENDING";
+        // A job Slurm has not started (PENDING, REQUEUED, ...) has no run to checkpoint:
+        // cancelled outright.
+        const bool pending = !slurm_state_has_started(info->state);
         const CommandResult r = pending
                                     ? run_command({"scancel", slurm_id})
                                     : run_command({"scancel", "--signal=TERM", "--full", slurm_id});
