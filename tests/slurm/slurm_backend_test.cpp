@@ -165,8 +165,13 @@ TEST(SlurmBackend, TheSameSweepThroughLocalAndSlurmGivesBitIdenticalSummaries) {
     ASSERT_EQ(done.value("state", ""), "succeeded") << done.dump();
     EXPECT_EQ(done.value("backend", ""), "slurm");
     slurm = sweep_summaries(s, done);
-    // Each child ran as one Slurm job, its log appended to the job's own log.
+    // Each child ran as one Slurm job, its log appended to the job's own log, and has the
+    // started_at of a job that ran, even one that started and ended between two polls.
     for (const json& c : done["children"]) {
+      const json child = s.job(c["id"]);
+      ASSERT_TRUE(child["started_at"].is_string()) << child.dump();
+      EXPECT_GE(child["started_at"].get<std::string>(), child.value("created_at", ""));
+      EXPECT_LE(child["started_at"].get<std::string>(), child.value("finished_at", ""));
       const fs::path log = s.job_dir(c["id"]) / "job.log";
       EXPECT_EQ(count_lines_with(log, "sbatch, time limit 1 min"), 1) << read_text(log);
       EXPECT_EQ(count_lines_with(log, "ended COMPLETED, run exit status 0"), 1) << read_text(log);
