@@ -125,7 +125,9 @@ ImpactProbe run_impact(const DemSystem& settled, std::size_t impactor, const Job
     const bool touching = !now.empty();
     if (in_contact && !touching) liftoff = p.velocity[impactor];
     in_contact = touching;
-    if (ever && !touching && p.position[impactor].z - ri >= threshold) {
+    // The splash scene's rebound: out of contact, bottom at h + <d> or above, having left its
+    // last contact rising.
+    if (ever && !touching && p.position[impactor].z - ri >= threshold && liftoff.z > 0.0) {
       r.rebounded = true;
       r.e = norm(liftoff) / speed;
       r.e_x = liftoff.x / (speed * std::cos(theta));
@@ -141,20 +143,18 @@ ImpactProbe run_impact(const DemSystem& settled, std::size_t impactor, const Job
 
 nlohmann::json summarize(const std::vector<ImpactProbe>& impacts) {
   Stat e, ex, ez, angle, nx, tx, sx, nz, tz, sz, touched, elevation;
-  int rebounds = 0, downward = 0;
+  int rebounds = 0;
   for (const auto& r : impacts) {
     touched.v.push_back(r.grains_touched);
     elevation.v.push_back(r.first_normal_elevation_deg);
     if (!r.rebounded) continue;
     ++rebounds;
-    if (r.e_z <= 0.0) ++downward;
     e.v.push_back(r.e), ex.v.push_back(r.e_x), ez.v.push_back(r.e_z);
     angle.v.push_back(r.angle_deg);
     nx.v.push_back(r.normal_x), tx.v.push_back(r.tangential_x), sx.v.push_back(r.shared_x);
     nz.v.push_back(r.normal_z), tz.v.push_back(r.tangential_z), sz.v.push_back(r.shared_z);
   }
   nlohmann::json out = {{"impacts", impacts.size()}, {"rebounds", rebounds},
-                        {"rebounds_leaving_downward", downward},
                         {"grains_touched", touched.json()},
                         {"first_normal_elevation_deg", elevation.json()}};
   if (rebounds > 0)

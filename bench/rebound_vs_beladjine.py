@@ -26,6 +26,10 @@ import h5py
 ANGLES = [10.0, 20.0, 30.0, 40.0]
 BEDS = {"monodisperse": 0.0, "polydisperse": 5.0e-5}  # material.diameter_std (m)
 DIAMETER, GRAVITY = 2.0e-4, 9.81
+# The splash scene's rebound (docs/model.md): out of contact, bottom at h + <d> or above,
+# having left its last contact rising. Points without this key were measured when an
+# impactor that left its last contact above the line moving down also counted.
+REBOUND_RULE = "rising"
 SPEED_IN_SQRT_GD = 26.0 / math.sqrt(GRAVITY * 6.0e-3)  # Beladjine's 26 m/s on 6 mm beads
 
 
@@ -81,7 +85,7 @@ def run_point(saltus, bed, std, theta, realizations, speed, threads, spin_ratio,
     angle = [float(a) for ok, s, a, z in rows if ok]
     point = {"bed": bed, "diameter_std": std, "theta_deg": theta, "speed": speed,
              "spin_ratio": spin_ratio, "friction": friction, "youngs_modulus": youngs,
-             "surface": surface,
+             "surface": surface, "rebound_rule": REBOUND_RULE,
              "realizations": realizations, "rebounds": len(e), "wall_seconds": round(wall, 1),
              "bed_porosity": summary.get("bed", {}).get("porosity"),
              "splashed_count": summary["splashed_count"],
@@ -119,12 +123,12 @@ def main():
         with open(args.out) as f:
             doc = json.load(f)
     done = {(p["bed"], p["theta_deg"], p["realizations"], p.get("spin_ratio", 0.0),
-             p.get("friction"), p.get("youngs_modulus"), p.get("surface", "deposited"))
-            for p in doc["points"]}
+             p.get("friction"), p.get("youngs_modulus"), p.get("surface", "deposited"),
+             p.get("rebound_rule")) for p in doc["points"]}
     for bed in args.beds:
         for theta in args.angles:
             if (bed, theta, args.realizations, args.spin_ratio, args.friction,
-                    args.youngs_modulus, args.surface) in done:
+                    args.youngs_modulus, args.surface, REBOUND_RULE) in done:
                 continue
             point = run_point(args.saltus, bed, BEDS[bed], theta, args.realizations, speed,
                               args.threads, args.spin_ratio, args.friction,

@@ -288,7 +288,10 @@ class SplashRun {
         impact_point = p.position[impactor_];
       }
       if (impactor_touched && !impactor_resolved) {
-        if (!it.in_contact && p.position[impactor_].z - ri >= threshold_) {
+        // A rebound leaves its last contact rising. An impactor that clips a grain standing
+        // above the line and flies on downward strikes the bed again: not yet a rebound.
+        if (!it.in_contact && p.position[impactor_].z - ri >= threshold_ &&
+            it.liftoff_velocity.z > 0.0) {
           impactor_liftoff = it.liftoff_velocity;
           result.rebound = {
               realization, true, norm(impactor_liftoff),

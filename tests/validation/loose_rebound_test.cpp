@@ -75,6 +75,8 @@ Rebound run_rebound(double theta_deg) {
   const double sin_i = std::sin(theta_deg * std::numbers::pi / 180.0);
   for (const auto& r : reader.rebounds()) {
     if (!r.rebounded) continue;
+    // A rebound leaves the bed rising (docs/model.md, the splash criterion).
+    EXPECT_GT(r.angle_deg, 0.0) << "a rebound left its last contact moving down";
     e.push_back(r.speed / speed);
     e_z.push_back(r.speed * std::sin(r.angle_deg * std::numbers::pi / 180.0) / (speed * sin_i));
   }
