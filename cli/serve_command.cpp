@@ -2,6 +2,8 @@
 // jobs checkpoint and continue at the next start). The signals are blocked in every
 // thread and taken by sigwait() here, so no handler runs inside a library call.
 #include <iostream>
+#include <memory>
+#include <stdexcept>
 #include <sstream>
 
 #include <nlohmann/json.hpp>
@@ -106,7 +108,14 @@ int serve_command(const ServeOptions& options) {
     return 2;
   }
 
-  server::Daemon daemon(daemon_options);
+  std::unique_ptr<server::Daemon> made;
+  try {
+    made = std::make_unique<server::Daemon>(daemon_options);
+  } catch (const std::invalid_argument& e) {  // a data folder this backend cannot take
+    std::cerr << "saltus serve: " << e.what() << "\n";
+    return 2;
+  }
+  server::Daemon& daemon = *made;
   const int port = daemon.start();
   std::cout << "saltus serve: listening on http://" << options.host << ":" << port << std::endl;
   int received = 0;

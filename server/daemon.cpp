@@ -191,6 +191,21 @@ Daemon::Daemon(DaemonOptions options) : impl_(std::make_unique<Impl>()) {
     d.slurm = slurm.get();
     d.pool = std::move(slurm);
   } else if (d.options.backend == "local") {
+    // Jobs a Slurm daemon handed to Slurm may still wait or run there: the local pool would
+    // run them a second time, into the same folders. Only a Slurm daemon can follow them.
+    std::vector<std::string> in_slurm;
+    for (const auto& job : d.store->supervised())
+      if (job.submitted || !d.store->slurm_job_id(job.id).empty()) in_slurm.push_back(job.id);
+    if (!in_slurm.empty()) {
+      std::string ids;
+      for (std::size_t i = 0; i < in_slurm.size() && i < 5; ++i) ids += (i ? ", " : "") + in_slurm[i];
+      if (in_slurm.size() > 5) ids += ", ...";
+      throw std::invalid_argument(
+          "the data folder " + d.options.data_dir.string() + " has " +
+          std::to_string(in_slurm.size()) + " job(s) handed to Slurm and not yet settled (" + ids +
+          "): start it with --backend slurm (and the same --shared-dir) to follow them; "
+          "nothing was changed");
+    }
     if (!d.options.shared_dir.empty()) {
       d.jobs_dir = shared / "jobs";
       fs::create_directories(d.jobs_dir);

@@ -5,6 +5,14 @@
 #include "server/slurm_runner.hpp"
 
 #include <cstdlib>
+#include <filesystem>
+#include <fstream>
+#include <iterator>
+#include <random>
+
+#include <unistd.h>
+
+#include "storage/job_store.hpp"
 
 #include <gtest/gtest.h>
 #include <sys/wait.h>
@@ -95,6 +103,46 @@ TEST(SlurmServeFlags, SlurmOptionsAreRefusedBeforeTheDaemonStarts) {
   EXPECT_EQ(serve_exit_status("--backend slurm --slurm-cpus-per-job 0"), 2);
   EXPECT_EQ(serve_exit_status("--backend slurm --slurm-time-margin 0.5"), 2);
   EXPECT_EQ(serve_exit_status("--backend slurm --shared-dir /nonexistent/saltus"), 2);
+}
+
+// A job that a Slurm daemon handed to Slurm may still wait or run there: a local daemon on
+// that data folder would run it again into the same folder. It refuses to start, exit 2,
+// and leaves the job as it was.
+TEST(SlurmServeFlags, ALocalDaemonRefusesAFolderWithJobsInSlurm) {
+  namespace fs = std::filesystem;
+  const fs::path data = fs::temp_directory_path() /
+                        ("saltus-in-slurm-" + std::to_string(::getpid()) + "-" +
+                         std::to_string(std::random_device{}()));
+  fs::create_directories(data);
+  {
+    storage::JobStore store(data / "jobs.sqlite");
+    storage::JobRecord job;
+    job.id = "j_00000000000000a1";
+    job.scene = "collision";
+    job.created_at = storage::JobStore::now();
+    job.config_json = R"({"scene":"collision"})";
+    store.create(job);
+    ASSERT_TRUE(store.claim_for_submission());
+    store.set_slurm_job_id(job.id, "41", "sbatch: 41");
+  }
+  const std::string log = (data / "serve.log").string();
+  // Under `timeout`: a daemon that started anyway would serve until killed (exit 124).
+  const int raw = std::system(("timeout 20 " + std::string(SALTUS_BINARY) + " serve --port 0 --data " +
+                               data.string() + " > " + log + " 2>&1").c_str());
+  EXPECT_EQ(WIFEXITED(raw) ? WEXITSTATUS(raw) : -1, 2);
+  std::ifstream in(log);
+  const std::string text((std::istreambuf_iterator<char>(in)), std::istreambuf_iterator<char>());
+  EXPECT_NE(text.find("handed to Slurm"), std::string::npos) << text;
+  EXPECT_NE(text.find("--backend slurm"), std::string::npos) << text;
+  {
+    storage::JobStore store(data / "jobs.sqlite");
+    const auto job = store.get("j_00000000000000a1");
+    ASSERT_TRUE(job);
+    EXPECT_EQ(job->state, storage::JobState::kQueued);
+    EXPECT_TRUE(job->submitted);
+    EXPECT_EQ(store.slurm_job_id(job->id), "41");
+  }
+  fs::remove_all(data);
 }
 
 }  // namespace
