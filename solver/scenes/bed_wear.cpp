@@ -20,7 +20,8 @@ namespace {
 
 constexpr double kDegree = std::numbers::pi / 180.0;
 // Bump when the wear recipe changes what a config produces.
-constexpr int kWearRecipeVersion = 1;
+// 2: a bed whose wear broke every bond keeps its bonded pairs' mean stiffness.
+constexpr int kWearRecipeVersion = 2;
 
 BedCacheKey worn_bed_key(const JobConfig& c, const BedWear& wear) {
   BedCacheKey key = bed_cache_key(c);
@@ -106,7 +107,10 @@ void wear_bed(SettledBed& bed, const JobConfig& c, const BedWear& wear,
   bed.porosity = 1.0 - m.bulk_solid_fraction;
   bed.height = m.height;
   bed.coordination_number = coordination_number(system);
-  bed.mean_bond_stiffness = mean_bond_stiffness(system);
+  // <k_n> of η_f (the paper's eq. 5) is the grains' normal stiffness, which depends on their
+  // radii only: a bed whose wear broke every bond keeps the mean its bonded pairs had, and
+  // stays a cohesive bed of finite η_f.
+  if (const double k = mean_bond_stiffness(system); k > 0.0) bed.mean_bond_stiffness = k;
   bed.bonds = system.bonds().intact;
   if (progress) progress(1.0);
 }

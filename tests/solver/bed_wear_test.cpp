@@ -59,6 +59,30 @@ TEST(BedWear, TheImpactorsJoinABedAtRest) {
   EXPECT_NEAR(worn.porosity, settled.porosity, 0.03);
 }
 
+// A cohesive bed whose bonds are all gone when its wear ends is still a cohesive bed: its
+// eta_f (the paper's eq. 5) uses the grains' normal stiffness, not that of the bonds that
+// remain, so it stays finite and > 0, as a splash function's table requires. The settled bed
+// comes from the cache with its bonds cleared, so that even one gentle wear impact leaves
+// none (a real weak bed loses them all under stronger wear, e.g. 10 impacts at 3.1 m/s on
+// F_phi = 1e-7 N).
+TEST(BedWear, ABedThatLostEveryBondKeepsItsStiffnessForEtaF) {
+  JobConfig c = small_calibration();
+  c.material.cohesion = 1e-5;
+  validate(c);
+  SettledBed settled = build_settled_bed(c, 1);
+  ASSERT_GT(settled.bonds, 0);
+  const double stiffness = settled.mean_bond_stiffness;
+  ASSERT_GT(stiffness, 0.0);
+  settled.system->clear_bonds();
+  settled.bonds = 0;
+  MemoryBedCache cache;
+  const BedCacheKey key = bed_cache_key(c);
+  cache.store(key.hash, settled_bed_to_state(settled, key));
+  const SettledBed worn = build_worn_bed(c, BedWear{1, 0.4, 21.0}, 1, {}, &cache);
+  ASSERT_EQ(worn.bonds, 0);
+  EXPECT_EQ(worn.mean_bond_stiffness, stiffness);
+}
+
 // No wear is the settled bed itself; the worn bed has its own cache entry, and a worn bed
 // from the cache is the one built (the same grains, bit for bit), so a calibration's table
 // does not depend on whether its beds were built or restored.
