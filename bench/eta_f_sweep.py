@@ -23,38 +23,14 @@ import math
 import os
 import sys
 import time
-import urllib.request
+
+sys.path.insert(0, os.path.dirname(os.path.abspath(__file__)))
+from job_api import mean_and_error, request, wait  # noqa: E402
 
 COHESIONS = [0.0, 1e-7, 1e-6, 1e-5, 1e-4, 1e-3]
 
 
-def request(server, method, path, body=None):
-    data = None if body is None else json.dumps(body).encode()
-    req = urllib.request.Request(server + path, data=data, method=method)
-    req.add_header("Content-Type", "application/json")
-    with urllib.request.urlopen(req, timeout=60) as r:
-        return json.loads(r.read().decode())
 
-
-def wait(server, job_id):
-    while True:
-        job = request(server, "GET", f"/v1/jobs/{job_id}?wait=30")
-        if job["state"] in ("succeeded", "failed", "cancelled"):
-            if job["state"] != "succeeded":
-                raise RuntimeError(f"job {job_id} {job['state']}: {json.dumps(job)[:800]}")
-            return request(server, "GET", f"/v1/jobs/{job_id}/summary")
-        time.sleep(1)
-
-
-def mean_and_error(values):
-    values = [v for v in values if v is not None and math.isfinite(v)]
-    if not values:
-        return {"mean": None, "standard_error": None, "n": 0}
-    m = sum(values) / len(values)
-    if len(values) < 2:
-        return {"mean": m, "standard_error": None, "n": len(values)}
-    var = sum((v - m) ** 2 for v in values) / (len(values) - 1)
-    return {"mean": m, "standard_error": math.sqrt(var / len(values)), "n": len(values)}
 
 
 def calibration_config(args, cohesion):

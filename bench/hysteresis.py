@@ -20,39 +20,23 @@ Only the standard library is used.
 """
 import argparse
 import json
-import math
+import os
 import sys
 import time
-import urllib.request
+
+sys.path.insert(0, os.path.dirname(os.path.abspath(__file__)))
+from job_api import mean_and_error, request, wait  # noqa: E402
 
 SCHEDULE_HOLD = 4.0     # s at u* = 0.25 m/s: the loose bed saturates after about 1.7 s
 RAMP_DURATION = 5.0     # s from 0.25 m/s to u_end
 TAIL = 0.5              # s at u_end
 
 
-def request(server, method, path, body=None, token=None):
-    data = None if body is None else json.dumps(body).encode()
-    req = urllib.request.Request(server + path, data=data, method=method)
-    req.add_header("Content-Type", "application/json")
-    if token:
-        req.add_header("Authorization", "Bearer " + token)
-    with urllib.request.urlopen(req, timeout=60) as r:
-        return json.loads(r.read().decode())
-
 
 def submit(args, config):
     job = request(args.server, "POST", "/v1/jobs", config, args.token)
     return job["id"]
 
-
-def wait(args, job_id):
-    while True:
-        job = request(args.server, "GET", f"/v1/jobs/{job_id}?wait=30", None, args.token)
-        if job["state"] in ("succeeded", "failed", "cancelled"):
-            if job["state"] != "succeeded":
-                raise RuntimeError(f"job {job_id} {job['state']}: {json.dumps(job)[:800]}")
-            return request(args.server, "GET", f"/v1/jobs/{job_id}/summary", None, args.token)
-        time.sleep(1)
 
 
 def calibration_config(args, cohesion, seed):
@@ -79,16 +63,6 @@ def saltation_config(args, cohesion, seed, calibration_job):
         config["splash_function"] = {"calibration_jobs": [calibration_job]}
     return config
 
-
-def mean_and_error(values):
-    values = [v for v in values if v is not None and math.isfinite(v)]
-    if not values:
-        return {"mean": None, "standard_error": None, "n": 0}
-    m = sum(values) / len(values)
-    if len(values) < 2:
-        return {"mean": m, "standard_error": None, "n": len(values)}
-    var = sum((v - m) ** 2 for v in values) / (len(values) - 1)
-    return {"mean": m, "standard_error": math.sqrt(var / len(values)), "n": len(values)}
 
 
 def merge(paths, out_path):
@@ -175,12 +149,12 @@ def main():
         if calibrated:
             t0 = time.time()
             cal_id = known.get(cohesion) or submit(args, calibration_config(args, cohesion, 1))
-            cal_summary = wait(args, cal_id)
+            cal_summary = wait(args.server, cal_id, args.token)
             cal_wall = cal_summary.get("wall_seconds", time.time() - t0)
         runs = []
         for seed in range(1, args.seeds + 1):
             job_id = submit(args, saltation_config(args, cohesion, seed, cal_id))
-            s = wait(args, job_id)
+            s = wait(args.server, job_id, args.token)
             low = s["wind_schedule"]["lowest_sustained"]
             runs.append({
                 "seed": seed,
