@@ -27,3 +27,6 @@ target_link_libraries(cpu_pair_probe PRIVATE Threads::Threads CLI11::CLI11 saltu
 # Where the loose-bed rebound loses its horizontal speed (docs/validation-splash.md).
 add_executable(rebound_probe rebound_probe.cpp)
 target_link_libraries(rebound_probe PRIVATE saltus_solver CLI11::CLI11 saltus_warnings)
+
+add_executable(bed_stability_probe bed_stability_probe.cpp)
+target_link_libraries(bed_stability_probe PRIVATE saltus_solver CLI11::CLI11 saltus_warnings)

@@ -61,6 +61,7 @@ SolverState settled_bed_to_state(const SettledBed& bed, const BedCacheKey& key) 
   s.reals["bed/time_step"] = {bed.system->time_step()};
   s.integers["bed/bonds"] = {bed.bonds};
   s.integers["bed/settle_steps"] = {bed.settle_steps};
+  s.integers["bed/bonds_broken_by_weight"] = {bed.bonds_broken_by_weight};
   return s;
 }
 
@@ -102,6 +103,7 @@ SettledBed settled_bed_from_state(const SolverState& s, const DemSettings& setti
   bed.mean_bond_stiffness = real("bed/mean_bond_stiffness");
   bed.bonds = integer("bed/bonds");
   bed.settle_steps = integer("bed/settle_steps");
+  bed.bonds_broken_by_weight = integer("bed/bonds_broken_by_weight");
   bed.from_cache = true;
   bed.cache_key = key.hash;
   return bed;

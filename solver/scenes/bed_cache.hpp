@@ -38,7 +38,9 @@ struct SettledBed;
 // Bump whenever deposition, settling, bonding or the DEM itself change what a config
 // produces (bed_builder.cpp, bed_scene.cpp, dem_system.cpp, contact laws), so that beds
 // cached by an older Saltus are not reused.
-inline constexpr int kBedRecipeVersion = 2;  // 2: beds in Morton order
+// 2: beds in Morton order. 3: falling grains are not quenched; a cohesive bed comes to
+// rest on its own bonds.
+inline constexpr int kBedRecipeVersion = 3;
 
 struct BedCacheKey {
   std::string hash;       // 64 hex digits

@@ -17,6 +17,44 @@ constexpr double kHoldingBondStrength = 1.0;  // N: far above any load in a sett
 constexpr std::int64_t kCheckEvery = 2000;
 constexpr int kMinWindows = 3;
 constexpr int kMaxWindows = 30;
+constexpr double kMaxFlightTime = 0.05;  // s: a grain falls ~12 mm from rest in it
+// A freshly bonded bed runs on its own bonds for at least kMinOwnWeightTime and at most
+// kMaxOwnWeightTime (s), until its bonds have stopped breaking for kQuietBondsTime and no
+// grain is in the air: a bed that cannot carry its weight starts to break within ~1 ms and
+// collapses within ~0.1 s. Grains that swing on a single bond (no moment, no rolling
+// resistance) keep it from reaching a kinetic-energy threshold; the quench after it stops
+// them.
+constexpr double kMinOwnWeightTime = 0.01;
+constexpr double kQuietBondsTime = 0.005;
+constexpr double kMaxOwnWeightTime = 0.2;
+
+// Runs a bonded bed under its own laws, spins free, as above. Returns the bonds broken.
+std::int64_t settle_on_own_bonds(DemSystem& system) {
+  const BondCounts before = system.bonds();
+  const double dt = system.time_step();
+  const auto steps_of = [&](double t) { return static_cast<std::int64_t>(std::ceil(t / dt)); };
+  std::int64_t steps = 0, last_break = 0, broken = 0;
+  bool quiet = false;
+  while (steps < steps_of(kMaxOwnWeightTime) && !quiet) {
+    system.run(kCheckEvery);
+    steps += kCheckEvery;
+    const BondCounts now = system.bonds();
+    const std::int64_t b = now.broken_tension + now.broken_shear - before.broken_tension -
+                           before.broken_shear;
+    if (b != broken) last_break = steps;
+    broken = b;
+    const auto& q = system.particles();
+    const auto& contacts = system.contact_count();
+    quiet = steps >= steps_of(kMinOwnWeightTime) && steps - last_break >= steps_of(kQuietBondsTime);
+    for (std::size_t i = 0; quiet && i < q.size(); ++i)
+      quiet = (q.flags[i] & (kFixed | kAsleep)) || contacts[i] > 0;
+  }
+  spdlog::log(broken > 0 ? spdlog::level::warn : spdlog::level::info,
+              "bed on its own bonds: {} of {} bonds broke under its weight; {} after {:.3g} s",
+              broken, before.intact, quiet ? "quiet" : "still breaking or falling",
+              static_cast<double>(steps) * dt);
+  return broken;
+}
 
 // The wall at z = 0 is always there: with a fixed bottom layer it catches the grains
 // that reached the floor through gaps in that layer.
@@ -93,7 +131,22 @@ SettledBed deposit_and_settle(const JobConfig& c, int threads,
   system.clear_bonds();
   system.set_freeze_rotation(false);
   system.set_bond_strength(c.material.cohesion);
-  if (cohesive) bed.bonds = system.install_bonds(1e-3 * c.material.diameter_mean);
+  if (cohesive) {
+    system.install_bonds(1e-3 * c.material.diameter_mean);
+    // <k_n> of η_f (the paper's eq. 5) is the grains' normal stiffness: a bed that loses
+    // bonds to its weight keeps the mean its bonded pairs had (as a worn bed does).
+    bed.mean_bond_stiffness = mean_bond_stiffness(system);
+    // The bed must stand on its own bonds before anything strikes it: with spins free a
+    // contact bond carries no moment, grains roll on the bonds that hold them, and a bed
+    // whose bonds cannot carry the load folds and collapses. Left to the first impact, the
+    // active set would confine that collapse to the grains the impact wakes
+    // (docs/validation-splash.md, "Weak beds and their own weight").
+    bed.bonds_broken_by_weight = settle_on_own_bonds(system);
+    for (auto& v : system.particles().velocity) v = {};
+    for (auto& w : system.particles().angular_velocity) w = {};
+    relax_quasi_statically(system, threshold, std::numeric_limits<std::int64_t>::max());
+    bed.bonds = system.bonds().intact;
+  }
   // Start the job from rest: the settled state with its contact forces.
   for (auto& v : system.particles().velocity) v = {};
   for (auto& w : system.particles().angular_velocity) w = {};
@@ -105,7 +158,6 @@ SettledBed deposit_and_settle(const JobConfig& c, int threads,
   bed.porosity = 1.0 - m.bulk_solid_fraction;
   bed.height = m.height;
   bed.coordination_number = coordination_number(system);
-  bed.mean_bond_stiffness = mean_bond_stiffness(system);
   return bed;
 }
 }  // namespace
@@ -130,20 +182,44 @@ double mean_free_grain_mass(const DemSystem& system) {
 // At least kMinWindows windows, at most kMaxWindows: a few grains of a rolling deposit
 // rest marginally (its stability test ignores the contacts' softness) and creep on for
 // far longer than the bed takes to settle; they do not hold the bed back.
+// A grain that touches nothing is falling, not resting: on its way down it is not quenched
+// (stopped every window, it would hang in the air, gaining ½ m (g T)² a window, and be
+// counted as an ejectum of the next impact); on its way up, a bounce, it is, and falls
+// again from there. The relaxation goes on while one is in the air, for at most
+// kMaxFlightTime beyond the window cap.
 double relax_quasi_statically(DemSystem& system, double threshold, std::int64_t budget,
                               const std::function<void(double)>& progress) {
   std::int64_t free_grains = 0;
   for (std::size_t i = 0; i < system.particles().size(); ++i)
     free_grains += !system.particles().is_fixed(i);
+  const auto flight_windows = static_cast<int>(
+      std::ceil(kMaxFlightTime / (static_cast<double>(kCheckEvery) * system.time_step())));
   double energy = 0.0;
-  for (int window = 1; window <= kMaxWindows && system.step_count() < budget; ++window) {
+  for (int window = 1;; ++window) {
     system.run(kCheckEvery);
     auto& q = system.particles();
-    energy = q.kinetic_energy() / std::max<std::int64_t>(1, free_grains);
-    for (auto& v : q.velocity) v = {};
-    for (auto& w : q.angular_velocity) w = {};
-    if (progress) progress(static_cast<double>(window) / kMaxWindows);
-    if (window >= kMinWindows && energy < threshold) break;
+    const auto& contacts = system.contact_count();
+    energy = q.kinetic_energy() / static_cast<double>(std::max<std::int64_t>(1, free_grains));
+    std::int64_t falling = 0;
+    for (std::size_t i = 0; i < q.size(); ++i) {
+      // A sleeping grain fell asleep touching something (active_set.hpp); its count is not kept.
+      if (!(q.flags[i] & (kFixed | kAsleep)) && contacts[i] == 0) {
+        ++falling;
+        if (q.velocity[i].z < 0.0) continue;  // on its way down; on its way up it is stopped
+      }
+      q.velocity[i] = {};
+      q.angular_velocity[i] = {};
+    }
+    if (progress) progress(std::min(1.0, static_cast<double>(window) / kMaxWindows));
+    if (window >= kMinWindows && energy < threshold && falling == 0) break;
+    if (window >= kMaxWindows || system.step_count() >= budget) {
+      if (falling == 0) break;
+      if (window >= kMaxWindows + flight_windows) {
+        spdlog::warn("bed relaxation: {} grains still falling after {:.3g} s", falling,
+                     static_cast<double>(window) * kCheckEvery * system.time_step());
+        break;
+      }
+    }
   }
   return energy;
 }
@@ -204,6 +280,7 @@ nlohmann::json run_bed_scene(const JobConfig& c, RunContext& context) {
   s["height"] = bed.height;
   s["coordination_number"] = bed.coordination_number;
   s["bonds"] = bed.bonds;
+  s["bonds_broken_by_weight"] = bed.bonds_broken_by_weight;
   s["kinetic_energy_per_grain"] = bed.kinetic_energy_per_grain;
   s["sticking_fraction"] = bed.sticking_fraction;
   s["simulated_time"] = static_cast<double>(bed.settle_steps) * bed.system->time_step();

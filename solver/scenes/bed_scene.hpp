@@ -1,8 +1,10 @@
 // Scene `bed` (docs/model.md §10): deposit a bed (bed_builder.hpp), settle it under gravity
 // with DEM until the kinetic energy per grain is below 1e-6 <m> g <d>, then install the
 // cohesive bonds. Cohesive beds are held by strong temporary bonds while they settle, so
-// the loose (porosity ~0.6) packing survives; a cohesionless bed settles freely. The
-// settled system is what the splash and saltation scenes start from.
+// the loose (porosity ~0.6) packing survives; a cohesionless bed settles freely. A cohesive
+// bed then runs on its own bonds, spins free, until it is at rest: a bed too weak to carry
+// its weight collapses there, not under the first impact. The settled system is what the
+// splash and saltation scenes start from.
 #pragma once
 
 #include <cstdint>
@@ -27,7 +29,8 @@ struct SettledBed {
   double porosity = 0.0;              // 1 - interior solid fraction
   double height = 0.0;                // bed surface h (m)
   double coordination_number = 0.0;   // contacts per free grain (grain-grain counted twice)
-  std::int64_t bonds = 0;
+  std::int64_t bonds = 0;              // intact when the bed is ready
+  std::int64_t bonds_broken_by_weight = 0;  // installed, then broken by the bed's own weight
   std::int64_t settle_steps = 0;
   double kinetic_energy_per_grain = 0.0;  // J, at the end of settling
   double sticking_fraction = 0.0;     // of the deposition (bed_builder.hpp)
@@ -57,7 +60,8 @@ double mean_free_grain_mass(const DemSystem& system);
 // The settling's quasi-static relaxation (bed_scene.cpp): windows of steps, every velocity
 // zeroed after each, until a window leaves less than `threshold` J of kinetic energy per
 // free grain (after at least 3 windows; at most 30, or until the system's step count
-// reaches `budget`). Returns that last window's energy per free grain (J). `progress`
+// reaches `budget`). A grain touching nothing is falling: it keeps its velocity, and the
+// relaxation waits for it to land (at most 0.05 s more). Returns that last window's energy per free grain (J). `progress`
 // (may be empty) receives the fraction of the 30 windows done.
 double relax_quasi_statically(DemSystem& system, double threshold, std::int64_t budget,
                               const std::function<void(double)>& progress = {});

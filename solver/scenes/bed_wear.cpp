@@ -21,7 +21,9 @@ namespace {
 constexpr double kDegree = std::numbers::pi / 180.0;
 // Bump when the wear recipe changes what a config produces.
 // 2: a bed whose wear broke every bond keeps its bonded pairs' mean stiffness.
-constexpr int kWearRecipeVersion = 2;
+// 3: the relaxation after the wear lets falling debris land (bed_scene.cpp); <k_n> is the
+//    installed bonds' mean.
+constexpr int kWearRecipeVersion = 3;
 
 BedCacheKey worn_bed_key(const JobConfig& c, const BedWear& wear) {
   BedCacheKey key = bed_cache_key(c);
@@ -95,6 +97,9 @@ void wear_bed(SettledBed& bed, const JobConfig& c, const BedWear& wear,
 
   system.land_all_flyers();
   system.wake_all();
+  // The relaxation integrates every grain: a sleeping grain keeps no contact count, and one
+  // whose support the wear took away must fall and land before the bed is ready.
+  system.set_active_set(ActiveSetSettings{});
   bed.mean_grain_mass = mean_free_grain_mass(system);
   const double energy =
       relax_quasi_statically(system, kSettledEnergyPerGrain * bed.mean_grain_mass * c.gravity * d,
@@ -108,9 +113,8 @@ void wear_bed(SettledBed& bed, const JobConfig& c, const BedWear& wear,
   bed.height = m.height;
   bed.coordination_number = coordination_number(system);
   // <k_n> of η_f (the paper's eq. 5) is the grains' normal stiffness, which depends on their
-  // radii only: a bed whose wear broke every bond keeps the mean its bonded pairs had, and
-  // stays a cohesive bed of finite η_f.
-  if (const double k = mean_bond_stiffness(system); k > 0.0) bed.mean_bond_stiffness = k;
+  // radii only: the worn bed keeps the mean its bonded pairs had when they were installed,
+  // however many the wear broke, and stays a cohesive bed of finite η_f.
   bed.bonds = system.bonds().intact;
   if (progress) progress(1.0);
 }

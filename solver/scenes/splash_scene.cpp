@@ -453,6 +453,7 @@ class SplashRun {
                 {"height", bed_.height},
                 {"coordination_number", bed_.coordination_number},
                 {"bonds", bed_.bonds},
+                {"bonds_broken_by_weight", bed_.bonds_broken_by_weight},
                 {"seconds", bed_seconds},
                 {"shared_by_realizations", true}};
     s["simulated_time"] = simulated_;

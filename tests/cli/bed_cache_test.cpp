@@ -58,7 +58,7 @@ nlohmann::json comparable(nlohmann::json s) {
 
 std::string splash_config(int seed) {
   return R"({"scene": "splash", "seed": )" + std::to_string(seed) +
-         R"(, "realizations": 2, "material": {"cohesion": 1e-6},
+         R"(, "realizations": 2, "material": {"cohesion": 1e-4},
              "bed": {"length": 2.4e-3, "width": 2.0e-3, "height": 1.2e-3},
              "numerics": {"duration": 0.003}, "output": {"snapshots": false}})";
 }
@@ -104,7 +104,7 @@ TEST(BedCacheRun, BedSceneReportsTheCacheToo) {
   const fs::path cache = scratch("bed_scene_cache");
   fs::remove_all(cache);
   const std::string config =
-      R"({"scene": "bed", "material": {"cohesion": 1e-6},
+      R"({"scene": "bed", "material": {"cohesion": 1e-4},
           "bed": {"length": 2.4e-3, "width": 2.0e-3, "height": 1.2e-3}})";
   const JobRun first = run_saltus(config, scratch("bed_first"), "--bed-cache " + cache.string());
   ASSERT_EQ(first.status, 0) << first.output;

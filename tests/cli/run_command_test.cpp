@@ -169,7 +169,7 @@ TEST(RunCommand, MergeCalibrationsPoolsTwoJobsIntoATableASaltationRunUses) {
 TEST(RunCommand, SmallSplashReportsEverySummaryKeyFinite) {
   const fs::path out = scratch("splash");
   const Outcome o = run_saltus(
-      R"({"scene": "splash", "material": {"cohesion": 1e-6}, "bed": {"length": 2.4e-3, "width": 2.0e-3, "height": 1.2e-3},
+      R"({"scene": "splash", "material": {"cohesion": 1e-4}, "bed": {"length": 2.4e-3, "width": 2.0e-3, "height": 1.2e-3},
           "numerics": {"duration": 0.004}, "output": {"snapshots": false}})",
       out);
   ASSERT_EQ(o.status, 0) << o.output;
@@ -205,7 +205,7 @@ TEST(RunCommand, SaltationFramesIncludeTheInitialAndTheFinalState) {
   // A snapshot interval that does not divide the duration: without the two extra frames
   // the file would hold only the one at 1.5 ms.
   const Outcome o = run_saltus(
-      R"({"scene": "saltation", "material": {"cohesion": 1e-6},
+      R"({"scene": "saltation", "material": {"cohesion": 1e-4},
           "bed": {"length": 4.0e-3, "width": 2.0e-3, "height": 1.0e-3},
           "numerics": {"duration": 0.002, "output_interval": 0.0005},
           "output": {"snapshot_interval": 0.0015}})",
@@ -282,7 +282,7 @@ namespace {
 
 TEST(RunCommand, SplashKilledWithSigkillResumesToTheSameSummary) {
   const std::string config =
-      R"({"scene": "splash", "realizations": 3, "material": {"cohesion": 1e-6},
+      R"({"scene": "splash", "realizations": 3, "material": {"cohesion": 1e-4},
           "bed": {"length": 2.4e-3, "width": 2.0e-3, "height": 1.0e-3},
           "numerics": {"duration": 0.002}, "output": {"snapshots": false}})";
   const fs::path whole = scratch("resume_whole");

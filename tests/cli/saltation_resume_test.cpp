@@ -49,7 +49,7 @@ int run_saltus(const std::string& config, const fs::path& out, bool resume, std:
 // checkpoints every 1 ms of 4 ms (the active set makes this box fast: a shorter run could
 // end before the stop request of the SIGTERM test arrives).
 const char* const kConfig =
-    R"({"scene": "saltation", "seed": 11, "material": {"cohesion": 1e-6},
+    R"({"scene": "saltation", "seed": 11, "material": {"cohesion": 1e-4},
         "bed": {"length": 4.0e-3, "width": 2.0e-3, "height": 0.8e-3},
         "numerics": {"duration": 0.004, "output_interval": 1.0e-4,
                      "checkpoint_interval": 1.0e-3, "threads": 2},

@@ -26,7 +26,7 @@ namespace {
 JobConfig small_bed(Scene scene = Scene::kSplash) {
   JobConfig c = default_job_config(scene);
   const double d = c.material.diameter_mean;
-  c.material.cohesion = 1e-6;
+  c.material.cohesion = 1e-4;  // a bed that stands on its bonds (bed_scene.hpp)
   c.bed.length = 7 * d;
   c.bed.width = 6 * d;
   c.bed.height = 4 * d;

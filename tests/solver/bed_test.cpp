@@ -1,5 +1,6 @@
 // Bed generation (docs/model.md §10): porosity, reproducibility, a settled bed stays.
 #include <algorithm>
+#include <limits>
 
 #include <gtest/gtest.h>
 
@@ -20,17 +21,69 @@ JobConfig bed_config(double cohesion, double length_d = 20, double width_d = 10,
   return c;
 }
 
+// F_phi = 1e-4 N is the weakest decade of the paper's range whose bed stands under its own
+// weight (the test below and docs/validation-splash.md, "Weak beds and their own weight").
 TEST(Bed, CohesiveBedReachesThePapersPorosity) {
-  const SettledBed bed = build_settled_bed(bed_config(1e-6), 2);
+  const SettledBed bed = build_settled_bed(bed_config(1e-4), 2);
   EXPECT_GE(bed.porosity, 0.55);
   EXPECT_LE(bed.porosity, 0.65);
-  EXPECT_NEAR(bed.height, 12 * 2e-4, 1.5 * 2e-4);
+  // Deposited to 12 <d>; freed to spin, the surface's single-bonded grains fold down on
+  // their bonds and the measured surface sinks to ~10.4 <d>.
+  EXPECT_NEAR(bed.height, 11 * 2e-4, 1.5 * 2e-4);
   EXPECT_GT(bed.bonds, static_cast<std::int64_t>(bed.system->particles().size()));
   EXPECT_GT(bed.coordination_number, 2.0);
   // About 1,500 grains in the paper's splash box (docs/model.md §10).
   EXPECT_NEAR(static_cast<double>(bed.system->particles().size()), 1500.0, 250.0);
   const double mgd = bed.mean_grain_mass * 9.81 * 2e-4;
   EXPECT_LT(bed.kinetic_energy_per_grain, 1e-6 * mgd);
+  EXPECT_LE(static_cast<double>(bed.bonds_broken_by_weight), 1e-3 * static_cast<double>(bed.bonds));
+}
+
+// A grain in the air is falling, not resting: the relaxation lets it land. Quenched every
+// window with the rest of the bed, it would hang where it was (it gains ½ m (g T)² a
+// window, ~500 times the settled threshold, for ever).
+TEST(Bed, RelaxationLetsAGrainInTheAirLandBeforeItStops) {
+  const double d = 2e-4;
+  Particles p;
+  p.add({1e-3, 1e-3, 0.5 * d}, 0.5 * d, 910.0, 0);  // on the wall
+  p.add({1.5e-3, 1e-3, 3.0 * d}, 0.5 * d, 910.0, 0);  // 2.5 <d> above it
+  DemSettings s;
+  s.box = {2e-3, 2e-3, true};
+  s.stiffness.youngs_modulus = 1e7;
+  s.time_step = 5e-8;
+  s.friction = 0.5;
+  s.gravity = 9.81;
+  DemSystem system(std::move(p), s);
+  system.refresh_forces();
+  const double mgd = system.particles().mass[1] * 9.81 * d;
+  const double energy =
+      relax_quasi_statically(system, 1e-6 * mgd, std::numeric_limits<std::int64_t>::max());
+  EXPECT_LT(energy, 1e-6 * mgd);
+  EXPECT_GT(system.contact_count()[1], 0);
+  EXPECT_NEAR(system.particles().position[1].z, 0.5 * d, 1e-3 * d);
+}
+
+// With spins free a contact bond carries no moment: the porosity-0.6 bed, bonded at
+// F_phi = 1e-6 N (about 25 grain weights), folds and collapses under its own weight. It
+// does so while the bed is made, not under the first impact, and it says so: most of its
+// bonds broke by weight, it packs like the loose bed, and it then stands (no grain in the
+// air, no bond breaking on).
+TEST(Bed, AWeakBondedBedCollapsesUnderItsOwnWeightWhileItIsMade) {
+  const SettledBed bed = build_settled_bed(bed_config(1e-6, 10, 10, 8), 2);
+  const std::int64_t installed = bed.bonds + bed.bonds_broken_by_weight;
+  EXPECT_GT(bed.bonds_broken_by_weight, 0.8 * static_cast<double>(installed));
+  EXPECT_LT(bed.porosity, 0.5);
+  DemSystem& system = *bed.system;
+  system.refresh_forces();
+  const auto& p = system.particles();
+  for (std::size_t i = 0; i < p.size(); ++i) {
+    if (!p.is_fixed(i)) {
+      EXPECT_GT(system.contact_count()[i], 0) << "grain " << i << " in the air";
+    }
+  }
+  const BondCounts before = system.bonds();
+  system.run(static_cast<std::int64_t>(2e-3 / system.time_step()));
+  EXPECT_EQ(system.bonds().intact, before.intact);
 }
 
 TEST(Bed, CohesionlessBedIsARandomLoosePacking) {

@@ -59,6 +59,34 @@ TEST(BedWear, TheImpactorsJoinABedAtRest) {
   EXPECT_NEAR(worn.porosity, settled.porosity, 0.03);
 }
 
+// A weak bonded bed collapses under its own weight (bed_scene.hpp) and its wear breaks more:
+// when the worn bed is ready every free grain rests on something. Before, the relaxation
+// after the wear stopped falling grains in mid-air, and every calibration impact counted
+// those above the lift-off line as ejecta at one time step of gravity's speed
+// (docs/validation-splash.md, "Weak beds and their own weight").
+TEST(BedWear, AWornWeakBedHasNoGrainLeftInTheAir) {
+  JobConfig c = small_calibration();
+  c.material.cohesion = 1e-6;
+  validate(c);
+  const SettledBed worn = build_worn_bed(c, BedWear{4, 0.5, 30.0}, 1);
+  DemSystem& system = *worn.system;
+  system.refresh_forces();
+  const auto& p = system.particles();
+  int in_the_air = 0;
+  for (std::size_t i = 0; i < p.size(); ++i) in_the_air += !p.is_fixed(i) && system.contact_count()[i] == 0;
+  EXPECT_EQ(in_the_air, 0);
+  // Nothing falls or breaks on: 1 ms later no bond has broken and no grain has moved by more
+  // than a few hundredths of <d> (marginal grains creep and rattle, as on a settled bed; a
+  // grain hanging in the air falls 0.1 <d> in 2 ms).
+  const std::vector<Vec3> before = p.position;
+  const std::int64_t bonds = system.bonds().intact;
+  system.run(static_cast<std::int64_t>(2e-3 / system.time_step()));
+  EXPECT_EQ(system.bonds().intact, bonds);
+  double fell = 0.0;
+  for (std::size_t i = 0; i < p.size(); ++i) fell = std::max(fell, before[i].z - p.position[i].z);
+  EXPECT_LT(fell, 0.05 * c.material.diameter_mean);
+}
+
 // A cohesive bed whose bonds are all gone when its wear ends is still a cohesive bed: its
 // eta_f (the paper's eq. 5) uses the grains' normal stiffness, not that of the bonds that
 // remain, so it stays finite and > 0, as a splash function's table requires. The settled bed
@@ -67,7 +95,7 @@ TEST(BedWear, TheImpactorsJoinABedAtRest) {
 // F_phi = 1e-7 N).
 TEST(BedWear, ABedThatLostEveryBondKeepsItsStiffnessForEtaF) {
   JobConfig c = small_calibration();
-  c.material.cohesion = 1e-5;
+  c.material.cohesion = 1e-4;
   validate(c);
   SettledBed settled = build_settled_bed(c, 1);
   ASSERT_GT(settled.bonds, 0);

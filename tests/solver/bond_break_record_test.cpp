@@ -155,7 +155,7 @@ TEST(BondBreakRecord, ASplashSendsEveryBreakItsSummaryCounts) {
   c.bed.length = 10 * c.material.diameter_mean;
   c.bed.width = 10 * c.material.diameter_mean;
   c.bed.height = 5 * c.material.diameter_mean;
-  c.material.cohesion = 1e-5;
+  c.material.cohesion = 1e-4;
   c.realizations = 2;
   c.numerics.threads = 2;
   c.numerics.duration = 0.004;

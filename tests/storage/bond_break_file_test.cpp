@@ -24,7 +24,7 @@ TEST(BondBreakFile, ResultHoldsOneRowPerBrokenBondMatchingTheSummary) {
   const nlohmann::json config = {
       {"scene", "splash"},
       {"realizations", 2},
-      {"material", {{"cohesion", 1e-5}}},
+      {"material", {{"cohesion", 1e-4}}},
       {"bed", {{"length", 10 * d}, {"width", 10 * d}, {"height", 5 * d}}},
       {"numerics", {{"threads", 2}, {"duration", 0.004}}},
       {"output", {{"snapshots", false}}}};

@@ -26,7 +26,7 @@ using saltus::storage::testing::fresh_folder;
 solver::JobConfig small_bed() {
   solver::JobConfig c = solver::default_job_config(solver::Scene::kSplash);
   const double d = c.material.diameter_mean;
-  c.material.cohesion = 1e-6;
+  c.material.cohesion = 1e-4;  // a bed that stands on its bonds
   c.bed.length = 10 * d;
   c.bed.width = 8 * d;
   c.bed.height = 5 * d;
