@@ -1,15 +1,16 @@
 // Validation (label `validation`), the cheap version of the cohesive-saltation claims
-// (docs/validation.md, "P13, hysteresis"): the splash-function bed on a 100 x 20 <d> box
-// (P13 on 200 x 40 <d>),
-// with the reduced DEM calibration tables of two beds (F_φ = 0 and 10⁻⁵ N: 6 speeds
-// x 2 angles x 8 impacts over 4 beds, tests/validation/data/, the `calibration` of the
-// splash_calibration jobs bench/hysteresis.py ran), 3 seeds a bed, through real `saltus run`
+// (docs/validation.md, "P13, hysteresis"): the splash-function bed on a 100 x 20 <d> box,
+// with the reduced DEM calibration tables of two beds (F_φ = 0 and 10⁻⁴ N, the weakest
+// decade whose bed stands under its own weight, docs/validation-splash.md: 6 speeds
+// x 2 angles x 8 impacts over 4 beds worn by 10 impacts, tests/validation/data/: the
+// `calibration` of splash_calibration jobs with bench/hysteresis.py's calibration config,
+// seed 1, bed recipe 3), 3 seeds a bed, through real `saltus run`
 // processes: u* = 0.25 m/s for 4 s, then ramped to 0 over 20 s by a wind.schedule.
-//   P9   u_tau,it rises with cohesion: loose against 10⁻⁵ N, beyond two standard errors;
+//   P9   u_tau,it rises with cohesion: loose against 10⁻⁴ N, beyond two standard errors;
 //   P12  L_s grows as η_f falls: the same pair;
-//   P13  transport sustains itself below the cohesionless u*_ft (Shao & Lu) on the 10⁻⁵ N
+//   P13  transport sustains itself below the cohesionless u*_ft (Shao & Lu) on the 10⁻⁴ N
 //        bed: its lowest sustained u* plus two standard errors;
-//   P11  Q_s grows as η_f falls: DISABLED_, it fails on these tables (docs/validation.md).
+//   P11  Q_s grows as η_f falls: the same pair.
 // The tables are data: they do not follow later changes to the DEM splash; regenerate them
 // with bench/hysteresis.py (its calibration_job ids) when the splash changes.
 #include <cmath>
@@ -117,32 +118,26 @@ bool above_by_two_errors(const MeanAndError& a, const MeanAndError& b) {
   return a.mean - b.mean > 2.0 * e;
 }
 
-TEST(CohesiveSaltation, ImpactThresholdAndSaturationLengthRiseAndTransportOutlivesTheFluidThreshold) {
+TEST(CohesiveSaltation, ThresholdFluxAndSaturationLengthRiseAndTransportOutlivesTheFluidThreshold) {
   const Bed loose = run_bed("loose", 0.0);
-  const Bed cohesive = run_bed("1e-5", 1e-5);
+  const Bed cohesive = run_bed("1e-4", 1e-4);
   ASSERT_EQ(loose.impact_threshold.count, static_cast<std::size_t>(kSeeds));
   ASSERT_EQ(cohesive.impact_threshold.count, static_cast<std::size_t>(kSeeds));
   // P9: u_tau,it rises with cohesion.
   EXPECT_TRUE(above_by_two_errors(cohesive.impact_threshold, loose.impact_threshold))
       << cohesive.impact_threshold.mean << " against " << loose.impact_threshold.mean;
+  // P11: Q_s is larger on the more cohesive bed.
+  EXPECT_TRUE(above_by_two_errors(cohesive.saturated_mass_flux, loose.saturated_mass_flux))
+      << cohesive.saturated_mass_flux.mean << " against " << loose.saturated_mass_flux.mean;
   // P12: L_s is longer on the more cohesive bed (smaller η_f).
   EXPECT_TRUE(above_by_two_errors(cohesive.saturation_length, loose.saturation_length))
       << cohesive.saturation_length.mean << " against " << loose.saturation_length.mean;
   // P13: on the cohesive bed transport sustains itself below the loose bed's fluid threshold.
-  // On a box of 200 x 40 <d>: on 100 x 20 <d> the few grains of a thin cloud die out sooner
-  // (0.129 ± 0.005 m/s against 0.111 ± 0.001 on the paper's 700 x 40 <d>).
-  const Bed wide = run_bed("1e-5", 1e-5, 200.0, 40.0);
-  ASSERT_EQ(wide.lowest_sustained.count, static_cast<std::size_t>(kSeeds));
-  EXPECT_LT(wide.lowest_sustained.mean + 2.0 * wide.lowest_sustained.standard_error,
+  // On this table the 100 x 20 and 200 x 40 <d> boxes agree (0.0899 ± 0.0006 and
+  // 0.0902 ± 0.0010 m/s), so the smaller one serves.
+  ASSERT_EQ(cohesive.lowest_sustained.count, static_cast<std::size_t>(kSeeds));
+  EXPECT_LT(cohesive.lowest_sustained.mean + 2.0 * cohesive.lowest_sustained.standard_error,
             loose.fluid_threshold_shao_lu);
-}
-
-// P11 fails on these tables: Q_s is smaller on the cohesive beds (docs/validation.md, P11).
-TEST(CohesiveSaltation, DISABLED_SaturatedFluxGrowsAsTheFragmentationNumberFalls) {
-  const Bed loose = run_bed("loose", 0.0);
-  const Bed cohesive = run_bed("1e-5", 1e-5);
-  EXPECT_TRUE(above_by_two_errors(cohesive.saturated_mass_flux, loose.saturated_mass_flux))
-      << cohesive.saturated_mass_flux.mean << " against " << loose.saturated_mass_flux.mean;
 }
 
 }  // namespace
