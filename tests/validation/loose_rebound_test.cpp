@@ -90,10 +90,14 @@ Rebound run_rebound(double theta_deg) {
   return result;
 }
 
+// e_z within ±0.1 of the fit, as far as 12 impacts can tell: the mean may miss the band by no
+// more than two standard errors. At 40° that is 0.06 (decisive); at 10°, where V_i,z is small
+// and e_z scatters, it is 0.4, so there the check only refuses a clear miss
+// (docs/validation-splash.md, "Tests").
 TEST(LooseBedRebound, VerticalRestitutionFollowsBeladjineAtTenAndFortyDegrees) {
   for (const double theta : {10.0, 40.0}) {
     const Rebound r = run_rebound(theta);
-    EXPECT_NEAR(r.e_z.mean, beladjine_e_z(theta), 0.1)
+    EXPECT_NEAR(r.e_z.mean, beladjine_e_z(theta), 0.1 + 2.0 * r.e_z.standard_error)
         << "e_z at " << theta << " deg: " << r.e_z.mean << " +- " << r.e_z.standard_error;
   }
 }
