@@ -1,16 +1,17 @@
 // Validation (label `validation`), the cheap version of the cohesive-saltation claims
 // (docs/validation.md, "P13, hysteresis"): the splash-function bed on a 100 x 20 <d> box,
-// with the reduced DEM calibration tables of two beds (F_φ = 0 and 10⁻⁴ N, the weakest
-// decade whose bed stands under its own weight, docs/validation-splash.md: 6 speeds
+// with the reduced DEM calibration tables of three beds (F_φ = 0, 10⁻⁴ N, the weakest
+// decade whose bed stands under its own weight, docs/validation-splash.md, and 10⁻³ N: 6 speeds
 // x 2 angles x 8 impacts over 4 beds worn by 10 impacts, tests/validation/data/: the
 // `calibration` of splash_calibration jobs with bench/hysteresis.py's calibration config,
 // seed 1, bed recipe 3), 3 seeds a bed, through real `saltus run`
 // processes: u* = 0.25 m/s for 4 s, then ramped to 0 over 20 s by a wind.schedule.
-//   P9   u_tau,it rises with cohesion: loose against 10⁻⁴ N, beyond two standard errors;
-//   P12  L_s grows as η_f falls: the same pair;
+//   P9   u_tau,it rises with cohesion: loose against 10⁻⁴ N and 10⁻⁴ against 10⁻³ N, each
+//        beyond two standard errors;
+//   P12  L_s grows as η_f falls: the same pairs;
 //   P13  transport sustains itself below the cohesionless u*_ft (Shao & Lu) on the 10⁻⁴ N
 //        bed: its lowest sustained u* plus two standard errors;
-//   P11  Q_s grows as η_f falls: the same pair.
+//   P11  Q_s grows as η_f falls: the same pairs.
 // The tables are data: they do not follow later changes to the DEM splash; regenerate them
 // with bench/hysteresis.py (its calibration_job ids) when the splash changes.
 #include <cmath>
@@ -19,6 +20,7 @@
 #include <fstream>
 #include <iostream>
 #include <map>
+#include <utility>
 #include <sstream>
 #include <string>
 #include <vector>
@@ -121,17 +123,21 @@ bool above_by_two_errors(const MeanAndError& a, const MeanAndError& b) {
 TEST(CohesiveSaltation, ThresholdFluxAndSaturationLengthRiseAndTransportOutlivesTheFluidThreshold) {
   const Bed loose = run_bed("loose", 0.0);
   const Bed cohesive = run_bed("1e-4", 1e-4);
+  const Bed strong = run_bed("1e-3", 1e-3);
   ASSERT_EQ(loose.impact_threshold.count, static_cast<std::size_t>(kSeeds));
   ASSERT_EQ(cohesive.impact_threshold.count, static_cast<std::size_t>(kSeeds));
-  // P9: u_tau,it rises with cohesion.
-  EXPECT_TRUE(above_by_two_errors(cohesive.impact_threshold, loose.impact_threshold))
-      << cohesive.impact_threshold.mean << " against " << loose.impact_threshold.mean;
-  // P11: Q_s is larger on the more cohesive bed.
-  EXPECT_TRUE(above_by_two_errors(cohesive.saturated_mass_flux, loose.saturated_mass_flux))
-      << cohesive.saturated_mass_flux.mean << " against " << loose.saturated_mass_flux.mean;
-  // P12: L_s is longer on the more cohesive bed (smaller η_f).
-  EXPECT_TRUE(above_by_two_errors(cohesive.saturation_length, loose.saturation_length))
-      << cohesive.saturation_length.mean << " against " << loose.saturation_length.mean;
+  ASSERT_EQ(strong.impact_threshold.count, static_cast<std::size_t>(kSeeds));
+  for (const auto& [more, less] : {std::pair{&cohesive, &loose}, std::pair{&strong, &cohesive}}) {
+    // P9: u_tau,it rises with cohesion.
+    EXPECT_TRUE(above_by_two_errors(more->impact_threshold, less->impact_threshold))
+        << more->impact_threshold.mean << " against " << less->impact_threshold.mean;
+    // P11: Q_s is larger on the more cohesive bed.
+    EXPECT_TRUE(above_by_two_errors(more->saturated_mass_flux, less->saturated_mass_flux))
+        << more->saturated_mass_flux.mean << " against " << less->saturated_mass_flux.mean;
+    // P12: L_s is longer on the more cohesive bed (smaller η_f).
+    EXPECT_TRUE(above_by_two_errors(more->saturation_length, less->saturation_length))
+        << more->saturation_length.mean << " against " << less->saturation_length.mean;
+  }
   // P13: on the cohesive bed transport sustains itself below the loose bed's fluid threshold.
   // On this table the 100 x 20 and 200 x 40 <d> boxes agree (0.0899 ± 0.0006 and
   // 0.0902 ± 0.0010 m/s), so the smaller one serves.
