@@ -61,8 +61,8 @@ double mean_free_grain_mass(const DemSystem& system);
 // zeroed after each, until a window leaves less than `threshold` J of kinetic energy per
 // free grain (after at least 3 windows; at most 30, or until the system's step count
 // reaches `budget`). A grain touching nothing is falling: it keeps its velocity, and the
-// relaxation waits for it to land (at most 0.05 s more). Returns that last window's energy per free grain (J). `progress`
-// (may be empty) receives the fraction of the 30 windows done.
+// relaxation waits for it to land (at most 0.05 s more). Returns that last window's energy
+// per free grain (J). `progress` (may be empty) receives the fraction of the 30 windows done.
 double relax_quasi_statically(DemSystem& system, double threshold, std::int64_t budget,
                               const std::function<void(double)>& progress = {});
 
